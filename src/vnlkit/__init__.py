@@ -1,0 +1,81 @@
+"""vnlkit: statics of tendon-driven rolling-joint (variable neutral-line) manipulators.
+
+Units are SI everywhere in the Python API (m, N, rad, kg); frames and signs
+are stated once in ``docs/conventions.md``.
+
+Examples
+--------
+>>> import vnlkit
+>>> m = vnlkit.load("paper-1")
+>>> res = vnlkit.solve(m, [2.0, 1.0])
+>>> round(float(np.degrees(res.joint_angles[0])), 2)
+-26.93
+"""
+
+import numpy as np  # noqa: F401  (doctest namespace)
+
+from ._errors import FileFormatError, GeometryError, ShapeError, SolveError, TensionError, VnlkitError
+from ._geometry import Manipulator, contact_range_bound
+from ._io import builtin_names, dumps_toml, load, loads_toml, save
+from ._kinematics import (
+    disk_poses,
+    hole_positions,
+    joint_transforms,
+    straight_tendon_lengths,
+    tendon_length_changes,
+    tendon_lengths,
+    tip_jacobian,
+    tip_pose,
+    vnl_length_change,
+)
+from ._loads import DEFAULT_DENSITY, Loads, PointForce, disk_volumes
+from ._paper import TABLE_II, PaperCase, paper_cases
+from ._statics import Equilibrium, closed_form_angles, contact_loads, recursion, solve
+from ._tensions import Status
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "__version__",
+    # geometry and files
+    "Manipulator",
+    "load",
+    "loads_toml",
+    "save",
+    "dumps_toml",
+    "builtin_names",
+    "contact_range_bound",
+    # the paper's data
+    "paper_cases",
+    "PaperCase",
+    "TABLE_II",
+    # statics
+    "solve",
+    "Equilibrium",
+    "Status",
+    "closed_form_angles",
+    "recursion",
+    "contact_loads",
+    # kinematics
+    "joint_transforms",
+    "disk_poses",
+    "tip_pose",
+    "tip_jacobian",
+    "hole_positions",
+    "tendon_lengths",
+    "tendon_length_changes",
+    "straight_tendon_lengths",
+    "vnl_length_change",
+    # loads
+    "Loads",
+    "PointForce",
+    "disk_volumes",
+    "DEFAULT_DENSITY",
+    # errors
+    "VnlkitError",
+    "GeometryError",
+    "FileFormatError",
+    "TensionError",
+    "ShapeError",
+    "SolveError",
+]

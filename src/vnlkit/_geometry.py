@@ -1,0 +1,395 @@
+"""The manipulator: disks, rolling joints and tendons, validated once, in SI units.
+
+Indexing (used everywhere in vnlkit):
+
+* disks ``0 .. n`` from the base; disk 0 is the fixed base disk;
+* joints ``1 .. n``; joint ``k`` is the rolling contact between disk ``k-1``
+  and disk ``k``.  In arrays, joint ``k`` sits at index ``k - 1``;
+* tendon ``j`` is knotted on the top of disk ``end_disk[j] >= 1`` and crosses
+  joints ``1 .. end_disk[j]``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from ._errors import GeometryError
+
+__all__ = ["Manipulator", "contact_range_bound"]
+
+
+def _frozen(values, dtype=float) -> np.ndarray:
+    arr = np.array(values, dtype=dtype, copy=True)
+    arr.setflags(write=False)
+    return arr
+
+
+def _mm(x: float) -> str:
+    return f"{x * 1e3:.6g} mm"
+
+
+def contact_range_bound(curve_radius, disk_radius):
+    r"""Largest joint angle magnitude at which the contact line stays on both curved faces.
+
+    The two faces of a joint are cylinders of radius ``r`` that roll without
+    slip.  At joint angle :math:`\phi` the contact line lies at the angle
+    :math:`\phi/2` around each cylinder from its apex, i.e. at the lateral
+    distance :math:`r \sin(\phi/2)` from the disk axis.  It leaves a disk of
+    cylinder radius ``c`` when that distance reaches ``c``:
+
+    .. math:: |\phi| \le 2 \arcsin\left(\min(1, c / r)\right)
+
+    (The paper's Section II-H states :math:`\arctan(c/r)` without derivation;
+    the bound above follows from the rolling geometry.)
+
+    Parameters
+    ----------
+    curve_radius : array_like
+        ``r``, radius of the joint's curved faces, m.
+    disk_radius : array_like
+        ``c``, the smaller cylinder radius of the two disks at the joint, m.
+
+    Returns
+    -------
+    ndarray
+        The bound, rad, broadcast shape of the inputs.
+
+    Examples
+    --------
+    >>> round(float(np.degrees(contact_range_bound(0.006, 0.005))), 3)
+    112.885
+    """
+    r = np.asarray(curve_radius, dtype=float)
+    c = np.asarray(disk_radius, dtype=float)
+    return 2.0 * np.arcsin(np.minimum(1.0, c / r))
+
+
+@dataclass(frozen=True, eq=False)
+class Manipulator:
+    """A tendon-driven rolling-joint (variable neutral-line) manipulator, in SI units.
+
+    Build it with a factory -- :meth:`from_segments` for the usual stacks of
+    identical disks, or :func:`vnlkit.load` for a file or built-in name --
+    or directly from per-item arrays.  Every array is copied and made
+    read-only; the geometry is validated on construction and a
+    :class:`~vnlkit.GeometryError` names the first bad item.
+
+    Parameters
+    ----------
+    disk_lengths : array_like, shape (n_disks,)
+        ``L`` of every disk from the base (disk 0), m: the distance along the
+        axis between the apexes of its two end faces.
+    disk_radii : array_like, shape (n_disks,)
+        ``c``, cylinder radius of every disk, m.
+    joint_orientations : array_like, shape (n_joints,)
+        ``theta`` of joints 1..n, rad: angle about z, from the world x axis,
+        of the joint's rolling axis (when the manipulator is straight).
+    curve_radii : array_like, shape (n_joints,)
+        ``r`` of joints 1..n, m: radius of both curved faces meeting there.
+    tendon_angles : array_like, shape (n_tendons,)
+        ``tau``, rad: angle of the tendon's holes about z from the world x axis.
+    tendon_offsets : array_like, shape (n_tendons,)
+        ``d``, m: distance of the tendon's holes from the disk axis.
+    tendon_end_disks : array_like of int, shape (n_tendons,)
+        Disk (1..n) on whose top the tendon is knotted.
+    disk_masses : array_like, shape (n_disks,), optional
+        kg, acting at mid-length on the axis; used only by external loads.
+    name : str, optional
+        A label.
+    mass_source : str, optional
+        Where the masses came from (shown by ``vnlkit show``).
+    loads : Loads, optional
+        Default external loads for :func:`vnlkit.solve` (a file's ``[loads]``).
+
+    Examples
+    --------
+    >>> m = Manipulator.from_segments([dict(joints=9, tendon_sets=[dict(count=2, first_angle=np.pi / 2)])])
+    >>> m.n_disks, m.n_joints, m.n_tendons
+    (10, 9, 2)
+    >>> round(m.straight_length, 6)
+    0.12
+    """
+
+    disk_lengths: np.ndarray
+    disk_radii: np.ndarray
+    joint_orientations: np.ndarray
+    curve_radii: np.ndarray
+    tendon_angles: np.ndarray
+    tendon_offsets: np.ndarray
+    tendon_end_disks: np.ndarray
+    disk_masses: np.ndarray | None = None
+    name: str = ""
+    mass_source: str = field(default="", compare=False)
+    loads: object = None
+
+    def __post_init__(self):
+        set_ = object.__setattr__
+        for attr in ("disk_lengths", "disk_radii", "joint_orientations", "curve_radii",
+                     "tendon_angles", "tendon_offsets"):
+            arr = np.asarray(getattr(self, attr), dtype=float)
+            if arr.ndim != 1:
+                raise GeometryError(f"Expected `{attr}` to be one-dimensional, got shape {arr.shape}")
+            set_(self, attr, _frozen(arr))
+        ends = np.asarray(self.tendon_end_disks)
+        if ends.ndim != 1:
+            raise GeometryError(f"Expected `tendon_end_disks` to be one-dimensional, got shape {ends.shape}")
+        endsf = ends.astype(float)
+        if np.any(~np.isfinite(endsf)) or np.any(endsf != np.round(endsf)):
+            raise GeometryError(f"`tendon_end_disks` must be whole disk numbers, got {ends.tolist()}")
+        set_(self, "tendon_end_disks", _frozen(ends, dtype=np.int64))
+        if self.disk_masses is not None:
+            masses = np.asarray(self.disk_masses, dtype=float)
+            if masses.shape != self.disk_lengths.shape:
+                raise GeometryError(
+                    f"Expected `disk_masses` to have shape {self.disk_lengths.shape} (one per disk), got {masses.shape}")
+            set_(self, "disk_masses", _frozen(masses))
+        set_(self, "name", str(self.name))
+        self._validate()
+
+    # ------------------------------------------------------------------ validation
+    def _validate(self) -> None:
+        n_disks = self.disk_lengths.size
+        if n_disks < 2:
+            raise GeometryError(f"a manipulator needs at least 2 disks (the base and one more), got {n_disks}")
+        n = n_disks - 1
+        if self.disk_radii.size != n_disks:
+            raise GeometryError(f"got {n_disks} disk lengths but {self.disk_radii.size} disk radii")
+        if self.joint_orientations.size != n:
+            raise GeometryError(
+                f"{n_disks} disks need {n} joints, got {self.joint_orientations.size} joint orientations")
+        if self.curve_radii.size != n:
+            raise GeometryError(f"{n_disks} disks need {n} joints, got {self.curve_radii.size} curve radii")
+        m = self.tendon_angles.size
+        if m == 0:
+            raise GeometryError("a manipulator needs at least one tendon")
+        if self.tendon_offsets.size != m or self.tendon_end_disks.size != m:
+            raise GeometryError(
+                f"got {m} tendon angles, {self.tendon_offsets.size} offsets and "
+                f"{self.tendon_end_disks.size} end disks; they must match")
+
+        def positive(arr, what, unit=_mm):
+            for i, v in enumerate(arr):
+                if not (math.isfinite(v) and v > 0):
+                    raise GeometryError(f"{what}[{i}]: must be positive and finite, got {unit(v) if math.isfinite(v) else v}")
+
+        positive(self.disk_lengths, "disks", lambda v: f"length {_mm(v)}")
+        positive(self.disk_radii, "disks", lambda v: f"radius {_mm(v)}")
+        positive(self.curve_radii, "joints", lambda v: f"curve radius {_mm(v)}")
+        positive(self.tendon_offsets, "tendons", lambda v: f"offset {_mm(v)}")
+        for k, v in enumerate(self.joint_orientations, start=1):
+            if not math.isfinite(v):
+                raise GeometryError(f"joints[{k}]: orientation must be finite, got {v}")
+        for j, v in enumerate(self.tendon_angles):
+            if not math.isfinite(v):
+                raise GeometryError(f"tendons[{j}]: angle must be finite, got {v}")
+        if self.disk_masses is not None:
+            for i, v in enumerate(self.disk_masses):
+                if not (math.isfinite(v) and v >= 0):
+                    raise GeometryError(f"disks[{i}]: mass must be non-negative and finite, got {v * 1e3:.6g} g")
+        for j, (e, d) in enumerate(zip(self.tendon_end_disks, self.tendon_offsets)):
+            if not 1 <= e <= n:
+                raise GeometryError(f"tendons[{j}]: end disk must be in 1..{n}, got {int(e)}")
+            for i in range(int(e) + 1):
+                if d >= self.disk_radii[i]:
+                    raise GeometryError(
+                        f"tendons[{j}]: offset {_mm(d)} puts the hole outside disks[{i}] (radius {_mm(self.disk_radii[i])})")
+            # joints it crosses, and the curved top face of its end disk if there is one
+            for k in range(1, min(int(e) + 1, n) + 1):
+                if d >= self.curve_radii[k - 1]:
+                    raise GeometryError(
+                        f"tendons[{j}]: offset {_mm(d)} puts the hole off the curved face of joints[{k}] "
+                        f"(curve radius {_mm(self.curve_radii[k - 1])})")
+        for i in range(n_disks):
+            t, where = self._min_thickness(i)
+            if t <= 0:
+                raise GeometryError(
+                    f"disks[{i}]: length {_mm(self.disk_lengths[i])} is too short for its curved faces: "
+                    f"they meet {where} (the disk must be at least {_mm(self.disk_lengths[i] - t)} long)")
+        crossed = self.crossing.any(axis=0)
+        for k in range(1, n + 1):
+            if not crossed[k - 1]:
+                raise GeometryError(f"joints[{k}]: no tendon crosses it (every tendon ends below disk {k})")
+
+    def _min_thickness(self, i: int):
+        """Smallest axial thickness of disk i between its two faces, and where it occurs.
+
+        Each curved face drops ``r - sqrt(r^2 - y^2)`` at lateral offset y from
+        its rolling axis; the drops grow with |y|, so the thinnest place is on
+        the rim of the curved region (radius ``min(c, r)``).
+        """
+        n = self.n_disks - 1
+        c = self.disk_radii[i]
+        a = np.linspace(0.0, 2 * np.pi, 1441)
+        drop = np.zeros_like(a)
+        for k in (i, i + 1):  # bottom face (joint i) and top face (joint i+1)
+            if 1 <= k <= n:
+                r = self.curve_radii[k - 1]
+                rho = min(c, r)
+                y = rho * np.sin(a - self.joint_orientations[k - 1])
+                drop += r - np.sqrt(np.maximum(r * r - y * y, 0.0))
+        q = int(np.argmax(drop))
+        return float(self.disk_lengths[i] - drop[q]), f"at the rim, {np.degrees(a[q]):.1f} deg from the x axis"
+
+    # ------------------------------------------------------------------ factories
+    @classmethod
+    def from_segments(cls, segments, *, base_length=0.012, base_radius=0.005, base_mass=None,
+                      name: str = "") -> "Manipulator":
+        """Build a manipulator from segments of identical disks, each with its tendon sets.
+
+        Parameters
+        ----------
+        segments : sequence of dict
+            Each with ``joints`` (int, required) and optional ``disk_length``
+            (m, default 0.012), ``disk_radius`` (m, 0.005), ``curve_radius``
+            (m, 0.006), ``orientations`` (rad, default ``(0,)``: the joints'
+            theta, cycled through the segment -- ``(0,)`` is planar,
+            ``(0, pi/2)`` alternates 0, 90, 0, 90 deg, ...), ``disk_mass`` (kg, optional)
+            and ``tendon_sets``: a list of dicts with either ``count`` and
+            ``first_angle`` (rad, default 0) for evenly spaced holes, or
+            ``angles`` (rad), and ``offset`` (m, default 0.0035).  A set is
+            knotted on the top of the segment's last disk.
+        base_length, base_radius : float
+            The base disk's ``L`` and ``c``, m.
+        base_mass : float, optional
+            The base disk's mass, kg.
+        name : str
+            A label.
+
+        Notes
+        -----
+        Tendons are ordered by hole angle counter-clockwise from 0 (ties: the
+        more proximal set first) -- the order of the paper's Table I.
+        """
+        lengths, radii, masses = [base_length], [base_radius], [base_mass]
+        thetas, rs = [], []
+        tendons = []  # (angle mod 2pi, end disk, angle, offset)
+        disk = 0
+        for s, seg in enumerate(segments):
+            unknown = set(seg) - {"joints", "disk_length", "disk_radius", "curve_radius", "orientations",
+                                  "disk_mass", "tendon_sets"}
+            if unknown:
+                raise GeometryError(f"segments[{s}]: unknown field(s) {sorted(unknown)}")
+            nj = seg.get("joints")
+            if not isinstance(nj, (int, np.integer)) or isinstance(nj, bool) or nj < 1:
+                raise GeometryError(f"segments[{s}]: `joints` must be a whole number >= 1, got {nj!r}")
+            pattern = [float(a) for a in seg.get("orientations", (0.0,))]
+            if not pattern:
+                raise GeometryError(f"segments[{s}]: `orientations` must not be empty")
+            for q in range(nj):
+                lengths.append(float(seg.get("disk_length", 0.012)))
+                radii.append(float(seg.get("disk_radius", 0.005)))
+                masses.append(seg.get("disk_mass"))
+                thetas.append(pattern[q % len(pattern)])
+                rs.append(float(seg.get("curve_radius", 0.006)))
+            disk += nj
+            for t, ts in enumerate(seg.get("tendon_sets", [])):
+                unknown = set(ts) - {"count", "first_angle", "angles", "offset"}
+                if unknown:
+                    raise GeometryError(f"segments[{s}].tendon_sets[{t}]: unknown field(s) {sorted(unknown)}")
+                if "angles" in ts:
+                    if "count" in ts or "first_angle" in ts:
+                        raise GeometryError(
+                            f"segments[{s}].tendon_sets[{t}]: give either `angles` or `count`/`first_angle`, not both")
+                    angles = [float(a) for a in ts["angles"]]
+                else:
+                    count = ts.get("count")
+                    if not isinstance(count, (int, np.integer)) or isinstance(count, bool) or count < 1:
+                        raise GeometryError(
+                            f"segments[{s}].tendon_sets[{t}]: `count` must be a whole number >= 1, got {count!r}")
+                    a0 = float(ts.get("first_angle", 0.0))
+                    angles = [a0 + 2 * math.pi * q / count for q in range(count)]
+                for a in angles:
+                    tendons.append((round(math.fmod(math.fmod(a, 2 * math.pi) + 2 * math.pi, 2 * math.pi), 12),
+                                    disk, a, float(ts.get("offset", 0.0035))))
+        tendons.sort(key=lambda x: (x[0], x[1]))
+        has_mass = [mm is not None for mm in masses]
+        if any(has_mass) and not all(has_mass):
+            raise GeometryError("give a mass for every disk (base and every segment) or for none")
+        return cls(
+            disk_lengths=lengths, disk_radii=radii, joint_orientations=thetas, curve_radii=rs,
+            tendon_angles=[t[2] for t in tendons], tendon_offsets=[t[3] for t in tendons],
+            tendon_end_disks=[t[1] for t in tendons],
+            disk_masses=[float(x) for x in masses] if all(has_mass) else None, name=name)
+
+    def replace(self, **changes) -> "Manipulator":
+        """A copy with some fields changed (validated again)."""
+        fields = dict(disk_lengths=self.disk_lengths, disk_radii=self.disk_radii,
+                      joint_orientations=self.joint_orientations, curve_radii=self.curve_radii,
+                      tendon_angles=self.tendon_angles, tendon_offsets=self.tendon_offsets,
+                      tendon_end_disks=self.tendon_end_disks, disk_masses=self.disk_masses, name=self.name,
+                      mass_source=self.mass_source, loads=self.loads)
+        fields.update(changes)
+        return type(self)(**fields)
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def n_disks(self) -> int:
+        """Number of disks, base included."""
+        return int(self.disk_lengths.size)
+
+    @property
+    def n_joints(self) -> int:
+        """Number of rolling joints (``n_disks - 1``)."""
+        return int(self.joint_orientations.size)
+
+    @property
+    def n_tendons(self) -> int:
+        """Number of tendons; the order of tensions everywhere."""
+        return int(self.tendon_angles.size)
+
+    @property
+    def straight_length(self) -> float:
+        """Total length along the axis when straight, m (sum of disk lengths)."""
+        return float(self.disk_lengths.sum())
+
+    @cached_property
+    def crossing(self) -> np.ndarray:
+        """``(n_tendons, n_joints)`` bool: tendon j crosses joint k (column ``k - 1``)."""
+        k = np.arange(1, self.n_joints + 1)
+        out = k[None, :] <= self.tendon_end_disks[:, None]
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def lateral_offsets(self) -> np.ndarray:
+        r"""``(n_tendons, n_joints)`` m: hole offset perpendicular to each joint's rolling axis.
+
+        .. math:: y_{jk} = d_j \sin(\tau_j - \theta_k)
+
+        Positive on the side toward which the joint's y axis points; a tendon
+        with ``y > 0`` pulls its joint to a negative angle.
+        """
+        y = self.tendon_offsets[:, None] * np.sin(self.tendon_angles[:, None] - self.joint_orientations[None, :])
+        y.setflags(write=False)
+        return y
+
+    @cached_property
+    def contact_range(self) -> np.ndarray:
+        """``(n_joints,)`` rad: the largest ``|phi|`` that keeps each joint's contact on its curved faces."""
+        c = np.minimum(self.disk_radii[:-1], self.disk_radii[1:])
+        out = contact_range_bound(self.curve_radii, c)
+        out.setflags(write=False)
+        return out
+
+    def __eq__(self, other):
+        if not isinstance(other, Manipulator):
+            return NotImplemented
+        same = all(np.array_equal(getattr(self, a), getattr(other, a)) for a in (
+            "disk_lengths", "disk_radii", "joint_orientations", "curve_radii", "tendon_angles",
+            "tendon_offsets", "tendon_end_disks"))
+        if (self.disk_masses is None) != (other.disk_masses is None):
+            return False
+        if self.disk_masses is not None and not np.array_equal(self.disk_masses, other.disk_masses):
+            return False
+        return same and self.name == other.name and self.loads == other.loads
+
+    __hash__ = None  # mutable-looking arrays; compare with ==
+
+    def __repr__(self) -> str:
+        label = f"{self.name!r}, " if self.name else ""
+        return (f"Manipulator({label}{self.n_disks} disks, {self.n_joints} joints, {self.n_tendons} tendons, "
+                f"{self.straight_length * 1e3:.6g} mm)")

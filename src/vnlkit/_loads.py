@@ -1,0 +1,414 @@
+"""External loads (gravity, tip wrench, point forces), the coupled solver, and stability.
+
+With loads the joints couple.  The equilibrium solves, for every joint k,
+
+.. math:: G_k(\\phi) = \\sum_j T_j r_k \\sin(\\psi_{jk} + \\phi_k/2) - Q_k(\\phi) = 0
+
+where the first term is :math:`\\partial V_T / \\partial \\phi_k` (tendon work
+``V_T = sum_j T_j l_j``) and :math:`Q_k = u_k \\cdot (\\sum_p (p - c_k) \\times f_p + M)`
+is the generalised load force: the moment of every load above joint k about
+its contact line (axis ``u_k`` through the contact centre ``c_k``, the
+instantaneous axis of rolling without slip).  Newton's method with the
+analytic Jacobian ``K = dG/dphi`` runs from the load-free closed form while
+the load is ramped from zero (continuation), so the solver follows the branch
+the manipulator reaches as the loads grow.  ``K`` is the Hessian of the total
+potential (exactly so for forces; a world-fixed moment adds a non-symmetric
+part, of which stability uses the symmetric part).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _kinematics as kin
+from ._errors import ShapeError, SolveError
+from ._tensions import Status
+
+__all__ = ["Loads", "PointForce", "disk_volumes", "disk_masses", "DEFAULT_DENSITY", "solve_loaded",
+           "generalized_forces"]
+
+#: Density (kg/m^3) used for a disk's mass when a file gives neither ``mass_g`` nor ``density_kg_m3``:
+#: PLA, the usual material of 3D-printed prototype disks.
+DEFAULT_DENSITY = 1240.0
+
+
+def _vec3(v, name):
+    a = np.asarray(v, dtype=float)
+    if a.shape != (3,):
+        raise ShapeError(f"Expected `{name}` to have shape (3,), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise SolveError(f"`{name}` must be finite, got {a.tolist()}")
+    return tuple(float(x) for x in a)
+
+
+@dataclass(frozen=True)
+class PointForce:
+    """A force fixed in the world frame, applied at a point fixed to one disk.
+
+    Parameters
+    ----------
+    disk : int
+        The disk it acts on (1..n; a force on the fixed base has no effect).
+    force : array_like, shape (3,)
+        N, world frame.
+    point : array_like, shape (3,)
+        m, in the disk's frame (origin at the disk's mid-length on its axis,
+        world-aligned when straight).
+    """
+
+    disk: int
+    force: tuple
+    point: tuple = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        object.__setattr__(self, "force", _vec3(self.force, "force"))
+        object.__setattr__(self, "point", _vec3(self.point, "point"))
+        if isinstance(self.disk, bool) or not isinstance(self.disk, (int, np.integer)) or self.disk < 0:
+            raise ShapeError(f"Expected `disk` to be a disk index >= 0, got {self.disk!r}")
+        object.__setattr__(self, "disk", int(self.disk))
+
+
+@dataclass(frozen=True)
+class Loads:
+    """External loads, SI, world frame.
+
+    Parameters
+    ----------
+    gravity : array_like, shape (3,)
+        m/s^2, e.g. ``(0, 0, -9.81)`` for an upright manipulator.  Acts on each
+        moving disk's mass (``Manipulator.disk_masses``, or density x volume)
+        at its mid-length on its axis.
+    tip_force : array_like, shape (3,)
+        N, at the tip frame's origin (the centre of the distal disk's top face).
+    tip_moment : array_like, shape (3,)
+        N m, on the distal disk.
+    point_forces : sequence of PointForce
+        Further forces at points fixed to disks.
+
+    Examples
+    --------
+    >>> import vnlkit
+    >>> res = vnlkit.solve("paper-1", [1.0, 1.0], loads=Loads(tip_force=(0.0, 0.01, 0.0)))
+    >>> bool(res.converged), bool(res.joint_angles[0] < 0)   # the tip moves toward +y: a negative phi
+    (True, True)
+    """
+
+    gravity: tuple = (0.0, 0.0, 0.0)
+    tip_force: tuple = (0.0, 0.0, 0.0)
+    tip_moment: tuple = (0.0, 0.0, 0.0)
+    point_forces: tuple = field(default=())
+
+    def __post_init__(self):
+        for name in ("gravity", "tip_force", "tip_moment"):
+            object.__setattr__(self, name, _vec3(getattr(self, name), name))
+        pf = tuple(self.point_forces)
+        for q, p in enumerate(pf):
+            if not isinstance(p, PointForce):
+                raise ShapeError(f"Expected `point_forces[{q}]` to be a PointForce, got {type(p).__name__}")
+        object.__setattr__(self, "point_forces", pf)
+
+    def toml_lines(self) -> list[str]:
+        """This load as a ``[loads]`` TOML table (for :func:`vnlkit.save`)."""
+        def vec(v):
+            return "[" + ", ".join(repr(float(x)) for x in v) + "]"
+        lines = ["[loads]", f"gravity_m_s2 = {vec(self.gravity)}", f"tip_force_N = {vec(self.tip_force)}",
+                 f"tip_moment_Nm = {vec(self.tip_moment)}"]
+        for p in self.point_forces:
+            lines += ["", "[[loads.point_forces]]", f"disk = {p.disk}", f"force_N = {vec(p.force)}",
+                      f"point_mm = {vec(np.asarray(p.point) * 1e3)}"]
+        return lines + [""]
+
+
+def is_zero(loads) -> bool:
+    """True when a Loads applies nothing."""
+    return (not any(loads.gravity) and not any(loads.tip_force) and not any(loads.tip_moment)
+            and not any(any(p.force) for p in loads.point_forces if p.disk > 0))
+
+
+def _face_sag_area(r, c, order=64):
+    """``integral of (r - sqrt(r^2 - y^2)) dA`` over a disk of radius c (cylindrical face of radius r)."""
+    # y = c sin(t) removes the square-root end points, so Gauss-Legendre converges fast
+    x, w = np.polynomial.legendre.leggauss(order)
+    t = x * np.pi / 2
+    y = c * np.sin(t)
+    sag = r - np.sqrt(np.maximum(r * r - y * y, 0.0))
+    return float(np.sum(w * (np.pi / 2) * 2 * (c * np.cos(t)) ** 2 * sag))
+
+
+def disk_volumes(lengths, radii, curve_radii) -> np.ndarray:
+    """Volume of every disk, ``(n_disks,)``, m^3: a cylinder of length L and radius c less its curved faces.
+
+    The base has a flat bottom and the distal disk a flat top; every other face
+    is a cylindrical surface of its joint's curve radius, apex on the axis.
+    """
+    L = np.asarray(lengths, float)
+    c = np.asarray(radii, float)
+    r = np.asarray(curve_radii, float)
+    V = np.pi * c * c * L
+    for k in range(1, L.size):  # joint k: top face of disk k-1, bottom face of disk k
+        V[k - 1] -= _face_sag_area(r[k - 1], c[k - 1])
+        V[k] -= _face_sag_area(r[k - 1], c[k])
+    return V
+
+
+def disk_masses(manipulator) -> tuple[np.ndarray, str]:
+    """``(masses (n_disks,) kg, where they came from)``."""
+    if manipulator.disk_masses is not None:
+        return manipulator.disk_masses, manipulator.mass_source or "given per disk"
+    V = disk_volumes(manipulator.disk_lengths, manipulator.disk_radii, manipulator.curve_radii)
+    return DEFAULT_DENSITY * V, f"not given: default density {DEFAULT_DENSITY:g} kg/m^3 (PLA) x disk volume"
+
+
+def _point_loads(manipulator, loads):
+    """Loads as arrays: bodies ``(P,)``, local points ``(P, 3)``, forces ``(P, 3)``; moments per body ``(n_disks, 3)``."""
+    n = manipulator.n_joints
+    bodies, points, forces = [], [], []
+    g = np.asarray(loads.gravity)
+    if np.any(g):
+        masses, _ = disk_masses(manipulator)
+        for i in range(1, n + 1):
+            bodies.append(i)
+            points.append((0.0, 0.0, 0.0))
+            forces.append(masses[i] * g)
+    if any(loads.tip_force):
+        bodies.append(n)
+        points.append((0.0, 0.0, manipulator.disk_lengths[n] / 2))
+        forces.append(loads.tip_force)
+    for q, p in enumerate(loads.point_forces):
+        if p.disk > n:
+            raise ShapeError(f"point_forces[{q}].disk: must be a disk in 0..{n}, got {p.disk}")
+        if p.disk > 0 and any(p.force):
+            bodies.append(p.disk)
+            points.append(p.point)
+            forces.append(p.force)
+    moments = np.zeros((n + 1, 3))
+    moments[n] = loads.tip_moment
+    return (np.asarray(bodies, dtype=int), np.asarray(points, float).reshape(-1, 3),
+            np.asarray(forces, float).reshape(-1, 3), moments)
+
+
+def _suffix(a, axis):
+    """Sums over bodies ``>= k`` along ``axis`` (bodies 0..n), returned for k = 1..n."""
+    rev = np.flip(np.cumsum(np.flip(a, axis=axis), axis=axis), axis=axis)
+    return np.take(rev, np.arange(1, a.shape[axis]), axis=axis)
+
+
+def _tendon_terms(manipulator, T, phi):
+    """``dV_T/dphi`` ``(..., n)`` and its derivative (diagonal) ``(..., n)``."""
+    r = manipulator.curve_radii
+    psi = np.arcsin(manipulator.lateral_offsets / r)  # (m, n)
+    arg = psi + phi[..., None, :] / 2
+    X = manipulator.crossing
+    g = np.einsum("...j,...jk->...k", T, np.where(X, r * np.sin(arg), 0.0))
+    k = np.einsum("...j,...jk->...k", T, np.where(X, r / 2 * np.cos(arg), 0.0))
+    return g, k
+
+
+def generalized_forces(manipulator, loads, joint_angles, jacobian: bool = True):
+    """Generalised load forces ``Q`` ``(..., n)`` (N m) and, optionally, ``dQ/dphi`` ``(..., n, n)``.
+
+    ``Q_k`` is the moment of every load on disks ``k..n`` about joint k's
+    contact line; the derivative is analytic (see the module notes).  Also
+    returns, per joint, the world force ``F_k`` and the moment about the
+    contact centre ``W_k`` of the loads above it (for the contact loads).
+    """
+    phi = np.asarray(joint_angles, float)
+    batch = phi.shape[:-1]
+    n = manipulator.n_joints
+    bodies, local, forces, moments = _point_loads(manipulator, loads)
+    Rs, ps, _, _, u, c, dc = kin._contact_frames(manipulator, phi)
+    L = manipulator.disk_lengths
+    centres = ps + Rs[..., :, :, 2] * (L[:, None] / 2)  # disk-frame origins (..., n+1, 3)
+    nb = n + 1
+    Fb = np.zeros(batch + (nb, 3))
+    Ab = np.zeros(batch + (nb, 3))
+    Sb = np.zeros(batch + (nb, 3, 3))
+    if bodies.size:
+        pw = np.einsum("...pab,pb->...pa", Rs[..., bodies, :, :], local) + centres[..., bodies, :]
+        f = np.broadcast_to(forces, pw.shape)
+        onehot = np.zeros((bodies.size, nb))
+        onehot[np.arange(bodies.size), bodies] = 1.0
+        Fb = np.einsum("pb,...pa->...ba", onehot, f)
+        Ab = np.einsum("pb,...pa->...ba", onehot, np.cross(pw, f))
+        Sb = np.einsum("pb,...pa,...pc->...bac", onehot, pw, f)
+    Mb = np.broadcast_to(moments, batch + (nb, 3))
+    F = _suffix(Fb, -2)  # (..., n, 3): loads on disks >= k
+    A = _suffix(Ab, -2)
+    S = _suffix(Sb, -3)
+    M = _suffix(Mb, -2)
+    W = A - np.cross(c, F) + M  # moment about each contact centre
+    Q = np.einsum("...ka,...ka->...k", u, W)
+    if not jacobian:
+        return Q, None, F, W
+    trS = np.einsum("...kaa->...k", S)
+    cF = np.einsum("...ka,...ka->...k", c, F)
+
+    def V(s_idx_S, s_F, s_tr, s_cF, axis, centre):
+        # S u - c (u.F) - u (tr S - c.F), with S, F from the point set and (axis, centre) given
+        return (np.einsum("...ab,...b->...a", s_idx_S, axis) - centre * np.sum(axis * s_F, -1)[..., None]
+                - axis * (s_tr - s_cF)[..., None])
+
+    D = np.zeros(batch + (n, n))
+    # l < k: joint l turns joint k's axis and everything above it
+    Sk = S[..., :, None, :, :]
+    Fk = F[..., :, None, :]
+    ul = u[..., None, :, :]
+    ck = c[..., :, None, :]
+    uk = u[..., :, None, :]
+    Vkl = V(Sk, Fk, trS[..., :, None], cF[..., :, None], ul, ck)
+    low = np.einsum("...kla,...kla->...kl", np.cross(ul, uk), np.broadcast_to(W[..., :, None, :], Vkl.shape)) \
+        + np.einsum("...ka,...kla->...kl", u, Vkl)
+    # l > k: only the loads above joint l move, about joint l's line
+    Vl = V(S, F, trS, cF, u, c)  # (..., n, 3), index l
+    high = np.einsum("...ka,...la->...kl", u, Vl)
+    diag = np.einsum("...ka,...ka->...k", u, Vl) - np.einsum("...ka,...ka->...k", u, np.cross(dc, F))
+    kk, ll = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    D = np.where(ll < kk, low, high)
+    D[..., np.arange(n), np.arange(n)] = diag
+    return Q, D, F, W
+
+
+def _residual(manipulator, T, phi, loads, scale, jacobian=True):
+    g, kT = _tendon_terms(manipulator, T, phi)
+    Q, D, _, _ = generalized_forces(manipulator, loads, phi, jacobian=jacobian)
+    G = g - scale[..., None] * Q
+    if not jacobian:
+        return G, None
+    K = -scale[..., None, None] * D
+    n = manipulator.n_joints
+    K[..., np.arange(n), np.arange(n)] += kT
+    return G, K
+
+
+def _newton(manipulator, T, phi0, loads, scale, active, tol, max_iter, max_step):
+    phi = phi0.copy()
+    iters = np.zeros(phi.shape[:-1], dtype=np.int64)
+    conv = np.zeros(phi.shape[:-1], dtype=bool)
+    for _ in range(max_iter + 1):
+        G, K = _residual(manipulator, T, phi, loads, scale)
+        res = np.max(np.abs(G), axis=-1)
+        conv = active & (res < tol)
+        todo = active & ~conv & np.isfinite(res)
+        if not todo.any():
+            break
+        idx = np.nonzero(todo)
+        try:
+            dx = -np.linalg.solve(K[idx], G[idx][..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            dx = -np.linalg.lstsq(K[idx][0], G[idx][0], rcond=None)[0][None]
+        big = np.max(np.abs(dx), axis=-1, keepdims=True)
+        dx = dx * np.minimum(1.0, max_step / np.maximum(big, 1e-300))
+        phi[idx] += dx
+        iters[idx] += 1
+    return phi, conv, iters, res
+
+
+def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-10, max_iter: int = 30,
+                 ramp_steps: int = 1, max_jump: float = 0.35, min_step: float = 1.0 / 1024):
+    """Coupled equilibrium under tensions and loads (see :func:`vnlkit.solve`).
+
+    Newton on all joint angles with the analytic Jacobian, from the load-free
+    closed form, the load ramped from 0 to 1 in ``ramp_steps`` equal steps at
+    first; a step that does not converge within ``max_iter`` iterations, or
+    moves a joint by more than ``max_jump`` rad, is halved (down to
+    ``min_step``).  Converged rows have ``max |G| < tol`` N m.
+    """
+    from ._statics import Equilibrium, closed_form_angles
+
+    T_in = np.asarray(T, float)
+    shape = T_in.shape[:-1]
+    T = T_in.reshape(-1, T_in.shape[-1])
+    batch = T.shape[:-1]
+    status = np.asarray(status).reshape(-1).copy()
+    active = status == Status.OK
+    phi = np.where(active[..., None], closed_form_angles(manipulator, np.where(active[..., None], T, 1.0)), np.nan)
+    Tsafe = np.where(active[..., None], T, 0.0)
+    lam = np.zeros(batch)
+    step = np.full(batch, 1.0 / max(1, int(ramp_steps)))
+    total_iters = np.zeros(batch, dtype=np.int64)
+    failed = np.zeros(batch, dtype=bool)
+    residual = np.zeros(batch)
+    while True:
+        todo = active & ~failed & (lam < 1.0)
+        if not todo.any():
+            break
+        target = np.where(todo, np.minimum(1.0, lam + step), lam)
+        x, conv, it, res = _newton(manipulator, Tsafe, np.where(todo[..., None], phi, 0.0), loads, target, todo,
+                                   tol, max_iter, max_step=0.25)
+        total_iters += np.where(todo, it, 0)
+        jump = np.max(np.abs(x - np.where(todo[..., None], phi, 0.0)), axis=-1)
+        ok = todo & conv & (jump <= max_jump)
+        phi[ok] = x[ok]
+        lam[ok] = target[ok]
+        bad = todo & ~ok
+        step[bad] /= 2
+        failed |= bad & (step < min_step)
+        step[ok] = np.minimum(2 * step[ok], 1.0)
+    G, _ = _residual(manipulator, Tsafe, np.where(active[..., None], phi, 0.0), loads, np.ones(batch),
+                     jacobian=False)
+    residual = np.where(active, np.max(np.abs(G), axis=-1), np.nan)
+    converged = active & ~failed
+    status[active & failed] = Status.NOT_CONVERGED
+    phi[~converged] = np.nan
+    if shape == () and int(status[0]) == Status.NOT_CONVERGED:
+        raise SolveError(f"the loaded solve did not converge (residual {float(residual[0]):.3g} N m after "
+                         f"{int(total_iters[0])} Newton iterations); reduce the load or check its direction")
+    n = manipulator.n_joints
+    phi = phi.reshape(shape + (n,))
+    T_out = T.reshape(shape + (T.shape[-1],))
+    converged = converged.reshape(shape)
+
+    def contacts():
+        return loaded_contacts(manipulator, np.where(converged[..., None], T_out, np.nan), phi, loads)
+
+    return Equilibrium(manipulator, T_out, phi, status.reshape(shape), method="loaded", loads=loads,
+                       converged=converged, iterations=total_iters.reshape(shape), residual=residual.reshape(shape),
+                       _contacts=contacts)
+
+
+def loaded_contacts(manipulator, T, phi, loads):
+    """Contact force and pure moment of every joint in the loaded state (disk k's paper frame)."""
+    from ._statics import contact_loads
+
+    f0, m0 = contact_loads(manipulator, T, phi)
+    _, _, F, W = generalized_forces(manipulator, loads, np.nan_to_num(phi), jacobian=False)
+    Rs, _, _ = kin._chain(manipulator, np.nan_to_num(phi), keep_all=True)[:3]
+    th = manipulator.joint_orientations
+    # paper frame of disk k = disk frame rotated by theta_k about z
+    ct, st = np.cos(th), np.sin(th)
+    Rz = np.zeros((th.size, 3, 3))
+    Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = ct, -st, st, ct, 1.0
+    Rp = Rs[..., 1:, :, :] @ Rz  # world_R_paper(k)
+    F_loc = np.einsum("...kba,...kb->...ka", Rp, F)
+    W_loc = np.einsum("...kba,...kb->...ka", Rp, W)
+    forces = f0 - F_loc
+    moments = m0 - W_loc
+    moments[..., 0] = 0.0
+    nanrow = ~np.isfinite(phi).all(axis=-1)
+    forces[nanrow] = np.nan
+    moments[nanrow] = np.nan
+    return forces, moments
+
+
+def stiffness_matrix(manipulator, T, phi, loads=None):
+    """``K = dG/dphi`` ``(..., n, n)`` N m/rad at the given angles (the potential's Hessian)."""
+    T = np.asarray(T, float)
+    phi = np.asarray(phi, float)
+    if loads is None:
+        _, kT = _tendon_terms(manipulator, T, phi)
+        K = np.zeros(phi.shape + (phi.shape[-1],))
+        K[..., np.arange(phi.shape[-1]), np.arange(phi.shape[-1])] = kT
+        return K
+    _, K = _residual(manipulator, T, phi, loads, np.ones(phi.shape[:-1]))
+    return K
+
+
+def stability(manipulator, T, phi, loads=None):
+    """``(stable (...), smallest eigenvalue (...) N m/rad)`` from the symmetric part of ``K``."""
+    K = stiffness_matrix(manipulator, T, np.nan_to_num(phi), loads)
+    ev = np.linalg.eigvalsh(0.5 * (K + np.swapaxes(K, -1, -2)))[..., 0]
+    ev = np.where(np.isfinite(phi).all(axis=-1), ev, np.nan)
+    with np.errstate(invalid="ignore"):
+        return ev > 0, ev

@@ -1,0 +1,427 @@
+"""Static equilibrium under tendon tensions: closed form and the paper's recursion.
+
+Two independent implementations of the same model:
+
+* :func:`closed_form_angles` -- virtual work.  Frictionless tendons at fixed
+  tensions and rolling without slip are conservative, so the equilibrium makes
+  ``V = sum_j T_j l_j`` stationary; the joints decouple and each has
+
+  .. math:: \\tan\\frac{\\phi_k}{2} = -\\frac{\\sum_j T_j y_{jk}}{\\sum_j T_j \\sqrt{r_k^2 - y_{jk}^2}}
+
+* :func:`recursion` -- the paper's tip-to-base force and moment balance of
+  every disk (Eqs. 1-12, with Eq. 4 corrected as in NOTES.md), which also gives
+  the contact force and pure contact moment at every joint.
+
+Contact loads (both paths) are those exerted on disk k by disk k-1 at joint k,
+in the paper's frame of disk k: origin at the disk's mid-length on its axis,
+z along the axis, x along joint k's rolling axis.  The moment is the pure
+moment about the centre of the contact line; its x component is zero.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from . import _kinematics as kin
+from ._tensions import STATUS_MESSAGES, Status, check_tensions, describe_row, raise_for_single
+
+__all__ = ["Equilibrium", "solve", "closed_form_angles", "recursion", "contact_loads"]
+
+
+def _sums(manipulator, T):
+    """Per-joint tension sums ``sum T y`` and ``sum T sqrt(r^2 - y^2)`` over crossing tendons, ``(..., n)``."""
+    y = manipulator.lateral_offsets
+    r = manipulator.curve_radii
+    X = manipulator.crossing
+    Y = np.where(X, y, 0.0)
+    S = np.where(X, np.sqrt(r * r - y * y), 0.0)
+    return T @ Y, T @ S
+
+
+def closed_form_angles(manipulator, tensions) -> np.ndarray:
+    """Joint angles at equilibrium from virtual work, ``(..., n_joints)``, rad.
+
+    .. math:: \\phi_k = -2 \\operatorname{atan2}\\Big(\\sum_j T_j y_{jk},\\ \\sum_j T_j \\sqrt{r_k^2 - y_{jk}^2}\\Big)
+
+    the sums over the tendons that cross joint k.  No validation: rows with
+    a slack joint give NaN; use :func:`vnlkit.solve` for checked input.
+
+    Examples
+    --------
+    >>> import vnlkit
+    >>> m = vnlkit.load("paper-1")
+    >>> round(float(np.degrees(closed_form_angles(m, [2.0, 1.0])[0])), 2)
+    -26.93
+    """
+    T = np.asarray(tensions, dtype=float)
+    num, den = _sums(manipulator, T)
+    with np.errstate(invalid="ignore"):
+        phi = -2.0 * np.arctan2(num, den)
+    return np.where(den > 0, phi, np.nan)
+
+
+def _frames(manipulator):
+    """Per-disk constants of the paper's frames (disk i: x along joint i's rolling axis)."""
+    th = manipulator.joint_orientations
+    tau = manipulator.tendon_angles[:, None]
+    d = manipulator.tendon_offsets[:, None]
+    # hole coordinates of tendon j in disk i's paper frame (i = 1..n at column i-1)
+    hx = d * np.cos(tau - th[None, :])
+    hy = d * np.sin(tau - th[None, :])
+    return hx, hy
+
+
+def _bottom_holes(manipulator):
+    """``r_tb`` of Eq. (2): ``(m, n, 3)`` bottom-hole positions in each disk's paper frame."""
+    hx, hy = _frames(manipulator)
+    r = manipulator.curve_radii[None, :]
+    L = manipulator.disk_lengths[None, 1:]
+    hz = -np.sqrt(r * r - hy * hy) + r - L / 2  # Eq. (2)
+    return np.stack([hx, hy, hz], axis=-1)
+
+
+def _rz_rx(a, b, v):
+    """``Rz(a) Rx(b) v`` for batched v ``(..., 3)``; a scalar, b ``(...)``."""
+    cb, sb = np.cos(b), np.sin(b)
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    y1 = cb * y - sb * z
+    z1 = sb * y + cb * z
+    ca, sa = np.cos(a), np.sin(a)
+    return np.stack([ca * x - sa * y1, sa * x + ca * y1, z1], axis=-1)
+
+
+def contact_loads(manipulator, tensions, joint_angles):
+    """Contact force and pure moment at every joint from the balance of everything above it.
+
+    Everything above joint k (disks k..n with the tendon pieces inside them
+    and the free spans between them) is loaded only by the free spans at
+    joint k and by the contact at joint k, so
+
+    .. math:: f_{cb,k} = -\\sum_j f_{tb,k,j}, \\qquad M_{cb,k} = -\\sum_j (r_{tb,k,j} - r_{cb,k}) \\times f_{tb,k,j}
+
+    in disk k's paper frame (Eqs. 1, 2, 5).  Independent of the recursion,
+    which accumulates the same loads disk by disk from the tip.
+
+    Returns
+    -------
+    forces, moments : ndarray, shape (..., n_joints, 3)
+        N and N m.
+    """
+    T = np.asarray(tensions, dtype=float)
+    phi = np.asarray(joint_angles, dtype=float)
+    X = manipulator.crossing.astype(float)
+    holes = _bottom_holes(manipulator)  # (m, n, 3)
+    Tb = T @ X  # (..., n)
+    P = np.einsum("...j,jkc->...kc", T, holes * X[..., None])  # sum T r_tb, (..., n, 3)
+    s, c = np.sin(phi / 2), np.cos(phi / 2)
+    r = manipulator.curve_radii
+    L = manipulator.disk_lengths[1:]
+    u = np.stack([np.zeros_like(s), -s, -c], axis=-1)  # Eq. (1) direction
+    rcb = np.stack([np.zeros_like(s), -r * s, -r * c + r - L / 2], axis=-1)  # Eq. (5)
+    forces = -Tb[..., None] * u
+    moments = -np.cross(P - Tb[..., None] * rcb, u)
+    moments[..., 0] = 0.0  # exactly zero by the joint's balance; drop round-off
+    return forces, moments
+
+
+def recursion(manipulator, tensions):
+    """The paper's tip-to-base recursion (Eqs. 1-12), vectorised over the batch.
+
+    For each disk i from the distal one down, the loads from the disk above
+    (Eqs. 3, 4 corrected, 6, 9, 10) are known; Eq. (12)
+    ``alpha sin(phi_i/2) + beta cos(phi_i/2) + delta = 0`` gives phi_i, and
+    Eqs. (7), (8), (11) the bottom contact force and moment.
+
+    Parameters
+    ----------
+    manipulator : Manipulator
+    tensions : array_like, shape (..., n_tendons)
+        N, assumed valid.
+
+    Returns
+    -------
+    joint_angles : ndarray, shape (..., n_joints)
+        rad.
+    forces, moments : ndarray, shape (..., n_joints, 3)
+        Contact force (N) and pure moment (N m) on disk k from disk k-1, in
+        disk k's paper frame.
+    solvable : ndarray of bool, shape (..., n_joints)
+        Whether ``|delta| <= sqrt(alpha^2 + beta^2)`` held at each joint.
+    """
+    T = np.asarray(tensions, dtype=float)
+    batch = T.shape[:-1]
+    n = manipulator.n_joints
+    X = manipulator.crossing
+    th = manipulator.joint_orientations
+    r = manipulator.curve_radii
+    L = manipulator.disk_lengths
+    tau = manipulator.tendon_angles
+    d = manipulator.tendon_offsets
+    phi = np.empty(batch + (n,))
+    f_cb = np.empty(batch + (n, 3))
+    M_cb = np.empty(batch + (n, 3))
+    solvable = np.ones(batch + (n,), dtype=bool)
+    for i in range(n, 0, -1):  # disk i, bottom joint i at column i-1
+        col = i - 1
+        Li, ri = L[i], r[col]
+        F = np.zeros(batch + (3,))
+        N = np.zeros(batch + (3,))
+        if i < n:  # loads from the disk above through joint i+1
+            dth = th[i] - th[col]  # theta_{i+1,i}
+            r1 = r[i]
+            p1 = phi[..., i]
+            s1, c1 = np.sin(p1 / 2), np.cos(p1 / 2)
+            u_t = np.stack([s1 * np.sin(dth), -s1 * np.cos(dth), c1], axis=-1)  # Eq. (3) direction
+            top = X[:, i]
+            Ttop = T[..., top]
+            # Eq. (4), corrected: the hole's height uses its offset perpendicular to joint i+1's axis
+            tx = d[top] * np.cos(tau[top] - th[col])
+            ty = d[top] * np.sin(tau[top] - th[col])
+            yp = d[top] * np.sin(tau[top] - th[i])
+            tz = np.sqrt(r1 * r1 - yp * yp) + Li / 2 - r1
+            P = np.stack([Ttop @ tx, Ttop @ ty, Ttop @ tz], axis=-1)  # sum_j T_j r_tt,j
+            Tsum = Ttop.sum(axis=-1)
+            f_tt = Tsum[..., None] * u_t
+            f_ct = _rz_rx(dth, p1, -f_cb[..., i, :])  # Eq. (9)
+            M_ct = _rz_rx(dth, p1, -M_cb[..., i, :])  # Eq. (10)
+            r_ct = np.stack([r1 * s1 * np.sin(dth), -r1 * s1 * np.cos(dth),
+                             r1 * c1 + Li / 2 - r1], axis=-1)  # Eq. (6)
+            F = f_tt + f_ct
+            N = np.cross(P, u_t) + np.cross(r_ct, f_ct) + M_ct
+        bot = X[:, col]
+        Tbot = T[..., bot]
+        bx = d[bot] * np.cos(tau[bot] - th[col])
+        by = d[bot] * np.sin(tau[bot] - th[col])
+        bz = -np.sqrt(ri * ri - by * by) + ri - Li / 2  # Eq. (2)
+        Tb = Tbot.sum(axis=-1)
+        Sy, Sz = Tbot @ by, Tbot @ bz
+        # Eq. (12)
+        alpha = ri * F[..., 2] + (Li / 2 - ri) * Tb + Sz
+        beta = -ri * F[..., 1] - Sy
+        delta = F[..., 1] * (ri - Li / 2) + N[..., 0]
+        R = np.hypot(alpha, beta)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = -delta / R
+        ok = np.abs(ratio) <= 1.0 + 1e-12
+        solvable[..., col] = ok
+        a = np.arcsin(np.clip(ratio, -1.0, 1.0))
+        g = np.arctan2(beta, alpha)
+        x1 = np.angle(np.exp(1j * (a - g)))
+        x2 = np.angle(np.exp(1j * (np.pi - a - g)))
+        # of the two roots, the one with cos(phi/2) > 0 is the stable equilibrium (|phi| < pi)
+        half = np.where(np.cos(x1) >= np.cos(x2), x1, x2)
+        phi[..., col] = 2 * half
+        s, c = np.sin(half), np.cos(half)
+        u_b = np.stack([np.zeros_like(s), -s, -c], axis=-1)  # Eq. (1) direction
+        f_tb = Tb[..., None] * u_b
+        f_cb[..., col, :] = -F - f_tb  # Eq. (11)
+        Pb = np.stack([Tbot @ bx, Sy, Sz], axis=-1)
+        r_cb = np.stack([np.zeros_like(s), -ri * s, -ri * c + ri - Li / 2], axis=-1)  # Eq. (5)
+        M = -(np.cross(Pb, u_b) + np.cross(r_cb, f_cb[..., col, :]) + N)  # Eq. (8)
+        M[..., 0] = 0.0  # (M_cb)_x = 0 is what Eq. (12) imposed
+        M_cb[..., col, :] = M
+    return phi, f_cb, M_cb, solvable
+
+
+@dataclass(frozen=True, eq=False)
+class Equilibrium:
+    """The static equilibrium of a manipulator under tensions (and loads), batch-first.
+
+    Attributes
+    ----------
+    manipulator : Manipulator
+    tensions : ndarray, shape (..., n_tendons)
+        N, as given (NaN in rejected rows).
+    joint_angles : ndarray, shape (..., n_joints)
+        rad, right-handed about each joint's rolling axis (NaN in rejected rows).
+    status : ndarray of int8, shape (...)
+        0 where the row is valid; otherwise a :class:`vnlkit.Status` code.
+    method : str
+        ``"closed_form"``, ``"recursion"`` or ``"loaded"``.
+    converged, iterations, residual :
+        Solver information: all True / 0 / 0.0 for the load-free direct
+        methods; for loaded solves see :func:`vnlkit.solve`.
+
+    The heavy outputs (:attr:`disk_poses`, :attr:`contact_forces`, ...) are
+    computed when first read.
+    """
+
+    manipulator: object
+    tensions: np.ndarray
+    joint_angles: np.ndarray
+    status: np.ndarray
+    method: str = "closed_form"
+    loads: object = None
+    converged: np.ndarray | bool = True
+    iterations: np.ndarray | int = 0
+    residual: np.ndarray | float = 0.0
+    _contacts: object = field(default=None, repr=False)
+    input_tensions: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def valid(self) -> np.ndarray:
+        """``(...)`` bool: the row's inputs were good and its answer is trustworthy."""
+        return self.status == Status.OK
+
+    @property
+    def shape(self) -> tuple:
+        """The batch shape."""
+        return self.status.shape
+
+    @cached_property
+    def in_contact_range(self) -> np.ndarray:
+        """``(..., n_joints)`` bool: ``|phi_k| <=`` the joint's contact-range bound."""
+        with np.errstate(invalid="ignore"):
+            return np.abs(self.joint_angles) <= self.manipulator.contact_range
+
+    @cached_property
+    def tip_pose(self) -> np.ndarray:
+        """``world_T_tip``, ``(..., 4, 4)``, m."""
+        return kin.tip_pose(self.manipulator, self.joint_angles)
+
+    @cached_property
+    def disk_poses(self) -> np.ndarray:
+        """``world_T_disk`` for every disk, ``(..., n_disks, 4, 4)``, m."""
+        return kin.disk_poses(self.manipulator, self.joint_angles)
+
+    def _contact(self):
+        if self._contacts is None:
+            return contact_loads(self.manipulator, self.tensions, self.joint_angles)
+        if callable(self._contacts):
+            return self._contacts()
+        return self._contacts
+
+    @cached_property
+    def contact_forces(self) -> np.ndarray:
+        """``(..., n_joints, 3)`` N: force on disk k from disk k-1, in disk k's paper frame."""
+        return self._contact()[0]
+
+    @cached_property
+    def contact_moments(self) -> np.ndarray:
+        """``(..., n_joints, 3)`` N m: pure contact moment on disk k, about the contact line's centre."""
+        return self._contact()[1]
+
+    @cached_property
+    def hole_positions(self) -> np.ndarray:
+        """World positions of the hole exits, ``(..., n_tendons, n_joints, 2, 3)``; see :func:`vnlkit.hole_positions`."""
+        return kin.hole_positions(self.manipulator, self.joint_angles)
+
+    @cached_property
+    def tendon_lengths(self) -> np.ndarray:
+        """``(..., n_tendons)`` m, base bottom face to knot."""
+        return kin.tendon_lengths(self.manipulator, self.joint_angles)
+
+    @cached_property
+    def tendon_length_changes(self) -> np.ndarray:
+        """``(..., n_tendons)`` m, relative to straight; negative when pulled in."""
+        return kin.tendon_length_changes(self.manipulator, self.joint_angles)
+
+    @cached_property
+    def _stability(self):
+        from ._loads import is_zero, stability
+
+        loads = None if self.loads is None or is_zero(self.loads) else self.loads
+        return stability(self.manipulator, np.nan_to_num(self.tensions), self.joint_angles, loads)
+
+    @property
+    def stable(self) -> np.ndarray:
+        """``(...)`` bool: the Hessian of the total potential is positive definite (a stable equilibrium)."""
+        return self._stability[0]
+
+    @property
+    def min_eigenvalue(self) -> np.ndarray:
+        """``(...)`` N m/rad: the Hessian's smallest eigenvalue (symmetric part, see :mod:`vnlkit.loads`)."""
+        return self._stability[1]
+
+    def errors(self) -> list[tuple[tuple, str]]:
+        """``[(index, message), ...]`` for every rejected row of the batch."""
+        out = []
+        for idx in zip(*np.nonzero(self.status)) if self.status.ndim else ([()] if self.status else []):
+            code = int(self.status[idx])
+            if code in (Status.NONFINITE_TENSION, Status.NEGATIVE_TENSION, Status.SLACK_JOINT):
+                raw = self.tensions if self.input_tensions is None else self.input_tensions
+                msg = describe_row(self.manipulator, raw[idx], code)
+            else:
+                msg = STATUS_MESSAGES.get(code, f"status {code}")
+            out.append((tuple(int(i) for i in idx), msg))
+        return out
+
+
+def solve(manipulator, tensions, *, loads=None, method: str = "auto", **options) -> Equilibrium:
+    """Static equilibrium of a manipulator under tendon tensions (and optional external loads).
+
+    Parameters
+    ----------
+    manipulator : Manipulator or str
+        A manipulator, or anything :func:`vnlkit.load` accepts.
+    tensions : array_like, shape (..., n_tendons)
+        N, in the manipulator's tendon order, each >= 0.
+    loads : Loads, optional
+        External loads (gravity, tip force and moment, point forces).  By
+        default the manipulator file's ``[loads]`` table, if it had one;
+        ``vnlkit.Loads()`` forces none.
+    method : {"auto", "closed_form", "recursion", "loaded"}
+        Without loads ``"auto"`` is the closed form; ``"recursion"`` runs the
+        paper's tip-to-base recursion instead (same angles to 1e-12 rad).
+        With non-zero loads the coupled Newton solver is used.
+    **options
+        Options of the loaded solver (``tol``, ``max_iter``, ``ramp_steps``).
+
+    Returns
+    -------
+    Equilibrium
+        ``.joint_angles`` ``(..., n_joints)`` rad, ``.tip_pose`` ``(..., 4, 4)``,
+        ``.contact_forces`` / ``.contact_moments`` ``(..., n_joints, 3)``,
+        ``.disk_poses`` ``(..., n_disks, 4, 4)``, ``.status`` / ``.valid``.
+
+    Raises
+    ------
+    ShapeError
+        The last axis of ``tensions`` is not ``n_tendons`` long.
+    TensionError
+        A single row (1-D tensions) is negative, non-finite or leaves a joint
+        slack.  In a batch such rows are flagged in ``.status`` instead.
+
+    Examples
+    --------
+    >>> import vnlkit
+    >>> res = vnlkit.solve("paper-1", [2.0, 1.0])
+    >>> np.round(np.degrees(res.joint_angles[:3]), 2)
+    array([-26.93, -26.93, -26.93])
+    >>> batch = vnlkit.solve("paper-1", [[2.0, 1.0], [1.0, 1.0], [-1.0, 1.0]])
+    >>> batch.status.tolist(), batch.tip_pose.shape
+    ([0, 0, 2], (3, 4, 4))
+    """
+    from ._io import load
+    from . import _loads
+
+    m = load(manipulator)
+    raw = np.asarray(tensions, dtype=float)
+    T, status = check_tensions(m, raw)
+    raise_for_single(m, raw, T, status)
+    if loads is None:
+        loads = getattr(m, "loads", None)
+    if method not in ("auto", "closed_form", "recursion", "loaded"):
+        raise ValueError(f"Expected `method` to be one of 'auto', 'closed_form', 'recursion', 'loaded', got {method!r}")
+    if method == "loaded" or (method == "auto" and loads is not None and not _loads.is_zero(loads)):
+        result = _loads.solve_loaded(m, T, status, loads, **options)
+    elif options:
+        raise TypeError(f"options {sorted(options)} apply only to loaded solves")
+    elif method == "recursion":
+        phi, f, M, solvable = recursion(m, T)
+        status = status.copy()
+        status[(status == 0) & ~solvable.all(axis=-1)] = Status.NOT_SOLVABLE
+        result = Equilibrium(m, T, phi, status, method="recursion", loads=loads, _contacts=(f, M))
+    else:
+        phi = closed_form_angles(m, T)
+        result = Equilibrium(m, T, phi, status, method="closed_form", loads=loads)
+    with np.errstate(invalid="ignore"):
+        out_of_range = ~(np.abs(result.joint_angles) <= m.contact_range).all(axis=-1)
+    st = result.status
+    st[(st == 0) & out_of_range] = Status.OUT_OF_CONTACT_RANGE
+    if np.any(status != 0):
+        object.__setattr__(result, "input_tensions", raw)
+    return result

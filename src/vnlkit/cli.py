@@ -1,0 +1,368 @@
+"""The ``vnlkit`` command line: one sub-command per job, ``--json`` wherever it prints numbers.
+
+Files and flags use mm and degrees only where the name says so; JSON output
+carries the unit in every key.  Bad input exits with code 2 and one line
+``error: ...`` on stderr, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+
+import numpy as np
+
+from ._errors import VnlkitError
+
+__all__ = ["main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2
+        raise _UsageError(message)
+
+
+class _UsageError(Exception):
+    pass
+
+
+def _floats(text: str, flag: str, count: int | None = None) -> list[float]:
+    parts = [p for p in re.split(r"[,\s]+", text.strip()) if p]
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise _UsageError(f"{flag}: expected comma-separated numbers, got {text!r}") from None
+    if not vals:
+        raise _UsageError(f"{flag}: expected comma-separated numbers, got {text!r}")
+    if count is not None and len(vals) != count:
+        raise _UsageError(f"{flag}: expected {count} numbers, got {len(vals)} ({text!r})")
+    bad = [v for v in vals if not math.isfinite(v)]
+    if bad:
+        raise _UsageError(f"{flag}: every value must be finite, got {text!r}")
+    return vals
+
+
+def _loads_from_args(m, args):
+    """The file's loads, overridden flag by flag."""
+    from ._loads import Loads
+
+    base = m.loads or Loads()
+    kw = dict(gravity=base.gravity, tip_force=base.tip_force, tip_moment=base.tip_moment,
+              point_forces=base.point_forces)
+    if getattr(args, "gravity", None) is not None:
+        kw["gravity"] = _floats(args.gravity, "--gravity", 3)
+    if getattr(args, "tip_force", None) is not None:
+        kw["tip_force"] = _floats(args.tip_force, "--tip-force", 3)
+    if getattr(args, "tip_moment", None) is not None:
+        kw["tip_moment"] = _floats(args.tip_moment, "--tip-moment", 3)
+    return Loads(**kw)
+
+
+def _tensions(m, text: str, flag: str = "--tensions") -> np.ndarray:
+    vals = _floats(text, flag)
+    if len(vals) != m.n_tendons:
+        raise _UsageError(f"{flag}: {m.name or 'the manipulator'} has {m.n_tendons} tendons, got {len(vals)} "
+                          f"tensions ({text!r})")
+    return np.array(vals)
+
+
+def _rpy_deg(R):
+    """Roll-pitch-yaw (x-y-z extrinsic, i.e. R = Rz(yaw) Ry(pitch) Rx(roll)) in degrees."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_matrix(R).as_euler("xyz", degrees=True)
+
+
+def _result_json(m, T, res) -> dict:
+    R = res.tip_pose[:3, :3]
+    from scipy.spatial.transform import Rotation
+
+    rotvec = Rotation.from_matrix(R).as_rotvec()
+    out = {
+        "manipulator": m.name,
+        "tensions_N": T.tolist(),
+        "joint_angles_deg": np.degrees(res.joint_angles).tolist(),
+        "joint_angles_rad": res.joint_angles.tolist(),
+        "tip_pose": res.tip_pose.tolist(),
+        "tip_position_mm": (res.tip_pose[:3, 3] * 1e3).tolist(),
+        "tip_rotation_vector_rad": rotvec.tolist(),
+        "tip_rpy_deg": _rpy_deg(R).tolist(),
+        "contact_forces_N": res.contact_forces.tolist(),
+        "contact_moments_Nm": res.contact_moments.tolist(),
+        "contact_frame": "disk k's paper frame: origin at mid-length, z along the axis, x along joint k's rolling axis",
+        "tendon_length_changes_mm": (res.tendon_length_changes * 1e3).tolist(),
+        "in_contact_range": res.in_contact_range.tolist(),
+        "status": int(res.status),
+        "valid": bool(res.valid),
+        "stable": bool(res.stable),
+        "min_stiffness_eigenvalue_Nm_per_rad": float(res.min_eigenvalue),
+        "method": res.method,
+    }
+    if res.method == "loaded":
+        out.update(converged=bool(res.converged), iterations=int(res.iterations),
+                   residual_Nm=float(res.residual))
+        L = res.loads
+        out["loads"] = {"gravity_m_s2": list(L.gravity), "tip_force_N": list(L.tip_force),
+                        "tip_moment_Nm": list(L.tip_moment)}
+    return out
+
+
+def _f(v: float, digits: int) -> str:
+    """Fixed-point text without a "-0.00"."""
+    s = f"{v:.{digits}f}"
+    return f"{0.0:.{digits}f}" if float(s) == 0 else s
+
+
+def _table(headers, rows, aligns=None) -> str:
+    cells = [[str(h) for h in headers]] + [[str(c) for c in r] for r in rows]
+    widths = [max(len(r[i]) for r in cells) for i in range(len(headers))]
+    lines = []
+    for q, r in enumerate(cells):
+        lines.append("  ".join(c.rjust(w) for c, w in zip(r, widths)).rstrip())
+        if q == 0:
+            lines.append("  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+def _print_result(m, T, res, out=None):
+    out = sys.stdout if out is None else out
+    print(f"{m.name or 'manipulator'}: {m.n_disks} disks, {m.n_joints} joints, {m.n_tendons} tendons", file=out)
+    print("tensions (N): " + ", ".join(f"{t:g}" for t in T), file=out)
+    if res.method == "loaded":
+        L = res.loads
+        print(f"loads: gravity {list(L.gravity)} m/s^2, tip force {list(L.tip_force)} N, tip moment "
+              f"{list(L.tip_moment)} N m; Newton: {int(res.iterations)} iterations, residual "
+              f"{float(res.residual):.2e} N m", file=out)
+    rows = []
+    for k in range(m.n_joints):
+        rows.append([k + 1, f"{math.degrees(m.joint_orientations[k]):.1f}", _f(math.degrees(res.joint_angles[k]), 4),
+                     f"{math.degrees(m.contact_range[k]):.1f}",
+                     f"{np.linalg.norm(res.contact_forces[k]):.4f}", f"{np.linalg.norm(res.contact_moments[k]) * 1e3:.4f}"])
+    print(_table(["joint", "theta (deg)", "angle (deg)", "range +/- (deg)", "|contact force| (N)",
+                  "|contact moment| (N mm)"], rows), file=out)
+    p = res.tip_pose[:3, 3] * 1e3
+    R = res.tip_pose[:3, :3]
+    bend = math.degrees(math.acos(max(-1.0, min(1.0, R[2, 2]))))
+    print(f"tip position (mm): x {_f(p[0], 4)}  y {_f(p[1], 4)}  z {_f(p[2], 4)}", file=out)
+    rpy = _rpy_deg(R)
+    print(f"tip orientation: roll {rpy[0]:.4f}  pitch {rpy[1]:.4f}  yaw {rpy[2]:.4f} deg "
+          f"(R = Rz(yaw) Ry(pitch) Rx(roll)); tip axis {bend:.4f} deg from world z", file=out)
+    for row in R:
+        print("  [" + "  ".join(f"{v: .6f}" for v in row) + "]", file=out)
+    if not res.valid:
+        print("warning: " + "; ".join(msg for _, msg in res.errors()), file=out)
+    if not bool(res.stable):
+        print(f"warning: unstable equilibrium (smallest stiffness eigenvalue {float(res.min_eigenvalue):.3g} N m/rad)",
+              file=out)
+
+
+def cmd_solve(args):
+    from ._io import load
+    from ._statics import solve
+
+    m = load(args.source)
+    T = _tensions(m, args.tensions)
+    loads = _loads_from_args(m, args)
+    res = solve(m, T, loads=loads, method=args.method)
+    if args.json:
+        print(json.dumps(_result_json(m, T, res), indent=2))
+    else:
+        _print_result(m, T, res)
+    return 0
+
+
+def cmd_show(args):
+    from ._io import load
+    from ._loads import disk_masses
+
+    m = load(args.source)
+    masses, source = disk_masses(m)
+    if args.json:
+        print(json.dumps({
+            "name": m.name, "n_disks": m.n_disks, "n_joints": m.n_joints, "n_tendons": m.n_tendons,
+            "straight_length_mm": m.straight_length * 1e3,
+            "disks": [{"length_mm": L * 1e3, "radius_mm": c * 1e3, "mass_g": w * 1e3}
+                      for L, c, w in zip(m.disk_lengths, m.disk_radii, masses)],
+            "mass_source": source,
+            "joints": [{"orientation_deg": math.degrees(t), "curve_radius_mm": r * 1e3,
+                        "contact_range_deg": math.degrees(b)}
+                       for t, r, b in zip(m.joint_orientations, m.curve_radii, m.contact_range)],
+            "tendons": [{"angle_deg": math.degrees(t), "offset_mm": d * 1e3, "end_disk": int(e),
+                         "joints_crossed": list(range(1, int(e) + 1))}
+                        for t, d, e in zip(m.tendon_angles, m.tendon_offsets, m.tendon_end_disks)],
+        }, indent=2))
+        return 0
+    print(f"{m.name or args.source}: {m.n_disks} disks (base = disk 0, fixed), {m.n_joints} rolling joints, "
+          f"{m.n_tendons} tendons; straight length {m.straight_length * 1e3:g} mm")
+    print()
+    print(_table(["disk", "length (mm)", "radius (mm)", "mass (g)"],
+                 [[i, f"{m.disk_lengths[i] * 1e3:g}", f"{m.disk_radii[i] * 1e3:g}", f"{masses[i] * 1e3:.4g}"]
+                  for i in range(m.n_disks)]))
+    print(f"masses: {source}")
+    print()
+    print(_table(["joint", "between disks", "theta (deg)", "curve radius (mm)", "contact range +/- (deg)", "tendons"],
+                 [[k + 1, f"{k}/{k + 1}", f"{math.degrees(m.joint_orientations[k]):g}",
+                   f"{m.curve_radii[k] * 1e3:g}", f"{math.degrees(m.contact_range[k]):.2f}",
+                   ",".join(str(j) for j in np.flatnonzero(m.crossing[:, k]))] for k in range(m.n_joints)]))
+    print("contact range: |phi| <= 2 asin(min(1, c/r)), c the smaller disk radius at the joint")
+    print()
+    print(_table(["tendon", "angle (deg)", "offset (mm)", "knotted on disk", "crosses joints"],
+                 [[j, f"{math.degrees(m.tendon_angles[j]):g}", f"{m.tendon_offsets[j] * 1e3:g}",
+                   int(m.tendon_end_disks[j]), f"1-{int(m.tendon_end_disks[j])}"] for j in range(m.n_tendons)]))
+    if m.loads is not None:
+        L = m.loads
+        print()
+        print(f"loads (file): gravity {list(L.gravity)} m/s^2, tip force {list(L.tip_force)} N, "
+              f"tip moment {list(L.tip_moment)} N m, {len(L.point_forces)} point forces")
+    return 0
+
+
+def cmd_reproduce(args):
+    from ._io import load
+    from ._paper import TABLE_II, paper_cases
+    from ._statics import solve
+
+    report = {"manipulators": [], "checks": []}
+    failures = 0
+    lengths = {"paper-1": 120.0, "paper-2": 120.0, "paper-3": 120.0, "paper-4": 108.0, "paper-5": 108.0,
+               "paper-6": 120.0}
+    lines = []
+    for name in lengths:
+        m = load(name)
+        cases = paper_cases(name)
+        T = np.array([c.tensions for c in cases])
+        res = solve(m, T)
+        rec = solve(m, T, method="recursion")
+        straight = float(solve(m, np.ones(m.n_tendons)).tip_pose[2, 3]) * 1e3
+        agree = float(np.max(np.abs(res.joint_angles - rec.joint_angles)))
+        lines.append(f"{name}: {m.n_joints} joints, {m.n_tendons} tendons; straight length {straight:.6f} mm "
+                     f"(paper: {lengths[name]:g} mm)")
+        ok_len = abs(straight - lengths[name]) < 1e-9
+        failures += not ok_len
+        rows = []
+        for c, phi, pose in zip(cases, res.joint_angles, res.tip_pose):
+            p = pose[:3, 3] * 1e3
+            rows.append([c.case, ",".join(f"{t:g}" for t in c.tensions)] + [_f(v, 2) for v in np.degrees(phi)]
+                        + [_f(p[0], 2), _f(p[1], 2), _f(p[2], 2), f"{c.adams_angle_error_deg}/{c.adams_tip_error_mm}"])
+        headers = ["case", "tensions (N)"] + [str(k) for k in range(1, m.n_joints + 1)] + \
+                  ["tip x (mm)", "y", "z", "Adams dev. (deg/mm)"]
+        lines.append("joint angles (deg), Table II layout:")
+        lines.append(_table(headers, rows))
+        lines.append(f"closed form vs recursion: max |difference| {agree:.1e} rad")
+        failures += not agree < 1e-12
+        check = None
+        if name in TABLE_II:
+            dev = float(np.max(np.abs(np.degrees(res.joint_angles[-1]) - np.array(TABLE_II[name]))))
+            check = dev
+            ok = dev <= 0.005 + 1e-9
+            failures += not ok
+            lines.append(f"Table II row {name[-1]} (last case): max deviation {dev:.4f} deg "
+                         f"{'PASS' if ok else 'FAIL'} (printed to 0.01 deg)")
+        lines.append("")
+        report["manipulators"].append({
+            "name": name, "straight_length_mm": straight, "paper_length_mm": lengths[name],
+            "closed_form_vs_recursion_rad": agree, "table_ii_max_deviation_deg": check,
+            "cases": [{"case": c.case, "tensions_N": list(c.tensions),
+                       "joint_angles_deg": np.degrees(phi).tolist(), "tip_position_mm": (pose[:3, 3] * 1e3).tolist(),
+                       "adams_angle_error_deg": c.adams_angle_error_deg, "adams_tip_error_mm": c.adams_tip_error_mm}
+                      for c, phi, pose in zip(cases, res.joint_angles, res.tip_pose)]})
+    summary = "all checks passed" if not failures else f"{failures} check(s) FAILED"
+    report["failures"] = failures
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        print("Reproducing Huang et al., 'A Static Model for a Stiffness-Adjustable Snake-Like Robot' "
+              "(Tables I and II)\n")
+        print("\n".join(lines))
+        print(summary)
+    if getattr(args, "plots", None):
+        from .viz import reproduce_plots
+
+        for path in reproduce_plots(args.plots):
+            print(f"wrote {path}")
+    return 0 if not failures else 1
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="vnlkit", description="Statics of tendon-driven rolling-joint (VNL) manipulators. "
+                "SOURCE is a TOML file or a built-in name (paper-1 .. paper-6).")
+    from . import __version__
+
+    p.add_argument("--version", action="version", version=f"vnlkit {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    s = sub.add_parser("solve", help="static equilibrium under tensions (and loads)")
+    s.add_argument("source", metavar="SOURCE")
+    s.add_argument("--tensions", required=True, help="comma-separated, N, in the file's tendon order")
+    s.add_argument("--gravity", help="gx,gy,gz in m/s^2 (world frame); overrides the file's [loads]")
+    s.add_argument("--tip-force", help="fx,fy,fz in N at the tip origin (world frame)")
+    s.add_argument("--tip-moment", help="mx,my,mz in N m (world frame)")
+    s.add_argument("--method", default="auto", choices=["auto", "closed_form", "recursion", "loaded"])
+    s.add_argument("--json", action="store_true", help="one JSON object (SI, units in the keys)")
+    s.set_defaults(func=cmd_solve)
+    s = sub.add_parser("show", help="describe a manipulator: disks, joints, tendons, contact ranges")
+    s.add_argument("source", metavar="SOURCE")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_show)
+    s = sub.add_parser("reproduce", help="the paper's validation: Table I cases, Table II, straight lengths")
+    s.add_argument("--json", action="store_true")
+    s.add_argument("--plots", metavar="DIR", help="also write a figure per manipulator (needs the viz extra)")
+    s.set_defaults(func=cmd_reproduce)
+    for extra in _EXTRA_COMMANDS:
+        extra(sub)
+    return p
+
+
+_EXTRA_COMMANDS: list = []
+
+_NUMERIC_FLAGS = ("--tensions", "--gravity", "--tip-force", "--tip-moment", "--angles-deg", "--tip-mm",
+                  "--tension-range", "--rpy-deg")
+
+
+def _join_negative(argv):
+    """Let ``--tensions -1,2`` mean ``--tensions=-1,2`` (argparse would take ``-1,2`` for a flag)."""
+    out, i = [], 0
+    while i < len(argv):
+        a = argv[i]
+        if a in _NUMERIC_FLAGS and i + 1 < len(argv) and re.match(r"^-[\d.]", argv[i + 1]):
+            out.append(f"{a}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
+
+
+def main(argv=None) -> int:
+    """Run the command line; returns the exit code (0 ok, 1 a check failed, 2 bad input)."""
+    argv = _join_negative(list(sys.argv[1:] if argv is None else argv))
+    try:
+        parser = _build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "command", None):
+            parser.print_help()
+            return 2
+        return int(args.func(args) or 0)
+    except BrokenPipeError:  # output piped into e.g. head
+        try:
+            sys.stdout = open(__import__("os").devnull, "w")
+        except OSError:
+            pass
+        return 0
+    except _UsageError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except (VnlkitError, ValueError, OSError) as e:
+        print(f"error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
+        return 2
+    except ImportError as e:
+        print(f"error: {e} (install the optional extra that provides it)", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
