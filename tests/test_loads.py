@@ -16,14 +16,14 @@ G = (0.0, 0.0, -9.81)
 
 
 def potential(m, T, phi, loads):
-    """Total potential from kinematics only: tendon work plus load potential (forces only)."""
-    masses, _ = _loads.disk_masses(m)
+    """Total potential from kinematics only: tendon work plus load potential (forces only); batched."""
+    masses = m.masses
     D = vnlkit.disk_poses(m, phi)
-    V = T @ vnlkit.tendon_lengths(m, phi)
-    V -= sum(masses[i] * np.asarray(loads.gravity) @ D[i][:3, 3] for i in range(1, m.n_disks))
-    V -= np.asarray(loads.tip_force) @ vnlkit.tip_pose(m, phi)[:3, 3]
+    V = vnlkit.tendon_lengths(m, phi) @ T
+    V = V - np.einsum("i,...ia,a->...", masses[1:], D[..., 1:, :3, 3], np.asarray(loads.gravity))
+    V = V - vnlkit.tip_pose(m, phi)[..., :3, 3] @ np.asarray(loads.tip_force)
     for p in loads.point_forces:
-        V -= np.asarray(p.force) @ (D[p.disk] @ np.r_[p.point, 1.0])[:3]
+        V = V - (D[..., p.disk, :, :] @ np.r_[p.point, 1.0])[..., :3] @ np.asarray(p.force)
     return V
 
 
@@ -135,7 +135,7 @@ def _world_balance_with_loads(m, T, res, loads):
     from test_statics import disk_balance
 
     F, M = disk_balance(m, T, res)
-    masses, _ = _loads.disk_masses(m)
+    masses = m.masses
     D = res.disk_poses
     for i in range(1, m.n_disks):
         f = masses[i] * np.asarray(loads.gravity)
@@ -180,7 +180,7 @@ def test_out_of_contact_range_under_load_is_flagged():
 
 def test_masses_from_density_and_volume():
     m = vnlkit.load("paper-1")
-    masses, source = _loads.disk_masses(m)
+    masses, source = m.masses, m.mass_note
     assert "default density" in source
     # middle disk: cylinder less two cylindrical caps; check the cap integral by Monte Carlo-free quadrature
     from scipy.integrate import dblquad

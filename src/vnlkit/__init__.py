@@ -15,7 +15,7 @@ Examples
 import numpy as np  # noqa: F401  (doctest namespace)
 
 from ._errors import FileFormatError, GeometryError, ShapeError, SolveError, TensionError, VnlkitError
-from ._geometry import Manipulator, contact_range_bound
+from ._geometry import DEFAULT_DENSITY, Manipulator, contact_range_bound, disk_volumes
 from ._io import builtin_names, dumps_toml, load, loads_toml, save
 from ._kinematics import (
     disk_poses,
@@ -28,7 +28,16 @@ from ._kinematics import (
     tip_pose,
     vnl_length_change,
 )
-from ._loads import DEFAULT_DENSITY, Loads, PointForce, disk_volumes
+from ._inverse import (
+    InverseError,
+    TipForceEstimate,
+    TipSolution,
+    estimate_tip_force,
+    tensions_for_angles,
+    tensions_for_tip,
+)
+from ._loads import Loads, PointForce
+from ._stiffness import ComplianceDirections, compliance_directions, joint_stiffness, tip_compliance
 from ._paper import TABLE_II, PaperCase, paper_cases
 from ._statics import Equilibrium, closed_form_angles, contact_loads, recursion, solve
 from ._tensions import Status
@@ -71,6 +80,17 @@ __all__ = [
     "PointForce",
     "disk_volumes",
     "DEFAULT_DENSITY",
+    # stiffness, inverse statics, estimation
+    "joint_stiffness",
+    "tip_compliance",
+    "compliance_directions",
+    "ComplianceDirections",
+    "tensions_for_angles",
+    "tensions_for_tip",
+    "TipSolution",
+    "estimate_tip_force",
+    "TipForceEstimate",
+    "InverseError",
     # errors
     "VnlkitError",
     "GeometryError",

@@ -13,13 +13,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
 from ._errors import GeometryError
 
-__all__ = ["Manipulator", "contact_range_bound"]
+__all__ = ["Manipulator", "contact_range_bound", "disk_volumes", "DEFAULT_DENSITY"]
+
+#: Density (kg/m^3) used for a disk's mass when a file gives neither ``mass_g`` nor ``density_kg_m3``:
+#: PLA, the usual material of 3D-printed prototype disks.
+DEFAULT_DENSITY = 1240.0
 
 
 def _frozen(values, dtype=float) -> np.ndarray:
@@ -30,6 +34,37 @@ def _frozen(values, dtype=float) -> np.ndarray:
 
 def _mm(x: float) -> str:
     return f"{x * 1e3:.6g} mm"
+
+
+@lru_cache(maxsize=4)
+def _gauss(order):
+    return np.polynomial.legendre.leggauss(order)
+
+
+def _face_sag_area(r, c, order=64):
+    """``integral of (r - sqrt(r^2 - y^2)) dA`` over a disk of radius c (cylindrical face of radius r)."""
+    # y = c sin(t) removes the square-root end points, so Gauss-Legendre converges fast
+    x, w = _gauss(order)
+    t = x * np.pi / 2
+    y = c * np.sin(t)
+    sag = r - np.sqrt(np.maximum(r * r - y * y, 0.0))
+    return float(np.sum(w * (np.pi / 2) * 2 * (c * np.cos(t)) ** 2 * sag))
+
+
+def disk_volumes(lengths, radii, curve_radii) -> np.ndarray:
+    """Volume of every disk, ``(n_disks,)``, m^3: a cylinder of length L and radius c less its curved faces.
+
+    The base has a flat bottom and the distal disk a flat top; every other face
+    is a cylindrical surface of its joint's curve radius, apex on the axis.
+    """
+    L = np.asarray(lengths, float)
+    c = np.asarray(radii, float)
+    r = np.asarray(curve_radii, float)
+    V = np.pi * c * c * L
+    for k in range(1, L.size):  # joint k: top face of disk k-1, bottom face of disk k
+        V[k - 1] -= _face_sag_area(r[k - 1], c[k - 1])
+        V[k] -= _face_sag_area(r[k - 1], c[k])
+    return V
 
 
 def contact_range_bound(curve_radius, disk_radius):
@@ -374,6 +409,22 @@ class Manipulator:
         out = contact_range_bound(self.curve_radii, c)
         out.setflags(write=False)
         return out
+
+    @cached_property
+    def masses(self) -> np.ndarray:
+        """``(n_disks,)`` kg: ``disk_masses`` if given, else :data:`DEFAULT_DENSITY` x each disk's volume."""
+        if self.disk_masses is not None:
+            return self.disk_masses
+        out = DEFAULT_DENSITY * disk_volumes(self.disk_lengths, self.disk_radii, self.curve_radii)
+        out.setflags(write=False)
+        return out
+
+    @property
+    def mass_note(self) -> str:
+        """Where :attr:`masses` came from (``vnlkit show`` prints it)."""
+        if self.disk_masses is not None:
+            return self.mass_source or "given per disk"
+        return f"not given: default density {DEFAULT_DENSITY:g} kg/m^3 (PLA) x disk volume"
 
     def __eq__(self, other):
         if not isinstance(other, Manipulator):

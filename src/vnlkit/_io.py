@@ -246,7 +246,7 @@ def loads_toml(text: str, source: str = "<string>") -> Manipulator:
         rho = rd.number(doc, "density_kg_m3", "", positive=True)
         if fields["disk_masses"] is not None:
             rd.fail("density_kg_m3", "give disk masses (mass_g) or a density, not both")
-        from ._loads import disk_volumes
+        from ._geometry import disk_volumes
 
         fields["disk_masses"] = rho * disk_volumes(fields["disk_lengths"], fields["disk_radii"],
                                                    fields["curve_radii"])

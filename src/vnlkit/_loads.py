@@ -26,12 +26,7 @@ from . import _kinematics as kin
 from ._errors import ShapeError, SolveError
 from ._tensions import Status
 
-__all__ = ["Loads", "PointForce", "disk_volumes", "disk_masses", "DEFAULT_DENSITY", "solve_loaded",
-           "generalized_forces"]
-
-#: Density (kg/m^3) used for a disk's mass when a file gives neither ``mass_g`` nor ``density_kg_m3``:
-#: PLA, the usual material of 3D-printed prototype disks.
-DEFAULT_DENSITY = 1240.0
+__all__ = ["Loads", "PointForce", "solve_loaded", "generalized_forces"]
 
 
 def _vec3(v, name):
@@ -78,7 +73,7 @@ class Loads:
     ----------
     gravity : array_like, shape (3,)
         m/s^2, e.g. ``(0, 0, -9.81)`` for an upright manipulator.  Acts on each
-        moving disk's mass (``Manipulator.disk_masses``, or density x volume)
+        moving disk's mass (:attr:`Manipulator.masses`: given, or density x volume)
         at its mid-length on its axis.
     tip_force : array_like, shape (3,)
         N, at the tip frame's origin (the centre of the distal disk's top face).
@@ -127,47 +122,13 @@ def is_zero(loads) -> bool:
             and not any(any(p.force) for p in loads.point_forces if p.disk > 0))
 
 
-def _face_sag_area(r, c, order=64):
-    """``integral of (r - sqrt(r^2 - y^2)) dA`` over a disk of radius c (cylindrical face of radius r)."""
-    # y = c sin(t) removes the square-root end points, so Gauss-Legendre converges fast
-    x, w = np.polynomial.legendre.leggauss(order)
-    t = x * np.pi / 2
-    y = c * np.sin(t)
-    sag = r - np.sqrt(np.maximum(r * r - y * y, 0.0))
-    return float(np.sum(w * (np.pi / 2) * 2 * (c * np.cos(t)) ** 2 * sag))
-
-
-def disk_volumes(lengths, radii, curve_radii) -> np.ndarray:
-    """Volume of every disk, ``(n_disks,)``, m^3: a cylinder of length L and radius c less its curved faces.
-
-    The base has a flat bottom and the distal disk a flat top; every other face
-    is a cylindrical surface of its joint's curve radius, apex on the axis.
-    """
-    L = np.asarray(lengths, float)
-    c = np.asarray(radii, float)
-    r = np.asarray(curve_radii, float)
-    V = np.pi * c * c * L
-    for k in range(1, L.size):  # joint k: top face of disk k-1, bottom face of disk k
-        V[k - 1] -= _face_sag_area(r[k - 1], c[k - 1])
-        V[k] -= _face_sag_area(r[k - 1], c[k])
-    return V
-
-
-def disk_masses(manipulator) -> tuple[np.ndarray, str]:
-    """``(masses (n_disks,) kg, where they came from)``."""
-    if manipulator.disk_masses is not None:
-        return manipulator.disk_masses, manipulator.mass_source or "given per disk"
-    V = disk_volumes(manipulator.disk_lengths, manipulator.disk_radii, manipulator.curve_radii)
-    return DEFAULT_DENSITY * V, f"not given: default density {DEFAULT_DENSITY:g} kg/m^3 (PLA) x disk volume"
-
-
 def _point_loads(manipulator, loads):
     """Loads as arrays: bodies ``(P,)``, local points ``(P, 3)``, forces ``(P, 3)``; moments per body ``(n_disks, 3)``."""
     n = manipulator.n_joints
     bodies, points, forces = [], [], []
     g = np.asarray(loads.gravity)
     if np.any(g):
-        masses, _ = disk_masses(manipulator)
+        masses = manipulator.masses
         for i in range(1, n + 1):
             bodies.append(i)
             points.append((0.0, 0.0, 0.0))
@@ -305,7 +266,7 @@ def _newton(manipulator, T, phi0, loads, scale, active, tol, max_iter, max_step)
     return phi, conv, iters, res
 
 
-def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-10, max_iter: int = 30,
+def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter: int = 30,
                  ramp_steps: int = 1, max_jump: float = 0.35, min_step: float = 1.0 / 1024):
     """Coupled equilibrium under tensions and loads (see :func:`vnlkit.solve`).
 

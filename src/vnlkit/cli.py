@@ -176,10 +176,9 @@ def cmd_solve(args):
 
 def cmd_show(args):
     from ._io import load
-    from ._loads import disk_masses
 
     m = load(args.source)
-    masses, source = disk_masses(m)
+    masses, source = m.masses, m.mass_note
     if args.json:
         print(json.dumps({
             "name": m.name, "n_disks": m.n_disks, "n_joints": m.n_joints, "n_tendons": m.n_tendons,
@@ -286,6 +285,134 @@ def cmd_reproduce(args):
     return 0 if not failures else 1
 
 
+def _matrix_lines(M, fmt="{: .4e}") -> list[str]:
+    return ["  [" + "  ".join(fmt.format(v) for v in row) + "]" for row in M]
+
+
+def cmd_stiffness(args):
+    from ._io import load
+    from ._stiffness import compliance_directions, joint_stiffness, tip_compliance
+
+    m = load(args.source)
+    T = _tensions(m, args.tensions)
+    loads = _loads_from_args(m, args)
+    K = joint_stiffness(m, T, loads=loads)
+    C = tip_compliance(m, T, loads=loads)
+    dirs = compliance_directions(C)
+    if args.json:
+        print(json.dumps({
+            "tensions_N": T.tolist(), "joint_stiffness_Nm_per_rad": K.tolist(),
+            "tip_compliance": C.tolist(),
+            "tip_compliance_units": "rows/cols [force N (3); moment N m (3)] -> [displacement m (3); rotation rad (3)]",
+            "translational_compliances_m_per_N": dirs.compliances.tolist(),
+            "translational_directions": dirs.directions.T.tolist(),
+            "stiffest_direction": dirs.stiffest.tolist(), "softest_direction": dirs.softest.tolist(),
+            "rigid_directions": dirs.rigid.T.tolist()}, indent=2))
+        return 0
+    print(f"{m.name or args.source}: tensions (N) " + ", ".join(f"{t:g}" for t in T))
+    print("joint stiffness K (N m/rad), the potential's Hessian:")
+    if np.allclose(K, np.diag(np.diag(K)), atol=1e-15):
+        print("  diagonal (joints decouple without loads): " + ", ".join(f"{v:.6g}" for v in np.diag(K)))
+    else:
+        print("\n".join(_matrix_lines(K)))
+    print("tip compliance C, [force N; moment N m] -> [displacement m; rotation rad], world frame:")
+    print("\n".join(_matrix_lines(C)))
+    print("principal directions of the tip's force -> displacement compliance (world frame):")
+    for lam, v in zip(dirs.compliances, dirs.directions.T):
+        tag = "rigid" if lam == 0 else f"{lam * 1e3:.6g} mm/N  (stiffness {1 / lam:.6g} N/m)"
+        print(f"  [{v[0]: .4f} {v[1]: .4f} {v[2]: .4f}]  {tag}")
+    print(f"stiffest compliant direction: {np.round(dirs.stiffest, 4).tolist()}; softest: "
+          f"{np.round(dirs.softest, 4).tolist()}")
+    if dirs.rigid.shape[1]:
+        print("directions no tension can stiffen or soften (carried by the rigid contacts, rigid in this model): "
+              + "; ".join(str(np.round(v, 4).tolist()) for v in dirs.rigid.T))
+    else:
+        print("directions no tension can stiffen: none -- every tip direction is compliant, and scaling "
+              "every tension by s divides the compliance by s")
+    return 0
+
+
+def cmd_inverse(args):
+    from ._inverse import tensions_for_angles, tensions_for_tip
+    from ._io import load
+    from ._statics import solve
+
+    m = load(args.source)
+    loads = _loads_from_args(m, args)
+    if (args.angles_deg is None) == (args.tip_mm is None):
+        raise _UsageError("give exactly one of --angles-deg and --tip-mm")
+    if args.min_tension < 0:
+        raise _UsageError(f"--min-tension: must be >= 0, got {args.min_tension:g}")
+    out = {}
+    if args.angles_deg is not None:
+        phi = np.radians(_floats(args.angles_deg, "--angles-deg", m.n_joints))
+        stiff = None if args.stiffness is None else _floats(args.stiffness, "--stiffness")
+        if stiff is not None and len(stiff) not in (1, m.n_joints):
+            raise _UsageError(f"--stiffness: give 1 or {m.n_joints} values, got {len(stiff)}")
+        T = tensions_for_angles(m, phi, min_tension=args.min_tension, stiffness=stiff, loads=loads)
+        res = solve(m, T, loads=loads)
+        out = {"tensions_N": T.tolist(), "joint_angles_deg": np.degrees(res.joint_angles).tolist(),
+               "max_angle_error_rad": float(np.abs(res.joint_angles - phi).max()),
+               "tip_position_mm": (res.tip_pose[:3, 3] * 1e3).tolist()}
+    else:
+        p = np.array(_floats(args.tip_mm, "--tip-mm", 3)) * 1e-3
+        R = None
+        if args.rpy_deg is not None:
+            from scipy.spatial.transform import Rotation
+
+            R = Rotation.from_euler("xyz", _floats(args.rpy_deg, "--rpy-deg", 3), degrees=True).as_matrix()
+        sol = tensions_for_tip(m, p, R, min_tension=args.min_tension, loads=loads)
+        out = {"tensions_N": sol.tensions.tolist(), "joint_angles_deg": np.degrees(sol.joint_angles).tolist(),
+               "tip_position_mm": (sol.tip_pose[:3, 3] * 1e3).tolist(), "tip_pose": sol.tip_pose.tolist(),
+               "position_error_mm": sol.position_error * 1e3, "orientation_error_deg": np.degrees(sol.orientation_error),
+               "reachable": sol.reachable, "forward_solves": sol.nfev}
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        print(f"{m.name or args.source}: tensions (N) " + ", ".join(f"{t:.6g}" for t in out["tensions_N"]))
+        print("joint angles (deg): " + ", ".join(_f(v, 4) for v in out["joint_angles_deg"]))
+        print("tip position (mm): " + ", ".join(_f(v, 4) for v in out["tip_position_mm"]))
+        if "max_angle_error_rad" in out:
+            print(f"forward check: max joint-angle error {out['max_angle_error_rad']:.2e} rad")
+        else:
+            print(f"position error {out['position_error_mm']:.3e} mm, orientation error "
+                  f"{out['orientation_error_deg']:.3e} deg, reachable: {out['reachable']}")
+            if not out["reachable"]:
+                print("warning: the target is not reachable with this tendon layout; the closest pose is shown")
+    return 0
+
+
+def cmd_estimate(args):
+    from ._inverse import estimate_tip_force
+    from ._io import load
+
+    m = load(args.source)
+    T = _tensions(m, args.tensions)
+    phi = np.radians(_floats(args.angles_deg, "--angles-deg", m.n_joints))
+    loads = _loads_from_args(m, args)
+    est = estimate_tip_force(m, T, phi, moment=not args.force_only, loads=loads)
+    out = {"tip_force_N": est.force.tolist(), "tip_moment_Nm": None if est.moment is None else est.moment.tolist(),
+           "covariance": est.covariance.tolist(), "unobservable_directions": est.unobservable.T.tolist(),
+           "residual_Nm": est.residual}
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print("tip force (N, world): " + ", ".join(f"{v:.6g}" for v in est.force))
+    if est.moment is not None:
+        print("tip moment (N m, world): " + ", ".join(f"{v:.6g}" for v in est.moment))
+    if est.unobservable.shape[1]:
+        print("unobservable wrench directions (make no joint moment): "
+              + "; ".join(str(np.round(v, 4).tolist()) for v in est.unobservable.T))
+    print(f"joint-moment residual {est.residual:.3e} N m")
+    return 0
+
+
+def _load_flags(s):
+    s.add_argument("--gravity", help="gx,gy,gz in m/s^2 (world frame); overrides the file's [loads]")
+    s.add_argument("--tip-force", help="fx,fy,fz in N at the tip origin (world frame)")
+    s.add_argument("--tip-moment", help="mx,my,mz in N m (world frame)")
+
+
 def _build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="vnlkit", description="Statics of tendon-driven rolling-joint (VNL) manipulators. "
                 "SOURCE is a TOML file or a built-in name (paper-1 .. paper-6).")
@@ -296,9 +423,7 @@ def _build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("solve", help="static equilibrium under tensions (and loads)")
     s.add_argument("source", metavar="SOURCE")
     s.add_argument("--tensions", required=True, help="comma-separated, N, in the file's tendon order")
-    s.add_argument("--gravity", help="gx,gy,gz in m/s^2 (world frame); overrides the file's [loads]")
-    s.add_argument("--tip-force", help="fx,fy,fz in N at the tip origin (world frame)")
-    s.add_argument("--tip-moment", help="mx,my,mz in N m (world frame)")
+    _load_flags(s)
     s.add_argument("--method", default="auto", choices=["auto", "closed_form", "recursion", "loaded"])
     s.add_argument("--json", action="store_true", help="one JSON object (SI, units in the keys)")
     s.set_defaults(func=cmd_solve)
@@ -310,6 +435,30 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true")
     s.add_argument("--plots", metavar="DIR", help="also write a figure per manipulator (needs the viz extra)")
     s.set_defaults(func=cmd_reproduce)
+    s = sub.add_parser("stiffness", help="joint stiffness, tip compliance and its principal directions")
+    s.add_argument("source", metavar="SOURCE")
+    s.add_argument("--tensions", required=True, help="comma-separated, N")
+    _load_flags(s)
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_stiffness)
+    s = sub.add_parser("inverse", help="tensions for wanted joint angles or a tip position")
+    s.add_argument("source", metavar="SOURCE")
+    s.add_argument("--angles-deg", help="one angle per joint, deg")
+    s.add_argument("--stiffness", help="with --angles-deg: wanted joint stiffness, N m/rad (1 or n values)")
+    s.add_argument("--tip-mm", help="x,y,z of the tip, mm, world frame")
+    s.add_argument("--rpy-deg", help="with --tip-mm: wanted tip roll,pitch,yaw in deg (R = Rz Ry Rx)")
+    s.add_argument("--min-tension", type=float, default=0.1, help="N (default 0.1)")
+    _load_flags(s)
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_inverse)
+    s = sub.add_parser("estimate", help="tip force (and moment) from a measured shape and known tensions")
+    s.add_argument("source", metavar="SOURCE")
+    s.add_argument("--tensions", required=True, help="comma-separated, N")
+    s.add_argument("--angles-deg", required=True, help="measured joint angles, deg")
+    s.add_argument("--force-only", action="store_true", help="estimate no tip moment")
+    _load_flags(s)
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_estimate)
     for extra in _EXTRA_COMMANDS:
         extra(sub)
     return p

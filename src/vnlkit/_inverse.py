@@ -1,0 +1,401 @@
+"""Inverse statics (tensions for a wanted shape or tip pose) and tip-force estimation.
+
+For fixed joint angles the joint-moment balance is linear in the tensions:
+
+.. math:: \\sum_j T_j\\, a_{jk}(\\phi_k) = Q_k(\\phi), \\qquad a_{jk} = r_k \\sin(\\psi_{jk} + \\phi_k/2)
+
+(over the tendons crossing joint k; ``Q`` the loads' generalised forces), and
+so is the tendon part of the joint stiffness,
+``K_kk = sum_j T_j (r_k/2) cos(psi_jk + phi_k/2)``.  Tensions for given angles
+are a quadratic programme; tensions for a tip pose a bounded nonlinear least
+squares over the tensions; a tip wrench from a measured shape a linear least
+squares on the same balance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize
+from scipy.spatial.transform import Rotation
+
+from . import _kinematics as kin
+from ._errors import ShapeError, SolveError
+from ._loads import Loads, generalized_forces, is_zero
+
+__all__ = ["tensions_for_angles", "tensions_for_tip", "estimate_tip_force", "InverseError", "TipSolution",
+           "TipForceEstimate"]
+
+
+class InverseError(SolveError):
+    """The tendon layout cannot hold the target; ``nearest_angles`` / ``tensions`` hold the closest it can."""
+
+    def __init__(self, message, nearest_angles=None, tensions=None):
+        super().__init__(message)
+        self.nearest_angles = nearest_angles
+        self.tensions = tensions
+
+
+def _setup(manipulator, loads):
+    from ._io import load
+
+    m = load(manipulator)
+    if loads is None:
+        loads = m.loads
+    if loads is not None and is_zero(loads):
+        loads = None
+    return m, loads
+
+
+def moment_arms(manipulator, joint_angles):
+    """``a_jk``: joint-k moment per newton of tendon j, ``(..., n_tendons, n_joints)``, m (0 where not crossed)."""
+    r = manipulator.curve_radii
+    psi = np.arcsin(manipulator.lateral_offsets / r)
+    arg = psi + np.asarray(joint_angles, float)[..., None, :] / 2
+    a = np.where(manipulator.crossing, r * np.sin(arg), 0.0)
+    b = np.where(manipulator.crossing, r / 2 * np.cos(arg), 0.0)
+    return a, b
+
+
+def _angles(m, joint_angles):
+    phi = np.asarray(joint_angles, float)
+    if phi.shape != (m.n_joints,):
+        raise ShapeError(f"Expected `joint_angles` to have shape ({m.n_joints},), got {phi.shape}")
+    if not np.all(np.isfinite(phi)):
+        raise ShapeError(f"`joint_angles` must be finite, got {phi.tolist()}")
+    return phi
+
+
+def tensions_for_angles(manipulator, joint_angles, min_tension: float = 0.1, stiffness=None, loads=None,
+                        *, tol: float = 1e-10) -> np.ndarray:
+    """Tensions that hold the given joint angles, each ``>= min_tension``, of least norm.
+
+    Solves ``min ||T||^2`` subject to ``A^T T = Q`` (the joint-moment balance,
+    linear in ``T`` for fixed angles), ``T >= min_tension`` and, if
+    ``stiffness`` is given, ``diag K(T) = stiffness``.
+
+    Parameters
+    ----------
+    manipulator : Manipulator or str
+    joint_angles : array_like, shape (n_joints,)
+        rad.
+    min_tension : float
+        N, lower bound on every tension.
+    stiffness : float or array_like, shape (n_joints,), optional
+        Wanted joint stiffness ``K_kk``, N m/rad (the diagonal of
+        :func:`vnlkit.joint_stiffness`; off-diagonal terms come from loads only).
+    loads : Loads, optional
+        External loads the tensions must also balance.
+    tol : float
+        N m (and N m/rad for stiffness rows): the largest misfit of the balance
+        accepted as holding the target (the loaded solver's own tolerance).
+
+    Returns
+    -------
+    ndarray, shape (n_tendons,)
+        N.
+
+    Raises
+    ------
+    InverseError
+        The layout cannot hold the angles (or the stiffness) with tensions
+        ``>= min_tension``; the error carries the nearest reachable angles.
+
+    Examples
+    --------
+    >>> import vnlkit
+    >>> phi = np.radians([-20.0] * 9)
+    >>> T = vnlkit.tensions_for_angles("paper-1", phi, min_tension=0.5)
+    >>> bool(np.allclose(vnlkit.solve("paper-1", T).joint_angles, phi, atol=1e-12)), float(T.min())
+    (True, 0.5)
+    """
+    m, loads = _setup(manipulator, loads)
+    phi = _angles(m, joint_angles)
+    if not (np.isfinite(min_tension) and min_tension >= 0):
+        raise ValueError(f"Expected `min_tension` >= 0, got {min_tension}")
+    a, b = moment_arms(m, phi)  # (m, n)
+    Q = np.zeros(m.n_joints) if loads is None else generalized_forces(m, loads, phi, jacobian=False)[0]
+    A_eq, rhs = a.T, Q
+    if stiffness is not None:
+        k = np.broadcast_to(np.asarray(stiffness, float), (m.n_joints,))
+        if not np.all(np.isfinite(k)) or np.any(k <= 0):
+            raise ValueError(f"Expected `stiffness` > 0 and finite, got {np.asarray(stiffness).tolist()}")
+        k_load = 0.0
+        if loads is not None:
+            _, D, _, _ = generalized_forces(m, loads, phi)
+            k_load = -np.diag(D)
+        A_eq = np.vstack([a.T, b.T])
+        rhs = np.concatenate([Q, k - k_load])
+    scale = float(m.curve_radii.max())  # moment arms are at most r: the scaled rows are O(1)
+    A_s, rhs_s = A_eq / scale, rhs / scale
+    lo = np.full(m.n_tendons, float(min_tension))
+    T = _least_norm(A_s, rhs_s, lo, tol / scale)
+    resid = np.abs(A_s @ T - rhs_s).max() * scale if T is not None else np.inf
+    if T is None or resid > tol:
+        # nearest reachable: the bounded least-squares balance, then the forward model with those tensions
+        from ._statics import solve
+
+        fit = optimize.lsq_linear(a.T / scale, Q / scale, bounds=(lo, np.inf), lsmr_tol="auto")
+        if T is None:
+            best = optimize.lsq_linear(A_s, rhs_s, bounds=(lo, np.inf), lsmr_tol="auto")
+            resid = float(np.abs(A_s @ best.x - rhs_s).max() * scale)
+        Tn = np.maximum(fit.x, lo)
+        if not np.any(Tn > 0):
+            Tn = lo + 1.0
+        near = solve(m, Tn, loads=loads if loads is not None else Loads()).joint_angles
+        what = "angles" if stiffness is None else "angles and stiffness"
+        raise InverseError(
+            f"the tendon layout cannot hold these {what} with every tension >= {min_tension:g} N "
+            f"(smallest residual of the balance {resid:.3g}); nearest reachable joint angles (deg): "
+            f"{np.round(np.degrees(near), 4).tolist()}", nearest_angles=near, tensions=Tn)
+    return T
+
+
+def _least_norm(A, b, lo, tol):
+    """``argmin ||x||`` subject to ``A x = b``, ``x >= lo`` (small dense QP); None if infeasible.
+
+    SLSQP finds the active bounds; the free tensions are then the exact
+    minimum-norm solution of the equality constraints with those bounds fixed.
+    """
+    # equivalent independent constraints: the row space of A (joints of one segment repeat each other)
+    U, sv, Vt = np.linalg.svd(A, full_matrices=False)
+    rank = int(np.sum(sv > 1e-12))  # rows are O(1) (moment arms / r): an absolute tolerance
+    A_full, b_full = A, b
+    A, b = sv[:rank, None] * Vt[:rank], U[:, :rank].T @ b
+    x0 = np.maximum(np.linalg.lstsq(A, b, rcond=None)[0], lo)
+    res = optimize.minimize(lambda x: 0.5 * x @ x, x0, jac=lambda x: x, method="SLSQP",
+                            bounds=[(v, None) for v in lo],
+                            constraints=[{"type": "eq", "fun": lambda x: A @ x - b, "jac": lambda x: A}],
+                            options={"ftol": 1e-15, "maxiter": 500})
+    x = np.maximum(res.x, lo)
+    active = x <= lo + 1e-9 * max(1.0, np.abs(x).max())
+    if rank and (~active).any():
+        y = np.where(active, lo, 0.0)
+        y[~active] = np.linalg.lstsq(A[:, ~active], b - A @ y, rcond=None)[0]
+        if np.all(y >= lo - 1e-12):
+            x = np.maximum(y, lo)
+    if np.abs(A_full @ x - b_full).max() > tol:
+        return None
+    return x
+
+
+@dataclass(frozen=True)
+class TipSolution:
+    """Result of :func:`tensions_for_tip`.
+
+    Attributes
+    ----------
+    tensions : ndarray, shape (n_tendons,)
+        N.
+    joint_angles : ndarray, shape (n_joints,)
+        rad, the forward equilibrium under ``tensions``.
+    tip_pose : ndarray, shape (4, 4)
+        The reached ``world_T_tip``, m.
+    position_error : float
+        m, distance from the target position.
+    orientation_error : float
+        rad, angle to the target orientation (0 when none was asked).
+    reachable : bool
+        Both errors within the tolerances.
+    nfev : int
+        Forward solves used.
+    """
+
+    tensions: np.ndarray
+    joint_angles: np.ndarray
+    tip_pose: np.ndarray
+    position_error: float
+    orientation_error: float
+    reachable: bool
+    nfev: int
+
+
+def tensions_for_tip(manipulator, position, orientation=None, min_tension: float = 0.1, loads=None, *,
+                     max_tension: float = np.inf, starts: int = 12, position_tol: float = 1e-7,
+                     orientation_tol: float = 1e-6, seed: int = 0) -> TipSolution:
+    """Tensions that put the tip at a position (and optionally an orientation).
+
+    Bounded nonlinear least squares over the tensions (``scipy.optimize.least_squares``,
+    trust-region reflective) with the analytic Jacobian
+    ``d tip / dT = J_tip K^{-1} A^T`` of the forward equilibrium, from several
+    starts; the best is kept.
+
+    Parameters
+    ----------
+    position : array_like, shape (3,)
+        m, world frame.
+    orientation : array_like, shape (3, 3), optional
+        Wanted ``world_R_tip``.
+    min_tension, max_tension : float
+        N, bounds on every tension.
+    loads : Loads, optional
+    starts : int
+        Starting points tried (uniform tensions first, then random ones).
+    position_tol, orientation_tol : float
+        m and rad: what counts as reached.
+
+    Returns
+    -------
+    TipSolution
+    """
+    from ._statics import solve
+
+    m, loads = _setup(manipulator, loads)
+    p_target = np.asarray(position, float)
+    if p_target.shape != (3,) or not np.all(np.isfinite(p_target)):
+        raise ShapeError(f"Expected `position` to be 3 finite numbers (m), got {np.asarray(position).tolist()}")
+    R_target = None
+    if orientation is not None:
+        R_target = np.asarray(orientation, float)
+        if R_target.shape != (3, 3):
+            raise ShapeError(f"Expected `orientation` to have shape (3, 3), got {R_target.shape}")
+        if not np.allclose(R_target @ R_target.T, np.eye(3), atol=1e-9) or np.linalg.det(R_target) < 0:
+            raise ShapeError("`orientation` must be a rotation matrix")
+    length = m.straight_length
+    lo = np.full(m.n_tendons, float(min_tension))
+    hi = np.full(m.n_tendons, float(max_tension))
+    solve_loads = loads if loads is not None else Loads()
+    count = {"n": 0}
+
+    def forward(T):
+        count["n"] += 1
+        res = solve(m, T, loads=solve_loads)
+        return res
+
+    def residual_and_jac(T):
+        res = forward(T)
+        phi = res.joint_angles
+        pose = res.tip_pose
+        J = kin.tip_jacobian(m, phi)
+        from ._loads import stiffness_matrix
+
+        K = stiffness_matrix(m, T, phi, loads)
+        a, _ = moment_arms(m, phi)
+        dphi = -np.linalg.solve(K, a.T)  # d phi / d T
+        rows = [pose[:3, 3] - p_target]
+        jac = [J[:3] @ dphi]
+        if R_target is not None:
+            err = Rotation.from_matrix(pose[:3, :3] @ R_target.T).as_rotvec()
+            rows.append(err * length)
+            jac.append(J[3:] @ dphi * length)  # small-angle: d(rotvec) ~ d(omega)
+        return np.concatenate(rows), np.vstack(jac)
+
+    cache = {}
+
+    def fun(T):
+        key = T.tobytes()
+        if key not in cache:
+            cache.clear()
+            cache[key] = residual_and_jac(T)
+        return cache[key][0]
+
+    def jac(T):
+        fun(T)
+        return cache[T.tobytes()][1]
+
+    rng = np.random.default_rng(seed)
+    best = None
+    base = max(1.0, 2 * min_tension)
+    for s in range(max(1, starts)):
+        x0 = np.full(m.n_tendons, base) if s == 0 else base * rng.uniform(0.5, 3.0, m.n_tendons)
+        x0 = np.clip(x0, lo, np.where(np.isfinite(hi), hi, np.inf))
+        try:
+            fit = optimize.least_squares(fun, x0, jac=jac, bounds=(lo, hi), method="trf", x_scale="jac",
+                                         xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
+        except (np.linalg.LinAlgError, SolveError):
+            continue
+        if best is None or fit.cost < best.cost:
+            best = fit
+        if np.sqrt(2 * best.cost) < 0.1 * position_tol:
+            break
+    if best is None:
+        raise SolveError("tensions_for_tip: no start converged")
+    T = best.x
+    if loads is None:  # shape depends only on tension ratios: the smallest tensions that keep it
+        T = T * (min_tension / T.min()) if min_tension > 0 else T
+    res = forward(T)
+    pose = res.tip_pose
+    perr = float(np.linalg.norm(pose[:3, 3] - p_target))
+    oerr = 0.0 if R_target is None else float(np.linalg.norm(
+        Rotation.from_matrix(pose[:3, :3] @ R_target.T).as_rotvec()))
+    ok = perr <= position_tol and (R_target is None or oerr <= orientation_tol)
+    return TipSolution(T, res.joint_angles, pose, perr, oerr, bool(ok), count["n"])
+
+
+@dataclass(frozen=True)
+class TipForceEstimate:
+    """Result of :func:`estimate_tip_force`.
+
+    Attributes
+    ----------
+    force : ndarray, shape (3,)
+        N, world frame, at the tip origin (the minimum-norm estimate:
+        unobservable components are zero).
+    moment : ndarray, shape (3,) or None
+        N m, world frame (None when only a force was estimated).
+    covariance : ndarray, shape (k, k)
+        Of ``[force]`` or ``[force; moment]``, from the joint-moment noise.
+    observable : ndarray, shape (k, r)
+        Orthonormal basis (columns) of the wrench directions the shape reveals.
+    unobservable : ndarray, shape (k, k - r)
+        Wrench directions that make no joint moment (e.g. a force along every
+        rolling axis): they cannot be seen.
+    residual : float
+        N m, the largest joint-moment misfit after the fit.
+    """
+
+    force: np.ndarray
+    moment: np.ndarray | None
+    covariance: np.ndarray
+    observable: np.ndarray
+    unobservable: np.ndarray
+    residual: float
+
+
+def estimate_tip_force(manipulator, tensions, joint_angles, *, moment: bool = True, loads=None,
+                       moment_noise: float = 1e-6, rcond: float = 1e-9) -> TipForceEstimate:
+    """The tip wrench that explains a measured shape under known tensions.
+
+    Least squares on the joint-moment balance
+    ``J^T w = sum_j T_j a_j(phi) - Q_known(phi)`` (``J`` the tip Jacobian;
+    ``Q_known`` the generalised forces of known loads such as gravity).
+
+    Parameters
+    ----------
+    tensions : array_like, shape (n_tendons,)
+        N.
+    joint_angles : array_like, shape (n_joints,)
+        rad, measured.
+    moment : bool
+        Estimate a tip moment as well as the force.
+    loads : Loads, optional
+        Known loads (not the unknown tip wrench).
+    moment_noise : float
+        N m, standard deviation of each joint's moment balance (from angle and
+        tension measurement errors); scales the covariance.
+
+    Returns
+    -------
+    TipForceEstimate
+    """
+    m, loads = _setup(manipulator, loads)
+    phi = _angles(m, joint_angles)
+    T = np.asarray(tensions, float)
+    if T.shape != (m.n_tendons,) or not np.all(np.isfinite(T)) or np.any(T < 0):
+        raise ShapeError(f"Expected `tensions` to be {m.n_tendons} finite numbers >= 0, got {T.tolist()}")
+    a, _ = moment_arms(m, phi)
+    g = T @ a
+    if loads is not None:
+        g = g - generalized_forces(m, loads, phi, jacobian=False)[0]
+    J = kin.tip_jacobian(m, phi)
+    Jw = J if moment else J[:3]  # rows: wrench components
+    A = Jw.T  # (n, k): joint moments per unit wrench
+    U, s, Vt = np.linalg.svd(A, full_matrices=True)
+    r = int(np.sum(s > rcond * max(s.max(), 1e-300)))
+    Vr = Vt[:r].T
+    w = Vr @ ((U[:, :r].T @ g) / s[:r])
+    cov = moment_noise**2 * (Vr / s[:r] ** 2) @ Vr.T
+    resid = float(np.abs(A @ w - g).max())
+    return TipForceEstimate(force=w[:3], moment=w[3:] if moment else None, covariance=cov, observable=Vr,
+                            unobservable=Vt[r:].T, residual=resid)
