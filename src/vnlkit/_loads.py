@@ -244,26 +244,36 @@ def _residual(manipulator, T, phi, loads, scale, jacobian=True):
 
 
 def _newton(manipulator, T, phi0, loads, scale, active, tol, max_iter, max_step):
+    """Newton on ``G = 0``; where ``K`` is not positive definite, shifted to descend the potential.
+
+    The shift ``K + mu I`` (``mu`` just above ``-lambda_min`` of K's symmetric part)
+    makes every step a descent step, so the iteration heads for a stable
+    equilibrium rather than a saddle; near a stable one ``mu = 0`` and the
+    convergence is quadratic.  Returns ``(phi, converged, iterations, residual, stable)``.
+    """
     phi = phi0.copy()
     iters = np.zeros(phi.shape[:-1], dtype=np.int64)
     conv = np.zeros(phi.shape[:-1], dtype=bool)
+    n = phi.shape[-1]
+    eye = np.eye(n)
     for _ in range(max_iter + 1):
         G, K = _residual(manipulator, T, phi, loads, scale)
         res = np.max(np.abs(G), axis=-1)
+        Ks = 0.5 * (K + np.swapaxes(K, -1, -2))
+        lam_min = np.linalg.eigvalsh(Ks)[..., 0]
         conv = active & (res < tol)
         todo = active & ~conv & np.isfinite(res)
         if not todo.any():
             break
         idx = np.nonzero(todo)
-        try:
-            dx = -np.linalg.solve(K[idx], G[idx][..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            dx = -np.linalg.lstsq(K[idx][0], G[idx][0], rcond=None)[0][None]
+        size = np.abs(np.diagonal(Ks[idx], axis1=-2, axis2=-1)).mean(axis=-1)
+        mu = np.where(lam_min[idx] > 1e-9 * size, 0.0, 1e-3 * size - lam_min[idx])
+        dx = -np.linalg.solve(K[idx] + mu[:, None, None] * eye, G[idx][..., None])[..., 0]
         big = np.max(np.abs(dx), axis=-1, keepdims=True)
         dx = dx * np.minimum(1.0, max_step / np.maximum(big, 1e-300))
         phi[idx] += dx
         iters[idx] += 1
-    return phi, conv, iters, res
+    return phi, conv, iters, res, lam_min > 0
 
 
 def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter: int = 30,
@@ -271,10 +281,14 @@ def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter:
     """Coupled equilibrium under tensions and loads (see :func:`vnlkit.solve`).
 
     Newton on all joint angles with the analytic Jacobian, from the load-free
-    closed form, the load ramped from 0 to 1 in ``ramp_steps`` equal steps at
-    first; a step that does not converge within ``max_iter`` iterations, or
-    moves a joint by more than ``max_jump`` rad, is halved (down to
-    ``min_step``).  Converged rows have ``max |G| < tol`` N m.
+    closed form (always stable), the load ramped from 0 to 1 in ``ramp_steps``
+    equal steps at first.  A step is halved (down to ``min_step``) when it does
+    not converge within ``max_iter`` iterations, moves a joint by more than
+    ``max_jump`` rad, or lands on an unstable equilibrium from a stable one:
+    the solver follows the stable branch the manipulator reaches as the loads
+    grow.  Only where no stable continuation exists (e.g. a perfectly
+    symmetric buckling load) is an unstable equilibrium returned, flagged by
+    ``.stable``.  Converged rows have ``max |G| < tol`` N m.
     """
     from ._statics import Equilibrium, closed_form_angles
 
@@ -290,17 +304,20 @@ def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter:
     step = np.full(batch, 1.0 / max(1, int(ramp_steps)))
     total_iters = np.zeros(batch, dtype=np.int64)
     failed = np.zeros(batch, dtype=bool)
-    residual = np.zeros(batch)
+    stable = np.ones(batch, dtype=bool)  # tensions alone: every joint has positive stiffness
     while True:
         todo = active & ~failed & (lam < 1.0)
         if not todo.any():
             break
         target = np.where(todo, np.minimum(1.0, lam + step), lam)
-        x, conv, it, res = _newton(manipulator, Tsafe, np.where(todo[..., None], phi, 0.0), loads, target, todo,
-                                   tol, max_iter, max_step=0.25)
+        x, conv, it, res, st = _newton(manipulator, Tsafe, np.where(todo[..., None], phi, 0.0), loads, target, todo,
+                                       tol, max_iter, max_step=0.25)
         total_iters += np.where(todo, it, 0)
         jump = np.max(np.abs(x - np.where(todo[..., None], phi, 0.0)), axis=-1)
-        ok = todo & conv & (jump <= max_jump)
+        # stay on the stable branch; accept an unstable state only once the step cannot shrink further
+        keeps_branch = st | ~stable | (step <= min_step)
+        ok = todo & conv & (jump <= max_jump) & keeps_branch
+        stable[ok] = st[ok]
         phi[ok] = x[ok]
         lam[ok] = target[ok]
         bad = todo & ~ok

@@ -407,6 +407,71 @@ def cmd_estimate(args):
     return 0
 
 
+def cmd_export_mjcf(args):
+    from ._io import load
+    from .sim import export_mjcf
+
+    m = load(args.source)
+    export_mjcf(m, args.output, _loads_from_args(m, args))
+    print(f"wrote {args.output}: {m.n_disks} bodies, {2 * m.n_joints} hinges coupled in {m.n_joints} pairs, "
+          f"{m.n_tendons} tendons with motors T0..T{m.n_tendons - 1} (ctrl = tension, N), site 'tip'")
+    return 0
+
+
+def cmd_export_urdf(args):
+    from ._io import load
+    from .sim import export_urdf
+
+    m = load(args.source)
+    export_urdf(m, args.output)
+    print(f"wrote {args.output}: {m.n_disks} disk links, {m.n_joints} rolling joints as revolute + mimic pairs")
+    return 0
+
+
+def cmd_validate(args):
+    from ._io import load, builtin_names
+    from ._paper import paper_cases
+    from .sim import validate_against_mujoco
+
+    jobs = []
+    if args.source is None:
+        for name in builtin_names():
+            m = load(name)
+            for c in paper_cases(name):
+                jobs.append((m, c.case, np.array(c.tensions), (c.adams_angle_error_deg, c.adams_tip_error_mm)))
+    else:
+        if args.tensions is None:
+            raise _UsageError("with SOURCE, give --tensions")
+        m = load(args.source)
+        jobs.append((m, 1, _tensions(m, args.tensions), None))
+    rows, report, worst_a, worst_t = [], [], 0.0, 0.0
+    for m, case, T, adams in jobs:
+        loads = _loads_from_args(m, args)
+        dphi, dtip, ours, theirs = validate_against_mujoco(m, T, loads, method=args.method)
+        worst_a, worst_t = max(worst_a, math.degrees(dphi)), max(worst_t, dtip * 1e3)
+        rows.append([m.name, case, ",".join(f"{t:g}" for t in T), f"{math.degrees(dphi):.2e}", f"{dtip * 1e3:.2e}",
+                     f"{theirs.residual:.1e}", "" if adams is None else f"{adams[0]} / {adams[1]}"])
+        report.append({"manipulator": m.name, "case": case, "tensions_N": T.tolist(),
+                       "max_joint_angle_deviation_deg": math.degrees(dphi), "tip_deviation_mm": dtip * 1e3,
+                       "mujoco_residual": theirs.residual,
+                       "adams_angle_error_deg": None if adams is None else adams[0],
+                       "adams_tip_error_mm": None if adams is None else adams[1]})
+    loaded = any(_loads_from_args(m, args) != type(_loads_from_args(m, args))() for m, *_ in jobs)
+    target_a = 0.01 if loaded else 0.001
+    ok = worst_a <= target_a and (loaded or worst_t <= 0.001)
+    if args.json:
+        print(json.dumps({"method": args.method, "cases": report, "max_angle_deviation_deg": worst_a,
+                          "max_tip_deviation_mm": worst_t, "pass": ok}, indent=2))
+    else:
+        print(f"vnlkit vs MuJoCo ({'static solve on generalised forces' if args.method == 'static' else 'damped simulation to rest'})"
+              + (" with loads" if loaded else ""))
+        print(_table(["manipulator", "case", "tensions (N)", "max angle dev. (deg)", "tip dev. (mm)",
+                      "MuJoCo residual", "paper's Adams dev. (deg / mm)"], rows))
+        print(f"worst: {worst_a:.2e} deg, {worst_t:.2e} mm; target <= {target_a} deg"
+              + ("" if loaded else " and <= 0.001 mm") + f": {'PASS' if ok else 'FAIL'}")
+    return 0 if ok else 1
+
+
 def _load_flags(s):
     s.add_argument("--gravity", help="gx,gy,gz in m/s^2 (world frame); overrides the file's [loads]")
     s.add_argument("--tip-force", help="fx,fy,fz in N at the tip origin (world frame)")
@@ -459,6 +524,23 @@ def _build_parser() -> argparse.ArgumentParser:
     _load_flags(s)
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_estimate)
+    s = sub.add_parser("export-mjcf", help="write a MuJoCo MJCF model (needs the sim extra to run it)")
+    s.add_argument("source", metavar="SOURCE")
+    s.add_argument("-o", "--output", required=True, metavar="FILE")
+    s.add_argument("--gravity", help="gx,gy,gz in m/s^2; overrides the file's [loads]")
+    s.set_defaults(func=cmd_export_mjcf)
+    s = sub.add_parser("export-urdf", help="write a URDF robot (revolute + mimic pairs) for ROS tools")
+    s.add_argument("source", metavar="SOURCE")
+    s.add_argument("-o", "--output", required=True, metavar="FILE")
+    s.set_defaults(func=cmd_export_urdf)
+    s = sub.add_parser("validate", help="vnlkit vs MuJoCo on every paper case (or a given file and tensions)")
+    s.add_argument("source", metavar="SOURCE", nargs="?")
+    s.add_argument("--tensions", help="comma-separated, N (with SOURCE)")
+    _load_flags(s)
+    s.add_argument("--method", default="static", choices=["static", "simulate"],
+                   help="static: solve MuJoCo's generalised forces; simulate: damped simulation to rest (10 s)")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_validate)
     for extra in _EXTRA_COMMANDS:
         extra(sub)
     return p
