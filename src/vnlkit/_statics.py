@@ -25,7 +25,10 @@ from functools import cached_property
 
 import numpy as np
 
+from . import _io, _kernels, _loads
 from . import _kinematics as kin
+from ._errors import TensionError
+from ._geometry import Manipulator
 from ._tensions import STATUS_MESSAGES, Status, check_tensions, describe_row, raise_for_single
 
 __all__ = ["Equilibrium", "solve", "closed_form_angles", "recursion", "contact_loads"]
@@ -41,13 +44,14 @@ def _sums(manipulator, T):
     return T @ Y, T @ S
 
 
-def closed_form_angles(manipulator, tensions) -> np.ndarray:
+def closed_form_angles(manipulator, tensions, kernel: str = "auto") -> np.ndarray:
     """Joint angles at equilibrium from virtual work, ``(..., n_joints)``, rad.
 
     .. math:: \\phi_k = -2 \\operatorname{atan2}\\Big(\\sum_j T_j y_{jk},\\ \\sum_j T_j \\sqrt{r_k^2 - y_{jk}^2}\\Big)
 
     the sums over the tendons that cross joint k.  No validation: rows with
-    a slack joint give NaN; use :func:`vnlkit.solve` for checked input.
+    a bad tension or a slack joint give NaN; use :func:`vnlkit.solve` for
+    checked input.  ``kernel`` as in :func:`vnlkit.solve`.
 
     Examples
     --------
@@ -57,6 +61,9 @@ def closed_form_angles(manipulator, tensions) -> np.ndarray:
     -26.93
     """
     T = np.asarray(tensions, dtype=float)
+    if kernel != "numpy" and _kernels.AVAILABLE and T.ndim >= 1 and T.shape[-1] == manipulator.n_tendons:
+        phi = _kernels.closed_form_batch(manipulator, np.ascontiguousarray(T.reshape(-1, T.shape[-1])))[0]
+        return phi.reshape(T.shape[:-1] + (manipulator.n_joints,))
     num, den = _sums(manipulator, T)
     with np.errstate(invalid="ignore"):
         phi = -2.0 * np.arctan2(num, den)
@@ -350,7 +357,8 @@ class Equilibrium:
         return out
 
 
-def solve(manipulator, tensions, *, loads=None, method: str = "auto", **options) -> Equilibrium:
+def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: str = "auto",
+          **options) -> Equilibrium:
     """Static equilibrium of a manipulator under tendon tensions (and optional external loads).
 
     Parameters
@@ -367,6 +375,10 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", **options)
         Without loads ``"auto"`` is the closed form; ``"recursion"`` runs the
         paper's tip-to-base recursion instead (same angles to 1e-12 rad).
         With non-zero loads the coupled Newton solver is used.
+    kernel : {"auto", "numba", "numpy"}
+        For the closed form: the compiled batch kernel (optional extra
+        ``fast``; ``"auto"`` uses it when numba is installed) or the numpy
+        path.  Both give the same numbers to 1e-12.
     **options
         Options of the loaded solver (``tol``, ``max_iter``, ``ramp_steps``).
 
@@ -395,15 +407,20 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", **options)
     >>> batch.status.tolist(), batch.tip_pose.shape
     ([0, 0, 2], (3, 4, 4))
     """
-    from ._io import load
-    from . import _loads
-
-    m = load(manipulator)
+    m = manipulator if type(manipulator) is Manipulator else _io.load(manipulator)
+    if loads is None:
+        loads = m.loads
+    no_load = loads is None or _loads.is_zero(loads)
+    if kernel not in ("auto", "numba", "numpy"):
+        raise ValueError(f"Expected `kernel` to be one of 'auto', 'numba', 'numpy', got {kernel!r}")
+    if kernel == "numba" and not _kernels.AVAILABLE:
+        raise ImportError("kernel='numba' needs numba: pip install 'vnlkit[fast]'")
+    if (method in ("auto", "closed_form") and no_load and not options and kernel != "numpy"
+            and _kernels.AVAILABLE):
+        return _solve_kernel(m, tensions, loads)
     raw = np.asarray(tensions, dtype=float)
     T, status = check_tensions(m, raw)
     raise_for_single(m, raw, T, status)
-    if loads is None:
-        loads = getattr(m, "loads", None)
     if method not in ("auto", "closed_form", "recursion", "loaded"):
         raise ValueError(f"Expected `method` to be one of 'auto', 'closed_form', 'recursion', 'loaded', got {method!r}")
     if method == "loaded" or (method == "auto" and loads is not None and not _loads.is_zero(loads)):
@@ -416,12 +433,38 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", **options)
         status[(status == 0) & ~solvable.all(axis=-1)] = Status.NOT_SOLVABLE
         result = Equilibrium(m, T, phi, status, method="recursion", loads=loads, _contacts=(f, M))
     else:
-        phi = closed_form_angles(m, T)
+        phi = closed_form_angles(m, T, kernel="numpy")
         result = Equilibrium(m, T, phi, status, method="closed_form", loads=loads)
-    with np.errstate(invalid="ignore"):
-        out_of_range = ~(np.abs(result.joint_angles) <= m.contact_range).all(axis=-1)
-    st = result.status
-    st[(st == 0) & out_of_range] = Status.OUT_OF_CONTACT_RANGE
+    if result.method != "closed_form":
+        # (the load-free closed form never leaves the range: r|sin(phi/2)| <= max|y| < d < c, see the docs)
+        with np.errstate(invalid="ignore"):
+            out_of_range = ~(np.abs(result.joint_angles) <= m.contact_range).all(axis=-1)
+        st = result.status
+        st[(st == 0) & out_of_range] = Status.OUT_OF_CONTACT_RANGE
     if np.any(status != 0):
         object.__setattr__(result, "input_tensions", raw)
     return result
+
+
+def _solve_kernel(m, tensions, loads) -> Equilibrium:
+    """The closed form through the compiled kernel: angles, tip pose and status in one pass."""
+    raw = np.asarray(tensions, dtype=float)
+    n_t = m.n_tendons
+    if raw.ndim == 0 or raw.shape[-1] != n_t:
+        check_tensions(m, raw)  # raises the ShapeError
+    batch = raw.shape[:-1]
+    T2 = np.ascontiguousarray(raw.reshape(-1, n_t))
+    phi, pose, status, bad = _kernels.closed_form_batch(m, T2)
+    T = raw
+    if bad:
+        if not batch:
+            raise TensionError(describe_row(m, raw, int(status[0])))
+        T = raw.copy()
+        T[status.reshape(batch) != 0] = np.nan
+    # a plain instance dict (fields without a value here take the dataclass defaults): the hot path of
+    # single calls, where building the frozen dataclass field by field would cost as much as the solve
+    res = object.__new__(Equilibrium)
+    res.__dict__.update(manipulator=m, tensions=T, joint_angles=phi.reshape(batch + (m.n_joints,)),
+                        status=status.reshape(batch), method="closed_form", loads=loads,
+                        input_tensions=raw if bad else None, tip_pose=pose.reshape(batch + (4, 4)))
+    return res

@@ -1,0 +1,63 @@
+"""The compiled batch kernel against the numpy path (same numbers to 1e-12, same status codes)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+
+import vnlkit
+from vnlkit import _kernels
+
+from conftest import manipulators_and_tensions
+
+pytestmark = pytest.mark.skipif(not _kernels.AVAILABLE, reason="numba not installed")
+
+
+@given(manipulators_and_tensions(batch=40))
+def test_kernel_matches_numpy(mt):
+    m, T = mt
+    T = T.copy()
+    T[3, 0] = np.nan
+    T[5, -1] = -0.5
+    T[7, :] = 0.0
+    T[9, 0] = np.inf
+    a = vnlkit.solve(m, T, kernel="numba")
+    b = vnlkit.solve(m, T, kernel="numpy")
+    np.testing.assert_array_equal(a.status, b.status)
+    ok = b.valid
+    np.testing.assert_allclose(a.joint_angles[ok], b.joint_angles[ok], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.tip_pose[ok], b.tip_pose[ok], rtol=0, atol=1e-12)
+    assert np.isnan(a.joint_angles[~ok]).all() and np.isnan(a.tip_pose[~ok]).all()
+    assert dict(a.errors()) == dict(b.errors())
+
+
+@pytest.mark.parametrize("name", vnlkit.builtin_names())
+def test_kernel_matches_numpy_paper(name):
+    T = np.array([c.tensions for c in vnlkit.paper_cases(name)])
+    a = vnlkit.solve(name, T, kernel="numba")
+    b = vnlkit.solve(name, T, kernel="numpy")
+    np.testing.assert_allclose(a.joint_angles, b.joint_angles, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.tip_pose, b.tip_pose, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.contact_forces, b.contact_forces, rtol=0, atol=1e-12)
+
+
+def test_kernel_batch_shapes_and_blocks():
+    m = vnlkit.load("paper-6")
+    rng = np.random.default_rng(3)
+    T = rng.uniform(0.1, 4.0, (3, 700, 8))  # several blocks of 256 rows, a ragged last block
+    a = vnlkit.solve(m, T)
+    assert a.joint_angles.shape == (3, 700, 9) and a.tip_pose.shape == (3, 700, 4, 4)
+    b = vnlkit.solve(m, T, kernel="numpy")
+    np.testing.assert_allclose(a.tip_pose, b.tip_pose, atol=1e-12)
+    one = vnlkit.solve(m, T[1, 555])
+    np.testing.assert_allclose(one.tip_pose, a.tip_pose[1, 555], atol=1e-15)
+
+
+def test_single_bad_row_raises_with_the_kernel():
+    with pytest.raises(vnlkit.TensionError, match=r"tensions\[1\] is -1 N"):
+        vnlkit.solve("paper-1", [1.0, -1.0], kernel="numba")
+    with pytest.raises(vnlkit.ShapeError):
+        vnlkit.solve("paper-1", [1.0, 1.0, 1.0], kernel="numba")
+    with pytest.raises(ValueError, match="kernel"):
+        vnlkit.solve("paper-1", [1.0, 1.0], kernel="cuda")
