@@ -61,3 +61,22 @@ def test_single_bad_row_raises_with_the_kernel():
         vnlkit.solve("paper-1", [1.0, 1.0, 1.0], kernel="numba")
     with pytest.raises(ValueError, match="kernel"):
         vnlkit.solve("paper-1", [1.0, 1.0], kernel="cuda")
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_loaded_kernel_matches_numpy(seed):
+    from vnlkit import _loads
+
+    from conftest import random_manipulator
+
+    rng = np.random.default_rng(seed)
+    m = random_manipulator(rng)
+    loads = vnlkit.Loads(gravity=(1.0, -2.0, -9.81), tip_force=(0.02, 0.01, -0.01), tip_moment=(0.001, 0.0, -0.002),
+                         point_forces=[vnlkit.PointForce(disk=m.n_joints, force=(0.1, 0, 0.2), point=(0.001, 0, 0))])
+    phi = rng.normal(0, 0.3, (6, m.n_joints))
+    T = rng.uniform(0.5, 3, (6, m.n_tendons))
+    scale = rng.uniform(0, 1, 6)
+    G1, K1 = _loads._residual(m, T, phi, loads, scale)
+    G2, K2 = _loads._residual(m, T, phi, loads, scale, kernel="numpy")
+    np.testing.assert_allclose(G1, G2, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(K1, K2, rtol=0, atol=1e-15)

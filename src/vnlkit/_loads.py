@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import _kernels
 from . import _kinematics as kin
 from ._errors import ShapeError, SolveError
 from ._tensions import Status
@@ -231,7 +232,22 @@ def generalized_forces(manipulator, loads, joint_angles, jacobian: bool = True):
     return Q, D, F, W
 
 
-def _residual(manipulator, T, phi, loads, scale, jacobian=True):
+def _point_loads_cached(manipulator, loads):
+    cache = manipulator.__dict__.setdefault("_kernel_cache", {})
+    key = ("points", loads)
+    if key not in cache:
+        b, loc, f, mo = _point_loads(manipulator, loads)
+        cache[key] = (np.ascontiguousarray(b, dtype=np.int64), np.ascontiguousarray(loc), np.ascontiguousarray(f),
+                      np.ascontiguousarray(mo))
+    return cache[key]
+
+
+def _residual(manipulator, T, phi, loads, scale, jacobian=True, kernel="auto"):
+    if kernel != "numpy" and _kernels.AVAILABLE and jacobian and phi.ndim == 2:
+        return _kernels.loaded_terms(manipulator, np.ascontiguousarray(T, dtype=float),
+                                     np.ascontiguousarray(phi, dtype=float),
+                                     _point_loads_cached(manipulator, loads),
+                                     np.ascontiguousarray(np.broadcast_to(scale, phi.shape[:1]), dtype=float))
     g, kT = _tendon_terms(manipulator, T, phi)
     Q, D, _, _ = generalized_forces(manipulator, loads, phi, jacobian=jacobian)
     G = g - scale[..., None] * Q
@@ -324,8 +340,7 @@ def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter:
         step[bad] /= 2
         failed |= bad & (step < min_step)
         step[ok] = np.minimum(2 * step[ok], 1.0)
-    G, _ = _residual(manipulator, Tsafe, np.where(active[..., None], phi, 0.0), loads, np.ones(batch),
-                     jacobian=False)
+    G, _ = _residual(manipulator, Tsafe, np.where(active[..., None], phi, 0.0), loads, np.ones(batch))
     residual = np.where(active, np.max(np.abs(G), axis=-1), np.nan)
     converged = active & ~failed
     status[active & failed] = Status.NOT_CONVERGED
