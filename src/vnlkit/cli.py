@@ -472,6 +472,36 @@ def cmd_validate(args):
     return 0 if ok else 1
 
 
+def cmd_sweep(args):
+    from ._io import load
+    from .sweep import grid_spec, random_spec, sweep
+
+    m = load(args.source)
+    lo, hi = _floats(args.tension_range, "--tension-range", 2)
+    if (args.random is None) == (args.grid is None):
+        raise _UsageError("give exactly one of --random N and --grid K")
+    if args.chunk < 1:
+        raise _UsageError(f"--chunk: must be >= 1, got {args.chunk}")
+    if args.dask is not None and args.workers is not None:
+        raise _UsageError("give --dask ADDRESS or --workers N, not both")
+    if args.workers is not None and args.workers < 1:
+        raise _UsageError(f"--workers: must be >= 1, got {args.workers}")
+    if args.random is not None:
+        if args.random < 1:
+            raise _UsageError(f"--random: must be >= 1, got {args.random}")
+        spec = random_spec(args.random, lo, hi, chunk=args.chunk, seed=args.seed)
+    else:
+        if args.grid < 1:
+            raise _UsageError(f"--grid: must be >= 1, got {args.grid}")
+        spec = grid_spec(m.n_tendons, args.grid, lo, hi, chunk=args.chunk)
+    info = sweep(m, spec, args.output, dask_address=args.dask, workers=args.workers,
+                 progress=not args.no_progress and sys.stderr.isatty())
+    print(f"wrote {info['rows']} rows ({info['invalid_rows']} flagged invalid) in {info['chunks']} chunks to "
+          f"{info['path']}" + (f" ({len(info['files'])} partition files)" if len(info["files"]) > 1 or
+                              args.dask or args.workers else ""))
+    return 0
+
+
 def _load_flags(s):
     s.add_argument("--gravity", help="gx,gy,gz in m/s^2 (world frame); overrides the file's [loads]")
     s.add_argument("--tip-force", help="fx,fy,fz in N at the tip origin (world frame)")
@@ -541,6 +571,19 @@ def _build_parser() -> argparse.ArgumentParser:
                    help="static: solve MuJoCo's generalised forces; simulate: damped simulation to rest (10 s)")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_validate)
+    s = sub.add_parser("sweep", help="a dataset of tensions, joint angles and tip poses (Parquet)")
+    s.add_argument("source", metavar="SOURCE")
+    s.add_argument("--random", type=int, metavar="N", help="N rows of uniform random tensions")
+    s.add_argument("--grid", type=int, metavar="K", help="a full grid, K levels per tendon (K^n_tendons rows)")
+    s.add_argument("--tension-range", required=True, metavar="LO,HI", help="N")
+    s.add_argument("-o", "--output", required=True, metavar="PATH",
+                   help="a .parquet file; with --dask/--workers a directory of partitions")
+    s.add_argument("--chunk", type=int, default=100_000, help="rows per chunk (default 100000)")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--dask", metavar="ADDRESS", help="run the chunks on this Dask scheduler (tcp://host:port)")
+    s.add_argument("--workers", type=int, metavar="N", help="start a local Dask cluster of N workers")
+    s.add_argument("--no-progress", action="store_true")
+    s.set_defaults(func=cmd_sweep)
     for extra in _EXTRA_COMMANDS:
         extra(sub)
     return p

@@ -1,0 +1,178 @@
+"""vnlkit benchmarks, side by side in one run (paper-6 unless said otherwise).
+
+    python benchmarks/run.py            # the full run (about a minute)
+    python benchmarks/run.py --quick    # a smoke run with small sizes (the tests use it)
+    python benchmarks/run.py --json     # machine-readable
+
+Measured, single-threaded (numba's kernel runs on one core; the batch figure is per core):
+
+1. batch throughput of ``vnlkit.solve`` (joint angles and tip pose), compiled kernel and numpy path;
+2. single-call latency of ``vnlkit.solve`` for one tension row (angles and tip pose);
+3. a numerical peer: ``scipy.optimize.root`` (hybr) with the analytic Jacobian, per configuration,
+   on the same joint-moment balance, plus the same tip-pose computation;
+4. MuJoCo's static solve per configuration (``vnlkit.sim.mujoco_equilibrium``), where mujoco is installed;
+5. one loaded solve (gravity plus a tip force), the 1 kHz control-loop budget;
+6. peak memory of a 10^6-row batch (in a fresh subprocess);
+and the ratios between them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+import vnlkit
+
+
+def _best(fn, repeat, number):
+    best = np.inf
+    for _ in range(repeat):
+        t = time.perf_counter()
+        for _ in range(number):
+            fn()
+        best = min(best, (time.perf_counter() - t) / number)
+    return best
+
+
+def cpu_name():
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def scipy_peer(m, T):
+    """Solve sum_j T_j r_k sin(psi_jk + phi_k/2) = 0 with scipy root + analytic Jacobian, then the tip pose."""
+    from scipy import optimize
+
+    r = m.curve_radii
+    psi = np.arcsin(m.lateral_offsets / r)
+    X = m.crossing
+
+    def G(phi):
+        return np.where(X, T[:, None] * r * np.sin(psi + phi / 2), 0.0).sum(axis=0)
+
+    def J(phi):
+        return np.diag(np.where(X, T[:, None] * r / 2 * np.cos(psi + phi / 2), 0.0).sum(axis=0))
+
+    sol = optimize.root(G, np.zeros(m.n_joints), jac=J, method="hybr", tol=1e-13)
+    return sol.x, vnlkit.tip_pose(m, sol.x)
+
+
+MEMORY_SNIPPET = """
+import numpy as np, vnlkit
+
+def hwm():  # peak resident set of this process (VmHWM is per address space, unlike ru_maxrss across exec)
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) * 1024
+
+m = vnlkit.load("paper-6")
+T = np.random.default_rng(0).uniform(0.2, 3.0, ({rows}, 8))
+vnlkit.solve(m, T[:10])
+base = hwm()
+res = vnlkit.solve(m, T)
+res.joint_angles, res.tip_pose
+print(base, hwm())
+"""
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="small sizes: checks the script, not the machine")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    quick = args.quick
+    m = vnlkit.load("paper-6")
+    rng = np.random.default_rng(0)
+    rows = 20_000 if quick else 1_000_000
+    T = rng.uniform(0.2, 3.0, (rows, m.n_tendons))
+    one = np.array(vnlkit.paper_cases("paper-6")[-1].tensions)
+    out = {"machine": {"cpu": cpu_name(), "cores": os.cpu_count(), "python": platform.python_version(),
+                       "numpy": np.__version__, "date": time.strftime("%Y-%m-%d")},
+           "manipulator": "paper-6", "rows": rows}
+    from vnlkit import _kernels
+
+    out["kernel"] = "numba" if _kernels.AVAILABLE else "numpy (numba not installed)"
+
+    def batch(kernel):
+        def run():
+            r = vnlkit.solve(m, T, kernel=kernel)
+            return r.joint_angles, r.tip_pose
+        run()
+        return rows / _best(run, 2 if quick else 5, 1)
+
+    out["batch_per_s"] = batch("auto")
+    out["batch_numpy_per_s"] = batch("numpy")
+    out["single_call_s"] = _best(lambda: vnlkit.solve(m, one).tip_pose, 3, 200 if quick else 20_000)
+    n_peer = 50 if quick else 2000
+    Tp = T[:n_peer]
+    t = time.perf_counter()
+    worst = 0.0
+    for row in Tp:
+        phi, _ = scipy_peer(m, row)
+    peer = (time.perf_counter() - t) / n_peer
+    ref = vnlkit.solve(m, Tp)
+    worst = max(float(np.abs(scipy_peer(m, row)[0] - ref.joint_angles[i]).max()) for i, row in enumerate(Tp[:20]))
+    out["scipy_peer_s"] = peer
+    out["scipy_peer_max_angle_diff_rad"] = worst
+    try:
+        from vnlkit import sim
+
+        n_mj = 5 if quick else 50
+        t = time.perf_counter()
+        for row in T[:n_mj]:
+            sim.mujoco_equilibrium(m, row)
+        out["mujoco_static_s"] = (time.perf_counter() - t) / n_mj
+    except ImportError:
+        out["mujoco_static_s"] = None
+    loads = vnlkit.Loads(gravity=(0, 0, -9.81), tip_force=(0.02, 0.01, -0.01))
+    vnlkit.solve(m, one, loads=loads)
+    out["loaded_single_s"] = _best(lambda: vnlkit.solve(m, one, loads=loads).joint_angles, 3, 20 if quick else 1000)
+    mem_rows = 20_000 if quick else 1_000_000
+    proc = subprocess.run([sys.executable, "-c", MEMORY_SNIPPET.format(rows=mem_rows)], capture_output=True,
+                          text=True, check=True)
+    base, peak = (int(x) for x in proc.stdout.split())
+    out["memory_rows"] = mem_rows
+    out["memory_peak_bytes"] = peak
+    out["memory_solve_bytes"] = peak - base
+    per_config = 1.0 / out["batch_per_s"]
+    out["ratio_vs_scipy_per_config"] = peer / per_config
+    out["ratio_single_call_vs_scipy"] = peer / out["single_call_s"]
+    if out["mujoco_static_s"]:
+        out["ratio_vs_mujoco_per_config"] = out["mujoco_static_s"] / per_config
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    mc = out["machine"]
+    print(f"vnlkit benchmarks, {mc['date']}, {mc['cpu']} ({mc['cores']} cores), Python {mc['python']}, "
+          f"numpy {mc['numpy']}; kernel: {out['kernel']}; paper-6 (9 joints, 8 tendons)")
+    print(f"  batch, {rows} rows, one core   {out['batch_per_s'] / 1e6:8.2f} M configurations/s "
+          f"(numpy path {out['batch_numpy_per_s'] / 1e6:.2f} M/s)")
+    print(f"  single call (angles + tip)     {out['single_call_s'] * 1e6:8.2f} us")
+    print(f"  scipy root + analytic Jacobian {peer * 1e6:8.1f} us per configuration "
+          f"(agrees to {worst:.1e} rad)")
+    if out["mujoco_static_s"]:
+        print(f"  MuJoCo static solve            {out['mujoco_static_s'] * 1e3:8.2f} ms per configuration")
+    print(f"  loaded solve (gravity + tip)   {out['loaded_single_s'] * 1e3:8.3f} ms")
+    print(f"  memory, {mem_rows}-row batch    {out['memory_solve_bytes'] / 2**20:8.0f} MiB for the solve "
+          f"(process peak {out['memory_peak_bytes'] / 2**20:.0f} MiB)")
+    print(f"  ratio vs scipy, per config     {out['ratio_vs_scipy_per_config']:8.0f} x (batch); "
+          f"{out['ratio_single_call_vs_scipy']:.0f} x (single call)")
+    if out["mujoco_static_s"]:
+        print(f"  ratio vs MuJoCo, per config    {out['ratio_vs_mujoco_per_config']:8.0f} x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

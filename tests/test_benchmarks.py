@@ -1,0 +1,20 @@
+"""The benchmark script runs (quick sizes); timings are reported by it, never asserted in tests."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import subprocess
+import sys
+
+BENCH = pathlib.Path(__file__).parent.parent / "benchmarks" / "run.py"
+
+
+def test_benchmark_script_quick_run():
+    out = subprocess.run([sys.executable, str(BENCH), "--quick", "--json"], capture_output=True, text=True,
+                         timeout=600, check=True)
+    data = json.loads(out.stdout)
+    for key in ("batch_per_s", "single_call_s", "scipy_peer_s", "loaded_single_s", "memory_solve_bytes",
+                "ratio_vs_scipy_per_config"):
+        assert data[key] > 0
+    assert data["scipy_peer_max_angle_diff_rad"] < 1e-10  # the peer solves the same equations
