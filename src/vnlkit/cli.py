@@ -502,6 +502,44 @@ def cmd_sweep(args):
     return 0
 
 
+def cmd_plot(args):
+    from ._io import load
+    from .viz import save_shape
+
+    m = load(args.source)
+    T = np.array([_tensions(m, t) for t in args.tensions])
+    path = save_shape(m, T, args.output, loads=_loads_from_args(m, args), angles=args.angles)
+    print(f"wrote {path}")
+    return 0
+
+
+def cmd_view(args):
+    from ._io import load
+    from .view import serve
+
+    m = load(args.source)
+    T = None if args.tensions is None else _tensions(m, args.tensions)
+    if not 0 < args.port < 65536:
+        raise _UsageError(f"--port: must be in 1..65535, got {args.port}")
+    serve(m, T, port=args.port, host=args.host, max_tension=args.max_tension)
+    return 0
+
+
+def cmd_cad(args):
+    from ._io import load
+    from .cad import write_disks
+
+    m = load(args.source)
+    if not args.hole_mm > 0:
+        raise _UsageError(f"--hole-mm: must be positive, got {args.hole_mm:g}")
+    report = write_disks(m, args.output, hole_diameter=args.hole_mm * 1e-3)
+    for r in report:
+        print(f"wrote {args.output}/{r['file']}: disks {r['disks']}, watertight {r['watertight']}, "
+              f"{r['volume_mm3']:.2f} mm^3, extents {', '.join(f'{x:.3f}' for x in r['extents_mm'])} mm")
+    print(f"wrote {args.output}/disks.json")
+    return 0
+
+
 def _load_flags(s):
     s.add_argument("--gravity", help="gx,gy,gz in m/s^2 (world frame); overrides the file's [loads]")
     s.add_argument("--tip-force", help="fx,fy,fz in N at the tip origin (world frame)")
@@ -584,6 +622,26 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=int, metavar="N", help="start a local Dask cluster of N workers")
     s.add_argument("--no-progress", action="store_true")
     s.set_defaults(func=cmd_sweep)
+    s = sub.add_parser("plot", help="a 3D figure of the equilibrium shape (PNG, SVG or PDF; needs the viz extra)")
+    s.add_argument("source", metavar="SOURCE")
+    s.add_argument("--tensions", action="append", required=True,
+                   help="comma-separated, N; repeat to overlay several states")
+    s.add_argument("-o", "--output", required=True, metavar="FILE")
+    s.add_argument("--angles", action="store_true", help="add a bar chart of the joint angles")
+    _load_flags(s)
+    s.set_defaults(func=cmd_plot)
+    s = sub.add_parser("view", help="an interactive 3D viewer in the browser (needs the viz extra)")
+    s.add_argument("source", metavar="SOURCE")
+    s.add_argument("--tensions", help="starting tensions, N")
+    s.add_argument("--port", type=int, default=8080)
+    s.add_argument("--host", default="127.0.0.1")
+    s.add_argument("--max-tension", type=float, default=5.0, help="N, the sliders' upper end")
+    s.set_defaults(func=cmd_view)
+    s = sub.add_parser("cad", help="one watertight STL per distinct disk (needs the cad extra)")
+    s.add_argument("source", metavar="SOURCE")
+    s.add_argument("-o", "--output", required=True, metavar="DIR")
+    s.add_argument("--hole-mm", type=float, default=0.8, help="tendon hole diameter, mm (default 0.8)")
+    s.set_defaults(func=cmd_cad)
     for extra in _EXTRA_COMMANDS:
         extra(sub)
     return p
@@ -632,7 +690,11 @@ def main(argv=None) -> int:
         print(f"error: {str(e).splitlines()[0] if str(e) else type(e).__name__}", file=sys.stderr)
         return 2
     except ImportError as e:
-        print(f"error: {e} (install the optional extra that provides it)", file=sys.stderr)
+        extra = {"matplotlib": "viz", "viser": "viz", "trimesh": "cad", "manifold3d": "cad", "mujoco": "sim",
+                 "pyarrow": "data", "tqdm": "data", "dask": "dist", "distributed": "dist", "numba": "fast"}
+        name = (getattr(e, "name", None) or "").split(".")[0]
+        hint = f"pip install 'vnlkit[{extra[name]}]'" if name in extra else "install the optional extra that provides it"
+        print(f"error: {e} ({hint})", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130

@@ -1,0 +1,93 @@
+"""The browser viewer: the scene reacts to its controls, in Python and end to end in headless Chromium."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("viser")
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_viewer_updates_on_its_controls():
+    from vnlkit.view import Viewer
+
+    v = Viewer("paper-1", [1.0, 1.0], port=_free_port())
+    try:
+        assert np.allclose(v.state["joint_angles_rad"], 0.0)
+        v.sliders[0].value = 2.0
+        v.update()
+        assert v.state["joint_angles_rad"][0] == pytest.approx(np.radians(-26.9259), abs=1e-5)
+        v.tip_force.value = (0.0, 0.0, -0.01)
+        v.update()
+        assert "Newton" in v.readout.content and "tip stiffness" in v.readout.content
+        v.sliders[0].value = 0.0
+        v.sliders[1].value = 0.0
+        v.update()
+        assert "cannot solve" in v.readout.content  # slack joints: said, not a crash
+    finally:
+        v.stop()
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="no chromium on this machine (scripts/test installs it as root)")
+def test_viewer_end_to_end_in_headless_chromium():
+    sync_api = pytest.importorskip("playwright.sync_api")
+    port = _free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "vnlkit.cli", "view", "paper-6", "--port", str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        url = None
+        deadline = time.time() + 60
+        while time.time() < deadline and url is None:
+            line = proc.stdout.readline()
+            m = re.search(r"vnlkit viewer for .*: (http://\S+)", line)
+            url = m.group(1) if m else None
+        assert url == f"http://127.0.0.1:{port}"
+        with sync_api.sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=[
+                "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+                "--disable-component-update", "--disable-sync"])
+            page = browser.new_page(viewport={"width": 1280, "height": 800})
+            page.goto(url)
+            readout = page.locator("text=joint angles").first.locator("xpath=..")
+            readout.wait_for(timeout=30_000)
+            before = readout.inner_text()
+            sliders = page.get_by_role("slider")
+            assert sliders.count() == 8
+            thumb = sliders.first
+            assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(1.0)
+            thumb.focus()
+            for _ in range(50):
+                page.keyboard.press("ArrowRight")
+            page.wait_for_function("(before) => !document.body.innerText.includes(before)", arg=before,
+                                   timeout=15_000)
+            assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(1.5)
+            after = readout.inner_text()
+            angles = [float(x) for x in re.search(r"joint angles \(deg\):\s*([-\d.,\s]+)", after).group(1)
+                      .replace("\n", " ").split(",") if x.strip()]
+            import vnlkit
+
+            ref = np.degrees(vnlkit.solve("paper-6", [1.5, 1, 1, 1, 1, 1, 1, 1]).joint_angles)
+            np.testing.assert_allclose(angles, ref, atol=1e-3)
+            if os.environ.get("VNLKIT_SCREENSHOT"):
+                page.screenshot(path=os.environ["VNLKIT_SCREENSHOT"])
+            browser.close()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
