@@ -122,3 +122,12 @@ def test_console_script_end_to_end(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "vnlkit.cli", "solve", "paper-2", "--tensions", "2,2"],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and bad.stderr.startswith("error: ") and "Traceback" not in bad.stderr
+
+
+def test_convert_writes_the_explicit_form(tmp_path, capsys):
+    out = tmp_path / "p6.toml"
+    assert main(["convert", "paper-6", "-o", str(out)]) == 0
+    assert vnlkit.load(out) == vnlkit.load("paper-6")
+    assert "[[tendons]]" in out.read_text()
+    assert main(["convert", "paper-1", "-o", str(out), "--gravity", "0,0,-9.81"]) == 0
+    assert vnlkit.load(out).loads.gravity == (0.0, 0.0, -9.81)

@@ -540,6 +540,18 @@ def cmd_cad(args):
     return 0
 
 
+def cmd_convert(args):
+    from ._io import load, save
+
+    m = load(args.source)
+    if args.gravity is not None or args.tip_force is not None or args.tip_moment is not None:
+        m = m.replace(loads=_loads_from_args(m, args))
+    save(m, args.output)
+    print(f"wrote {args.output} (explicit form: {m.n_disks} [[disks]], {m.n_joints} [[joints]], "
+          f"{m.n_tendons} [[tendons]])")
+    return 0
+
+
 def _load_flags(s):
     s.add_argument("--gravity", help="gx,gy,gz in m/s^2 (world frame); overrides the file's [loads]")
     s.add_argument("--tip-force", help="fx,fy,fz in N at the tip origin (world frame)")
@@ -564,6 +576,11 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("source", metavar="SOURCE")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_show)
+    s = sub.add_parser("convert", help="write a manipulator (file or built-in) in the explicit TOML form")
+    s.add_argument("source", metavar="SOURCE")
+    s.add_argument("-o", "--output", required=True, metavar="FILE")
+    _load_flags(s)
+    s.set_defaults(func=cmd_convert)
     s = sub.add_parser("reproduce", help="the paper's validation: Table I cases, Table II, straight lengths")
     s.add_argument("--json", action="store_true")
     s.add_argument("--plots", metavar="DIR", help="also write a figure per manipulator (needs the viz extra)")
