@@ -50,6 +50,16 @@ def constants(manipulator):
 _BLOCK = 256
 
 
+def _joint(ch, sh, sp, cp, c, s, r):  # pragma: no cover - compiled
+    """One rolling joint from cos/sin of phi/2 and phi: the rotation by phi about u = (c, s, 0)
+    (Rodrigues; entries a00 a01 a02 a11 a12 a22 = cp, the rest by symmetry) and the translation
+    r (2 Q e_z - Q^2 e_z - e_z) in the lower apex frame (as in ``_kinematics._rolling``)."""
+    one = 1.0 - cp
+    w = r * (2.0 * sh - sp)
+    return (cp + one * c * c, one * c * s, sp * s, cp + one * s * s, -sp * c, cp, s * w, -c * w,
+            r * (2.0 * ch - cp - 1.0))
+
+
 def _closed_form_rows(T, C, L, phi, pose, status):  # pragma: no cover - compiled
     """Rows in blocks: per row the status, angles and half-angle cosines/sines; then the pose chain
     joint by joint across the block, a loop without calls that the compiler vectorises over rows."""
@@ -117,20 +127,7 @@ def _closed_form_rows(T, C, L, phi, pose, status):  # pragma: no cover - compile
             for i in range(nb):
                 ch = CH[k, i]
                 sh = SH[k, i]
-                sp = 2.0 * sh * ch
-                cp = ch * ch - sh * sh
-                one = 1.0 - cp
-                # joint rotation: by phi about u = (c, s, 0)  (Rodrigues)
-                a00 = cp + one * c * c
-                a01 = one * c * s
-                a02 = sp * s
-                a11 = cp + one * s * s
-                a12 = -sp * c
-                # translation r (2 Q e_z - Q^2 e_z - e_z) in the lower apex frame
-                w = rk * (2.0 * sh - sp)
-                tx = s * w
-                ty = -c * w
-                tz = rk * (2.0 * ch - cp - 1.0)
+                a00, a01, a02, a11, a12, cp, tx, ty, tz = _joint(ch, sh, 2.0 * sh * ch, ch * ch - sh * sh, c, s, rk)
                 R00 = R[0, i]
                 R01 = R[1, i]
                 R02 = R[2, i]
@@ -182,6 +179,7 @@ def _closed_form_rows(T, C, L, phi, pose, status):  # pragma: no cover - compile
 
 
 if AVAILABLE:  # pragma: no branch
+    _joint = numba.njit(inline="always")(_joint)
     # reassociation and contraction only: NaN and inf keep their meaning (the status checks rely on them)
     _FAST = {"reassoc", "contract", "nsz", "arcp"}
     _closed_form_rows_jit = numba.njit(cache=True, fastmath=_FAST, nogil=True)(_closed_form_rows)
@@ -235,15 +233,9 @@ def _loaded_rows(T, phi, scale, psi, Xf, r, ct, st, L, bodies, local, forces, mo
             ch, sh = math.cos(h), math.sin(h)
             cp, sp = math.cos(q), math.sin(q)
             cs, sn, rk = ct[k - 1], st[k - 1], r[k - 1]
-            one = 1.0 - cp
-            a00 = cp + one * cs * cs
-            a01 = one * cs * sn
-            a02 = sp * sn
-            a11 = cp + one * sn * sn
-            a12 = -sp * cs
+            a00, a01, a02, a11, a12, cp, t0, t1, t2 = _joint(ch, sh, sp, cp, cs, sn, rk)
             Aj = ((a00, a01, a02), (a01, a11, a12), (-a02, -a12, cp))
-            w = rk * (2.0 * sh - sp)
-            t = (sn * w, -cs * w, rk * (2.0 * ch - cp - 1.0))
+            t = (t0, t1, t2)
             cl = (rk * sn * sh, -rk * cs * sh, rk * (ch - 1.0))
             dl = (rk * sn * ch / 2, -rk * cs * ch / 2, -rk * sh / 2)
             Lk = L[k - 1]
