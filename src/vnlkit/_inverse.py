@@ -17,8 +17,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize
-from scipy.spatial.transform import Rotation
 
 from . import _kinematics as kin
 from ._errors import ShapeError, SolveError
@@ -110,6 +108,8 @@ def tensions_for_angles(manipulator, joint_angles, min_tension: float = 0.1, sti
     >>> bool(np.allclose(vnlkit.solve("paper-1", T).joint_angles, phi, atol=1e-12)), float(T.min())
     (True, 0.5)
     """
+    from scipy import optimize
+
     m, loads = _setup(manipulator, loads)
     phi = _angles(m, joint_angles)
     if not (np.isfinite(min_tension) and min_tension >= 0):
@@ -158,6 +158,8 @@ def _least_norm(A, b, lo, tol):
     SLSQP finds the active bounds; the free tensions are then the exact
     minimum-norm solution of the equality constraints with those bounds fixed.
     """
+    from scipy import optimize
+
     # equivalent independent constraints: the row space of A (joints of one segment repeat each other)
     U, sv, Vt = np.linalg.svd(A, full_matrices=False)
     rank = int(np.sum(sv > 1e-12))  # rows are O(1) (moment arms / r): an absolute tolerance
@@ -239,6 +241,9 @@ def tensions_for_tip(manipulator, position, orientation=None, min_tension: float
     -------
     TipSolution
     """
+    from scipy import optimize
+    from scipy.spatial.transform import Rotation
+
     from ._statics import solve
 
     m, loads = _setup(manipulator, loads)

@@ -17,13 +17,10 @@ import math
 
 import numpy as np
 
-try:  # pragma: no cover - exercised when numba is installed
-    import numba
+import importlib.util
 
-    AVAILABLE = True
-except ImportError:  # pragma: no cover
-    numba = None
-    AVAILABLE = False
+#: numba is installed (it is imported, and the kernels compiled, on first use only)
+AVAILABLE = importlib.util.find_spec("numba") is not None
 
 __all__ = ["AVAILABLE", "closed_form_batch", "loaded_terms", "constants"]
 
@@ -178,11 +175,22 @@ def _closed_form_rows(T, C, L, phi, pose, status):  # pragma: no cover - compile
     return bad
 
 
-if AVAILABLE:  # pragma: no branch
-    _joint = numba.njit(inline="always")(_joint)
-    # reassociation and contraction only: NaN and inf keep their meaning (the status checks rely on them)
-    _FAST = {"reassoc", "contract", "nsz", "arcp"}
-    _closed_form_rows_jit = numba.njit(cache=True, fastmath=_FAST, nogil=True)(_closed_form_rows)
+_JIT = {}
+
+
+def _compiled(name):
+    """The numba-compiled kernel ``name`` (compiled, or loaded from numba's cache, on first use)."""
+    if name not in _JIT:
+        import numba
+
+        g = globals()
+        if not _JIT:  # the helpers the kernels call, compiled to be inlined
+            g["_joint"] = numba.njit(inline="always")(_joint)
+            g["_cross"] = numba.njit(inline="always")(_cross)
+        # reassociation and contraction only: NaN and inf keep their meaning (the status checks rely on them)
+        fast = {"reassoc", "contract", "nsz", "arcp"} if name == "_closed_form_rows" else False
+        _JIT[name] = numba.njit(cache=True, nogil=True, fastmath=fast)(g[name])
+    return _JIT[name]
 
 
 def closed_form_batch(manipulator, T2):
@@ -196,7 +204,7 @@ def closed_form_batch(manipulator, T2):
     phi = np.empty((B, n))
     pose = np.empty((B, 4, 4))
     status = np.empty(B, dtype=np.int8)
-    bad = _closed_form_rows_jit(T2, C, L, phi, pose, status)
+    bad = _compiled("_closed_form_rows")(T2, C, L, phi, pose, status)
     return phi, pose, status, bad
 
 
@@ -323,9 +331,6 @@ def _loaded_rows(T, phi, scale, psi, Xf, r, ct, st, L, bodies, local, forces, mo
             K[b, k, k] += kt
 
 
-if AVAILABLE:  # pragma: no branch
-    _cross = numba.njit(inline="always")(_cross)
-    _loaded_rows_jit = numba.njit(cache=True, nogil=True)(_loaded_rows)
 
 
 def loaded_terms(manipulator, T, phi, point_loads, scale):
@@ -343,5 +348,5 @@ def loaded_terms(manipulator, T, phi, point_loads, scale):
     B, n = phi.shape
     G = np.empty((B, n))
     K = np.empty((B, n, n))
-    _loaded_rows_jit(T, phi, scale, psi, Xf, r, ct, st, L, bodies, local, forces, moments, G, K)
+    _compiled("_loaded_rows")(T, phi, scale, psi, Xf, r, ct, st, L, bodies, local, forces, moments, G, K)
     return G, K

@@ -259,7 +259,7 @@ def _residual(manipulator, T, phi, loads, scale, jacobian=True, kernel="auto"):
     return G, K
 
 
-def _newton(manipulator, T, phi0, loads, scale, active, tol, max_iter, max_step):
+def _newton(manipulator, T, phi0, loads, scale, active, tol, max_iter, max_step, kernel="auto"):
     """Newton on ``G = 0``; where ``K`` is not positive definite, shifted to descend the potential.
 
     The shift ``K + mu I`` (``mu`` just above ``-lambda_min`` of K's symmetric part)
@@ -273,7 +273,7 @@ def _newton(manipulator, T, phi0, loads, scale, active, tol, max_iter, max_step)
     n = phi.shape[-1]
     eye = np.eye(n)
     for _ in range(max_iter + 1):
-        G, K = _residual(manipulator, T, phi, loads, scale)
+        G, K = _residual(manipulator, T, phi, loads, scale, kernel=kernel)
         res = np.max(np.abs(G), axis=-1)
         Ks = 0.5 * (K + np.swapaxes(K, -1, -2))
         lam_min = np.linalg.eigvalsh(Ks)[..., 0]
@@ -293,7 +293,7 @@ def _newton(manipulator, T, phi0, loads, scale, active, tol, max_iter, max_step)
 
 
 def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter: int = 30,
-                 ramp_steps: int = 1, max_jump: float = 0.35, min_step: float = 1.0 / 1024):
+                 ramp_steps: int = 1, max_jump: float = 0.35, min_step: float = 1.0 / 1024, kernel: str = "auto"):
     """Coupled equilibrium under tensions and loads (see :func:`vnlkit.solve`).
 
     Newton on all joint angles with the analytic Jacobian, from the load-free
@@ -314,7 +314,8 @@ def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter:
     batch = T.shape[:-1]
     status = np.asarray(status).reshape(-1).copy()
     active = status == Status.OK
-    phi = np.where(active[..., None], closed_form_angles(manipulator, np.where(active[..., None], T, 1.0)), np.nan)
+    phi = np.where(active[..., None],
+                   closed_form_angles(manipulator, np.where(active[..., None], T, 1.0), kernel=kernel), np.nan)
     Tsafe = np.where(active[..., None], T, 0.0)
     lam = np.zeros(batch)
     step = np.full(batch, 1.0 / max(1, int(ramp_steps)))
@@ -327,7 +328,7 @@ def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter:
             break
         target = np.where(todo, np.minimum(1.0, lam + step), lam)
         x, conv, it, res, st = _newton(manipulator, Tsafe, np.where(todo[..., None], phi, 0.0), loads, target, todo,
-                                       tol, max_iter, max_step=0.25)
+                                       tol, max_iter, max_step=0.25, kernel=kernel)
         total_iters += np.where(todo, it, 0)
         jump = np.max(np.abs(x - np.where(todo[..., None], phi, 0.0)), axis=-1)
         # stay on the stable branch; accept an unstable state only once the step cannot shrink further
@@ -340,7 +341,7 @@ def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter:
         step[bad] /= 2
         failed |= bad & (step < min_step)
         step[ok] = np.minimum(2 * step[ok], 1.0)
-    G, _ = _residual(manipulator, Tsafe, np.where(active[..., None], phi, 0.0), loads, np.ones(batch))
+    G, _ = _residual(manipulator, Tsafe, np.where(active[..., None], phi, 0.0), loads, np.ones(batch), kernel=kernel)
     residual = np.where(active, np.max(np.abs(G), axis=-1), np.nan)
     converged = active & ~failed
     status[active & failed] = Status.NOT_CONVERGED

@@ -376,9 +376,10 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
         paper's tip-to-base recursion instead (same angles to 1e-12 rad).
         With non-zero loads the coupled Newton solver is used.
     kernel : {"auto", "numba", "numpy"}
-        For the closed form: the compiled batch kernel (optional extra
-        ``fast``; ``"auto"`` uses it when numba is installed) or the numpy
-        path.  Both give the same numbers to 1e-12.
+        The compiled kernels (optional extra ``fast``; ``"auto"`` uses them
+        when numba is installed) or the numpy paths, for the closed form and
+        the loaded solver.  Both give the same numbers to 1e-12; numpy starts
+        faster (no compilation or cache load), numba runs faster.
     **options
         Options of the loaded solver (``tol``, ``max_iter``, ``ramp_steps``).
 
@@ -424,7 +425,7 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
     if method not in ("auto", "closed_form", "recursion", "loaded"):
         raise ValueError(f"Expected `method` to be one of 'auto', 'closed_form', 'recursion', 'loaded', got {method!r}")
     if method == "loaded" or (method == "auto" and loads is not None and not _loads.is_zero(loads)):
-        result = _loads.solve_loaded(m, T, status, loads, **options)
+        result = _loads.solve_loaded(m, T, status, loads, kernel=kernel, **options)
     elif options:
         raise TypeError(f"options {sorted(options)} apply only to loaded solves")
     elif method == "recursion":

@@ -166,7 +166,8 @@ def cmd_solve(args):
     m = load(args.source)
     T = _tensions(m, args.tensions)
     loads = _loads_from_args(m, args)
-    res = solve(m, T, loads=loads, method=args.method)
+    # one state: the numpy path (same numbers to 1e-12) starts in a fraction of numba's import time
+    res = solve(m, T, loads=loads, method=args.method, kernel="numpy")
     if args.json:
         print(json.dumps(_result_json(m, T, res), indent=2))
     else:
