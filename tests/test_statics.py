@@ -256,6 +256,8 @@ def test_single_bad_row_raises():
         vnlkit.solve(m, [1.0, 2.0, 3.0])
     with pytest.raises(ValueError):
         vnlkit.solve(m, [1.0, 1.0], method="bisection")
+    with pytest.raises(ValueError, match="load-free"):
+        vnlkit.solve(m, [1.0, 1.0], method="recursion", loads=vnlkit.Loads(gravity=(0, 0, -9.81)))
 
 
 def test_a_slack_joint_above_a_knot():

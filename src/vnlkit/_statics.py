@@ -424,6 +424,9 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
     raise_for_single(m, raw, T, status)
     if method not in ("auto", "closed_form", "recursion", "loaded"):
         raise ValueError(f"Expected `method` to be one of 'auto', 'closed_form', 'recursion', 'loaded', got {method!r}")
+    if method in ("closed_form", "recursion") and not no_load:
+        raise ValueError(f"method={method!r} is load-free (the paper's model); with loads use 'auto' or 'loaded', "
+                         f"or pass loads=vnlkit.Loads() to solve without them")
     if method == "loaded" or (method == "auto" and loads is not None and not _loads.is_zero(loads)):
         result = _loads.solve_loaded(m, T, status, loads, kernel=kernel, **options)
     elif options:

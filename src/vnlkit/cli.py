@@ -445,9 +445,13 @@ def cmd_validate(args):
             raise _UsageError("with SOURCE, give --tensions")
         m = load(args.source)
         jobs.append((m, 1, _tensions(m, args.tensions), None))
+    from ._loads import is_zero
+
     rows, report, worst_a, worst_t = [], [], 0.0, 0.0
+    loaded = False
     for m, case, T, adams in jobs:
         loads = _loads_from_args(m, args)
+        loaded = loaded or not is_zero(loads)
         dphi, dtip, ours, theirs = validate_against_mujoco(m, T, loads, method=args.method)
         worst_a, worst_t = max(worst_a, math.degrees(dphi)), max(worst_t, dtip * 1e3)
         rows.append([m.name, case, ",".join(f"{t:g}" for t in T), f"{math.degrees(dphi):.2e}", f"{dtip * 1e3:.2e}",
@@ -457,7 +461,6 @@ def cmd_validate(args):
                        "mujoco_residual": theirs.residual,
                        "adams_angle_error_deg": None if adams is None else adams[0],
                        "adams_tip_error_mm": None if adams is None else adams[1]})
-    loaded = any(_loads_from_args(m, args) != type(_loads_from_args(m, args))() for m, *_ in jobs)
     target_a = 0.01 if loaded else 0.001
     ok = worst_a <= target_a and (loaded or worst_t <= 0.001)
     if args.json:
