@@ -156,21 +156,11 @@ def _closed_form_rows(T, C, L, phi, pose, status):  # pragma: no cover - compile
                     for e in range(4):
                         pose[b, q, e] = math.nan
                 continue
-            pose[b, 0, 0] = R[0, i]
-            pose[b, 0, 1] = R[1, i]
-            pose[b, 0, 2] = R[2, i]
-            pose[b, 0, 3] = P[0, i]
-            pose[b, 1, 0] = R[3, i]
-            pose[b, 1, 1] = R[4, i]
-            pose[b, 1, 2] = R[5, i]
-            pose[b, 1, 3] = P[1, i]
-            pose[b, 2, 0] = R[6, i]
-            pose[b, 2, 1] = R[7, i]
-            pose[b, 2, 2] = R[8, i]
-            pose[b, 2, 3] = P[2, i]
-            pose[b, 3, 0] = 0.0
-            pose[b, 3, 1] = 0.0
-            pose[b, 3, 2] = 0.0
+            for q in range(3):
+                for e in range(3):
+                    pose[b, q, e] = R[3 * q + e, i]
+                pose[b, q, 3] = P[q, i]
+                pose[b, 3, q] = 0.0
             pose[b, 3, 3] = 1.0
     return bad
 

@@ -525,6 +525,8 @@ def cmd_view(args):
     T = None if args.tensions is None else _tensions(m, args.tensions)
     if not 0 < args.port < 65536:
         raise _UsageError(f"--port: must be in 1..65535, got {args.port}")
+    if not (math.isfinite(args.max_tension) and args.max_tension > 0):
+        raise _UsageError(f"--max-tension: must be positive, got {args.max_tension:g}")
     serve(m, T, port=args.port, host=args.host, max_tension=args.max_tension)
     return 0
 
