@@ -203,17 +203,6 @@ def hole_positions(manipulator, joint_angles) -> np.ndarray:
     return out
 
 
-def _gap_lengths(manipulator, phi):
-    r"""Free span of every tendon at every joint it crosses, ``(..., m, n)`` (0 elsewhere).
-
-    .. math:: g_{jk} = 2 r_k \left(1 - \cos(\psi_{jk} + \phi_k / 2)\right), \quad \sin\psi_{jk} = y_{jk} / r_k
-    """
-    r = manipulator.curve_radii
-    psi = np.arcsin(manipulator.lateral_offsets / r)
-    g = 2 * r * (1 - np.cos(psi + phi[..., None, :] / 2))
-    return np.where(manipulator.crossing, g, 0.0)
-
-
 def straight_tendon_lengths(manipulator) -> np.ndarray:
     """Every tendon's length when straight, ``(n_tendons,)``, m.
 

@@ -24,7 +24,6 @@ class Status:
     OUT_OF_CONTACT_RANGE = 4
     NOT_SOLVABLE = 5
     NOT_CONVERGED = 6
-    BAD_LOAD = 7
 
 
 STATUS_MESSAGES = {
@@ -35,7 +34,6 @@ STATUS_MESSAGES = {
     Status.OUT_OF_CONTACT_RANGE: "a joint angle is beyond its contact-range bound",
     Status.NOT_SOLVABLE: "the paper's solvability condition |delta| <= sqrt(alpha^2 + beta^2) fails",
     Status.NOT_CONVERGED: "the coupled solver did not converge",
-    Status.BAD_LOAD: "a load is not finite",
 }
 
 
