@@ -83,6 +83,8 @@ BAD_ARGS = [
     (["solve", "paper-1"], "--tensions"),
     (["solve", "paper-1", "--tensions", "1,2,3"], "2 tendons, got 3"),
     (["solve", "paper-1", "--tensions", "1,x"], "comma-separated numbers"),
+    (["solve", "paper-1", "--tensions", "1,,2"], "comma-separated numbers"),
+    (["solve", "paper-1", "--tensions", ""], "comma-separated numbers"),
     (["solve", "paper-1", "--tensions", "-1,2"], "tensions[0] is -1 N"),
     (["solve", "paper-1", "--tensions", "nan,2"], "finite"),
     (["solve", "paper-1", "--tensions", "inf,2"], "finite"),

@@ -99,3 +99,21 @@ def test_cli_cad(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "watertight True" in out and (tmp_path / "disk-0.stl").exists()
     assert main(["cad", "paper-1", "-o", str(tmp_path), "--hole-mm", "-1"]) == 2
+
+
+def test_a_disk_whose_faces_cross_at_the_rim_solves_but_is_not_printable(tmp_path, capsys):
+    pytest.importorskip("manifold3d")
+    from vnlkit import cad
+
+    # r = c = 5 mm: each face drops 5 mm at the rim, so a 9 mm disk's faces cross there; the holes are fine
+    m = vnlkit.Manipulator(disk_lengths=[0.012, 0.009, 0.012], disk_radii=[0.005] * 3, joint_orientations=[0, 0],
+                           curve_radii=[0.005, 0.005], tendon_angles=[np.pi / 2, -np.pi / 2],
+                           tendon_offsets=[0.002, 0.002], tendon_end_disks=[2, 2])
+    assert m.rim_clearance(1)[0] < 0 < m.rim_clearance(0)[0]
+    assert vnlkit.solve(m, [2.0, 1.0]).valid
+    with pytest.raises(vnlkit.GeometryError, match=r"disks\[1\]: its curved faces cross"):
+        cad.write_disks(m, tmp_path)
+    path = tmp_path / "m.toml"
+    vnlkit.save(m, path)
+    assert main(["show", str(path)]) == 0
+    assert "disk 1's curved faces cross" in capsys.readouterr().out

@@ -238,19 +238,32 @@ class Manipulator:
                     raise GeometryError(
                         f"tendons[{j}]: offset {_mm(d)} puts the hole off the curved face of joints[{k}] "
                         f"(curve radius {_mm(self.curve_radii[k - 1])})")
-        for i in range(n_disks):
-            t, where = self._min_thickness(i)
-            if t <= 0:
-                raise GeometryError(
-                    f"disks[{i}]: length {_mm(self.disk_lengths[i])} is too short for its curved faces: "
-                    f"they meet {where} (the disk must be at least {_mm(self.disk_lengths[i] - t)} long)")
+        # a tendon runs inside each disk from its entry on the bottom face to its exit on the top face:
+        # the disk must be thicker than the two faces' drops at the hole
+        for j, (e, d) in enumerate(zip(self.tendon_end_disks, self.tendon_offsets)):
+            for i in range(int(e) + 1):
+                drop = 0.0
+                for k in (i, i + 1):  # bottom face (joint i), top face (joint i+1)
+                    if 1 <= k <= n:
+                        r = self.curve_radii[k - 1]
+                        y = d * math.sin(self.tendon_angles[j] - self.joint_orientations[k - 1])
+                        drop += r - math.sqrt(r * r - y * y)
+                if self.disk_lengths[i] <= drop:
+                    raise GeometryError(
+                        f"disks[{i}]: length {_mm(self.disk_lengths[i])} is too short for the hole of tendons[{j}]: "
+                        f"its curved faces drop {_mm(drop)} there, so the hole would enter above its exit")
         crossed = self.crossing.any(axis=0)
         for k in range(1, n + 1):
             if not crossed[k - 1]:
                 raise GeometryError(f"joints[{k}]: no tendon crosses it (every tendon ends below disk {k})")
 
-    def _min_thickness(self, i: int):
-        """Smallest axial thickness of disk i between its two faces, and where it occurs.
+    def rim_clearance(self, i: int):
+        """Smallest axial thickness of disk i between its two faces (m), and where it occurs.
+
+        Negative when the curved faces would cross before the rim: the statics
+        and kinematics do not depend on it (only the faces near the contact
+        line and the holes matter), but such a disk cannot be made as a solid
+        cylinder; ``vnlkit show`` says so and ``vnlkit cad`` refuses it.
 
         Each curved face drops ``r - sqrt(r^2 - y^2)`` at lateral offset y from
         its rolling axis; the drops grow with |y|, so the thinnest place is on

@@ -66,6 +66,10 @@ def disk_solid(manipulator, i: int, hole_diameter: float, segments: int = 128):
 
     m = load(manipulator)
     L, c = float(m.disk_lengths[i]), float(m.disk_radii[i])
+    t, where = m.rim_clearance(i)
+    if t <= 0:
+        raise GeometryError(f"disks[{i}]: its curved faces cross {where} (length {L * 1e3:g} mm, "
+                            f"{-t * 1e3:.3g} mm too short): it cannot be made as a solid disk")
     ref = _reference_angle(m, i)
     big = 4 * (c + L + float(m.curve_radii.max()))
     body = Manifold.cylinder(L, c, circular_segments=segments)

@@ -30,13 +30,11 @@ class _UsageError(Exception):
 
 
 def _floats(text: str, flag: str, count: int | None = None) -> list[float]:
-    parts = [p for p in re.split(r"[,\s]+", text.strip()) if p]
+    parts = [p.strip() for p in text.split(",")]
     try:
-        vals = [float(p) for p in parts]
+        vals = [float(p) for p in parts]  # an empty field ("1,,2") is an error too
     except ValueError:
         raise _UsageError(f"{flag}: expected comma-separated numbers, got {text!r}") from None
-    if not vals:
-        raise _UsageError(f"{flag}: expected comma-separated numbers, got {text!r}")
     if count is not None and len(vals) != count:
         raise _UsageError(f"{flag}: expected {count} numbers, got {len(vals)} ({text!r})")
     bad = [v for v in vals if not math.isfinite(v)]
@@ -202,6 +200,11 @@ def cmd_show(args):
                  [[i, f"{m.disk_lengths[i] * 1e3:g}", f"{m.disk_radii[i] * 1e3:g}", f"{masses[i] * 1e3:.4g}"]
                   for i in range(m.n_disks)]))
     print(f"masses: {source}")
+    for i in range(m.n_disks):
+        t, where = m.rim_clearance(i)
+        if t <= 0:
+            print(f"note: disk {i}'s curved faces cross {where} ({-t * 1e3:.3g} mm too short for a solid disk); "
+                  f"the statics do not depend on it, but it cannot be printed")
     print()
     print(_table(["joint", "between disks", "theta (deg)", "curve radius (mm)", "contact range +/- (deg)", "tendons"],
                  [[k + 1, f"{k}/{k + 1}", f"{math.degrees(m.joint_orientations[k]):g}",
