@@ -267,3 +267,21 @@ def test_a_slack_joint_above_a_knot():
     T[1::2] = 1.0  # the 45-deg set, knotted on disk 6
     with pytest.raises(vnlkit.TensionError, match="joint 7"):
         vnlkit.solve(m, T)
+
+
+def test_knot_beyond_the_curved_part_of_a_top_face():
+    """Only the joints a tendon crosses need its hole on their curved faces; its knot may sit on a shoulder."""
+    import warnings
+
+    m = vnlkit.Manipulator(disk_lengths=[0.01] * 3, disk_radii=[0.005] * 3, joint_orientations=[0, 0],
+                           curve_radii=[0.006, 0.002], tendon_angles=[np.pi / 2, -np.pi / 2, 0.0],
+                           tendon_offsets=[0.0015, 0.003, 0.001], tendon_end_disks=[2, 1, 2])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        a = vnlkit.solve(m, [1, 2, 1])
+        b = vnlkit.solve(m, [1, 2, 1], method="recursion")
+        np.testing.assert_allclose(a.joint_angles, b.joint_angles, atol=1e-12)
+        np.testing.assert_allclose(a.contact_forces, b.contact_forces, atol=1e-12)
+        # the knot of tendon 1 sits on disk 1's top shoulder: its straight length drops by the full r
+        np.testing.assert_allclose(vnlkit.straight_tendon_lengths(m)[1], 0.02 - 0.002, rtol=1e-14)
+        assert np.isfinite(a.tendon_lengths).all()

@@ -232,8 +232,8 @@ class Manipulator:
                 if d >= self.disk_radii[i]:
                     raise GeometryError(
                         f"tendons[{j}]: offset {_mm(d)} puts the hole outside disks[{i}] (radius {_mm(self.disk_radii[i])})")
-            # joints it crosses, and the curved top face of its end disk if there is one
-            for k in range(1, min(int(e) + 1, n) + 1):
+            # the joints it crosses (its knot may sit beyond the curved part of the end disk's top face)
+            for k in range(1, int(e) + 1):
                 if d >= self.curve_radii[k - 1]:
                     raise GeometryError(
                         f"tendons[{j}]: offset {_mm(d)} puts the hole off the curved face of joints[{k}] "
@@ -247,7 +247,7 @@ class Manipulator:
                     if 1 <= k <= n:
                         r = self.curve_radii[k - 1]
                         y = d * math.sin(self.tendon_angles[j] - self.joint_orientations[k - 1])
-                        drop += r - math.sqrt(r * r - y * y)
+                        drop += r - math.sqrt(max(r * r - y * y, 0.0))
                 if self.disk_lengths[i] <= drop:
                     raise GeometryError(
                         f"disks[{i}]: length {_mm(self.disk_lengths[i])} is too short for the hole of tendons[{j}]: "
@@ -414,6 +414,34 @@ class Manipulator:
         y = self.tendon_offsets[:, None] * np.sin(self.tendon_angles[:, None] - self.joint_orientations[None, :])
         y.setflags(write=False)
         return y
+
+    @cached_property
+    def crossing_offsets(self) -> np.ndarray:
+        """``(n_tendons, n_joints)`` m: :attr:`lateral_offsets` where the tendon crosses the joint, else 0."""
+        out = np.where(self.crossing, self.lateral_offsets, 0.0)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def crossing_heights(self) -> np.ndarray:
+        """``(n_tendons, n_joints)`` m: ``sqrt(r_k^2 - y_jk^2)`` where the tendon crosses the joint, else 0.
+
+        The height of the hole's exit above the centre of the face's cylinder.
+        """
+        y = np.where(self.crossing, self.lateral_offsets, 0.0)
+        out = np.where(self.crossing, np.sqrt(self.curve_radii ** 2 - y * y), 0.0)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def span_angles(self) -> np.ndarray:
+        """``(n_tendons, n_joints)`` rad: ``psi_jk = asin(y_jk / r_k)`` where the tendon crosses, else 0.
+
+        The span of tendon j at joint k is ``2 r_k (1 - cos(psi_jk + phi_k / 2))``.
+        """
+        out = np.arcsin(self.crossing_offsets / self.curve_radii)
+        out.setflags(write=False)
+        return out
 
     @cached_property
     def contact_range(self) -> np.ndarray:

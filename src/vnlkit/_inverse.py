@@ -49,7 +49,7 @@ def _setup(manipulator, loads):
 def moment_arms(manipulator, joint_angles):
     """``a_jk``: joint-k moment per newton of tendon j, ``(..., n_tendons, n_joints)``, m (0 where not crossed)."""
     r = manipulator.curve_radii
-    psi = np.arcsin(manipulator.lateral_offsets / r)
+    psi = manipulator.span_angles
     arg = psi + np.asarray(joint_angles, float)[..., None, :] / 2
     a = np.where(manipulator.crossing, r * np.sin(arg), 0.0)
     b = np.where(manipulator.crossing, r / 2 * np.cos(arg), 0.0)

@@ -35,11 +35,9 @@ def constants(manipulator):
     cache = manipulator.__dict__.setdefault("_kernel_cache", {})
     if "closed" not in cache:
         m = manipulator
-        y, r = m.lateral_offsets, m.curve_radii
-        X = m.crossing
         th = m.joint_orientations
-        C = np.concatenate([np.where(X, y, 0.0).T, np.where(X, np.sqrt(r * r - y * y), 0.0).T,
-                            np.cos(th)[:, None], np.sin(th)[:, None], r[:, None]], axis=1)
+        C = np.concatenate([m.crossing_offsets.T, m.crossing_heights.T, np.cos(th)[:, None], np.sin(th)[:, None],
+                            m.curve_radii[:, None]], axis=1)
         cache["closed"] = (np.ascontiguousarray(C), np.ascontiguousarray(m.disk_lengths))
     return cache["closed"]
 
@@ -329,7 +327,7 @@ def loaded_terms(manipulator, T, phi, point_loads, scale):
     if "loaded" not in cache:
         m = manipulator
         r = m.curve_radii
-        cache["loaded"] = (np.ascontiguousarray(np.arcsin(m.lateral_offsets / r)),
+        cache["loaded"] = (np.ascontiguousarray(m.span_angles),
                            np.ascontiguousarray(m.crossing.astype(np.float64)), np.ascontiguousarray(r),
                            np.ascontiguousarray(np.cos(m.joint_orientations)),
                            np.ascontiguousarray(np.sin(m.joint_orientations)), np.ascontiguousarray(m.disk_lengths))

@@ -168,8 +168,9 @@ def tip_pose(manipulator, joint_angles) -> np.ndarray:
 
 
 def _sag(r, y):
-    """Drop of a cylindrical face of radius r at lateral offset y from its apex."""
-    return r - np.sqrt(r * r - y * y)
+    """Drop of a cylindrical face of radius r at lateral offset y from its apex (r beyond |y| = r:
+    where a curve radius is smaller than the disk, the face ends in a shoulder at the cylinder's centre)."""
+    return r - np.sqrt(np.maximum(r * r - y * y, 0.0))
 
 
 def hole_positions(manipulator, joint_angles) -> np.ndarray:
@@ -248,7 +249,7 @@ def tendon_length_changes(manipulator, joint_angles) -> np.ndarray:
     """
     phi = _angles(manipulator, joint_angles)
     r = manipulator.curve_radii
-    psi = np.arcsin(manipulator.lateral_offsets / r)
+    psi = manipulator.span_angles
     d = 2 * r * (np.cos(psi) - np.cos(psi + phi[..., None, :] / 2))
     return np.where(manipulator.crossing, d, 0.0).sum(axis=-1)
 

@@ -160,7 +160,7 @@ def _suffix(a, axis):
 def _tendon_terms(manipulator, T, phi):
     """``dV_T/dphi`` ``(..., n)`` and its derivative (diagonal) ``(..., n)``."""
     r = manipulator.curve_radii
-    psi = np.arcsin(manipulator.lateral_offsets / r)  # (m, n)
+    psi = manipulator.span_angles  # (m, n)
     arg = psi + phi[..., None, :] / 2
     X = manipulator.crossing
     g = np.einsum("...j,...jk->...k", T, np.where(X, r * np.sin(arg), 0.0))

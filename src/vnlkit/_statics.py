@@ -36,12 +36,7 @@ __all__ = ["Equilibrium", "solve", "closed_form_angles", "recursion", "contact_l
 
 def _sums(manipulator, T):
     """Per-joint tension sums ``sum T y`` and ``sum T sqrt(r^2 - y^2)`` over crossing tendons, ``(..., n)``."""
-    y = manipulator.lateral_offsets
-    r = manipulator.curve_radii
-    X = manipulator.crossing
-    Y = np.where(X, y, 0.0)
-    S = np.where(X, np.sqrt(r * r - y * y), 0.0)
-    return T @ Y, T @ S
+    return T @ manipulator.crossing_offsets, T @ manipulator.crossing_heights
 
 
 def closed_form_angles(manipulator, tensions, kernel: str = "auto") -> np.ndarray:
@@ -86,7 +81,7 @@ def _bottom_holes(manipulator):
     hx, hy = _frames(manipulator)
     r = manipulator.curve_radii[None, :]
     L = manipulator.disk_lengths[None, 1:]
-    hz = -np.sqrt(r * r - hy * hy) + r - L / 2  # Eq. (2)
+    hz = -np.sqrt(np.maximum(r * r - hy * hy, 0.0)) + r - L / 2  # Eq. (2) (clipped: only crossings are used)
     return np.stack([hx, hy, hz], axis=-1)
 
 

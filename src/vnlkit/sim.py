@@ -77,9 +77,8 @@ def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: 
     if armature is None:
         armature = 2e-6
     if damping is None:
-        k_unit = 0.5 * np.hypot(np.ones(m.n_tendons) @ np.where(m.crossing, m.lateral_offsets, 0.0),
-                                np.ones(m.n_tendons) @ np.where(m.crossing, np.sqrt(r * r - m.lateral_offsets ** 2),
-                                                                0.0)).min()
+        ones = np.ones(m.n_tendons)
+        k_unit = 0.5 * np.hypot(ones @ m.crossing_offsets, ones @ m.crossing_heights).min()
         damping = max(1e-5, 0.1 * k_unit)
     out = ['<mujoco model=' + quoteattr(m.name or "vnlkit") + '>',
            '  <!-- written by vnlkit: SI units; rolling joints as coupled hinge pairs; ctrl = tension in N -->',
