@@ -93,7 +93,7 @@ BAD_ARGS = [
     (["solve", "paper-1", "--tensions", "1,1", "--gravity", "0,0"], "--gravity: expected 3 numbers"),
     (["solve", "paper-1", "--tensions", "1,1", "--method", "magic"], "invalid choice"),
     (["frobnicate"], "invalid choice"),
-    ([], None),
+    ([], "give a command"),
 ]
 
 

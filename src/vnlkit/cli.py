@@ -700,8 +700,8 @@ def main(argv=None) -> int:
         parser = _build_parser()
         args = parser.parse_args(argv)
         if not getattr(args, "command", None):
-            parser.print_help()
-            return 2
+            names = ", ".join(parser._subparsers._group_actions[0].choices)
+            raise _UsageError(f"give a command: {names} (vnlkit --help, or vnlkit COMMAND --help)")
         return int(args.func(args) or 0)
     except BrokenPipeError:  # output piped into e.g. head
         try:
