@@ -263,6 +263,20 @@ class Equilibrium:
     _contacts: object = field(default=None, repr=False)
     input_tensions: np.ndarray | None = field(default=None, repr=False)
 
+    def __repr__(self) -> str:
+        m = self.manipulator
+        shape = self.status.shape
+        if shape:
+            head = f"batch {shape}, {int(np.count_nonzero(self.status == 0))} of {self.status.size} rows valid"
+        else:
+            head = "valid" if self.valid else f"invalid ({STATUS_MESSAGES.get(int(self.status), self.status)})"
+            if self.valid:
+                head += ", joint angles (deg) " + np.array2string(np.degrees(self.joint_angles), precision=3)
+        extra = ""
+        if self.method == "loaded":
+            extra = f", converged {np.all(self.converged)}, residual <= {np.nanmax(self.residual):.1e} N m"
+        return f"Equilibrium({m.name or 'manipulator'}, {self.method}, {head}{extra})"
+
     @property
     def valid(self) -> np.ndarray:
         """``(...)`` bool: the row's inputs were good and its answer is trustworthy."""
