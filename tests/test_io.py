@@ -174,6 +174,9 @@ BAD = [
     ("[[segments]]\njoints = 2\n[[segments.tendon_sets]]\ncount = 2\nangles_deg = [1.0]\n",
      ["segments[0].tendon_sets[0]", "not both"]),
     (EXPLICIT + "[[segments]]\njoints = 1\n", ["mixes the explicit form"]),
+    (EXPLICIT + "[loads]\npoint_forces = 3\n", ["loads.point_forces", "expected"]),
+    (EXPLICIT + "[loads]\ntip_force_N = [0, 0, true]\n", ["loads.tip_force_N[2]", "finite number"]),
+    (EXPLICIT + "[loads]\n[[loads.point_forces]]\ndisk = 1\nforce_N = [0, 0, 1]\n", ["point_forces[0]", "point_mm"]),
     (_mutate(EXPLICIT, "length_mm = 12.0\nradius_mm = 5.0", "length_mm = 12.0\nradius_mm = 5.0\nmass_g = 1.0"),
      ["disks[1]", "mass_g"]),
 ]

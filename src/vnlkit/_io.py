@@ -211,7 +211,10 @@ def _loads_table(doc: dict, rd: _Reader):
     if "tip_moment_Nm" in t:
         kw["tip_moment"] = rd.vector(t, "tip_moment_Nm", "loads")
     points = []
-    for q, pf in enumerate(t.get("point_forces", [])):
+    raw_points = t.get("point_forces", [])
+    if not isinstance(raw_points, list):
+        rd.fail("loads.point_forces", "expected [[loads.point_forces]] tables")
+    for q, pf in enumerate(raw_points):
         w = f"loads.point_forces[{q}]"
         rd.keys(pf, w, _POINT_KEYS, _POINT_KEYS)
         disk = rd.integer(pf, "disk", w, 0)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import re
 import sys
 
@@ -724,6 +725,12 @@ def main(argv=None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except Exception as e:  # a bug: still one line, and the way to see more
+        if os.environ.get("VNLKIT_DEBUG"):
+            raise
+        print(f"error: internal error {type(e).__name__}: {e} (a bug in vnlkit; VNLKIT_DEBUG=1 shows the "
+              f"traceback)", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover
