@@ -8,7 +8,7 @@ from hypothesis import given
 
 import vnlkit
 
-from conftest import manipulators_and_tensions, random_manipulator
+from conftest import manipulators_and_tensions
 
 
 def _rot(axis, angle):

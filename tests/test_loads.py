@@ -10,7 +10,7 @@ import vnlkit
 from vnlkit import Loads, PointForce, Status
 from vnlkit import _loads
 
-from conftest import manipulators_and_tensions, random_manipulator
+from conftest import manipulators_and_tensions
 
 G = (0.0, 0.0, -9.81)
 

@@ -13,7 +13,6 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
-import numpy as np
 
 from ._errors import FileFormatError, GeometryError
 from ._geometry import Manipulator
