@@ -162,7 +162,6 @@ BAD = [
     (_mutate(EXPLICIT, "orientation_deg = 90.0\n", ""), ["joints[1]", "missing key `orientation_deg`"]),
     (_mutate(EXPLICIT, 'name = "example"', 'name = "example"\ncolour = "red"'), ["colour", "unknown key"]),
     (EXPLICIT.replace("end_disk = 2", "end_disk = 1"), ["joints[2]", "no tendon crosses it"]),
-    (_mutate(EXPLICIT, "length_mm = 10.0", "length_mm = 0.5"), ["disks[2]", "too short for the hole of tendons[2]"]),
     ("[[segments]]\njoints = 0\n[[segments.tendon_sets]]\ncount = 2\n", ["segments[0].joints", ">= 1"]),
     ("[[segments]]\njoints = 2\n[[segments.tendon_sets]]\ncount = 2\nspacing = 3\n",
      ["segments[0].tendon_sets[0].spacing", "unknown key"]),
@@ -213,8 +212,6 @@ def test_geometry_errors_from_the_api_name_the_item():
         (dict(tendon_end_disks=[3]), r"tendons\[0\]: end disk must be in 1..2, got 3"),
         (dict(joint_orientations=[0.0]), "3 disks need 2 joints"),
         (dict(tendon_angles=[np.inf]), r"tendons\[0\]: angle must be finite"),
-        (dict(disk_lengths=[0.01, 0.0005, 0.01], tendon_angles=[np.pi / 2]),
-         r"disks\[1\]: length 0.5 mm is too short for the hole of tendons\[0\]"),
     ]
     for change, pattern in cases:
         with pytest.raises(vnlkit.GeometryError, match=pattern):
@@ -222,3 +219,11 @@ def test_geometry_errors_from_the_api_name_the_item():
     m = vnlkit.Manipulator(**base)
     with pytest.raises(ValueError):  # immutable arrays
         m.disk_lengths[0] = 1.0
+
+
+def test_a_disk_thinner_than_its_faces_at_a_hole_warns_but_solves(tmp_path):
+    text = _mutate(EXPLICIT, "length_mm = 10.0", "length_mm = 0.5")
+    with pytest.warns(vnlkit.GeometryWarning, match=r"disks\[2\]: length 0.5 mm is shorter than its faces' drop"):
+        m = vnlkit.loads_toml(text)
+    assert vnlkit.solve(m, [1.0, 2.0, 1.0]).valid
+    assert any("cannot be printed" in n for n in m.geometry_notes())

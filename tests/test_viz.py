@@ -116,4 +116,4 @@ def test_a_disk_whose_faces_cross_at_the_rim_solves_but_is_not_printable(tmp_pat
     path = tmp_path / "m.toml"
     vnlkit.save(m, path)
     assert main(["show", str(path)]) == 0
-    assert "disk 1's curved faces cross" in capsys.readouterr().out
+    assert "disks[1]: its curved faces cross" in capsys.readouterr().out

@@ -15,7 +15,7 @@ Examples
 import numpy as np  # noqa: F401  (doctest namespace)
 
 from ._errors import FileFormatError, GeometryError, ShapeError, SolveError, TensionError, VnlkitError
-from ._geometry import DEFAULT_DENSITY, Manipulator, contact_range_bound, disk_volumes
+from ._geometry import DEFAULT_DENSITY, GeometryWarning, Manipulator, contact_range_bound, disk_volumes
 from ._io import builtin_names, dumps_toml, load, loads_toml, save
 from ._kinematics import (
     disk_poses,
@@ -98,4 +98,5 @@ __all__ = [
     "TensionError",
     "ShapeError",
     "SolveError",
+    "GeometryWarning",
 ]

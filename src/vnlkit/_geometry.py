@@ -12,6 +12,7 @@ Indexing (used everywhere in vnlkit):
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 
@@ -19,7 +20,11 @@ import numpy as np
 
 from ._errors import GeometryError
 
-__all__ = ["Manipulator", "contact_range_bound", "disk_volumes", "DEFAULT_DENSITY"]
+__all__ = ["Manipulator", "contact_range_bound", "disk_volumes", "DEFAULT_DENSITY", "GeometryWarning"]
+
+
+class GeometryWarning(UserWarning):
+    """A geometry that solves but is physically odd (see :meth:`Manipulator.geometry_notes`)."""
 
 #: Density (kg/m^3) used for a disk's mass when a file gives neither ``mass_g`` nor ``density_kg_m3``:
 #: PLA, the usual material of 3D-printed prototype disks.
@@ -238,8 +243,26 @@ class Manipulator:
                     raise GeometryError(
                         f"tendons[{j}]: offset {_mm(d)} puts the hole off the curved face of joints[{k}] "
                         f"(curve radius {_mm(self.curve_radii[k - 1])})")
-        # a tendon runs inside each disk from its entry on the bottom face to its exit on the top face:
-        # the disk must be thicker than the two faces' drops at the hole
+        for note in self.geometry_notes(holes_only=True):
+            warnings.warn(note, GeometryWarning, stacklevel=3)
+        crossed = self.crossing.any(axis=0)
+        for k in range(1, n + 1):
+            if not crossed[k - 1]:
+                raise GeometryError(f"joints[{k}]: no tendon crosses it (every tendon ends below disk {k})")
+
+    def geometry_notes(self, holes_only: bool = False) -> list[str]:
+        """What is physically odd about this geometry without changing its statics, one line each.
+
+        * a disk thinner than its two faces' drop at one of its tendon holes (the
+          hole would enter above its exit: the tendon lengths inside it are
+          formal; :class:`GeometryWarning` on construction);
+        * a disk whose curved faces cross before its rim (it cannot be made as
+          a solid disk; ``vnlkit cad`` refuses it).
+
+        The joint angles, contact loads and poses do not depend on either.
+        """
+        n = self.n_joints
+        notes = []
         for j, (e, d) in enumerate(zip(self.tendon_end_disks, self.tendon_offsets)):
             for i in range(int(e) + 1):
                 drop = 0.0
@@ -249,13 +272,15 @@ class Manipulator:
                         y = d * math.sin(self.tendon_angles[j] - self.joint_orientations[k - 1])
                         drop += r - math.sqrt(max(r * r - y * y, 0.0))
                 if self.disk_lengths[i] <= drop:
-                    raise GeometryError(
-                        f"disks[{i}]: length {_mm(self.disk_lengths[i])} is too short for the hole of tendons[{j}]: "
-                        f"its curved faces drop {_mm(drop)} there, so the hole would enter above its exit")
-        crossed = self.crossing.any(axis=0)
-        for k in range(1, n + 1):
-            if not crossed[k - 1]:
-                raise GeometryError(f"joints[{k}]: no tendon crosses it (every tendon ends below disk {k})")
+                    notes.append(f"disks[{i}]: length {_mm(self.disk_lengths[i])} is shorter than its faces' drop "
+                                 f"{_mm(drop)} at the hole of tendons[{j}]: the hole would enter above its exit")
+        if not holes_only:
+            for i in range(self.n_disks):
+                t, where = self.rim_clearance(i)
+                if t <= 0:
+                    notes.append(f"disks[{i}]: its curved faces cross {where} ({_mm(-t)} too short for a solid "
+                                 f"disk); the statics do not depend on it, but it cannot be printed")
+        return notes
 
     def rim_clearance(self, i: int):
         """Smallest axial thickness of disk i between its two faces (m), and where it occurs.

@@ -201,11 +201,8 @@ def cmd_show(args):
                  [[i, f"{m.disk_lengths[i] * 1e3:g}", f"{m.disk_radii[i] * 1e3:g}", f"{masses[i] * 1e3:.4g}"]
                   for i in range(m.n_disks)]))
     print(f"masses: {source}")
-    for i in range(m.n_disks):
-        t, where = m.rim_clearance(i)
-        if t <= 0:
-            print(f"note: disk {i}'s curved faces cross {where} ({-t * 1e3:.3g} mm too short for a solid disk); "
-                  f"the statics do not depend on it, but it cannot be printed")
+    for note in m.geometry_notes():
+        print(f"note: {note}")
     print()
     print(_table(["joint", "between disks", "theta (deg)", "curve radius (mm)", "contact range +/- (deg)", "tendons"],
                  [[k + 1, f"{k}/{k + 1}", f"{math.degrees(m.joint_orientations[k]):g}",
