@@ -296,6 +296,8 @@ def load(source) -> Manipulator:
     if not isinstance(source, (str, Path)):
         raise FileFormatError(f"Expected a manipulator, a file path or a built-in name, got {type(source).__name__}")
     path = Path(source)
+    if path.exists() and not path.is_file():
+        raise FileFormatError(f"{source}: not a file")
     if not path.is_file():
         hint = f" (built-in names: {', '.join(_BUILTINS)})" if path.suffix == "" else ""
         raise FileFormatError(f"{source}: no such file{hint}")
