@@ -80,3 +80,15 @@ def test_loaded_kernel_matches_numpy(seed):
     G2, K2 = _loads._residual(m, T, phi, loads, scale, kernel="numpy")
     np.testing.assert_allclose(G1, G2, rtol=0, atol=1e-15)
     np.testing.assert_allclose(K1, K2, rtol=0, atol=1e-15)
+
+
+def test_the_kernels_atan_is_within_one_ulp():
+    import numba
+
+    f = numba.njit(getattr(_kernels._atan, "py_func", _kernels._atan))
+    rng = np.random.default_rng(0)
+    x = np.concatenate([rng.normal(0, 2, 20000), rng.uniform(-1e4, 1e4, 2000), 10.0 ** rng.uniform(-300, 300, 2000),
+                        [0.0, -0.0, 0.66, -0.66, 2.41421356237309504880, 1e308, -1e308, 1e-320]])
+    got = np.array([f(v) for v in x])
+    ref = np.arctan(x)
+    assert np.all(np.abs(got - ref) <= np.spacing(np.abs(ref)) + 1e-300)

@@ -45,6 +45,31 @@ def constants(manipulator):
 _BLOCK = 256
 
 
+# atan to 1 ulp without a library call (so that loops over rows vectorise): the range reduction and the
+# rational approximation of Cephes' atan.c (S. L. Moshier), on [0, 0.66] after reduction
+_AP = (-8.750608600031904122785e-1, -1.615753718733365076637e1, -7.500855792314704667340e1,
+       -1.228866684490136173410e2, -6.485021904942025371773e1)
+_AQ = (2.485846490142306297962e1, 1.650270098316988542046e2, 4.328810604912902668951e2,
+       4.853903996359136964868e2, 1.945506571482613964425e2)
+_T3P8 = 2.41421356237309504880  # tan(3 pi / 8)
+_MOREBITS = 6.123233995736765886130e-17  # pi/2 - double(pi/2)
+
+
+def _atan(x):  # pragma: no cover - compiled
+    sign = 1.0 if x >= 0.0 else -1.0
+    a = abs(x)
+    if a > _T3P8:
+        y, a, extra = math.pi / 2, -1.0 / a, _MOREBITS
+    elif a > 0.66:
+        y, a, extra = math.pi / 4, (a - 1.0) / (a + 1.0), 0.5 * _MOREBITS
+    else:
+        y, extra = 0.0, 0.0
+    z = a * a
+    p = (((_AP[0] * z + _AP[1]) * z + _AP[2]) * z + _AP[3]) * z + _AP[4]
+    q = ((((z + _AQ[0]) * z + _AQ[1]) * z + _AQ[2]) * z + _AQ[3]) * z + _AQ[4]
+    return sign * (y + (a * (z * p / q) + a + extra))
+
+
 def _joint(ch, sh, sp, cp, c, s, r):  # pragma: no cover - compiled
     """One rolling joint from cos/sin of phi/2 and phi: the rotation by phi about u = (c, s, 0)
     (Rodrigues; entries a00 a01 a02 a11 a12 a22 = cp, the rest by symmetry) and the translation
@@ -63,6 +88,7 @@ def _closed_form_rows(T, C, L, phi, pose, status):  # pragma: no cover - compile
     bad = 0
     CH = np.empty((n, _BLOCK))
     SH = np.empty((n, _BLOCK))
+    PH = np.empty((n, _BLOCK))
     R = np.empty((9, _BLOCK))
     P = np.empty((3, _BLOCK))
     for start in range(0, B, _BLOCK):
@@ -88,19 +114,26 @@ def _closed_form_rows(T, C, L, phi, pose, status):  # pragma: no cover - compile
                     if not (den > 0.0):  # S > 0 for every crossing tendon: no tension crosses joint k
                         code = 3
                         break
-                    # tan(phi/2) = -num/den with den > 0, so |phi/2| < pi/2: atan, cos and sin algebraically
-                    tq = -num / den
-                    phi[b, k] = 2.0 * math.atan(tq)
-                    ch = 1.0 / math.sqrt(1.0 + tq * tq)
-                    CH[k, i] = ch
-                    SH[k, i] = tq * ch
+                    # tan(phi/2) = -num/den with den > 0, so |phi/2| < pi/2
+                    SH[k, i] = -num / den
             status[b] = code
             if code != 0:
                 bad += 1
                 for k in range(n):
-                    phi[b, k] = math.nan
-                    CH[k, i] = 1.0
                     SH[k, i] = 0.0
+        # angles, cos(phi/2) and sin(phi/2) from t = tan(phi/2), across the block (no calls: vectorised)
+        for k in range(n):
+            for i in range(nb):
+                tq = SH[k, i]
+                PH[k, i] = 2.0 * _atan(tq)
+                ch = 1.0 / math.sqrt(1.0 + tq * tq)
+                CH[k, i] = ch
+                SH[k, i] = tq * ch
+        for i in range(nb):
+            b = start + i
+            ok = status[b] == 0
+            for k in range(n):
+                phi[b, k] = PH[k, i] if ok else math.nan
         for i in range(nb):
             R[0, i] = 1.0
             R[1, i] = 0.0
@@ -175,6 +208,7 @@ def _compiled(name):
         if not _JIT:  # the helpers the kernels call, compiled to be inlined
             g["_joint"] = numba.njit(inline="always")(_joint)
             g["_cross"] = numba.njit(inline="always")(_cross)
+            g["_atan"] = numba.njit(inline="always")(_atan)
         # reassociation and contraction only: NaN and inf keep their meaning (the status checks rely on them)
         fast = {"reassoc", "contract", "nsz", "arcp"} if name == "_closed_form_rows" else False
         _JIT[name] = numba.njit(cache=True, nogil=True, fastmath=fast)(g[name])
