@@ -1,9 +1,10 @@
 """Compiled kernels (numba, optional extra ``fast``); the numpy code paths are the reference.
 
 * :func:`closed_form_batch` -- joint angles, tip pose and the per-row status of
-  a batch of tension rows, one pass per row with no trigonometry but one
-  ``atan2`` per joint: ``cos(phi/2)`` and ``sin(phi/2)`` come straight from the
-  two tension sums of the closed form.
+  a batch of tension rows, in blocks of rows: no library calls but one square
+  root per joint (``cos(phi/2)`` and ``sin(phi/2)`` follow from the two tension
+  sums of the closed form, the angle from a 1-ulp rational ``atan``), so the
+  loops over rows vectorise.
 * :func:`loaded_terms` -- the residual ``G`` and Jacobian ``K`` of the loaded
   equilibrium (the same formulas as :func:`vnlkit._loads._residual`).
 
