@@ -12,9 +12,12 @@ import vnlkit
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-settings.register_profile("ci", max_examples=60, deadline=None,
-                          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-settings.load_profile("ci")
+# "ci" (the default): a fixed set of examples, the same on every run, so CI is reproducible;
+# "dev" (HYPOTHESIS_PROFILE=dev): fresh random examples and many more of them, to go looking for trouble.
+_quiet = [HealthCheck.too_slow, HealthCheck.data_too_large]
+settings.register_profile("ci", max_examples=60, deadline=None, derandomize=True, suppress_health_check=_quiet)
+settings.register_profile("dev", max_examples=400, deadline=None, suppress_health_check=_quiet)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 def random_manipulator(rng: np.random.Generator, n_joints=None, n_tendons=None) -> vnlkit.Manipulator:

@@ -23,7 +23,7 @@ def test_tensions_for_angles_round_trip(mt):
     # hold the same angles; the smallest admissible one is no shorter)
     s = 0.2 / max(T0.min(), 1e-12)
     if np.isfinite(s) and T0.min() > 0:
-        assert np.linalg.norm(T) <= np.linalg.norm(s * T0) + 1e-9
+        assert np.linalg.norm(T) <= np.linalg.norm(s * T0) * (1 + 1e-9)
 
 
 @pytest.mark.parametrize("name", vnlkit.builtin_names())
