@@ -436,7 +436,7 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
     if method in ("closed_form", "recursion") and not no_load:
         raise ValueError(f"method={method!r} is load-free (the paper's model); with loads use 'auto' or 'loaded', "
                          f"or pass loads=vnlkit.Loads() to solve without them")
-    if method == "loaded" or (method == "auto" and loads is not None and not _loads.is_zero(loads)):
+    if method == "loaded" or (method == "auto" and not no_load):
         result = _loads.solve_loaded(m, T, status, loads, kernel=kernel, **options)
     elif options:
         raise TypeError(f"options {sorted(options)} apply only to loaded solves")

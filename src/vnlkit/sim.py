@@ -188,10 +188,12 @@ def _model(m, loads):
     return mujoco, model, mujoco.MjData(model)
 
 
-def _dof_pairs(mujoco, model, n):
-    a = [model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"j{k}a")] for k in range(1, n + 1)]
-    b = [model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"j{k}b")] for k in range(1, n + 1)]
-    return np.array(a), np.array(b)
+def _hinge_addresses(mujoco, model, n, table):
+    """Addresses in ``table`` (``model.jnt_dofadr`` or ``model.jnt_qposadr``) of hinges ``j{k}a`` and ``j{k}b``."""
+    def addr(suffix):
+        return np.array([table[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"j{k}{suffix}")]
+                         for k in range(1, n + 1)])
+    return addr("a"), addr("b")
 
 
 def _tip(mujoco, model, data):
@@ -221,11 +223,8 @@ def mujoco_equilibrium(manipulator, tensions, loads=None, *, method: str = "stat
         loads = m.loads
     mujoco, model, data = _model(m, loads)
     n = m.n_joints
-    da, db = _dof_pairs(mujoco, model, n)
-    qa = np.array([model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"j{k}a")]
-                   for k in range(1, n + 1)])
-    qb = np.array([model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"j{k}b")]
-                   for k in range(1, n + 1)])
+    da, db = _hinge_addresses(mujoco, model, n, model.jnt_dofadr)
+    qa, qb = _hinge_addresses(mujoco, model, n, model.jnt_qposadr)
     data.ctrl[:] = np.asarray(tensions, float)
     tip_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"disk{n}")
     F = np.zeros(3) if loads is None else np.asarray(loads.tip_force, float)
