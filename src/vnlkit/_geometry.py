@@ -19,6 +19,7 @@ from functools import cached_property, lru_cache
 import numpy as np
 
 from ._errors import GeometryError
+from ._faces import Circle, Ellipse, Face, JointShape
 
 __all__ = ["Manipulator", "contact_range_bound", "disk_volumes", "DEFAULT_DENSITY", "GeometryWarning"]
 
@@ -46,29 +47,34 @@ def _gauss(order):
     return np.polynomial.legendre.leggauss(order)
 
 
-def _face_sag_area(r, c, order=64):
-    """``integral of (r - sqrt(r^2 - y^2)) dA`` over a disk of radius c (cylindrical face of radius r)."""
+def _face_sag_area(face, c, order=64):
+    """``integral of h(y) dA`` over a disk of radius c, for a face of depth ``h`` (a float: a circle's radius)."""
+    if not isinstance(face, Face):
+        face = Circle(float(face))
     # y = c sin(t) removes the square-root end points, so Gauss-Legendre converges fast
     x, w = _gauss(order)
     t = x * np.pi / 2
     y = c * np.sin(t)
-    sag = r - np.sqrt(np.maximum(r * r - y * y, 0.0))
+    sag = face.depth(y)
     return float(np.sum(w * (np.pi / 2) * 2 * (c * np.cos(t)) ** 2 * sag))
 
 
-def disk_volumes(lengths, radii, curve_radii) -> np.ndarray:
+def disk_volumes(lengths, radii, curve_radii=None, faces=None) -> np.ndarray:
     """Volume of every disk, ``(n_disks,)``, m^3: a cylinder of length L and radius c less its curved faces.
 
     The base has a flat bottom and the distal disk a flat top; every other face
-    is a cylindrical surface of its joint's curve radius, apex on the axis.
+    is its joint's face (``faces``: per joint ``(lower, upper)``), or a circular
+    cylinder of the joint's curve radius, apex on the axis.
     """
     L = np.asarray(lengths, float)
     c = np.asarray(radii, float)
-    r = np.asarray(curve_radii, float)
+    if faces is None:
+        faces = [(Circle(float(r)), Circle(float(r))) for r in np.asarray(curve_radii, float)]
     V = np.pi * c * c * L
     for k in range(1, L.size):  # joint k: top face of disk k-1, bottom face of disk k
-        V[k - 1] -= _face_sag_area(r[k - 1], c[k - 1])
-        V[k] -= _face_sag_area(r[k - 1], c[k])
+        lower, upper = faces[k - 1]
+        V[k - 1] -= _face_sag_area(lower, c[k - 1])
+        V[k] -= _face_sag_area(upper, c[k])
     return V
 
 
@@ -165,9 +171,11 @@ class Manipulator:
     name: str = ""
     mass_source: str = field(default="", compare=False)
     loads: object = None
+    faces: tuple | None = None
 
     def __post_init__(self):
         set_ = object.__setattr__
+        self._init_faces()
         for attr in ("disk_lengths", "disk_radii", "joint_orientations", "curve_radii",
                      "tendon_angles", "tendon_offsets"):
             arr = np.asarray(getattr(self, attr), dtype=float)
@@ -190,6 +198,37 @@ class Manipulator:
         set_(self, "name", str(self.name))
         self._validate()
 
+    def _init_faces(self) -> None:
+        """``faces`` (per joint ``(lower, upper)``) and ``curve_radii`` made consistent: either determines the other."""
+        set_ = object.__setattr__
+        if self.faces is None:
+            if self.curve_radii is None:
+                raise GeometryError("give `curve_radii` (circular faces) or `faces` (per joint, (lower, upper))")
+            r = np.asarray(self.curve_radii, dtype=float)
+            if r.ndim != 1:
+                raise GeometryError(f"Expected `curve_radii` to be one-dimensional, got shape {r.shape}")
+            for i, v in enumerate(r):
+                if not (math.isfinite(v) and v > 0):
+                    raise GeometryError(f"joints[{i}]: must be positive and finite, got "
+                                        f"{'curve radius ' + _mm(v) if math.isfinite(v) else v}")
+            set_(self, "faces", tuple((Circle(float(v)), Circle(float(v))) for v in r))
+            return
+        faces = []
+        for k, pair in enumerate(self.faces, start=1):
+            if (not isinstance(pair, (tuple, list)) or len(pair) != 2
+                    or not all(isinstance(f, Face) for f in pair)):
+                raise GeometryError(f"joints[{k}]: faces must be a pair (lower, upper) of vnlkit faces, got {pair!r}")
+            faces.append(tuple(pair))
+        faces = tuple(faces)
+        derived = np.array([p[0].radius if (isinstance(p[0], Circle) and isinstance(p[1], Circle)
+                                            and p[0].radius == p[1].radius) else np.nan for p in faces])
+        if self.curve_radii is not None:
+            given = np.asarray(self.curve_radii, dtype=float)
+            if given.shape != derived.shape or not np.array_equal(given, derived, equal_nan=True):
+                raise GeometryError("give either `curve_radii` or `faces`, not both (they disagree)")
+        set_(self, "faces", faces)
+        set_(self, "curve_radii", derived)
+
     # ------------------------------------------------------------------ validation
     def _validate(self) -> None:
         n_disks = self.disk_lengths.size
@@ -201,8 +240,8 @@ class Manipulator:
         if self.joint_orientations.size != n:
             raise GeometryError(
                 f"{n_disks} disks need {n} joints, got {self.joint_orientations.size} joint orientations")
-        if self.curve_radii.size != n:
-            raise GeometryError(f"{n_disks} disks need {n} joints, got {self.curve_radii.size} curve radii")
+        if len(self.faces) != n:
+            raise GeometryError(f"{n_disks} disks need {n} joints, got {len(self.faces)} curve radii / face pairs")
         m = self.tendon_angles.size
         if m == 0:
             raise GeometryError("a manipulator needs at least one tendon")
@@ -218,7 +257,6 @@ class Manipulator:
 
         positive(self.disk_lengths, "disks", lambda v: f"length {_mm(v)}")
         positive(self.disk_radii, "disks", lambda v: f"radius {_mm(v)}")
-        positive(self.curve_radii, "joints", lambda v: f"curve radius {_mm(v)}")
         positive(self.tendon_offsets, "tendons", lambda v: f"offset {_mm(v)}")
         for k, v in enumerate(self.joint_orientations, start=1):
             if not math.isfinite(v):
@@ -239,10 +277,27 @@ class Manipulator:
                         f"tendons[{j}]: offset {_mm(d)} puts the hole outside disks[{i}] (radius {_mm(self.disk_radii[i])})")
             # the joints it crosses (its knot may sit beyond the curved part of the end disk's top face)
             for k in range(1, int(e) + 1):
-                if d >= self.curve_radii[k - 1]:
+                for side, face in zip(("lower", "upper"), self.faces[k - 1]):
+                    if isinstance(face, Circle):
+                        if d >= face.radius:
+                            what = ("curve radius" if self.joint_shapes[k - 1].equal_circles
+                                    else f"{side} face radius")
+                            raise GeometryError(
+                                f"tendons[{j}]: offset {_mm(d)} puts the hole off the curved face of joints[{k}] "
+                                f"({what} {_mm(face.radius)})")
+                    elif abs(self.lateral_offsets[j, k - 1]) >= face.half_width:
+                        raise GeometryError(
+                            f"tendons[{j}]: its hole (lateral offset {_mm(abs(self.lateral_offsets[j, k - 1]))}) "
+                            f"lies outside the {side} face of joints[{k}] (half-width {_mm(face.half_width)})")
+        for k, (lower, upper) in enumerate(self.faces, start=1):
+            for side, face, i in (("lower", lower, k - 1), ("upper", upper, k)):
+                if isinstance(face, Circle):
+                    continue
+                c = self.disk_radii[i]
+                if c > face.half_width or (isinstance(face, Ellipse) and c >= face.half_width):
                     raise GeometryError(
-                        f"tendons[{j}]: offset {_mm(d)} puts the hole off the curved face of joints[{k}] "
-                        f"(curve radius {_mm(self.curve_radii[k - 1])})")
+                        f"joints[{k}]: the rim of disks[{i}] (radius {_mm(c)}) lies outside its {side} face "
+                        f"(half-width {_mm(face.half_width)}{'; an ellipse needs a > c' if isinstance(face, Ellipse) else ''})")
         for note in self.geometry_notes(holes_only=True):
             warnings.warn(note, GeometryWarning, stacklevel=3)
         crossed = self.crossing.any(axis=0)
@@ -266,11 +321,10 @@ class Manipulator:
         for j, (e, d) in enumerate(zip(self.tendon_end_disks, self.tendon_offsets)):
             for i in range(int(e) + 1):
                 drop = 0.0
-                for k in (i, i + 1):  # bottom face (joint i), top face (joint i+1)
+                for k, side in ((i, 1), (i + 1, 0)):  # bottom face (joint i), top face (joint i+1)
                     if 1 <= k <= n:
-                        r = self.curve_radii[k - 1]
                         y = d * math.sin(self.tendon_angles[j] - self.joint_orientations[k - 1])
-                        drop += r - math.sqrt(max(r * r - y * y, 0.0))
+                        drop += float(self.faces[k - 1][side].depth(y))
                 if self.disk_lengths[i] <= drop:
                     notes.append(f"disks[{i}]: length {_mm(self.disk_lengths[i])} is shorter than its faces' drop "
                                  f"{_mm(drop)} at the hole of tendons[{j}]: the hole would enter above its exit")
@@ -290,20 +344,20 @@ class Manipulator:
         line and the holes matter), but such a disk cannot be made as a solid
         cylinder; ``vnlkit show`` says so and ``vnlkit cad`` refuses it.
 
-        Each curved face drops ``r - sqrt(r^2 - y^2)`` at lateral offset y from
-        its rolling axis; the drops grow with |y|, so the thinnest place is on
-        the rim of the curved region (radius ``min(c, r)``).
+        Each curved face drops ``h(y)`` at lateral offset y from its rolling axis
+        (``r - sqrt(r^2 - y^2)`` for a circle); the drops grow with |y|, so the
+        thinnest place is on the rim of the curved region (radius ``min(c, half-width)``).
         """
         n = self.n_disks - 1
         c = self.disk_radii[i]
         a = np.linspace(0.0, 2 * np.pi, 1441)
         drop = np.zeros_like(a)
-        for k in (i, i + 1):  # bottom face (joint i) and top face (joint i+1)
+        for k, side in ((i, 1), (i + 1, 0)):  # bottom face (joint i) and top face (joint i+1)
             if 1 <= k <= n:
-                r = self.curve_radii[k - 1]
-                rho = min(c, r)
+                face = self.faces[k - 1][side]
+                rho = min(c, face.half_width)
                 y = rho * np.sin(a - self.joint_orientations[k - 1])
-                drop += r - np.sqrt(np.maximum(r * r - y * y, 0.0))
+                drop += face.depth(y)
         q = int(np.argmax(drop))
         return float(self.disk_lengths[i] - drop[q]), f"at the rim, {np.degrees(a[q]):.1f} deg from the x axis"
 
@@ -318,7 +372,8 @@ class Manipulator:
         segments : sequence of dict
             Each with ``joints`` (int, required) and optional ``disk_length``
             (m, default 0.012), ``disk_radius`` (m, 0.005), ``curve_radius``
-            (m, 0.006), ``orientations`` (rad, default ``(0,)``: the joints'
+            (m, 0.006) or ``lower_face`` and ``upper_face`` (:class:`~vnlkit.Face`
+            objects, the same for every joint of the segment), ``orientations`` (rad, default ``(0,)``: the joints'
             theta, cycled through the segment -- ``(0,)`` is planar,
             ``(0, pi/2)`` alternates 0, 90, 0, 90 deg, ...), ``disk_mass`` (kg, optional)
             and ``tendon_sets``: a list of dicts with either ``count`` and
@@ -338,18 +393,26 @@ class Manipulator:
         more proximal set first) -- the order of the paper's Table I.
         """
         lengths, radii, masses = [base_length], [base_radius], [base_mass]
-        thetas, rs = [], []
+        thetas, rs, faces = [], [], []
         tendons = []  # (angle mod 2pi, end disk, angle, offset)
         disk = 0
         for s, seg in enumerate(segments):
             unknown = set(seg) - {"joints", "disk_length", "disk_radius", "curve_radius", "orientations",
-                                  "disk_mass", "tendon_sets"}
+                                  "disk_mass", "tendon_sets", "lower_face", "upper_face"}
             if unknown:
                 raise GeometryError(f"segments[{s}]: unknown field(s) {sorted(unknown)}")
             nj = seg.get("joints")
             if not isinstance(nj, (int, np.integer)) or isinstance(nj, bool) or nj < 1:
                 raise GeometryError(f"segments[{s}]: `joints` must be a whole number >= 1, got {nj!r}")
             pattern = [float(a) for a in seg.get("orientations", (0.0,))]
+            has_faces = "lower_face" in seg or "upper_face" in seg
+            if has_faces and ("lower_face" not in seg or "upper_face" not in seg or "curve_radius" in seg):
+                raise GeometryError(f"segments[{s}]: give `curve_radius` or both `lower_face` and `upper_face`")
+            if has_faces:
+                pair = (seg["lower_face"], seg["upper_face"])
+            else:
+                rr = float(seg.get("curve_radius", 0.006))
+                pair = (Circle(rr), Circle(rr)) if math.isfinite(rr) and rr > 0 else None
             if not pattern:
                 raise GeometryError(f"segments[{s}]: `orientations` must not be empty")
             for q in range(nj):
@@ -358,6 +421,7 @@ class Manipulator:
                 masses.append(seg.get("disk_mass"))
                 thetas.append(pattern[q % len(pattern)])
                 rs.append(float(seg.get("curve_radius", 0.006)))
+                faces.append(pair)
             disk += nj
             for t, ts in enumerate(seg.get("tendon_sets", [])):
                 unknown = set(ts) - {"count", "first_angle", "angles", "offset"}
@@ -382,8 +446,11 @@ class Manipulator:
         has_mass = [mm is not None for mm in masses]
         if any(has_mass) and not all(has_mass):
             raise GeometryError("give a mass for every disk (base and every segment) or for none")
+        general = any(p is None for p in faces) is False and not all(
+            isinstance(a, Circle) and isinstance(b, Circle) and a.radius == b.radius for a, b in faces)
         return cls(
-            disk_lengths=lengths, disk_radii=radii, joint_orientations=thetas, curve_radii=rs,
+            disk_lengths=lengths, disk_radii=radii, joint_orientations=thetas,
+            curve_radii=None if general else rs, faces=faces if general else None,
             tendon_angles=[t[2] for t in tendons], tendon_offsets=[t[3] for t in tendons],
             tendon_end_disks=[t[1] for t in tendons],
             disk_masses=[float(x) for x in masses] if all(has_mass) else None, name=name)
@@ -394,7 +461,11 @@ class Manipulator:
                       joint_orientations=self.joint_orientations, curve_radii=self.curve_radii,
                       tendon_angles=self.tendon_angles, tendon_offsets=self.tendon_offsets,
                       tendon_end_disks=self.tendon_end_disks, disk_masses=self.disk_masses, name=self.name,
-                      mass_source=self.mass_source, loads=self.loads)
+                      mass_source=self.mass_source, loads=self.loads, faces=self.faces)
+        if "curve_radii" in changes and "faces" not in changes:
+            fields["faces"] = None
+        if "faces" in changes and "curve_radii" not in changes:
+            fields["curve_radii"] = None
         fields.update(changes)
         return type(self)(**fields)
 
@@ -471,8 +542,33 @@ class Manipulator:
     @cached_property
     def contact_range(self) -> np.ndarray:
         """``(n_joints,)`` rad: the largest ``|phi|`` that keeps each joint's contact on its curved faces."""
-        c = np.minimum(self.disk_radii[:-1], self.disk_radii[1:])
-        out = contact_range_bound(self.curve_radii, c)
+        if self.equal_circles:
+            c = np.minimum(self.disk_radii[:-1], self.disk_radii[1:])
+            out = contact_range_bound(self.curve_radii, c)
+        else:
+            c = self.disk_radii
+            out = np.array([js.range(c[k], c[k + 1]) for k, js in enumerate(self.joint_shapes)])
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def joint_shapes(self) -> tuple:
+        """Per joint, its :class:`~vnlkit.JointShape` (the two faces and the rolling between them)."""
+        return tuple(JointShape(lo, up) for lo, up in self.faces)
+
+    @cached_property
+    def equal_circles(self) -> bool:
+        """Every joint has two circular faces of one radius (the paper's case: the closed forms and kernels apply)."""
+        return all(js.equal_circles for js in self.joint_shapes)
+
+    @cached_property
+    def face_depths(self) -> np.ndarray:
+        """``(n_tendons, n_joints, 2)`` m: depth of joint k's lower and upper face at tendon j's lateral offset."""
+        y = self.lateral_offsets
+        out = np.empty(y.shape + (2,))
+        for k, (lo, up) in enumerate(self.faces):
+            out[:, k, 0] = lo.depth(y[:, k])
+            out[:, k, 1] = up.depth(y[:, k])
         out.setflags(write=False)
         return out
 
@@ -481,7 +577,7 @@ class Manipulator:
         """``(n_disks,)`` kg: ``disk_masses`` if given, else :data:`DEFAULT_DENSITY` x each disk's volume."""
         if self.disk_masses is not None:
             return self.disk_masses
-        out = DEFAULT_DENSITY * disk_volumes(self.disk_lengths, self.disk_radii, self.curve_radii)
+        out = DEFAULT_DENSITY * disk_volumes(self.disk_lengths, self.disk_radii, faces=self.faces)
         out.setflags(write=False)
         return out
 
@@ -498,6 +594,7 @@ class Manipulator:
         same = all(np.array_equal(getattr(self, a), getattr(other, a)) for a in (
             "disk_lengths", "disk_radii", "joint_orientations", "curve_radii", "tendon_angles",
             "tendon_offsets", "tendon_end_disks"))
+        same = same and self.faces == other.faces
         if (self.disk_masses is None) != (other.disk_masses is None):
             return False
         if self.disk_masses is not None and not np.array_equal(self.disk_masses, other.disk_masses):

@@ -47,7 +47,13 @@ def _setup(manipulator, loads):
 
 
 def moment_arms(manipulator, joint_angles):
-    """``a_jk``: joint-k moment per newton of tendon j, ``(..., n_tendons, n_joints)``, m (0 where not crossed)."""
+    """``a_jk``: joint-k moment per newton of tendon j, ``(..., n_tendons, n_joints)``, m (0 where not crossed),
+    and ``b_jk``, its rate (the joint stiffness per newton)."""
+    if not manipulator.equal_circles:
+        from ._faces import span_terms
+
+        _, a, b = span_terms(manipulator, np.asarray(joint_angles, float))
+        return a, b
     r = manipulator.curve_radii
     psi = manipulator.span_angles
     arg = psi + np.asarray(joint_angles, float)[..., None, :] / 2
@@ -127,7 +133,8 @@ def tensions_for_angles(manipulator, joint_angles, min_tension: float = 0.1, sti
             k_load = -np.diag(D)
         A_eq = np.vstack([a.T, b.T])
         rhs = np.concatenate([Q, k - k_load])
-    scale = float(m.curve_radii.max())  # moment arms are at most r: the scaled rows are O(1)
+    # moment arms are at most r (about the disk radius for other faces): the scaled rows are O(1)
+    scale = float(m.curve_radii.max()) if m.equal_circles else float(m.disk_radii.max())
     A_s, rhs_s = A_eq / scale, rhs / scale
     lo = np.full(m.n_tendons, float(min_tension))
     T = _least_norm(A_s, rhs_s, lo, tol / scale)

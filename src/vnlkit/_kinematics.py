@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _faces
 from ._errors import ShapeError
 
 __all__ = [
@@ -73,6 +74,17 @@ def _rolling(theta, r, phi):
     return R, t
 
 
+def _joint_rt(manipulator, phi):
+    """Rolling transform of every joint: rotation ``(..., n, 3, 3)`` and translation ``(..., n, 3)``.
+
+    Two equal circles: the closed form :func:`_rolling`; other faces: rolling by
+    equal arcs (:func:`vnlkit._faces.rolling_transforms`).
+    """
+    if manipulator.equal_circles:
+        return _rolling(manipulator.joint_orientations, manipulator.curve_radii, phi)
+    return _faces.rolling_transforms(manipulator, phi)
+
+
 def joint_transforms(manipulator, joint_angles) -> np.ndarray:
     """Homogeneous transform across every joint, ``(..., n_joints, 4, 4)``.
 
@@ -89,7 +101,7 @@ def joint_transforms(manipulator, joint_angles) -> np.ndarray:
     True
     """
     phi = _angles(manipulator, joint_angles)
-    R, t = _rolling(manipulator.joint_orientations, manipulator.curve_radii, phi)
+    R, t = _joint_rt(manipulator, phi)
     out = np.zeros(phi.shape + (4, 4))
     out[..., :3, :3] = R
     out[..., :3, 3] = t
@@ -99,7 +111,7 @@ def joint_transforms(manipulator, joint_angles) -> np.ndarray:
 
 def _chain(manipulator, phi, keep_all: bool):
     """World rotation/translation of every disk's bottom apex (or only of the tip)."""
-    R_j, t_j = _rolling(manipulator.joint_orientations, manipulator.curve_radii, phi)
+    R_j, t_j = _joint_rt(manipulator, phi)
     L = manipulator.disk_lengths
     batch = phi.shape[:-1]
     R = np.broadcast_to(np.eye(3), batch + (3, 3)).copy()
@@ -186,13 +198,12 @@ def hole_positions(manipulator, joint_angles) -> np.ndarray:
     Rs, ps, _, _ = _chain(manipulator, phi, keep_all=True)  # bottom apexes
     L = manipulator.disk_lengths
     tau, d = manipulator.tendon_angles, manipulator.tendon_offsets
-    y = manipulator.lateral_offsets  # (m, n)
-    r = manipulator.curve_radii  # (n,)
-    sag = _sag(r[None, :], y)  # (m, n)
+    depth = manipulator.face_depths  # (m, n, 2): lower and upper face depth at each hole
     # local coordinates, in the frame at the apex of disk k-1's top / disk k's bottom
     lower = np.stack(np.broadcast_arrays(
-        (d * np.cos(tau))[:, None], (d * np.sin(tau))[:, None], -sag), axis=-1)  # (m, n, 3)
-    upper = lower * np.array([1.0, 1.0, -1.0])
+        (d * np.cos(tau))[:, None], (d * np.sin(tau))[:, None], -depth[..., 0]), axis=-1)  # (m, n, 3)
+    upper = np.stack(np.broadcast_arrays(
+        (d * np.cos(tau))[:, None], (d * np.sin(tau))[:, None], depth[..., 1]), axis=-1)
     # top apex of disk k-1 in world
     R_low = Rs[..., :-1, :, :]
     p_low = ps[..., :-1, :] + R_low[..., :, 2] * L[:-1, None]
@@ -215,7 +226,7 @@ def straight_tendon_lengths(manipulator) -> np.ndarray:
     for j, e in enumerate(m.tendon_end_disks):
         out[j] = m.disk_lengths[: e + 1].sum()
         if e < m.n_joints:
-            out[j] -= _sag(m.curve_radii[e], m.lateral_offsets[j, e])
+            out[j] -= m.face_depths[j, e, 0]  # the knot sits on the top face of disk e (joint e+1's lower)
     return out
 
 
@@ -239,6 +250,9 @@ def tendon_length_changes(manipulator, joint_angles) -> np.ndarray:
 
     .. math:: \Delta l_{jk} = 2 r_k \left(\cos\psi_{jk} - \cos(\psi_{jk} + \phi_k/2)\right)
 
+    for two equal circles; for other faces the change of the span between the
+    hole exits, ``g_jk(phi_k) - g_jk(0)`` (see :func:`vnlkit.span_terms`).
+
     Examples
     --------
     >>> import vnlkit
@@ -248,6 +262,10 @@ def tendon_length_changes(manipulator, joint_angles) -> np.ndarray:
     True
     """
     phi = _angles(manipulator, joint_angles)
+    if not manipulator.equal_circles:
+        g, _, _ = _faces.span_terms(manipulator, phi)
+        g0 = np.where(manipulator.crossing, manipulator.face_depths.sum(axis=-1), 0.0)
+        return (g - g0).sum(axis=-1)
     r = manipulator.curve_radii
     psi = manipulator.span_angles
     d = 2 * r * (np.cos(psi) - np.cos(psi + phi[..., None, :] / 2))
@@ -297,11 +315,14 @@ def _contact_frames(manipulator, phi):
     th = manipulator.joint_orientations
     L = manipulator.disk_lengths
     u_local = np.stack([np.cos(th), np.sin(th), np.zeros_like(th)], axis=-1)  # (n, 3)
-    # the contact line's centre sits r sin(phi/2) to the side, r (1 - cos(phi/2)) below the lower apex
-    sh, ch = np.sin(phi / 2), np.cos(phi / 2)
-    st, ct = np.sin(th), np.cos(th)
-    c_local = np.stack(np.broadcast_arrays(r * st * sh, -r * ct * sh, r * (ch - 1.0)), axis=-1)
-    dc_local = np.stack(np.broadcast_arrays(r * st * ch / 2, -r * ct * ch / 2, -r * sh / 2), axis=-1)
+    if manipulator.equal_circles:
+        # the contact line's centre sits r sin(phi/2) to the side, r (1 - cos(phi/2)) below the lower apex
+        sh, ch = np.sin(phi / 2), np.cos(phi / 2)
+        st, ct = np.sin(th), np.cos(th)
+        c_local = np.stack(np.broadcast_arrays(r * st * sh, -r * ct * sh, r * (ch - 1.0)), axis=-1)
+        dc_local = np.stack(np.broadcast_arrays(r * st * ch / 2, -r * ct * ch / 2, -r * sh / 2), axis=-1)
+    else:
+        c_local, dc_local = _faces.contact_geometry(manipulator, phi)
     R_low = Rs[..., :-1, :, :]
     p_low = ps[..., :-1, :] + R_low[..., :, 2] * L[:-1, None]
     u = np.einsum("...kab,kb->...ka", R_low, u_local)

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _kernels
+from . import _faces, _kernels
 from . import _kinematics as kin
 from ._errors import ShapeError, SolveError
 from ._tensions import Status
@@ -159,6 +159,9 @@ def _suffix(a, axis):
 
 def _tendon_terms(manipulator, T, phi):
     """``dV_T/dphi`` ``(..., n)`` and its derivative (diagonal) ``(..., n)``."""
+    if not manipulator.equal_circles:
+        _, g1, g2 = _faces.span_terms(manipulator, phi)
+        return np.einsum("...j,...jk->...k", T, g1), np.einsum("...j,...jk->...k", T, g2)
     r = manipulator.curve_radii
     psi = manipulator.span_angles  # (m, n)
     arg = psi + phi[..., None, :] / 2
@@ -243,7 +246,7 @@ def _point_loads_cached(manipulator, loads):
 
 
 def _residual(manipulator, T, phi, loads, scale, jacobian=True, kernel="auto"):
-    if kernel != "numpy" and _kernels.AVAILABLE and jacobian and phi.ndim == 2:
+    if kernel != "numpy" and _kernels.AVAILABLE and jacobian and phi.ndim == 2 and manipulator.equal_circles:
         return _kernels.loaded_terms(manipulator, np.ascontiguousarray(T, dtype=float),
                                      np.ascontiguousarray(phi, dtype=float),
                                      _point_loads_cached(manipulator, loads),

@@ -25,7 +25,7 @@ from functools import cached_property
 
 import numpy as np
 
-from . import _io, _kernels, _loads
+from . import _faces, _io, _kernels, _loads
 from . import _kinematics as kin
 from ._errors import TensionError
 from ._geometry import Manipulator
@@ -56,6 +56,8 @@ def closed_form_angles(manipulator, tensions, kernel: str = "auto") -> np.ndarra
     -26.93
     """
     T = np.asarray(tensions, dtype=float)
+    if not manipulator.equal_circles:
+        return decoupled_angles(manipulator, T)[0]
     if kernel != "numpy" and _kernels.AVAILABLE and T.ndim >= 1 and T.shape[-1] == manipulator.n_tendons:
         phi = _kernels.closed_form_batch(manipulator, np.ascontiguousarray(T.reshape(-1, T.shape[-1])))[0]
         return phi.reshape(T.shape[:-1] + (manipulator.n_joints,))
@@ -63,6 +65,76 @@ def closed_form_angles(manipulator, tensions, kernel: str = "auto") -> np.ndarra
     with np.errstate(invalid="ignore"):
         phi = -2.0 * np.arctan2(num, den)
     return np.where(den > 0, phi, np.nan)
+
+
+def _joint_moment(js, y, T, phi):
+    """Joint moment ``F = sum_j T_j dg_j/dphi`` and stiffness ``sum_j T_j d2g_j/dphi2`` at one joint, ``(B,)``."""
+    _, g1, g2 = js.spans(y, phi)
+    return np.einsum("bj,bj->b", T, g1), np.einsum("bj,bj->b", T, g2)
+
+
+def decoupled_angles(manipulator, tensions, *, tol: float = 1e-15, max_iter: int = 100):
+    """Load-free joint angles for any faces: one 1-D root per joint, ``(..., n_joints)`` rad.
+
+    Without loads each joint balances on its own: ``sum_j T_j dg_jk/dphi_k = 0``
+    over the tendons crossing joint k (``g`` the span lengths; the potential
+    ``sum_j T_j g_jk`` is a minimum there, the stable root).  Newton with the
+    analytic derivative, safeguarded by bisection in the bracket of the
+    contact range.  For two equal circles this is the closed form.
+
+    Returns
+    -------
+    joint_angles : ndarray, shape (..., n_joints)
+        rad; NaN where a joint is slack or its equilibrium lies beyond the contact range.
+    in_range : ndarray of bool, shape (...)
+        False where some joint's equilibrium lies beyond its contact range.
+    """
+    m = manipulator
+    T = np.asarray(tensions, dtype=float)
+    batch = T.shape[:-1]
+    T2 = T.reshape(-1, m.n_tendons)
+    B = T2.shape[0]
+    phi = np.full((B, m.n_joints), np.nan)
+    in_range = np.ones(B, dtype=bool)
+    y = m.lateral_offsets
+    for k, js in enumerate(m.joint_shapes):
+        sel = np.flatnonzero(m.crossing[:, k])
+        Tk = T2[:, sel]
+        ok = np.isfinite(Tk).all(axis=-1) & (Tk.sum(axis=-1) > 0)
+        Tk = np.where(ok[:, None], Tk, 0.0)
+        yk = y[sel, k]
+        span = m.contact_range[k] * (1 - 1e-9)
+        lo = np.full(B, -span)
+        hi = np.full(B, span)
+        F_lo, _ = _joint_moment(js, yk, Tk, lo)
+        F_hi, _ = _joint_moment(js, yk, Tk, hi)
+        bracketed = ok & (F_lo <= 0) & (F_hi >= 0)
+        in_range &= ~ok | bracketed
+        # start from two equal circles of the faces' mean apex radius
+        r = 0.5 * (js.lower.apex_radius + js.upper.apex_radius)
+        if not np.isfinite(r):
+            r = min(js.lower.apex_radius, js.upper.apex_radius)
+        yy = np.clip(yk, -0.999 * r, 0.999 * r)
+        x = np.clip(-2 * np.arctan2(Tk @ yy, Tk @ np.sqrt(r * r - yy * yy)), lo, hi)
+        x = np.where(bracketed, x, 0.0)
+        active = bracketed.copy()
+        for _ in range(max_iter):
+            if not active.any():
+                break
+            F, K = _joint_moment(js, yk, Tk, x)
+            pos = F > 0
+            hi = np.where(active & pos, x, hi)
+            lo = np.where(active & ~pos, x, lo)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                newton = x - F / K
+            good = (K > 0) & (newton >= lo) & (newton <= hi)
+            nxt = np.where(good, newton, 0.5 * (lo + hi))
+            nxt = np.where(F == 0, x, nxt)
+            step = np.abs(nxt - x)
+            x = np.where(active, nxt, x)
+            active &= ~((step <= tol * (1 + np.abs(x))) | (hi - lo <= 4e-16 * (1 + np.abs(x))))
+        phi[:, k] = np.where(bracketed, x, np.nan)
+    return phi.reshape(batch + (m.n_joints,)), in_range.reshape(batch)
 
 
 def _frames(manipulator):
@@ -114,6 +186,8 @@ def contact_loads(manipulator, tensions, joint_angles):
     """
     T = np.asarray(tensions, dtype=float)
     phi = np.asarray(joint_angles, dtype=float)
+    if not manipulator.equal_circles:
+        return _contact_loads_general(manipulator, T, phi)
     X = manipulator.crossing.astype(float)
     holes = _bottom_holes(manipulator)  # (m, n, 3)
     Tb = T @ X  # (..., n)
@@ -127,6 +201,190 @@ def contact_loads(manipulator, tensions, joint_angles):
     moments = -np.cross(P - Tb[..., None] * rcb, u)
     moments[..., 0] = 0.0  # exactly zero by the joint's balance; drop round-off
     return forces, moments
+
+
+def span_forces(manipulator, joint_angles):
+    """Unit force on disk k at each crossing tendon's bottom hole, and the points, in disk k's paper frame.
+
+    Returns ``f`` ``(..., m, n, 3)`` (per newton of tension: from the upper hole toward
+    the lower hole across joint k), the bottom holes ``r_tb`` ``(m, n, 3)`` m and the
+    contact points ``r_cb`` ``(..., n, 3)`` m; zero where a tendon does not cross.
+    """
+    m = manipulator
+    phi = np.asarray(joint_angles, dtype=float)
+    hx, hy = _frames(m)
+    L = m.disk_lengths[1:]
+    depth = m.face_depths
+    r_tb = np.stack([hx, hy, depth[..., 1] - L / 2], axis=-1) * m.crossing[..., None]
+    f = np.zeros(phi.shape[:-1] + (m.n_tendons, m.n_joints, 3))
+    r_cb = np.zeros(phi.shape + (3,))
+    for k, js in enumerate(m.joint_shapes):
+        sel = np.flatnonzero(m.crossing[:, k])
+        pk = phi[..., k]
+        c, dc, p, t = js.plane(pk)
+        yk = hy[sel, k]
+        cp, sp = np.cos(pk)[..., None], np.sin(pk)[..., None]
+        q0, q1 = yk - p[..., 0:1], depth[sel, k, 1] - p[..., 1:2]
+        w0, w1 = cp * q0 - sp * q1, sp * q0 + cp * q1
+        v0, v1 = c[..., 0:1] + w0 - yk, c[..., 1:2] + w1 + depth[sel, k, 0]
+        g = np.hypot(v0, v1)
+        tiny = g <= 1e-14 * (1e-3 + np.abs(yk))
+        # a zero-length span (the holes meet at the contact) pulls along the limit direction -(w + J dc)
+        v0 = np.where(tiny, -(w0 - dc[..., 1:2]), v0)
+        v1 = np.where(tiny, -(w1 + dc[..., 0:1]), v1)
+        g = np.hypot(v0, v1)
+        # toward the lower hole, rotated into the upper (disk k's) frame by R(-phi)
+        a0, a1 = -v0 / g, -v1 / g
+        f[..., sel, k, 1] = cp * a0 + sp * a1
+        f[..., sel, k, 2] = -sp * a0 + cp * a1
+        r_cb[..., k, 1] = p[..., 0]
+        r_cb[..., k, 2] = p[..., 1] - L[k] / 2
+    return f, r_tb, r_cb
+
+
+def _contact_loads_general(manipulator, T, phi):
+    f, r_tb, r_cb = span_forces(manipulator, phi)
+    fT = T[..., :, None, None] * f  # (..., m, n, 3)
+    forces = -fT.sum(axis=-3)
+    arm = r_tb - r_cb[..., None, :, :]
+    moments = -np.cross(arm, fT).sum(axis=-3)
+    moments[..., 0] = 0.0  # zero by the joint's balance; drop round-off
+    return forces, moments
+
+
+def _to_paper(dth, v2):
+    """Joint-plane vectors ``(..., 2)`` of the joint above -> disk frame (paper frame of the joint below), ``(..., 3)``."""
+    return np.stack([-np.sin(dth) * v2[..., 0], np.cos(dth) * v2[..., 0], v2[..., 1]], axis=-1)
+
+
+def general_recursion(manipulator, tensions, *, tol: float = 1e-15, max_iter: int = 200):
+    """The paper's tip-to-base recursion for any faces: each disk's force and moment balance in turn.
+
+    For disk i from the distal one down, the loads from the disk above (its
+    contact force and moment, and the tendon spans of joint i+1 pulling on its
+    top holes) are known; joint i's angle is the root of the moment about
+    joint i's contact line (its x axis through the contact point, which moves
+    with the angle) of everything acting on disk i -- a 1-D root found by
+    safeguarded regula falsi in the contact range -- and the force and moment
+    balances give the contact loads.  Independent of :func:`decoupled_angles`
+    (virtual work); for two equal circles it is the paper's Eq. 12.
+
+    Returns ``joint_angles, forces, moments, solvable`` as :func:`recursion`
+    (``solvable`` False where a joint's balance has no root in its contact range).
+    """
+    m = manipulator
+    T = np.asarray(tensions, dtype=float)
+    batch = T.shape[:-1]
+    T = T.reshape(-1, m.n_tendons)
+    B = T.shape[0]
+    n = m.n_joints
+    X = m.crossing
+    th = m.joint_orientations
+    L = m.disk_lengths
+    hx, hy = _frames(m)
+    depth = m.face_depths
+    phi = np.full((B, n), np.nan)
+    f_cb = np.zeros((B, n, 3))
+    M_cb = np.zeros((B, n, 3))
+    solvable = np.ones((B, n), dtype=bool)
+
+    def bottom(i, x):
+        """Force (sum T f) and moment about disk i's origin of its bottom spans, and the contact point, at angle x."""
+        col = i - 1
+        js = m.joint_shapes[col]
+        sel = np.flatnonzero(X[:, col])
+        c, dc, p, t = js.plane(x)
+        cp, sp = np.cos(x)[:, None], np.sin(x)[:, None]
+        yk = hy[sel, col]
+        q0, q1 = yk - p[:, 0:1], depth[sel, col, 1] - p[:, 1:2]
+        w0, w1 = cp * q0 - sp * q1, sp * q0 + cp * q1
+        v0, v1 = c[:, 0:1] + w0 - yk, c[:, 1:2] + w1 + depth[sel, col, 0]
+        g = np.hypot(v0, v1)
+        tiny = g <= 1e-14 * (1e-3 + np.abs(yk))
+        v0 = np.where(tiny, -(w0 - dc[:, 1:2]), v0)
+        v1 = np.where(tiny, -(w1 + dc[:, 0:1]), v1)
+        g = np.hypot(v0, v1)
+        a0, a1 = -v0 / g, -v1 / g  # toward the lower hole, lower frame
+        fy, fz = cp * a0 + sp * a1, -sp * a0 + cp * a1  # in disk i's frame
+        Ts = T[:, sel]
+        F = np.stack([np.zeros(B), (Ts * fy).sum(-1), (Ts * fz).sum(-1)], axis=-1)
+        rx, ry, rz = hx[sel, col], yk, depth[sel, col, 1] - L[i] / 2
+        N = np.stack([(Ts * (ry * fz - rz * fy)).sum(-1), (Ts * (rz * 0 - rx * fz)).sum(-1),
+                      (Ts * (rx * fy)).sum(-1)], axis=-1)
+        r_cb = np.stack([np.zeros(B), p[:, 0], p[:, 1] - L[i] / 2], axis=-1)
+        return F, N, r_cb
+
+    for i in range(n, 0, -1):
+        col = i - 1
+        F_top = np.zeros((B, 3))
+        N_top = np.zeros((B, 3))
+        if i < n:
+            dth = th[i] - th[col]
+            p1 = phi[:, i]
+            js = m.joint_shapes[i]
+            sel = np.flatnonzero(X[:, i])
+            c, dc, p, t = js.plane(p1)
+            cp, sp = np.cos(p1)[:, None], np.sin(p1)[:, None]
+            yk = m.lateral_offsets[sel, i]
+            q0, q1 = yk - p[:, 0:1], depth[sel, i, 1] - p[:, 1:2]
+            w0, w1 = cp * q0 - sp * q1, sp * q0 + cp * q1
+            v0, v1 = c[:, 0:1] + w0 - yk, c[:, 1:2] + w1 + depth[sel, i, 0]
+            g = np.hypot(v0, v1)
+            tiny = g <= 1e-14 * (1e-3 + np.abs(yk))
+            v0 = np.where(tiny, -(w0 - dc[:, 1:2]), v0)
+            v1 = np.where(tiny, -(w1 + dc[:, 0:1]), v1)
+            g = np.hypot(v0, v1)
+            u = _to_paper(dth, np.stack([v0 / g, v1 / g], axis=-1))  # (B, m_sel, 3) toward the upper hole
+            Ts = T[:, sel]
+            r_tt = np.stack([hx[sel, col], hy[sel, col], L[col + 1] / 2 - depth[sel, i, 0]], axis=-1)
+            f_tt = Ts[..., None] * u
+            # contact of joint i+1 on disk i: minus what disk i+1 receives, turned into disk i's frame
+            f_ct = _rz_rx(dth, p1, -f_cb[:, i, :])
+            M_ct = _rz_rx(dth, p1, -M_cb[:, i, :])
+            r_ct = _to_paper(dth, c) + np.array([0.0, 0.0, L[col + 1] / 2])
+            F_top = f_tt.sum(axis=1) + f_ct
+            N_top = np.cross(r_tt, f_tt).sum(axis=1) + np.cross(r_ct, f_ct) + M_ct
+
+        def E(x):
+            Fb, Nb, r_cb = bottom(i, x)
+            Ft, Nt = F_top + Fb, N_top + Nb
+            return (Nt - np.cross(r_cb, Ft))[:, 0], Ft, Nt, r_cb
+
+        span = m.contact_range[col] * (1 - 1e-9)
+        lo, hi = np.full(B, -span), np.full(B, span)
+        e_lo, e_hi = E(lo)[0], E(hi)[0]
+        ok = np.isfinite(e_lo) & np.isfinite(e_hi) & (e_lo * e_hi <= 0)
+        solvable[:, col] = ok
+        x = np.where(ok, 0.5 * (lo + hi), 0.0)
+        active = ok.copy()
+        side = np.zeros(B)
+        for _ in range(max_iter):
+            if not active.any():
+                break
+            # Illinois regula falsi
+            with np.errstate(divide="ignore", invalid="ignore"):
+                xn = (lo * e_hi - hi * e_lo) / (e_hi - e_lo)
+            xn = np.where(np.isfinite(xn) & (xn > lo) & (xn < hi), xn, 0.5 * (lo + hi))
+            en = E(xn)[0]
+            same_lo = np.sign(en) == np.sign(e_lo)
+            lo_new = np.where(same_lo, xn, lo)
+            hi_new = np.where(same_lo, hi, xn)
+            e_lo_new = np.where(same_lo, en, np.where(side == -1, e_lo / 2, e_lo))
+            e_hi_new = np.where(same_lo, np.where(side == 1, e_hi / 2, e_hi), en)
+            side = np.where(same_lo, 1, -1)
+            conv = (np.abs(xn - x) <= tol * (1 + np.abs(xn))) | (en == 0) | (hi_new - lo_new <= 1e-15)
+            x = np.where(active, xn, x)
+            lo, hi = np.where(active, lo_new, lo), np.where(active, hi_new, hi)
+            e_lo, e_hi = np.where(active, e_lo_new, e_lo), np.where(active, e_hi_new, e_hi)
+            active &= ~conv
+        _, Ft, Nt, r_cb = E(x)
+        phi[:, col] = np.where(ok, x, np.nan)
+        f_cb[:, col, :] = -Ft
+        Mc = -(Nt - np.cross(r_cb, Ft))
+        Mc[:, 0] = 0.0  # what the root imposed
+        M_cb[:, col, :] = Mc
+    return (phi.reshape(batch + (n,)), f_cb.reshape(batch + (n, 3)), M_cb.reshape(batch + (n, 3)),
+            solvable.reshape(batch + (n,)))
 
 
 def recursion(manipulator, tensions):
@@ -426,7 +684,7 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
     if kernel == "numba" and not _kernels.AVAILABLE:
         raise ImportError("kernel='numba' needs numba: pip install 'vnlkit[fast]'")
     if (method in ("auto", "closed_form") and no_load and not options and kernel != "numpy"
-            and _kernels.AVAILABLE):
+            and _kernels.AVAILABLE and m.equal_circles):
         return _solve_kernel(m, tensions, loads)
     raw = np.asarray(tensions, dtype=float)
     T, status = check_tensions(m, raw)
@@ -440,15 +698,25 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
         result = _loads.solve_loaded(m, T, status, loads, kernel=kernel, **options)
     elif options:
         raise TypeError(f"options {sorted(options)} apply only to loaded solves")
+    elif method == "recursion" and not m.equal_circles:
+        phi, f, M, solvable = general_recursion(m, T)
+        status = status.copy()
+        status[(status == 0) & ~solvable.all(axis=-1)] = Status.OUT_OF_CONTACT_RANGE
+        result = Equilibrium(m, T, phi, status, method="recursion", loads=loads, _contacts=(f, M))
     elif method == "recursion":
         phi, f, M, solvable = recursion(m, T)
         status = status.copy()
         status[(status == 0) & ~solvable.all(axis=-1)] = Status.NOT_SOLVABLE
         result = Equilibrium(m, T, phi, status, method="recursion", loads=loads, _contacts=(f, M))
+    elif not m.equal_circles:
+        phi, in_range = decoupled_angles(m, T)
+        status = status.copy()
+        status[(status == 0) & ~in_range] = Status.OUT_OF_CONTACT_RANGE
+        result = Equilibrium(m, T, phi, status, method="decoupled", loads=loads)
     else:
         phi = closed_form_angles(m, T, kernel="numpy")
         result = Equilibrium(m, T, phi, status, method="closed_form", loads=loads)
-    if result.method != "closed_form":
+    if result.method not in ("closed_form", "decoupled"):
         # (the load-free closed form never leaves the range: r|sin(phi/2)| <= max|y| < d < c, see the docs)
         with np.errstate(invalid="ignore"):
             out_of_range = ~(np.abs(result.joint_angles) <= m.contact_range).all(axis=-1)
