@@ -15,6 +15,7 @@ Examples
 import numpy as np  # noqa: F401  (doctest namespace)
 
 from ._errors import FileFormatError, GeometryError, ShapeError, SolveError, TensionError, VnlkitError
+from ._faces import Circle, Ellipse, Face, JointShape, Profile, pair_length_change, span_terms
 from ._geometry import DEFAULT_DENSITY, GeometryWarning, Manipulator, contact_range_bound, disk_volumes
 from ._io import builtin_names, dumps_toml, load, loads_toml, save
 from ._kinematics import (
@@ -54,6 +55,14 @@ __all__ = [
     "dumps_toml",
     "builtin_names",
     "contact_range_bound",
+    # rolling faces
+    "Face",
+    "Circle",
+    "Ellipse",
+    "Profile",
+    "JointShape",
+    "span_terms",
+    "pair_length_change",
     # the paper's data
     "paper_cases",
     "PaperCase",

@@ -83,6 +83,14 @@ class Face:
     def mapping(self) -> dict:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def describe(self) -> str:
+        """A short label in mm, e.g. ``circle r 6``."""
+        if isinstance(self, Circle):
+            return f"circle r {self.radius * 1e3:g}"
+        if isinstance(self, Ellipse):
+            return f"ellipse {self.a * 1e3:g} x {self.b * 1e3:g}"
+        return f"profile {len(self.points)} pts to {self.half_width * 1e3:g}"
+
 
 @dataclass(frozen=True)
 class Circle(Face):

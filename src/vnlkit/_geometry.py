@@ -420,7 +420,11 @@ class Manipulator:
                 radii.append(float(seg.get("disk_radius", 0.005)))
                 masses.append(seg.get("disk_mass"))
                 thetas.append(pattern[q % len(pattern)])
-                rs.append(float(seg.get("curve_radius", 0.006)))
+                if has_faces:
+                    eq = isinstance(pair[0], Circle) and isinstance(pair[1], Circle) and pair[0].radius == pair[1].radius
+                    rs.append(pair[0].radius if eq else math.nan)
+                else:
+                    rs.append(float(seg.get("curve_radius", 0.006)))
                 faces.append(pair)
             disk += nj
             for t, ts in enumerate(seg.get("tendon_sets", [])):
@@ -446,8 +450,7 @@ class Manipulator:
         has_mass = [mm is not None for mm in masses]
         if any(has_mass) and not all(has_mass):
             raise GeometryError("give a mass for every disk (base and every segment) or for none")
-        general = any(p is None for p in faces) is False and not all(
-            isinstance(a, Circle) and isinstance(b, Circle) and a.radius == b.radius for a, b in faces)
+        general = not all(math.isfinite(v) for v in rs) and all(p is not None for p in faces)
         return cls(
             disk_lengths=lengths, disk_radii=radii, joint_orientations=thetas,
             curve_radii=None if general else rs, faces=faces if general else None,
@@ -592,8 +595,8 @@ class Manipulator:
         if not isinstance(other, Manipulator):
             return NotImplemented
         same = all(np.array_equal(getattr(self, a), getattr(other, a)) for a in (
-            "disk_lengths", "disk_radii", "joint_orientations", "curve_radii", "tendon_angles",
-            "tendon_offsets", "tendon_end_disks"))
+            "disk_lengths", "disk_radii", "joint_orientations", "tendon_angles",
+            "tendon_offsets", "tendon_end_disks"))  # curve_radii follow from the faces
         same = same and self.faces == other.faces
         if (self.disk_masses is None) != (other.disk_masses is None):
             return False

@@ -15,6 +15,7 @@ from pathlib import Path
 
 
 from ._errors import FileFormatError, GeometryError
+from ._faces import Circle, Ellipse, face_from_mapping
 from ._geometry import Manipulator
 
 __all__ = ["load", "loads_toml", "save", "dumps_toml", "builtin_names"]
@@ -99,6 +100,20 @@ class _Reader:
             out.append(float(x))
         return out
 
+    def faces(self, table: dict, where: str):
+        """``(lower, upper)`` faces of a joint or segment table, or None for ``curve_radius_mm``."""
+        has = [k in table for k in ("lower_face", "upper_face")]
+        if not any(has):
+            return None
+        if not all(has):
+            self.fail(where, "give both `lower_face` and `upper_face` (or `curve_radius_mm` for two equal circles)")
+        if "curve_radius_mm" in table:
+            self.fail(where, "give `curve_radius_mm` or `lower_face`/`upper_face`, not both")
+        try:
+            return tuple(face_from_mapping(table[k], f"{where}.{k}") for k in ("lower_face", "upper_face"))
+        except GeometryError as e:
+            raise FileFormatError(f"{self.source}: {e}") from None
+
     def array_of_tables(self, doc: dict, key: str):
         v = doc.get(key)
         if not isinstance(v, list) or not v or not all(isinstance(t, dict) for t in v):
@@ -107,11 +122,11 @@ class _Reader:
 
 
 _DISK_KEYS = {"length_mm", "radius_mm", "mass_g"}
-_JOINT_KEYS = {"orientation_deg", "curve_radius_mm"}
+_JOINT_KEYS = {"orientation_deg", "curve_radius_mm", "lower_face", "upper_face"}
 _TENDON_KEYS = {"angle_deg", "offset_mm", "end_disk"}
 _TOP_KEYS = {"name", "disks", "joints", "tendons", "base", "segments", "density_kg_m3", "loads"}
 _SEGMENT_KEYS = {"joints", "disk_length_mm", "disk_radius_mm", "curve_radius_mm", "orientations_deg",
-                 "disk_mass_g", "tendon_sets"}
+                 "disk_mass_g", "tendon_sets", "lower_face", "upper_face"}
 _SET_KEYS = {"count", "first_angle_deg", "angles_deg", "offset_mm"}
 _LOAD_KEYS = {"gravity_m_s2", "tip_force_N", "tip_moment_Nm", "point_forces"}
 _POINT_KEYS = {"disk", "force_N", "point_mm"}
@@ -133,12 +148,17 @@ def _explicit(doc: dict, rd: _Reader) -> dict:
     if any(x is not None for x in mass) and not all(x is not None for x in mass):
         i = next(i for i, x in enumerate(mass) if x is None)
         rd.fail(f"disks[{i}]", "missing key `mass_g` (give it for every disk or for none)")
-    th, r = [], []
+    th, r, faces = [], [], []
     for k, t in enumerate(joints):
         w = f"joints[{k}]"
-        rd.keys(t, w, _JOINT_KEYS, _JOINT_KEYS)
+        rd.keys(t, w, _JOINT_KEYS, {"orientation_deg"})
         th.append(math.radians(rd.number(t, "orientation_deg", w)))
-        r.append(rd.number(t, "curve_radius_mm", w, positive=True) * 1e-3)
+        pair = rd.faces(t, w)
+        if pair is None:
+            r.append(rd.number(t, "curve_radius_mm", w, positive=True) * 1e-3)
+            pair = (Circle(r[-1]), Circle(r[-1]))
+        faces.append(pair)
+    general = any(not (isinstance(a, Circle) and isinstance(b, Circle) and a.radius == b.radius) for a, b in faces)
     tau, d, ends = [], [], []
     for j, t in enumerate(tendons):
         w = f"tendons[{j}]"
@@ -148,8 +168,8 @@ def _explicit(doc: dict, rd: _Reader) -> dict:
         ends.append(rd.integer(t, "end_disk", w, 1))
         if ends[-1] > len(disks) - 1:
             rd.fail(f"{w}.end_disk", f"must be a disk in 1..{len(disks) - 1}, got {ends[-1]}")
-    return dict(disk_lengths=L, disk_radii=c, joint_orientations=th, curve_radii=r, tendon_angles=tau,
-                tendon_offsets=d, tendon_end_disks=ends,
+    return dict(disk_lengths=L, disk_radii=c, joint_orientations=th, curve_radii=None if general else r,
+                faces=tuple(faces) if general else None, tendon_angles=tau, tendon_offsets=d, tendon_end_disks=ends,
                 disk_masses=mass if all(x is not None for x in mass) else None)
 
 
@@ -164,8 +184,12 @@ def _compact(doc: dict, rd: _Reader) -> dict:
         out = dict(joints=rd.integer(seg, "joints", w, 1),
                    disk_length=rd.number(seg, "disk_length_mm", w, 12.0, positive=True) * 1e-3,
                    disk_radius=rd.number(seg, "disk_radius_mm", w, 5.0, positive=True) * 1e-3,
-                   curve_radius=rd.number(seg, "curve_radius_mm", w, 6.0, positive=True) * 1e-3,
                    orientations=[math.radians(a) for a in rd.numbers(seg, "orientations_deg", w, [0.0])])
+        pair = rd.faces(seg, w)
+        if pair is None:
+            out["curve_radius"] = rd.number(seg, "curve_radius_mm", w, 6.0, positive=True) * 1e-3
+        else:
+            out["lower_face"], out["upper_face"] = pair
         if "disk_mass_g" in seg:
             out["disk_mass"] = rd.number(seg, "disk_mass_g", w, nonneg=True) * 1e-3
         sets = seg.get("tendon_sets", [])
@@ -193,7 +217,8 @@ def _compact(doc: dict, rd: _Reader) -> dict:
     except GeometryError as e:
         rd.fail("segments", str(e))
     return dict(disk_lengths=m.disk_lengths, disk_radii=m.disk_radii, joint_orientations=m.joint_orientations,
-                curve_radii=m.curve_radii, tendon_angles=m.tendon_angles, tendon_offsets=m.tendon_offsets,
+                curve_radii=m.curve_radii if m.equal_circles else None, faces=None if m.equal_circles else m.faces,
+                tendon_angles=m.tendon_angles, tendon_offsets=m.tendon_offsets,
                 tendon_end_disks=m.tendon_end_disks, disk_masses=m.disk_masses)
 
 
@@ -251,7 +276,7 @@ def loads_toml(text: str, source: str = "<string>") -> Manipulator:
         from ._geometry import disk_volumes
 
         fields["disk_masses"] = rho * disk_volumes(fields["disk_lengths"], fields["disk_radii"],
-                                                   fields["curve_radii"])
+                                                   fields["curve_radii"], faces=fields["faces"])
         mass_source = f"density {rho:g} kg/m^3 times each disk's volume"
     try:
         m = Manipulator(**fields, name=name, mass_source=mass_source)
@@ -343,6 +368,16 @@ def _deg(x: float) -> float:
     return _file_value(x, math.degrees, math.radians)
 
 
+def _face_toml(face) -> str:
+    """A face as an inline TOML table, exact (mm)."""
+    if isinstance(face, Circle):
+        return f"{{ radius_mm = {_num(_mm(face.radius))} }}"
+    if isinstance(face, Ellipse):
+        return f"{{ ellipse_mm = [{_num(_mm(face.a))}, {_num(_mm(face.b))}] }}"
+    pts = ", ".join(f"[{_num(_mm(y))}, {_num(_mm(h))}]" for y, h in face.points)
+    return f"{{ points_mm = [{pts}] }}"
+
+
 def dumps_toml(manipulator: Manipulator) -> str:
     """The explicit TOML form of a manipulator, exact: ``loads_toml(dumps_toml(m)) == m``.
 
@@ -367,7 +402,11 @@ def dumps_toml(manipulator: Manipulator) -> str:
     for k in range(m.n_joints):
         lines.append(f"[[joints]]  # joint {k + 1}: disk {k} / disk {k + 1}")
         lines.append(f"orientation_deg = {_num(_deg(m.joint_orientations[k]))}")
-        lines.append(f"curve_radius_mm = {_num(_mm(m.curve_radii[k]))}")
+        if m.joint_shapes[k].equal_circles:
+            lines.append(f"curve_radius_mm = {_num(_mm(m.curve_radii[k]))}")
+        else:
+            for key, face in zip(("lower_face", "upper_face"), m.faces[k]):
+                lines.append(f"{key} = {_face_toml(face)}")
         lines.append("")
     for j in range(m.n_tendons):
         lines.append(f"[[tendons]]  # tension {j}")

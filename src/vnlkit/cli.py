@@ -186,9 +186,12 @@ def cmd_show(args):
             "disks": [{"length_mm": L * 1e3, "radius_mm": c * 1e3, "mass_g": w * 1e3}
                       for L, c, w in zip(m.disk_lengths, m.disk_radii, masses)],
             "mass_source": source,
-            "joints": [{"orientation_deg": math.degrees(t), "curve_radius_mm": r * 1e3,
+            "joints": [{"orientation_deg": math.degrees(t),
+                        "curve_radius_mm": r * 1e3 if js.equal_circles else None,
+                        "lower_face": js.lower.mapping(), "upper_face": js.upper.mapping(),
                         "contact_range_deg": math.degrees(b)}
-                       for t, r, b in zip(m.joint_orientations, m.curve_radii, m.contact_range)],
+                       for t, r, b, js in zip(m.joint_orientations, m.curve_radii, m.contact_range,
+                                              m.joint_shapes)],
             "tendons": [{"angle_deg": math.degrees(t), "offset_mm": d * 1e3, "end_disk": int(e),
                          "joints_crossed": list(range(1, int(e) + 1))}
                         for t, d, e in zip(m.tendon_angles, m.tendon_offsets, m.tendon_end_disks)],
@@ -204,11 +207,21 @@ def cmd_show(args):
     for note in m.geometry_notes():
         print(f"note: {note}")
     print()
-    print(_table(["joint", "between disks", "theta (deg)", "curve radius (mm)", "contact range +/- (deg)", "tendons"],
+    def faces(k):
+        js = m.joint_shapes[k]
+        if js.equal_circles:
+            return f"{m.curve_radii[k] * 1e3:g}"
+        return f"{js.lower.describe()} / {js.upper.describe()}"
+
+    header = "curve radius (mm)" if m.equal_circles else "faces (mm): lower / upper"
+    print(_table(["joint", "between disks", "theta (deg)", header, "contact range +/- (deg)", "tendons"],
                  [[k + 1, f"{k}/{k + 1}", f"{math.degrees(m.joint_orientations[k]):g}",
-                   f"{m.curve_radii[k] * 1e3:g}", f"{math.degrees(m.contact_range[k]):.2f}",
+                   faces(k), f"{math.degrees(m.contact_range[k]):.2f}",
                    ",".join(str(j) for j in np.flatnonzero(m.crossing[:, k]))] for k in range(m.n_joints)]))
-    print("contact range: |phi| <= 2 asin(min(1, c/r)), c the smaller disk radius at the joint")
+    if m.equal_circles:
+        print("contact range: |phi| <= 2 asin(min(1, c/r)), c the smaller disk radius at the joint")
+    else:
+        print("contact range: where the rolling contact (equal arcs from the two apexes) reaches either disk's rim")
     print()
     print(_table(["tendon", "angle (deg)", "offset (mm)", "knotted on disk", "crosses joints"],
                  [[j, f"{math.degrees(m.tendon_angles[j]):g}", f"{m.tendon_offsets[j] * 1e3:g}",
