@@ -430,6 +430,22 @@ def cmd_export_urdf(args):
     return 0
 
 
+def cmd_export_ros(args):
+    from ._io import load
+    from .ros import export_ros
+
+    m = load(args.source)
+    if not args.hole_mm > 0:
+        raise _UsageError(f"--hole-mm: must be positive, got {args.hole_mm:g}")
+    info = export_ros(m, args.output, package_name=args.package_name, hole_diameter=args.hole_mm * 1e-3,
+                      overwrite=args.overwrite, maintainer=args.maintainer, email=args.email, license=args.license)
+    print(f"wrote {args.output}: ROS 2 package {info['package']} ({len(info['files'])} files), {info['links']} "
+          f"links with inertials ({info['mass_kg'] * 1e3:.6g} g), {m.n_joints} rolling joints as "
+          f"j{{k}}a + j{{k}}b (mimic), q = phi/2 each")
+    print(f"  colcon build --packages-select {info['package']} && ros2 launch {info['package']} display.launch.py")
+    return 0
+
+
 def cmd_validate(args):
     from ._io import load, builtin_names
     from ._paper import paper_cases
@@ -625,6 +641,17 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("source", metavar="SOURCE")
     s.add_argument("-o", "--output", required=True, metavar="FILE")
     s.set_defaults(func=cmd_export_urdf)
+    s = sub.add_parser("export-ros", help="write a ROS 2 description package: URDF, disk meshes, RViz display "
+                       "launch (needs the cad extra)")
+    s.add_argument("source", metavar="SOURCE")
+    s.add_argument("-o", "--output", required=True, metavar="DIR")
+    s.add_argument("--package-name", help="default: the manipulator's name + _description (paper_6_description)")
+    s.add_argument("--hole-mm", type=float, default=0.8, help="tendon hole diameter of the meshes, mm (default 0.8)")
+    s.add_argument("--overwrite", action="store_true", help="replace an existing non-empty DIR")
+    s.add_argument("--maintainer", default="vnlkit", help="package.xml maintainer (default vnlkit)")
+    s.add_argument("--email", default="vnlkit@localhost", help="package.xml maintainer e-mail")
+    s.add_argument("--license", default="MIT", help="package.xml license (default MIT)")
+    s.set_defaults(func=cmd_export_ros)
     s = sub.add_parser("validate", help="vnlkit vs MuJoCo on every paper case (or a given file and tensions)")
     s.add_argument("source", metavar="SOURCE", nargs="?")
     s.add_argument("--tensions", help="comma-separated, N (with SOURCE)")

@@ -301,54 +301,14 @@ def validate_against_mujoco(manipulator, tensions, loads=None, *, method: str = 
 
 
 def to_urdf(manipulator) -> str:
-    """The manipulator as a URDF robot: each rolling joint as two revolute joints, the second a ``mimic``.
+    """The manipulator as a URDF robot (cylinder geometry): :func:`vnlkit.ros.to_urdf`, which documents it."""
+    from .ros import to_urdf as _to_urdf
 
-    Joint ``j{k}a`` turns link ``roll{k}`` about joint k's rolling axis through
-    the lower face's cylinder centre; ``j{k}b`` (mimic of ``j{k}a``, multiplier
-    1) turns ``disk{k}`` about the parallel axis through the upper face's
-    cylinder centre, 2r further along; ``phi_k = 2 q(j{k}a)``.  The frame of
-    ``disk0`` is vnlkit's world frame; the frame of ``disk{k}`` (k >= 1) is at
-    that upper cylinder centre, r above the disk's bottom apex, world-aligned
-    when straight.  Masses and (cylinder) inertias from the manipulator; the
-    ``roll{k}`` links are massless.
-    """
-    m = load(manipulator)
-    L, c, r = m.disk_lengths, m.disk_radii, m.curve_radii
-    masses = m.masses
-    off = np.concatenate([[0.0], r])  # height of each disk link's frame above its bottom apex
-    lines = ['<?xml version="1.0"?>', f'<robot name={quoteattr(m.name or "vnlkit")}>',
-             "  <!-- written by vnlkit: SI units; rolling joint k = j{k}a + j{k}b (mimic), phi_k = 2 q(j{k}a) -->"]
-    for i in range(m.n_disks):
-        mass = float(masses[i])
-        ix, iy, iz = _disk_inertia(mass, L[i], c[i])
-        z = L[i] / 2 - off[i]
-        lines += [f'  <link name="disk{i}">',
-                  f'    <inertial><origin xyz="0 0 {_f(z)}"/><mass value="{_f(mass)}"/>'
-                  f'<inertia ixx="{_f(ix)}" ixy="0" ixz="0" iyy="{_f(iy)}" iyz="0" izz="{_f(iz)}"/></inertial>',
-                  f'    <visual><origin xyz="0 0 {_f(z)}"/><geometry><cylinder radius="{_f(c[i])}" '
-                  f'length="{_f(L[i])}"/></geometry></visual>',
-                  "  </link>"]
-    bound = m.contact_range
-    for k in range(1, m.n_disks):
-        th = m.joint_orientations[k - 1]
-        ax = _v(math.cos(th), math.sin(th), 0.0)
-        lim = f'<limit lower="{_f(-bound[k - 1] / 2)}" upper="{_f(bound[k - 1] / 2)}" effort="100" velocity="10"/>'
-        lines += [f'  <link name="roll{k}"/>',
-                  f'  <joint name="j{k}a" type="revolute"><parent link="disk{k - 1}"/><child link="roll{k}"/>'
-                  f'<origin xyz="0 0 {_f(L[k - 1] - off[k - 1] - r[k - 1])}"/><axis xyz="{ax}"/>{lim}</joint>',
-                  f'  <joint name="j{k}b" type="revolute"><parent link="roll{k}"/><child link="disk{k}"/>'
-                  f'<origin xyz="0 0 {_f(2 * r[k - 1])}"/><axis xyz="{ax}"/>{lim}'
-                  f'<mimic joint="j{k}a" multiplier="1" offset="0"/></joint>']
-    n = m.n_joints
-    lines += ['  <link name="tip"/>',
-              f'  <joint name="tip_fixed" type="fixed"><parent link="disk{n}"/><child link="tip"/>'
-              f'<origin xyz="0 0 {_f(L[n] - off[n])}"/></joint>',
-              "</robot>"]
-    return "\n".join(lines) + "\n"
+    return _to_urdf(manipulator)
 
 
 def export_urdf(manipulator, path) -> None:
-    """Write :func:`to_urdf` to ``path``."""
-    from pathlib import Path
+    """Write :func:`to_urdf` to ``path``: :func:`vnlkit.ros.export_urdf`."""
+    from .ros import export_urdf as _export_urdf
 
-    Path(path).write_text(to_urdf(manipulator), encoding="utf-8")
+    _export_urdf(manipulator, path)
