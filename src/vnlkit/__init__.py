@@ -44,6 +44,14 @@ from ._tensions import Status
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name):  # vnlkit.joint_states, imported from vnlkit.ros only when used
+    if name == "joint_states":
+        from .ros import joint_states
+
+        return joint_states
+    raise AttributeError(f"module 'vnlkit' has no attribute {name!r}")
+
 __all__ = [
     "__version__",
     # geometry and files
@@ -91,6 +99,8 @@ __all__ = [
     "estimate_tip_force",
     "TipForceEstimate",
     "InverseError",
+    # ROS
+    "joint_states",
     # errors
     "VnlkitError",
     "GeometryError",
