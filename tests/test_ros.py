@@ -25,6 +25,9 @@ yourdfpy = pytest.importorskip("yourdfpy")
 pytest.importorskip("manifold3d")
 trimesh = pytest.importorskip("trimesh")
 
+# yourdfpy 0.0.60 calls a trimesh method that trimesh deprecates
+pytestmark = pytest.mark.filterwarnings("ignore:.*Scene.dump.*:DeprecationWarning")
+
 HOLE = 0.3e-3  # m: fits every tendon of the random manipulator below
 
 
