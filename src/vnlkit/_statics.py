@@ -73,14 +73,62 @@ def _joint_moment(js, y, T, phi):
     return np.einsum("bj,bj->b", T, g1), np.einsum("bj,bj->b", T, g2)
 
 
+_SCAN = 33  # grid points of the contact range scanned for the minima of a joint's potential
+
+
+def _newton_in(js, y, T, lo, hi, tol, max_iter):
+    """Root of ``F = sum_j T_j dg_j/dphi`` in ``[lo, hi]`` (F(lo) <= 0 < F(hi)) per row: Newton, safeguarded by
+    bisection."""
+    lo = np.full(T.shape[0], lo)
+    hi = np.full(T.shape[0], hi)
+    x = 0.5 * (lo + hi)
+    active = np.ones(T.shape[0], dtype=bool)
+    for _ in range(max_iter):
+        if not active.any():
+            break
+        F, K = _joint_moment(js, y, T, x)
+        pos = F > 0
+        hi = np.where(active & pos, x, hi)
+        lo = np.where(active & ~pos, x, lo)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = x - F / K
+        good = (K > 0) & (newton >= lo) & (newton <= hi)
+        nxt = np.where(good, newton, 0.5 * (lo + hi))
+        nxt = np.where(F == 0, x, nxt)
+        step = np.abs(nxt - x)
+        x = np.where(active, nxt, x)
+        active &= ~((step <= tol * (1 + np.abs(x))) | (hi - lo <= 4e-16 * (1 + np.abs(x))))
+    return x
+
+
+def _lowest_minimum(js, y, T, span, candidates, refine):
+    """Per row, of the minima of ``V = sum_j T_j g_j`` bracketed by ``candidates`` ``(B, _SCAN - 1)`` on the scan
+    grid of ``[-span, span]``, the lowest: ``refine(rows, lo, hi)`` finds the root in one grid interval.
+    Returns the angle (NaN where there is none)."""
+    xs = np.linspace(-span, span, _SCAN)
+    B = T.shape[0]
+    best_x = np.full(B, np.nan)
+    best_V = np.full(B, np.inf)
+    for q in np.flatnonzero(candidates.any(axis=0)):
+        rows = np.flatnonzero(candidates[:, q])
+        x = refine(rows, xs[q], xs[q + 1])
+        g, _, _ = js.spans(y, x)
+        V = np.einsum("bj,bj->b", g, T[rows])
+        better = V < best_V[rows]
+        best_x[rows[better]] = x[better]
+        best_V[rows[better]] = V[better]
+    return best_x
+
+
 def decoupled_angles(manipulator, tensions, *, tol: float = 1e-15, max_iter: int = 100):
     """Load-free joint angles for any faces: one 1-D root per joint, ``(..., n_joints)`` rad.
 
     Without loads each joint balances on its own: ``sum_j T_j dg_jk/dphi_k = 0``
     over the tendons crossing joint k (``g`` the span lengths; the potential
     ``sum_j T_j g_jk`` is a minimum there, the stable root).  Newton with the
-    analytic derivative, safeguarded by bisection in the bracket of the
-    contact range.  For two equal circles this is the closed form.
+    analytic derivative, safeguarded by bisection, in the bracket (found by
+    scanning the contact range) of the potential's lowest minimum.  For two
+    equal circles this is the closed form.
 
     Returns
     -------
@@ -104,35 +152,16 @@ def decoupled_angles(manipulator, tensions, *, tol: float = 1e-15, max_iter: int
         Tk = np.where(ok[:, None], Tk, 0.0)
         yk = y[sel, k]
         span = m.contact_range[k] * (1 - 1e-9)
-        lo = np.full(B, -span)
-        hi = np.full(B, span)
-        F_lo, _ = _joint_moment(js, yk, Tk, lo)
-        F_hi, _ = _joint_moment(js, yk, Tk, hi)
-        bracketed = ok & (F_lo <= 0) & (F_hi >= 0)
+        # scan the range for the minima of the joint's potential (faces with wavy curvature can have more than
+        # one stable balance; circles and ellipses have one) and keep the lowest
+        xs = np.linspace(-span, span, _SCAN)
+        _, g1, _ = js.spans(yk, np.broadcast_to(xs, (B, _SCAN)))
+        F = np.einsum("bgj,bj->bg", g1, Tk)
+        cand = (F[:, :-1] <= 0) & (F[:, 1:] > 0) & ok[:, None]
+        x = _lowest_minimum(js, yk, Tk, span, cand,
+                            lambda rows, a, b: _newton_in(js, yk, Tk[rows], a, b, tol, max_iter))
+        bracketed = np.isfinite(x)
         in_range &= ~ok | bracketed
-        # start from two equal circles of the faces' mean apex radius
-        r = 0.5 * (js.lower.apex_radius + js.upper.apex_radius)
-        if not np.isfinite(r):
-            r = min(js.lower.apex_radius, js.upper.apex_radius)
-        yy = np.clip(yk, -0.999 * r, 0.999 * r)
-        x = np.clip(-2 * np.arctan2(Tk @ yy, Tk @ np.sqrt(r * r - yy * yy)), lo, hi)
-        x = np.where(bracketed, x, 0.0)
-        active = bracketed.copy()
-        for _ in range(max_iter):
-            if not active.any():
-                break
-            F, K = _joint_moment(js, yk, Tk, x)
-            pos = F > 0
-            hi = np.where(active & pos, x, hi)
-            lo = np.where(active & ~pos, x, lo)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                newton = x - F / K
-            good = (K > 0) & (newton >= lo) & (newton <= hi)
-            nxt = np.where(good, newton, 0.5 * (lo + hi))
-            nxt = np.where(F == 0, x, nxt)
-            step = np.abs(nxt - x)
-            x = np.where(active, nxt, x)
-            active &= ~((step <= tol * (1 + np.abs(x))) | (hi - lo <= 4e-16 * (1 + np.abs(x))))
         phi[:, k] = np.where(bracketed, x, np.nan)
     return phi.reshape(batch + (m.n_joints,)), in_range.reshape(batch)
 
@@ -288,9 +317,10 @@ def general_recursion(manipulator, tensions, *, tol: float = 1e-15, max_iter: in
     M_cb = np.zeros((B, n, 3))
     solvable = np.ones((B, n), dtype=bool)
 
-    def bottom(i, x):
+    def bottom(i, x, rows):
         """Force (sum T f) and moment about disk i's origin of its bottom spans, and the contact point, at angle x."""
         col = i - 1
+        B = rows.size
         js = m.joint_shapes[col]
         sel = np.flatnonzero(X[:, col])
         c, dc, p, t = js.plane(x)
@@ -306,7 +336,7 @@ def general_recursion(manipulator, tensions, *, tol: float = 1e-15, max_iter: in
         g = np.hypot(v0, v1)
         a0, a1 = -v0 / g, -v1 / g  # toward the lower hole, lower frame
         fy, fz = cp * a0 + sp * a1, -sp * a0 + cp * a1  # in disk i's frame
-        Ts = T[:, sel]
+        Ts = T[rows][:, sel]
         F = np.stack([np.zeros(B), (Ts * fy).sum(-1), (Ts * fz).sum(-1)], axis=-1)
         rx, ry, rz = hx[sel, col], yk, depth[sel, col, 1] - L[i] / 2
         N = np.stack([(Ts * (ry * fz - rz * fy)).sum(-1), (Ts * (rz * 0 - rx * fz)).sum(-1),
@@ -345,39 +375,51 @@ def general_recursion(manipulator, tensions, *, tol: float = 1e-15, max_iter: in
             F_top = f_tt.sum(axis=1) + f_ct
             N_top = np.cross(r_tt, f_tt).sum(axis=1) + np.cross(r_ct, f_ct) + M_ct
 
-        def E(x):
-            Fb, Nb, r_cb = bottom(i, x)
-            Ft, Nt = F_top + Fb, N_top + Nb
+        def E(x, rows):
+            Fb, Nb, r_cb = bottom(i, x, rows)
+            Ft, Nt = F_top[rows] + Fb, N_top[rows] + Nb
             return (Nt - np.cross(r_cb, Ft))[:, 0], Ft, Nt, r_cb
 
+        def falsi(rows, a, b):
+            lo, hi = np.full(rows.size, a), np.full(rows.size, b)
+            e_lo, e_hi = E(lo, rows)[0], E(hi, rows)[0]
+            x = 0.5 * (lo + hi)
+            active = np.ones(rows.size, dtype=bool)
+            side = np.zeros(rows.size)
+            for _ in range(max_iter):
+                if not active.any():
+                    break
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    xn = (lo * e_hi - hi * e_lo) / (e_hi - e_lo)
+                xn = np.where(np.isfinite(xn) & (xn > lo) & (xn < hi), xn, 0.5 * (lo + hi))
+                en = E(xn, rows)[0]
+                same_lo = np.sign(en) == np.sign(e_lo)
+                lo_new = np.where(same_lo, xn, lo)
+                hi_new = np.where(same_lo, hi, xn)
+                e_lo_new = np.where(same_lo, en, np.where(side == -1, e_lo / 2, e_lo))  # Illinois
+                e_hi_new = np.where(same_lo, np.where(side == 1, e_hi / 2, e_hi), en)
+                side = np.where(same_lo, 1, -1)
+                conv = (np.abs(xn - x) <= tol * (1 + np.abs(xn))) | (en == 0) | (hi_new - lo_new <= 1e-15)
+                x = np.where(active, xn, x)
+                lo, hi = np.where(active, lo_new, lo), np.where(active, hi_new, hi)
+                e_lo, e_hi = np.where(active, e_lo_new, e_lo), np.where(active, e_hi_new, e_hi)
+                active &= ~conv
+            return x
+
         span = m.contact_range[col] * (1 - 1e-9)
-        lo, hi = np.full(B, -span), np.full(B, span)
-        e_lo, e_hi = E(lo)[0], E(hi)[0]
-        ok = np.isfinite(e_lo) & np.isfinite(e_hi) & (e_lo * e_hi <= 0)
+        # scan the range for sign changes of the moment; where there are several balances keep the one
+        # where the tendons' potential sum T g (span lengths only) is lowest: the stable state
+        xs = np.linspace(-span, span, _SCAN)
+        everyone = np.arange(B)
+        Es = np.stack([E(np.full(B, x), everyone)[0] for x in xs], axis=1)
+        cand = np.isfinite(Es[:, :-1]) & np.isfinite(Es[:, 1:]) & (Es[:, :-1] * Es[:, 1:] <= 0) & (
+            (Es[:, :-1] != 0) | (Es[:, 1:] != 0))
+        sel = np.flatnonzero(X[:, col])
+        x = _lowest_minimum(m.joint_shapes[col], hy[sel, col], T[:, sel], span, cand, falsi)
+        ok = np.isfinite(x)
         solvable[:, col] = ok
-        x = np.where(ok, 0.5 * (lo + hi), 0.0)
-        active = ok.copy()
-        side = np.zeros(B)
-        for _ in range(max_iter):
-            if not active.any():
-                break
-            # Illinois regula falsi
-            with np.errstate(divide="ignore", invalid="ignore"):
-                xn = (lo * e_hi - hi * e_lo) / (e_hi - e_lo)
-            xn = np.where(np.isfinite(xn) & (xn > lo) & (xn < hi), xn, 0.5 * (lo + hi))
-            en = E(xn)[0]
-            same_lo = np.sign(en) == np.sign(e_lo)
-            lo_new = np.where(same_lo, xn, lo)
-            hi_new = np.where(same_lo, hi, xn)
-            e_lo_new = np.where(same_lo, en, np.where(side == -1, e_lo / 2, e_lo))
-            e_hi_new = np.where(same_lo, np.where(side == 1, e_hi / 2, e_hi), en)
-            side = np.where(same_lo, 1, -1)
-            conv = (np.abs(xn - x) <= tol * (1 + np.abs(xn))) | (en == 0) | (hi_new - lo_new <= 1e-15)
-            x = np.where(active, xn, x)
-            lo, hi = np.where(active, lo_new, lo), np.where(active, hi_new, hi)
-            e_lo, e_hi = np.where(active, e_lo_new, e_lo), np.where(active, e_hi_new, e_hi)
-            active &= ~conv
-        _, Ft, Nt, r_cb = E(x)
+        x = np.where(ok, x, 0.0)
+        _, Ft, Nt, r_cb = E(x, everyone)
         phi[:, col] = np.where(ok, x, np.nan)
         f_cb[:, col, :] = -Ft
         Mc = -(Nt - np.cross(r_cb, Ft))
