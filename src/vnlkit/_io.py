@@ -381,5 +381,11 @@ def dumps_toml(manipulator: Manipulator) -> str:
 
 
 def save(manipulator: Manipulator, path) -> None:
-    """Write a manipulator to ``path`` in the explicit TOML form (round-trips exactly)."""
-    Path(path).write_text(dumps_toml(load(manipulator)), encoding="utf-8")
+    """Write a manipulator to ``path`` in the explicit TOML form (round-trips exactly).
+
+    Written atomically (a temporary file, renamed when complete); the parent
+    directory must exist.
+    """
+    from ._atomic import write_text
+
+    write_text(path, dumps_toml(load(manipulator)))

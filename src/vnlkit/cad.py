@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 
+from ._atomic import check_parent, staged_dir
 from ._errors import GeometryError
 from ._io import load
 
@@ -115,6 +115,9 @@ def _trimesh(solid, scale=1e3):
 def write_disks(manipulator, directory, hole_diameter: float = 0.8e-3) -> list[dict]:
     """Write ``disk-{q}.stl`` per distinct disk (mm) and ``disks.json`` (which disks use which file).
 
+    The files are staged and land in ``directory`` together when every one is
+    complete (``directory`` is created if missing; its parent must exist).
+
     Parameters
     ----------
     hole_diameter : float
@@ -128,16 +131,18 @@ def write_disks(manipulator, directory, hole_diameter: float = 0.8e-3) -> list[d
     m = load(manipulator)
     if not (math.isfinite(hole_diameter) and hole_diameter > 0):
         raise GeometryError(f"hole diameter must be positive, got {hole_diameter * 1e3:g} mm")
-    out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
+    check_parent(directory)
+    solids = [(group, disk_solid(m, group[0], hole_diameter)) for group in distinct_disks(m)]  # errors first
     report = []
-    for q, group in enumerate(distinct_disks(m)):
-        mesh = _trimesh(disk_solid(m, group[0], hole_diameter))
-        path = out / f"disk-{q}.stl"
-        mesh.export(path)
-        report.append({"file": path.name, "disks": group, "watertight": bool(mesh.is_watertight),
-                       "volume_mm3": float(mesh.volume), "extents_mm": [float(x) for x in mesh.extents],
-                       "frame": "origin at the bottom apex, x along the bottom rolling axis, mm"})
-    (out / "disks.json").write_text(json.dumps({"manipulator": m.name, "hole_diameter_mm": hole_diameter * 1e3,
-                                                "parts": report}, indent=2))
+    # staged: the files land in DIR together when all are written; earlier disk-N.stl not rewritten are removed
+    with staged_dir(directory, stale="disk-*.stl") as stage:
+        for q, (group, solid) in enumerate(solids):
+            mesh = _trimesh(solid)
+            name = f"disk-{q}.stl"
+            mesh.export(stage / name)
+            report.append({"file": name, "disks": group, "watertight": bool(mesh.is_watertight),
+                           "volume_mm3": float(mesh.volume), "extents_mm": [float(x) for x in mesh.extents],
+                           "frame": "origin at the bottom apex, x along the bottom rolling axis, mm"})
+        (stage / "disks.json").write_text(json.dumps({"manipulator": m.name, "hole_diameter_mm": hole_diameter * 1e3,
+                                                      "parts": report}, indent=2))
     return report

@@ -153,9 +153,9 @@ def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: 
 
 def export_mjcf(manipulator, path, loads=None, **options) -> None:
     """Write :func:`to_mjcf` to ``path``."""
-    from pathlib import Path
+    from ._atomic import write_text
 
-    Path(path).write_text(to_mjcf(manipulator, loads, **options), encoding="utf-8")
+    write_text(path, to_mjcf(manipulator, loads, **options))
 
 
 @dataclass(frozen=True)
@@ -349,6 +349,6 @@ def to_urdf(manipulator) -> str:
 
 def export_urdf(manipulator, path) -> None:
     """Write :func:`to_urdf` to ``path``."""
-    from pathlib import Path
+    from ._atomic import write_text
 
-    Path(path).write_text(to_urdf(manipulator), encoding="utf-8")
+    write_text(path, to_urdf(manipulator))

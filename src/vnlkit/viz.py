@@ -123,21 +123,32 @@ def save_shape(manipulator, tensions, path, loads=None, **options) -> Path:
     path = Path(path)
     if path.suffix.lower() not in (".png", ".svg", ".pdf"):
         raise ValueError(f"{path}: the figure's suffix must be .png, .svg or .pdf")
+    from ._atomic import atomic_path, check_parent
+
+    check_parent(path)
     fig = plot_shape(manipulator, tensions, loads, **options)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150)
-    _plt().close(fig)
+    try:
+        with atomic_path(path) as tmp:  # the temporary keeps the suffix, which picks the format
+            fig.savefig(tmp, dpi=150)
+    finally:
+        _plt().close(fig)
     return path
 
 
 def reproduce_plots(directory) -> list[Path]:
-    """One figure per paper manipulator under its last Table I case: ``DIR/paper-N.png``."""
+    """One figure per paper manipulator under its last Table I case: ``DIR/paper-N.png``.
+
+    The figures are staged and land in ``DIR`` together when all are written
+    (``DIR`` is created if missing; its parent must exist).
+    """
+    from ._atomic import staged_dir
     from ._io import builtin_names
     from ._paper import paper_cases
 
-    out = []
-    for name in builtin_names():
-        case = paper_cases(name)[-1]
-        out.append(save_shape(name, case.tensions, Path(directory) / f"{name}.png", angles=True,
-                              title=f"{name}, Table I case {case.case}: T = {case.tensions} N"))
-    return out
+    names = builtin_names()
+    with staged_dir(directory) as stage:
+        for name in names:
+            case = paper_cases(name)[-1]
+            save_shape(name, case.tensions, stage / f"{name}.png", angles=True,
+                       title=f"{name}, Table I case {case.case}: T = {case.tensions} N")
+    return [Path(directory) / f"{name}.png" for name in names]
