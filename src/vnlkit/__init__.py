@@ -41,6 +41,7 @@ from ._stiffness import ComplianceDirections, compliance_directions, joint_stiff
 from ._paper import TABLE_II, PaperCase, paper_cases
 from ._statics import Equilibrium, closed_form_angles, contact_loads, recursion, solve
 from ._tensions import Status
+from .sweep import read_sweep
 
 __version__ = "0.1.0"
 
@@ -54,6 +55,7 @@ __all__ = [
     "dumps_toml",
     "builtin_names",
     "contact_range_bound",
+    "read_sweep",
     # the paper's data
     "paper_cases",
     "PaperCase",

@@ -52,10 +52,10 @@ def check_parent(path) -> Path:
     path = Path(path)
     parent = path.parent
     if not parent.exists():
-        raise FileNotFoundError(_errno.ENOENT, f"{path}: the directory {str(parent)!r} does not exist "
+        raise FileNotFoundError(f"{path}: the directory {str(parent)!r} does not exist "
                                 f"(vnlkit creates no parent directories)")
     if not parent.is_dir():
-        raise NotADirectoryError(_errno.ENOTDIR, f"{path}: {str(parent)!r} is not a directory")
+        raise NotADirectoryError(f"{path}: {str(parent)!r} is not a directory")
     return path
 
 
@@ -112,7 +112,7 @@ def atomic_path(path):
     """
     path = _target(path)
     if path.is_dir():
-        raise IsADirectoryError(_errno.EISDIR, f"{path}: is a directory")
+        raise IsADirectoryError(f"{path}: is a directory")
     earlier = path.exists()
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}{TMP_MARK}", suffix=path.suffix, dir=path.parent)
     os.close(fd)
@@ -154,7 +154,7 @@ def staged_dir(path, stale: str | None = None):
         path = Path(os.path.realpath(path))
     check_parent(path)
     if path.exists() and not path.is_dir():
-        raise NotADirectoryError(_errno.ENOTDIR, f"{path}: exists and is not a directory")
+        raise NotADirectoryError(f"{path}: exists and is not a directory")
     earlier = path.exists()
     stage = Path(tempfile.mkdtemp(prefix=f".{path.name}{TMP_MARK}", dir=path.parent))
     try:
@@ -171,7 +171,7 @@ def staged_dir(path, stale: str | None = None):
         for name in names:
             dst = path / name
             if dst.is_dir():
-                raise IsADirectoryError(_errno.EISDIR, f"{dst}: is a directory")
+                raise IsADirectoryError(f"{dst}: is a directory")
             os.chmod(stage / name, (dst.stat().st_mode & 0o7777) if dst.exists() else mode)
         for name in names:
             os.replace(stage / name, path / name)

@@ -499,12 +499,31 @@ def cmd_sweep(args):
         if args.grid < 1:
             raise _UsageError(f"--grid: must be >= 1, got {args.grid}")
         spec = grid_spec(m.n_tendons, args.grid, lo, hi, chunk=args.chunk)
+    if args.overwrite and args.resume:
+        raise _UsageError("give --overwrite or --resume, not both")
     info = sweep(m, spec, args.output, dask_address=args.dask, workers=args.workers,
-                 progress=not args.no_progress and sys.stderr.isatty())
-    print(f"wrote {info['rows']} rows ({info['invalid_rows']} flagged invalid) in {info['chunks']} chunks to "
-          f"{info['path']}" + (f" ({len(info['files'])} partition files)" if len(info["files"]) > 1 or
-                              args.dask or args.workers else ""))
+                 progress=not args.no_progress and sys.stderr.isatty(), overwrite=args.overwrite,
+                 resume=args.resume, command=_sweep_command(args))
+    if info.get("already_complete"):
+        print(f"{info['path']}: already complete ({info['rows']} rows); nothing to resume")
+        return 0
+    resumed = f", {info['resumed_chunks']} of them resumed" if info["resumed_chunks"] else ""
+    print(f"wrote {info['rows']} rows ({info['invalid_rows']} flagged invalid) in {info['chunks']} chunks{resumed} "
+          f"to {info['path']}" + (f" ({len(info['files'])} partition files)" if len(info["files"]) > 1 or
+                                  args.dask or args.workers else ""))
     return 0
+
+
+def _sweep_command(args) -> str:
+    """The sweep's command line with every parameter spelled out (recorded in the dataset's metadata)."""
+    import shlex
+
+    what = ["--random", str(args.random)] if args.random is not None else ["--grid", str(args.grid)]
+    words = ["vnlkit", "sweep", args.source, *what, "--tension-range", args.tension_range, "--chunk",
+             str(args.chunk)] + (["--seed", str(args.seed)] if args.random is not None else [])
+    words += ["-o", args.output] + (["--dask", args.dask] if args.dask else []) + \
+        (["--workers", str(args.workers)] if args.workers else [])
+    return shlex.join(words)
 
 
 def cmd_plot(args):
@@ -644,6 +663,10 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--dask", metavar="ADDRESS", help="run the chunks on this Dask scheduler (tcp://host:port)")
     s.add_argument("--workers", type=int, metavar="N", help="start a local Dask cluster of N workers")
+    s.add_argument("--overwrite", action="store_true",
+                   help="replace an existing dataset (only once the new one is complete)")
+    s.add_argument("--resume", action="store_true",
+                   help="continue an interrupted sweep from its completed chunks (same parameters)")
     s.add_argument("--no-progress", action="store_true")
     s.set_defaults(func=cmd_sweep)
     s = sub.add_parser("plot", help="a 3D figure of the equilibrium shape (PNG, SVG or PDF; needs the viz extra)")
