@@ -82,3 +82,231 @@ def test_cli_sweep(tmp_path, capsys):
     assert main(["sweep", "paper-2", "--random", "5", "--tension-range", "2,1", "-o", str(out)]) == 2
     assert "tension range" in capsys.readouterr().err
     assert main(["sweep", "paper-2", "--tension-range", "1,2", "-o", str(out)]) == 2
+
+
+# --- self-describing data -------------------------------------------------------------------------------
+
+
+def test_metadata_and_read_sweep(tmp_path, capsys):
+    out = tmp_path / "s.parquet"
+    assert main(["sweep", "paper-4", "--random", "1200", "--chunk", "500", "--seed", "9", "--tension-range", "0.2,3",
+                 "-o", str(out), "--no-progress"]) == 0
+    table, m = vnlkit.read_sweep(out)
+    ref = vnlkit.load("paper-4")
+    assert vnlkit.dumps_toml(m) == vnlkit.dumps_toml(ref) and m.name == "paper-4"
+    _check_rows(m, table)
+    meta = sw.read_sweep(out).metadata
+    from vnlkit._tensions import STATUS_MESSAGES
+
+    assert meta["complete"] is True and meta["version"] == vnlkit.__version__
+    assert meta["seed"] == 9 and meta["tension_range_N"] == [0.2, 3.0] and meta["mode"] == "random"
+    assert meta["rows"] == 1200 and meta["chunk_rows"] == 500 and meta["chunks"] == 3 and meta["grid_points"] is None
+    assert meta["status_codes"] == {str(k): v for k, v in STATUS_MESSAGES.items()}
+    assert meta["command"] == (f"vnlkit sweep paper-4 --random 1200 --tension-range 0.2,3 --chunk 500 --seed 9 "
+                               f"-o {out}")
+    assert set(meta["columns"]) == set(table.schema.names)
+    raw = pq.ParquetFile(out).schema_arrow.metadata  # plain pyarrow sees the same keys
+    assert raw[b"vnlkit.manipulator_toml"].decode() == vnlkit.dumps_toml(ref)
+    # a grid records its points and no seed
+    g = tmp_path / "g.parquet"
+    sw.sweep("paper-1", sw.grid_spec(2, 3, 0.5, 1.5), g, progress=False)
+    mg = vnlkit.read_sweep(g).metadata
+    assert mg["mode"] == "grid" and mg["grid_points"] == 3 and mg["seed"] is None and mg["rows"] == 9
+    assert mg["command"] == "vnlkit.sweep() (Python API)"
+
+
+def test_read_sweep_of_a_partitioned_dataset(tmp_path):
+    pytest.importorskip("dask.distributed")
+    spec = sw.random_spec(2500, 0.1, 2.5, chunk=1000, seed=3)
+    sw.sweep("paper-2", spec, tmp_path / "parts", workers=2, progress=False)
+    sw.sweep("paper-2", spec, tmp_path / "local.parquet", progress=False)
+    names = sorted(p.name for p in (tmp_path / "parts").iterdir())
+    assert names == ["_common_metadata", "part-00000.parquet", "part-00001.parquet", "part-00002.parquet"]
+    dist, m = vnlkit.read_sweep(tmp_path / "parts")
+    local, _ = vnlkit.read_sweep(tmp_path / "local.parquet")
+    assert dist.equals(local)  # same rows in the same order
+    assert vnlkit.read_sweep(tmp_path / "parts").metadata["complete"] is True
+    assert pq.read_table(tmp_path / "parts").num_rows == 2500  # plain pyarrow reads it too
+
+
+def test_read_sweep_refuses_what_is_not_a_complete_sweep(tmp_path):
+    import pyarrow as pa
+
+    pq.write_table(pa.table({"a": [1, 2]}), tmp_path / "x.parquet")
+    with pytest.raises(vnlkit.FileFormatError, match="not a vnlkit sweep"):
+        vnlkit.read_sweep(tmp_path / "x.parquet")
+    (tmp_path / "y.parquet").write_text("not parquet")
+    with pytest.raises(vnlkit.FileFormatError, match="not a Parquet"):
+        vnlkit.read_sweep(tmp_path / "y.parquet")
+    with pytest.raises(FileNotFoundError):
+        vnlkit.read_sweep(tmp_path / "none.parquet")
+    spec = sw.random_spec(300, 0.5, 2, chunk=100)
+    _interrupt_after(2, "paper-1", spec, tmp_path / "z.parquet")
+    with pytest.raises(vnlkit.FileFormatError, match="not a complete vnlkit sweep"):
+        vnlkit.read_sweep(tmp_path / "z.parquet.partial")
+
+
+# --- outputs never broken: --overwrite, --resume, interruptions ---------------------------------------------
+
+
+def _interrupt_after(n_chunks, m, spec, out, **kw):
+    """Run a sweep that is interrupted (KeyboardInterrupt) when chunk ``n_chunks`` starts."""
+    orig = sw.chunk_table
+    calls = []
+
+    def flaky(*a, **k):
+        calls.append(1)
+        if len(calls) > n_chunks:
+            raise KeyboardInterrupt
+        return orig(*a, **k)
+
+    sw.chunk_table = flaky
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            sw.sweep(m, spec, out, progress=False, **kw)
+    finally:
+        sw.chunk_table = orig
+
+
+def test_existing_dataset_refused_overwritten_or_resumed(tmp_path, capsys):
+    out = tmp_path / "d.parquet"
+    args = ["sweep", "paper-2", "--random", "500", "--chunk", "200", "--tension-range", "0.5,2", "-o", str(out),
+            "--no-progress"]
+    assert main(args) == 0
+    first = out.read_bytes()
+    capsys.readouterr()
+    assert main(args + ["--seed", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "exists" in err and "--overwrite" in err and "--resume" in err
+    assert out.read_bytes() == first
+    assert main(args + ["--resume"]) == 0  # complete with the same parameters: nothing to do
+    assert "already complete" in capsys.readouterr().out and out.read_bytes() == first
+    assert main(args + ["--resume", "--seed", "1"]) == 2
+    assert "nothing to resume" in capsys.readouterr().err
+    assert main(args + ["--overwrite", "--resume"]) == 2
+    assert main(args + ["--overwrite", "--seed", "1"]) == 0
+    assert out.read_bytes() != first and vnlkit.read_sweep(out).metadata["seed"] == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.parquet"]
+
+
+def test_interrupted_sweep_keeps_the_earlier_dataset_and_resumes_exactly(tmp_path, capsys):
+    spec = sw.random_spec(1000, 0.2, 3.0, chunk=150, seed=4)  # 7 chunks, the last one short
+    ref = tmp_path / "ref.parquet"
+    sw.sweep("paper-6", spec, ref, progress=False)
+    out = tmp_path / "d.parquet"
+    sw.sweep("paper-6", sw.random_spec(100, 0.2, 3.0, seed=99), out, progress=False)
+    earlier = out.read_bytes()
+    _interrupt_after(3, "paper-6", spec, out, overwrite=True)
+    assert out.read_bytes() == earlier
+    stage = tmp_path / "d.parquet.partial"
+    assert sorted(p.name for p in stage.glob("part-*")) == [f"part-0000{i}.parquet" for i in range(3)]
+    with pytest.raises(FileExistsError, match="interrupted sweep.*--resume"):
+        sw.sweep("paper-6", spec, out, progress=False)
+    with pytest.raises(ValueError, match="differs in seed"):
+        sw.sweep("paper-6", sw.random_spec(1000, 0.2, 3.0, chunk=150, seed=5), out, progress=False, resume=True)
+    _interrupt_after(2, "paper-6", spec, out, resume=True)  # interrupted again: 5 chunks now
+    assert len(list(stage.glob("part-*"))) == 5 and out.read_bytes() == earlier
+    info = sw.sweep("paper-6", spec, out, progress=False, resume=True)
+    assert info["resumed_chunks"] == 5 and info["rows"] == 1000
+    assert not stage.exists()
+    a, b = pq.read_table(out), pq.read_table(ref)
+    assert a.equals(b) and a.schema.metadata == b.schema.metadata  # bit for bit, metadata included
+    assert pq.ParquetFile(out).metadata.num_row_groups == 7
+
+
+def test_sweep_killed_with_sigkill_then_resumed(tmp_path):
+    """A sweep killed (SIGKILL) midway over an earlier dataset: the earlier one survives; --resume finishes it."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "d.parquet"
+    base = ["sweep", "paper-6", "--random", "3000", "--chunk", "250", "--tension-range", "0.2,3", "--seed", "11",
+            "--no-progress"]
+    assert main(base + ["-o", str(tmp_path / "ref.parquet")]) == 0
+    assert main(["sweep", "paper-6", "--random", "50", "--tension-range", "1,2", "-o", str(out), "--no-progress"]) == 0
+    earlier = out.read_bytes()
+    slow = ("import sys, time\nimport vnlkit.sweep as sw\norig = sw.chunk_table\n"
+            "def slow(*a, **k):\n    time.sleep(0.15)\n    return orig(*a, **k)\n"
+            "sw.chunk_table = slow\nfrom vnlkit.cli import main\nsys.exit(main(sys.argv[1:]))\n")
+    src = str(__import__("pathlib").Path(vnlkit.__file__).resolve().parent.parent)
+    env = dict(os.environ, PYTHONPATH=src, PYTHONDONTWRITEBYTECODE="1")
+    proc = subprocess.Popen([sys.executable, "-c", slow, *base, "-o", str(out), "--overwrite"], env=env)
+    stage = tmp_path / "d.parquet.partial"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(list(stage.glob("part-*.parquet"))) < 4:
+        assert proc.poll() is None, "the sweep ended before it could be killed"
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+    done = len(list(stage.glob("part-*.parquet")))
+    assert 4 <= done < 12
+    assert out.read_bytes() == earlier  # the earlier dataset, byte for byte
+    assert main(base + ["-o", str(out)]) == 2  # neither flag: refused
+    assert main(base + ["-o", str(out), "--resume"]) == 0
+    a, b = vnlkit.read_sweep(out), vnlkit.read_sweep(tmp_path / "ref.parquet")
+    assert a.table.equals(b.table)
+    ma, mb = a.metadata, b.metadata
+    assert ma.pop("command") == mb.pop("command").replace("ref.parquet", "d.parquet")
+    assert ma == mb
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.parquet", "ref.parquet"]
+
+
+def test_failed_write_keeps_chunks_for_resume(tmp_path, capsys):
+    """The file-size limit hits while assembling the file: the earlier dataset survives, the chunks are kept."""
+    import resource
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "d.parquet"
+    args = ["sweep", "paper-2", "--random", "3000", "--chunk", "1000", "--tension-range", "0.5,2", "-o", str(out),
+            "--no-progress"]
+    assert main(args) == 0
+    earlier = out.read_bytes()
+    part_size = 300_000  # a 1000-row part of paper-2 is ~250 kB, the whole file ~630 kB
+
+    def limit():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (part_size, part_size))
+
+    src = str(__import__("pathlib").Path(vnlkit.__file__).resolve().parent.parent)
+    import os
+
+    env = dict(os.environ, PYTHONPATH=src, PYTHONDONTWRITEBYTECODE="1")
+    proc = subprocess.run([sys.executable, "-m", "vnlkit.cli", *args, "--seed", "8", "--overwrite"], env=env,
+                          capture_output=True, text=True, preexec_fn=limit, timeout=300)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    assert "could not write" in proc.stderr and "3 of 3 chunks are kept" in proc.stderr
+    assert out.read_bytes() == earlier
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.parquet", "d.parquet.partial"]
+    assert main(args + ["--seed", "8", "--resume"]) == 0
+    assert "(3 resumed)" in capsys.readouterr().out
+    ref = tmp_path / "ref.parquet"
+    assert main([*args[:-3], "-o", str(ref), "--no-progress", "--seed", "8"]) == 0
+    assert pq.read_table(out).equals(pq.read_table(ref))
+
+
+def test_interrupted_local_sweep_resumed_on_dask_and_directory_overwrite(tmp_path):
+    pytest.importorskip("dask.distributed")
+    spec = sw.random_spec(2000, 0.2, 3.0, chunk=400, seed=2)
+    sw.sweep("paper-4", spec, tmp_path / "ref.parquet", progress=False)
+    out = tmp_path / "parts"
+    _interrupt_after(2, "paper-4", spec, out)  # the chunks are the same files locally and on Dask
+    info = sw.sweep("paper-4", spec, out, workers=2, progress=False, resume=True)
+    assert info["resumed_chunks"] == 2 and len(info["files"]) == 5
+    assert vnlkit.read_sweep(out).table.equals(vnlkit.read_sweep(tmp_path / "ref.parquet").table)
+    # --overwrite: a directory dataset replaced by a single file, only once complete
+    sw.sweep("paper-4", spec, out, progress=False, overwrite=True)
+    assert out.is_file() and vnlkit.read_sweep(out).table.equals(pq.read_table(tmp_path / "ref.parquet"))
+    # a directory that is not a dataset is never replaced
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("x")
+    with pytest.raises(FileExistsError, match="not a vnlkit dataset directory"):
+        sw.sweep("paper-4", spec, mine, progress=False, overwrite=True)
+    assert (mine / "thesis.tex").read_text() == "x"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine", "parts", "ref.parquet"]

@@ -88,7 +88,7 @@ def _fsync(path, directory=False):
 
 def _failed(path, exc, earlier: bool):
     what = "the earlier file is untouched" if earlier else "nothing was written"
-    reason = exc.strerror or str(exc) or type(exc).__name__
+    reason = os.strerror(exc.errno) if exc.errno else (exc.strerror or str(exc) or type(exc).__name__)
     return WriteError(exc.errno, f"could not write {path}: {reason} ({what})")
 
 

@@ -507,7 +507,7 @@ def cmd_sweep(args):
     if info.get("already_complete"):
         print(f"{info['path']}: already complete ({info['rows']} rows); nothing to resume")
         return 0
-    resumed = f", {info['resumed_chunks']} of them resumed" if info["resumed_chunks"] else ""
+    resumed = f" ({info['resumed_chunks']} resumed)" if info["resumed_chunks"] else ""
     print(f"wrote {info['rows']} rows ({info['invalid_rows']} flagged invalid) in {info['chunks']} chunks{resumed} "
           f"to {info['path']}" + (f" ({len(info['files'])} partition files)" if len(info["files"]) > 1 or
                                   args.dask or args.workers else ""))

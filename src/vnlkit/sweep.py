@@ -35,7 +35,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._atomic import WriteError, _fsync, atomic_path, check_parent, replace_path
+from ._atomic import WriteError, _failed, _fsync, atomic_path, check_parent, replace_path
 from ._errors import FileFormatError
 from ._io import load
 
@@ -308,6 +308,9 @@ def sweep(manipulator, spec: SweepSpec, output, *, dask_address: str | None = No
     stage = out.with_name(out.name + STAGE_SUFFIX)
     params = _params(m, spec)
     distributed = dask_address is not None or workers is not None
+    if (stage.exists() or stage.is_symlink()) and not (overwrite or resume):
+        raise FileExistsError(f"{stage}: an interrupted sweep of {out}: --resume continues it, --overwrite starts "
+                              f"again")
     if out.exists() or out.is_symlink():
         if resume and not stage.exists():
             try:
@@ -331,12 +334,9 @@ def sweep(manipulator, spec: SweepSpec, output, *, dask_address: str | None = No
             diff = _first_difference(params, state["params"])
             if diff:
                 raise ValueError(f"{stage}: the interrupted sweep differs in {diff}; --overwrite starts again")
-        elif overwrite:
+        else:  # overwrite
             shutil.rmtree(stage)
             state = None
-        else:
-            raise FileExistsError(f"{stage}: an interrupted sweep of {out}: --resume continues it, "
-                                  f"--overwrite starts again")
     if state is None:
         state = {"params": params, "command": command or "vnlkit.sweep() (Python API)",
                  "overwrite": bool(overwrite)}
@@ -387,8 +387,9 @@ def sweep(manipulator, spec: SweepSpec, output, *, dask_address: str | None = No
             shutil.rmtree(stage, ignore_errors=True)  # nothing worth resuming: no empty directory behind
         elif stage.is_dir() and isinstance(e, OSError) and not isinstance(e, FileExistsError):
             kept = sum(1 for p in stage.iterdir() if _PART.match(p.name))
-            raise WriteError(e.errno, f"{e}; {kept} of {spec.n_chunks} chunks are kept in {stage} for --resume"
-                             ) from e
+            first = e if isinstance(e, WriteError) else _failed(out, e, out.exists())
+            raise WriteError(e.errno, f"{first}; {kept} of {spec.n_chunks} chunks are kept in {stage} for "
+                             f"--resume") from e
         raise
     rows = sum(n for n, _ in done.values())
     bad = sum(b for _, b in done.values())
