@@ -86,8 +86,8 @@ def _fsync(path, directory=False):
         os.close(fd)
 
 
-def _failed(path, exc, earlier: bool):
-    what = "the earlier file is untouched" if earlier else "nothing was written"
+def _failed(path, exc, earlier: bool, noun: str = "file is"):
+    what = f"the earlier {noun} untouched" if earlier else "nothing was written"
     reason = os.strerror(exc.errno) if exc.errno else (exc.strerror or str(exc) or type(exc).__name__)
     return WriteError(exc.errno, f"could not write {path}: {reason} ({what})")
 
@@ -184,7 +184,7 @@ def staged_dir(path, stale: str | None = None):
     except BaseException as e:
         shutil.rmtree(stage, ignore_errors=True)
         if isinstance(e, OSError) and not isinstance(e, WriteError):
-            raise _failed(path, e, earlier) from e
+            raise _failed(path, e, earlier, "files are") from e
         raise
 
 
