@@ -183,7 +183,7 @@ def staged_dir(path, stale: str | None = None):
         _fsync(path, directory=True)
     except BaseException as e:
         shutil.rmtree(stage, ignore_errors=True)
-        if isinstance(e, OSError) and not isinstance(e, WriteError):
+        if isinstance(e, OSError):  # also a WriteError of a staged file: name the output, not the temporary
             raise _failed(path, e, earlier, "files are") from e
         raise
 

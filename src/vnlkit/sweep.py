@@ -344,8 +344,10 @@ def sweep(manipulator, spec: SweepSpec, output, *, dask_address: str | None = No
         try:
             with atomic_path(stage / STATE_FILE) as tmp:
                 tmp.write_text(json.dumps(state, indent=1))
-        except BaseException:
+        except BaseException as e:
             shutil.rmtree(stage, ignore_errors=True)
+            if isinstance(e, OSError):
+                raise _failed(out, e, out.exists(), "dataset is") from e
             raise
     meta = sweep_metadata(m, spec, state["command"])
     try:
@@ -383,13 +385,13 @@ def sweep(manipulator, spec: SweepSpec, output, *, dask_address: str | None = No
             shutil.rmtree(stage)
             files = [str(out)]
     except BaseException as e:
-        if stage.is_dir() and not any(_PART.match(p.name) for p in stage.iterdir()):
+        kept = sum(1 for p in stage.iterdir() if _PART.match(p.name)) if stage.is_dir() else 0
+        if stage.is_dir() and not kept:
             shutil.rmtree(stage, ignore_errors=True)  # nothing worth resuming: no empty directory behind
-        elif stage.is_dir() and isinstance(e, OSError) and not isinstance(e, FileExistsError):
-            kept = sum(1 for p in stage.iterdir() if _PART.match(p.name))
-            first = e if isinstance(e, WriteError) else _failed(out, e, out.exists())
-            raise WriteError(e.errno, f"{first}; {kept} of {spec.n_chunks} chunks are kept in {stage} for "
-                             f"--resume") from e
+        if isinstance(e, OSError) and not isinstance(e, (FileExistsError, FileNotFoundError)):
+            first = _failed(out, e, out.exists(), "dataset is")
+            more = f"; {kept} of {spec.n_chunks} chunks are kept in {stage} for --resume" if kept else ""
+            raise WriteError(e.errno, f"{first}{more}") from e
         raise
     rows = sum(n for n, _ in done.values())
     bad = sum(b for _, b in done.values())
