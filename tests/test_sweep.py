@@ -204,6 +204,9 @@ def test_interrupted_sweep_keeps_the_earlier_dataset_and_resumes_exactly(tmp_pat
         sw.sweep("paper-6", spec, out, progress=False)
     with pytest.raises(ValueError, match="differs in seed"):
         sw.sweep("paper-6", sw.random_spec(1000, 0.2, 3.0, chunk=150, seed=5), out, progress=False, resume=True)
+    with sw._locked(stage):  # another process still writing it: refused
+        with pytest.raises(FileExistsError, match="another sweep is writing"):
+            sw.sweep("paper-6", spec, out, progress=False, resume=True)
     _interrupt_after(2, "paper-6", spec, out, resume=True)  # interrupted again: 5 chunks now
     assert len(list(stage.glob("part-*"))) == 5 and out.read_bytes() == earlier
     info = sw.sweep("paper-6", spec, out, progress=False, resume=True)

@@ -27,6 +27,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import os
 import re
 import shutil
 from dataclasses import dataclass
@@ -132,6 +133,7 @@ def chunk_table(manipulator, spec: SweepSpec, index: int):
 
 STAGE_SUFFIX = ".partial"
 STATE_FILE = "_vnlkit_sweep.json"
+LOCK_FILE = "_vnlkit_sweep.lock"
 COMMON_METADATA = "_common_metadata"
 _PART = re.compile(r"^part-(\d+)\.parquet$")
 
@@ -232,6 +234,25 @@ def _done_chunks(spec: SweepSpec, stage: Path) -> dict[int, tuple[int, int]]:
     return done
 
 
+@contextlib.contextmanager
+def _locked(stage: Path):
+    """An exclusive lock on a staging directory (released when the process ends, even by a kill)."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: no lock
+        yield
+        return
+    fd = os.open(stage / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise FileExistsError(f"{stage}: another sweep is writing it right now") from None
+        yield
+    finally:
+        os.close(fd)
+
+
 def _read_state(stage: Path) -> dict:
     try:
         state = json.loads((stage / STATE_FILE).read_text())
@@ -248,7 +269,7 @@ def _check_replaceable(out: Path) -> None:
     if not out.is_dir():
         return
     for p in out.iterdir():
-        if not (p.is_file() and (_PART.match(p.name) or p.name in (COMMON_METADATA, STATE_FILE)
+        if not (p.is_file() and (_PART.match(p.name) or p.name in (COMMON_METADATA, STATE_FILE, LOCK_FILE)
                                  or p.name.startswith(".part-"))):
             raise FileExistsError(f"{out}: not a vnlkit dataset directory (it holds {p.name!r}); "
                                   f"refusing to replace it")
@@ -318,81 +339,88 @@ def sweep(manipulator, spec: SweepSpec, output, *, dask_address: str | None = No
             except (ValueError, OSError):
                 meta = {}
             if meta.get("complete") and _params(m, spec) == _params_of_meta(meta, spec):
-                rows = meta["rows"]
-                return {"rows": rows, "invalid_rows": None, "chunks": spec.n_chunks, "resumed_chunks": spec.n_chunks,
-                        "path": str(out), "files": [str(out)], "already_complete": True}
+                import pyarrow.parquet as pq
+
+                valid = pq.read_table(out, columns=["valid"]).column("valid").to_numpy(zero_copy_only=False)
+                return {"rows": len(valid), "invalid_rows": int((~valid).sum()), "chunks": spec.n_chunks,
+                        "resumed_chunks": spec.n_chunks, "path": str(out), "files": [str(out)],
+                        "already_complete": True}
             raise FileExistsError(f"{out}: exists and is not an interrupted sweep with these "
                                   f"parameters (nothing to resume); --overwrite replaces it")
         if not (overwrite or resume):
             raise FileExistsError(f"{out}: exists: --overwrite replaces it (once the new dataset is "
                                   f"complete), --resume continues an interrupted sweep")
         _check_replaceable(out)
-    state = None
-    if stage.exists() or stage.is_symlink():
-        state = _read_state(stage)
-        if resume:
-            diff = _first_difference(params, state["params"])
-            if diff:
-                raise ValueError(f"{stage}: the interrupted sweep differs in {diff}; --overwrite starts again")
-        else:  # overwrite
-            shutil.rmtree(stage)
-            state = None
-    if state is None:
-        state = {"params": params, "command": command or "vnlkit.sweep() (Python API)",
-                 "overwrite": bool(overwrite)}
-        stage.mkdir()
-        try:
-            with atomic_path(stage / STATE_FILE) as tmp:
-                tmp.write_text(json.dumps(state, indent=1))
-        except BaseException as e:
-            shutil.rmtree(stage, ignore_errors=True)
-            if isinstance(e, OSError):
-                raise _failed(out, e, out.exists(), "dataset is") from e
-            raise
-    meta = sweep_metadata(m, spec, state["command"])
-    try:
-        done = _done_chunks(spec, stage)
-        resumed = len(done)
-        todo = [i for i in range(spec.n_chunks) if i not in done]
-        if not distributed:
-            bar = _progress(spec.n_chunks, progress, initial=len(done))
+    with contextlib.ExitStack() as locks:  # held while this process writes the staging directory
+        state = None
+        if stage.exists() or stage.is_symlink():
+            locks.enter_context(_locked(stage))
+            state = _read_state(stage)
+            if resume:
+                diff = _first_difference(params, state["params"])
+                if diff:
+                    raise ValueError(f"{stage}: the interrupted sweep differs in {diff}; --overwrite starts again")
+            else:  # overwrite
+                shutil.rmtree(stage)
+                state = None
+        if state is None:
+            state = {"params": params, "command": command or "vnlkit.sweep() (Python API)",
+                     "overwrite": bool(overwrite)}
+            stage.mkdir()
             try:
-                for i in todo:
-                    _, n, b = _write_part(m, spec, i, stage, meta)
-                    done[i] = (n, b)
-                    bar.update(1)
-            finally:
-                bar.close()
-        else:
-            _run_on_dask(m, spec, stage, meta, todo, done, dask_address, workers, progress)
-        if out.exists() and not state.get("overwrite") and not overwrite:
-            raise FileExistsError(f"{out}: appeared while sweeping; --overwrite replaces it")
-        _check_replaceable(out)
-        complete = sweep_metadata(m, spec, state["command"], complete=True)
-        if distributed:
-            import pyarrow.parquet as pq
+                locks.enter_context(_locked(stage))
+                with atomic_path(stage / STATE_FILE) as tmp:
+                    tmp.write_text(json.dumps(state, indent=1))
+            except BaseException as e:
+                shutil.rmtree(stage, ignore_errors=True)
+                if isinstance(e, OSError):
+                    raise _failed(out, e, out.exists(), "dataset is") from e
+                raise
+        meta = sweep_metadata(m, spec, state["command"])
+        try:
+            done = _done_chunks(spec, stage)
+            resumed = len(done)
+            todo = [i for i in range(spec.n_chunks) if i not in done]
+            if not distributed:
+                bar = _progress(spec.n_chunks, progress, initial=len(done))
+                try:
+                    for i in todo:
+                        _, n, b = _write_part(m, spec, i, stage, meta)
+                        done[i] = (n, b)
+                        bar.update(1)
+                finally:
+                    bar.close()
+            else:
+                _run_on_dask(m, spec, stage, meta, todo, done, dask_address, workers, progress)
+            if out.exists() and not state.get("overwrite") and not overwrite:
+                raise FileExistsError(f"{out}: appeared while sweeping; --overwrite replaces it")
+            _check_replaceable(out)
+            complete = sweep_metadata(m, spec, state["command"], complete=True)
+            if distributed:
+                import pyarrow.parquet as pq
 
-            schema = pq.read_schema(stage / _part_name(spec, 0))
-            with atomic_path(stage / COMMON_METADATA) as tmp:
-                pq.write_metadata(_with_meta(schema.empty_table(), complete).schema, tmp)
-            replace_path(stage, out)
-            (out / STATE_FILE).unlink()
-            files = [str(out / _part_name(spec, i)) for i in range(spec.n_chunks)]
-        else:
-            final = stage / ("_final" + out.suffix)
-            _assemble(spec, stage, final, complete)
-            replace_path(final, out)
-            shutil.rmtree(stage)
-            files = [str(out)]
-    except BaseException as e:
-        kept = sum(1 for p in stage.iterdir() if _PART.match(p.name)) if stage.is_dir() else 0
-        if stage.is_dir() and not kept:
-            shutil.rmtree(stage, ignore_errors=True)  # nothing worth resuming: no empty directory behind
-        if isinstance(e, OSError) and not isinstance(e, (FileExistsError, FileNotFoundError)):
-            first = _failed(out, e, out.exists(), "dataset is")
-            more = f"; {kept} of {spec.n_chunks} chunks are kept in {stage} for --resume" if kept else ""
-            raise WriteError(e.errno, f"{first}{more}") from e
-        raise
+                schema = pq.read_schema(stage / _part_name(spec, 0))
+                with atomic_path(stage / COMMON_METADATA) as tmp:
+                    pq.write_metadata(_with_meta(schema.empty_table(), complete).schema, tmp)
+                replace_path(stage, out)
+                for name in (STATE_FILE, LOCK_FILE):
+                    (out / name).unlink(missing_ok=True)
+                files = [str(out / _part_name(spec, i)) for i in range(spec.n_chunks)]
+            else:
+                final = stage / ("_final" + out.suffix)
+                _assemble(spec, stage, final, complete)
+                replace_path(final, out)
+                shutil.rmtree(stage)
+                files = [str(out)]
+        except BaseException as e:
+            kept = sum(1 for p in stage.iterdir() if _PART.match(p.name)) if stage.is_dir() else 0
+            if stage.is_dir() and not kept:
+                shutil.rmtree(stage, ignore_errors=True)  # nothing worth resuming: no empty directory behind
+            if isinstance(e, OSError) and not isinstance(e, (FileExistsError, FileNotFoundError)):
+                first = _failed(out, e, out.exists(), "dataset is")
+                more = f"; {kept} of {spec.n_chunks} chunks are kept in {stage} for --resume" if kept else ""
+                raise WriteError(e.errno, f"{first}{more}") from e
+            raise
     rows = sum(n for n, _ in done.values())
     bad = sum(b for _, b in done.values())
     return {"rows": rows, "invalid_rows": bad, "chunks": spec.n_chunks, "resumed_chunks": resumed, "path": str(out),
