@@ -313,3 +313,17 @@ def test_interrupted_local_sweep_resumed_on_dask_and_directory_overwrite(tmp_pat
         sw.sweep("paper-4", spec, mine, progress=False, overwrite=True)
     assert (mine / "thesis.tex").read_text() == "x"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mine", "parts", "ref.parquet"]
+
+
+def test_chunk_rows_depend_only_on_seed_and_index():
+    """What makes --resume exact: chunk i is the same whatever else the sweep holds or whichever ran first."""
+    a = sw.random_spec(1000, 0.2, 3.0, chunk=300, seed=5)
+    b = sw.random_spec(1_000_000, 0.2, 3.0, chunk=300, seed=5)
+    for i in range(3):
+        np.testing.assert_array_equal(sw.chunk_tensions(a, 8, i), sw.chunk_tensions(b, 8, i))
+    assert not np.array_equal(sw.chunk_tensions(a, 8, 1), sw.chunk_tensions(a, 8, 2))
+    assert not np.array_equal(sw.chunk_tensions(a, 8, 1), sw.chunk_tensions(sw.random_spec(1000, 0.2, 3.0, chunk=300,
+                                                                                            seed=6), 8, 1))
+    assert sw.chunk_tensions(a, 8, 3).shape == (100, 8)  # the last chunk is short
+    assert sw._part_name(b, 3333) == "part-03333.parquet" and sw._part_name(sw.random_spec(10**6, 0, 1, chunk=1),
+                                                                          7) == "part-000007.parquet"

@@ -326,6 +326,8 @@ def sweep(manipulator, spec: SweepSpec, output, *, dask_address: str | None = No
     if overwrite and resume:
         raise ValueError("give overwrite or resume, not both")
     out = check_parent(output)
+    if out.name in ("", ".", ".."):
+        raise ValueError(f"{output}: give the dataset a name (a file, or a directory of its own)")
     stage = out.with_name(out.name + STAGE_SUFFIX)
     params = _params(m, spec)
     distributed = dask_address is not None or workers is not None
