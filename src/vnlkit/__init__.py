@@ -42,6 +42,7 @@ from ._stiffness import ComplianceDirections, compliance_directions, joint_stiff
 from ._paper import TABLE_II, PaperCase, paper_cases
 from ._statics import Equilibrium, closed_form_angles, contact_loads, recursion, solve
 from ._tensions import Status
+from .sweep import read_sweep
 
 __version__ = "0.1.0"
 
@@ -71,6 +72,7 @@ __all__ = [
     "JointShape",
     "span_terms",
     "pair_length_change",
+    "read_sweep",
     # the paper's data
     "paper_cases",
     "PaperCase",

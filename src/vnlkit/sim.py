@@ -153,9 +153,9 @@ def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: 
 
 def export_mjcf(manipulator, path, loads=None, **options) -> None:
     """Write :func:`to_mjcf` to ``path``."""
-    from pathlib import Path
+    from ._atomic import write_text
 
-    Path(path).write_text(to_mjcf(manipulator, loads, **options), encoding="utf-8")
+    write_text(path, to_mjcf(manipulator, loads, **options))
 
 
 @dataclass(frozen=True)
