@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -31,15 +32,24 @@ def _set_angles(model, data, phi):
     mujoco.mj_forward(model, data)
 
 
+def _sensor(model, data, name):
+    sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+    assert sid >= 0, name
+    adr, dim = model.sensor_adr[sid], model.sensor_dim[sid]
+    return data.sensordata[adr:adr + dim].copy()
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_mjcf_kinematics_and_tendon_lengths_match(seed):
     rng = np.random.default_rng(seed)
     m = random_manipulator(rng)
     phi = rng.uniform(-0.6, 0.6, m.n_joints)
     model, data = _model(m)
-    assert model.ntendon == m.n_tendons and model.nu == m.n_tendons and model.njnt == 2 * m.n_joints
+    # spatial tendons t0.. first, then one fixed tendon slip{k} per joint
+    assert model.ntendon == m.n_tendons + m.n_joints and model.nu == m.n_tendons and model.njnt == 2 * m.n_joints
     _set_angles(model, data, phi)
-    np.testing.assert_allclose(data.ten_length, vnlkit.tendon_lengths(m, phi), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(data.ten_length[:m.n_tendons], vnlkit.tendon_lengths(m, phi), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(data.ten_length[m.n_tendons:], 0.0, atol=0)  # no slip
     sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "tip")
     tip = vnlkit.tip_pose(m, phi)
     np.testing.assert_allclose(data.site_xpos[sid], tip[:3, 3], atol=1e-12)
@@ -49,14 +59,69 @@ def test_mjcf_kinematics_and_tendon_lengths_match(seed):
     for i in range(m.n_disks):
         bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"disk{i}")
         np.testing.assert_allclose(data.xipos[bid], D[i][:3, 3], atol=1e-12)
+        np.testing.assert_allclose(data.xpos[bid], D[i][:3, 3] - D[i][:3, 2] * m.disk_lengths[i] / 2, atol=1e-12)
+        np.testing.assert_allclose(data.xmat[bid].reshape(3, 3), D[i][:3, :3], atol=1e-12)
     np.testing.assert_allclose(model.body_mass[1:], m.masses, rtol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_mjcf_sensors_match_vnlkit(seed):
+    """Sensors after mj_forward at a random pose and random controls: tendon lengths, motor forces, tip pose."""
+    rng = np.random.default_rng(100 + seed)
+    m = random_manipulator(rng)
+    phi = rng.uniform(-0.6, 0.6, m.n_joints)
+    T = rng.uniform(0.1, 3.0, m.n_tendons)
+    model, data = _model(m)
+    data.ctrl[:] = T
+    _set_angles(model, data, phi)
+    lengths = vnlkit.tendon_lengths(m, phi)
+    for j in range(m.n_tendons):
+        np.testing.assert_allclose(_sensor(model, data, f"t{j}_length"), [lengths[j]], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(_sensor(model, data, f"T{j}_tension"), [T[j]], rtol=0, atol=1e-9)
+    tip = vnlkit.tip_pose(m, phi)
+    np.testing.assert_allclose(_sensor(model, data, "tip_pos"), tip[:3, 3], rtol=0, atol=1e-9)
+    q = _sensor(model, data, "tip_quat")  # (w, x, y, z)
+    np.testing.assert_allclose(Rotation.from_quat(q[[1, 2, 3, 0]]).as_matrix(), tip[:3, :3], atol=1e-9)
+    assert model.nsensor == 2 * m.n_tendons + 2
+
+
+def test_keyframe_straight():
+    m = vnlkit.load("paper-6")
+    model, data = _model(m)
+    kid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "straight")
+    assert kid >= 0
+    data.qpos[:] = 0.3
+    mujoco.mj_resetDataKeyframe(model, data, kid)
+    mujoco.mj_forward(model, data)
+    assert np.all(data.qpos == 0)
+    np.testing.assert_allclose(_sensor(model, data, "tip_pos"), [0, 0, m.straight_length], atol=1e-15)
+    np.testing.assert_allclose(data.ten_length[:m.n_tendons], vnlkit.tendon_lengths(m, np.zeros(m.n_joints)),
+                               atol=1e-12)
+
+
+def test_straight_joints_come_to_rest():
+    """paper-2 under equal tensions is straight at equilibrium, and two of its four tendons cross every joint
+    on the contact line (lateral offset 0), where the two sites of a span coincide. That used to leave the
+    hinge pairs chattering at ~1e-2 rad/s; now the model settles."""
+    m = vnlkit.load("paper-2")
+    assert np.sum(np.abs(m.lateral_offsets) < 1e-12) == 2 * m.n_joints  # the coincident spans are really there
+    model, data = _model(m)
+    data.ctrl[:] = 1.0
+    speed = 0.0
+    while data.time < 10.0 - 1e-9:
+        mujoco.mj_step(model, data)
+        if data.time > 9.0:
+            speed = max(speed, float(np.abs(data.qvel).max()))
+    assert speed <= sim.SETTLE_SPEED  # achieved 6e-9 rad/s
+    assert np.abs(data.qpos).max() <= 1e-10  # rad; achieved 2e-13
 
 
 @pytest.mark.parametrize("case", vnlkit.paper_cases(), ids=lambda c: f"{c.manipulator}-{c.case}")
 def test_static_equilibrium_matches_mujoco(case):
     dphi, dtip, ours, theirs = sim.validate_against_mujoco(case.manipulator, case.tensions)
-    assert np.degrees(dphi) <= 1e-3 and dtip <= 1e-6  # targets: 0.001 deg, 0.001 mm
-    assert theirs.residual < 1e-12
+    # achieved: 1.1e-13 deg, 2.2e-13 mm (README); targets stay 0.001 deg / 0.001 mm in `validate`
+    assert np.degrees(dphi) <= 1e-11 and dtip <= 1e-12
+    assert theirs.residual < 1e-12 and theirs.settled
 
 
 @pytest.mark.parametrize("name", ["paper-1", "paper-3", "paper-4", "paper-6"])
@@ -67,17 +132,33 @@ def test_loaded_equilibrium_matches_mujoco(name):
                   Loads(gravity=(9.81, 0, 0), point_forces=[vnlkit.PointForce(disk=2, force=(0, 0.05, 0),
                                                                                point=(0.003, 0, 0))])):
         dphi, dtip, ours, theirs = sim.validate_against_mujoco(name, T, loads)
-        assert np.degrees(dphi) <= 0.01 and bool(ours.stable), (loads, np.degrees(dphi))
+        # achieved: at most 5e-9 deg over these cases (README: 5e-9 deg on all 17 Table I cases)
+        assert np.degrees(dphi) <= 1e-7 and bool(ours.stable), (loads, np.degrees(dphi))
 
 
-def test_stepping_the_exported_model_comes_to_rest_at_the_equilibrium():
+@pytest.mark.parametrize("case", vnlkit.paper_cases(), ids=lambda c: f"{c.manipulator}-{c.case}")
+def test_simulation_settles_at_the_equilibrium(case):
+    """Every Table I case, stepped from the straight pose for 10 s, settles (max |qvel| over the last second
+    <= SETTLE_SPEED) at vnlkit's equilibrium. Achieved: <= 2.2e-7 rad/s, <= 3e-9 deg, <= 3.1e-9 mm."""
+    m = vnlkit.load(case.manipulator)
+    theirs = sim.mujoco_equilibrium(m, case.tensions, method="simulate", sim_time=10.0)
+    ours = vnlkit.solve(m, case.tensions)
+    assert theirs.settled and theirs.residual <= sim.SETTLE_SPEED
+    assert np.degrees(np.abs(theirs.joint_angles - ours.joint_angles).max()) <= 1e-7
+    assert np.linalg.norm(theirs.tip_pose[:3, 3] - ours.tip_pose[:3, 3]) <= 1e-10
+
+
+def test_simulation_that_does_not_settle_is_reported():
     m = vnlkit.load("paper-4")
     T = vnlkit.paper_cases("paper-4")[-1].tensions
-    theirs = sim.mujoco_equilibrium(m, T, method="simulate", sim_time=10.0)
-    ours = vnlkit.solve(m, T)
-    assert np.degrees(np.abs(theirs.joint_angles - ours.joint_angles).max()) <= 1e-3
-    assert np.linalg.norm(theirs.tip_pose[:3, 3] - ours.tip_pose[:3, 3]) <= 1e-6
-    assert theirs.residual < 1e-6  # joint speeds at the end, rad/s
+    short = sim.mujoco_equilibrium(m, T, method="simulate", sim_time=0.5)
+    assert not short.settled and short.residual > 1e-2  # still swinging
+    # no damping at all: the coincident spans of the straight joints keep paper-2 chattering
+    undamped = sim.mujoco_equilibrium("paper-2", [1, 1, 1, 1], method="simulate", sim_time=3.0,
+                                      mjcf_options=dict(damping=0.0, slip_damping=0.0))
+    assert not undamped.settled and undamped.residual > 10 * sim.SETTLE_SPEED  # 1.1e-5 rad/s
+    with pytest.raises(ValueError, match="sim_time"):
+        sim.mujoco_equilibrium(m, T, method="simulate", sim_time=0.0)
 
 
 def test_stepping_with_gravity_and_a_tip_force():
@@ -86,7 +167,57 @@ def test_stepping_with_gravity_and_a_tip_force():
     loads = Loads(gravity=(0, 0, -9.81), tip_force=(0.01, 0.02, 0.0))
     theirs = sim.mujoco_equilibrium(m, T, loads, method="simulate", sim_time=10.0)
     ours = vnlkit.solve(m, T, loads=loads)
-    assert np.degrees(np.abs(theirs.joint_angles - ours.joint_angles).max()) <= 0.01
+    assert theirs.settled
+    assert np.degrees(np.abs(theirs.joint_angles - ours.joint_angles).max()) <= 1e-6  # achieved ~2e-9 deg
+
+
+def _max_contacts(model, data, T, seconds):
+    data.ctrl[:] = T
+    most = 0
+    while data.time < seconds:
+        mujoco.mj_step(model, data)
+        most = max(most, data.ncon)
+    return most
+
+
+def test_contacts_between_non_adjacent_disks():
+    """paper-1 at 2.5 / 1 N curls into a ~308 deg loop; on the way its distal disks swing through the base
+    (5 mm deep without contacts). With contacts=True MuJoCo reports contacts, without it none."""
+    m = vnlkit.load("paper-1")
+    T = [2.5, 1.0]
+    assert np.degrees(vnlkit.solve(m, T).joint_angles.sum()) == pytest.approx(-307.944, abs=1e-3)
+    model = mujoco.MjModel.from_xml_string(sim.to_mjcf(m, contacts=True))
+    assert model.ngeom == m.n_disks and np.all(model.geom_type == mujoco.mjtGeom.mjGEOM_MESH)
+    assert model.nexclude == m.n_joints and not model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+    assert _max_contacts(model, mujoco.MjData(model), T, 1.0) > 0
+    # the same meshes without contacts: none reported, though the disks pass through each other
+    free = mujoco.MjModel.from_xml_string(sim.to_mjcf(m, meshes=True))
+    data = mujoco.MjData(free)
+    data.ctrl[:] = T
+    deepest, fromto = 0.0, np.zeros(6)
+    while data.time < 1.0:
+        mujoco.mj_step(free, data)
+        assert data.ncon == 0
+        for i in range(m.n_disks):
+            for j in range(i + 2, m.n_disks):
+                deepest = min(deepest, mujoco.mj_geomDistance(free, data, i, j, 0.01, fromto))
+    assert deepest < -1e-3  # m: non-adjacent disks overlap by more than 1 mm
+    # adjacent disks are excluded: at the straight pose (they touch along the contact line) no contact
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    assert data.ncon == 0
+    # the mesh is the disk: MuJoCo's hull volume (unit density) against the volume of the curved disk
+    from scipy.integrate import quad
+
+    i = 4
+    L, c, r = m.disk_lengths[i], m.disk_radii[i], m.curve_radii
+    cut = [quad(lambda y, rk=rk: 2 * np.sqrt(c * c - y * y) * (rk - np.sqrt(rk * rk - y * y)), -c, c)[0]
+           for rk in (r[i - 1], r[i])]
+    volume = np.pi * c * c * L - sum(cut)
+    mesh = re.search(rf'<mesh name="disk{i}_mesh" vertex="[^"]+"/>', sim.to_mjcf(m, meshes=True)).group(0)
+    one = mujoco.MjModel.from_xml_string(f'<mujoco><asset>{mesh}</asset><worldbody><body><geom type="mesh" '
+                                         f'mesh="disk{i}_mesh" density="1"/></body></worldbody></mujoco>')
+    assert one.body_mass[1] == pytest.approx(volume, rel=4e-3)  # 48-gon rim: 2.9e-3 of the area
 
 
 def _urdf_fk(text, q_a):
@@ -145,4 +276,22 @@ def test_cli_exports_and_validate(tmp_path, capsys):
     capsys.readouterr()
     assert main(["validate", "paper-2", "--tensions", "2,2,2,1", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["pass"] and data["max_angle_deviation_deg"] < 1e-9
+    assert data["pass"] and data["settled"] and data["max_angle_deviation_deg"] < 1e-9
+    assert main(["export-mjcf", "paper-1", "-o", str(tmp_path / "c.xml"), "--contacts"]) == 0
+    assert "contacts between non-adjacent disks" in capsys.readouterr().out
+    model = mujoco.MjModel.from_xml_path(str(tmp_path / "c.xml"))
+    assert model.nexclude == 9 and model.nmesh == 10
+
+
+def test_cli_validate_simulate_fails_when_not_settled(capsys):
+    assert main(["validate", "paper-2", "--tensions", "1,1,1,1", "--method", "simulate", "--sim-time", "2"]) == 0
+    assert "PASS" in capsys.readouterr().out
+    T = "2.5,2,1.5,1,1,2.5,2,1.5"
+    assert main(["validate", "paper-4", "--tensions", T, "--method", "simulate", "--sim-time", "0.5"]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL: MuJoCo did not settle" in out and "paper-4 case 1" in out
+    assert main(["validate", "paper-4", "--tensions", T, "--method", "simulate", "--sim-time", "0.5", "--json"]) == 1
+    data = json.loads(capsys.readouterr().out)
+    assert not data["pass"] and not data["settled"] and not data["cases"][0]["settled"]
+    assert main(["validate", "paper-4", "--tensions", T, "--method", "simulate", "--sim-time", "0"]) == 2
+    assert capsys.readouterr().err.startswith("error: --sim-time")

@@ -414,9 +414,12 @@ def cmd_export_mjcf(args):
     from .sim import export_mjcf
 
     m = load(args.source)
-    export_mjcf(m, args.output, _loads_from_args(m, args))
+    export_mjcf(m, args.output, _loads_from_args(m, args), meshes=args.meshes, contacts=args.contacts)
     print(f"wrote {args.output}: {m.n_disks} bodies, {2 * m.n_joints} hinges coupled in {m.n_joints} pairs, "
-          f"{m.n_tendons} tendons with motors T0..T{m.n_tendons - 1} (ctrl = tension, N), site 'tip'")
+          f"{m.n_tendons} tendons with motors T0..T{m.n_tendons - 1} (ctrl = tension, N), site 'tip', "
+          f"sensors t*_length, T*_tension, tip_pos, tip_quat, keyframe 'straight'"
+          + ("; mesh geoms, contacts between non-adjacent disks" if args.contacts
+             else "; mesh geoms" if args.meshes else ""))
     return 0
 
 
@@ -433,7 +436,7 @@ def cmd_export_urdf(args):
 def cmd_validate(args):
     from ._io import load, builtin_names
     from ._paper import paper_cases
-    from .sim import validate_against_mujoco
+    from .sim import SETTLE_SPEED, SETTLE_WINDOW, validate_against_mujoco
 
     jobs = []
     if args.source is None:
@@ -448,25 +451,36 @@ def cmd_validate(args):
         jobs.append((m, 1, _tensions(m, args.tensions), None))
     from ._loads import is_zero
 
+    if not args.sim_time > 0:
+        raise _UsageError(f"--sim-time must be > 0 s, got {args.sim_time:g}")
     rows, report, worst_a, worst_t = [], [], 0.0, 0.0
-    loaded = False
+    loaded, unsettled = False, []
     for m, case, T, adams in jobs:
         loads = _loads_from_args(m, args)
         loaded = loaded or not is_zero(loads)
-        dphi, dtip, ours, theirs = validate_against_mujoco(m, T, loads, method=args.method)
+        dphi, dtip, ours, theirs = validate_against_mujoco(m, T, loads, method=args.method, sim_time=args.sim_time)
+        if not theirs.settled:
+            unsettled.append(f"{m.name} case {case}")
         worst_a, worst_t = max(worst_a, math.degrees(dphi)), max(worst_t, dtip * 1e3)
         rows.append([m.name, case, ",".join(f"{t:g}" for t in T), f"{math.degrees(dphi):.2e}", f"{dtip * 1e3:.2e}",
-                     f"{theirs.residual:.1e}", "" if adams is None else f"{adams[0]} / {adams[1]}"])
+                     f"{theirs.residual:.1e}" + ("" if theirs.settled else " (not settled)"),
+                     "" if adams is None else f"{adams[0]} / {adams[1]}"])
         report.append({"manipulator": m.name, "case": case, "tensions_N": T.tolist(),
                        "max_joint_angle_deviation_deg": math.degrees(dphi), "tip_deviation_mm": dtip * 1e3,
-                       "mujoco_residual": theirs.residual,
+                       "mujoco_residual": theirs.residual, "settled": theirs.settled,
                        "adams_angle_error_deg": None if adams is None else adams[0],
                        "adams_tip_error_mm": None if adams is None else adams[1]})
     target_a = 0.01 if loaded else 0.001
-    ok = worst_a <= target_a and (loaded or worst_t <= 0.001)
+    ok = worst_a <= target_a and (loaded or worst_t <= 0.001) and not unsettled
+    if args.method == "simulate":
+        rest = (f"max |qvel| <= {SETTLE_SPEED:g} rad/s over the last {min(SETTLE_WINDOW, args.sim_time):g} s "
+                f"of {args.sim_time:g} s")
+    else:
+        rest = "MuJoCo's generalised-force residual <= 1e-9 N m"
     if args.json:
         print(json.dumps({"method": args.method, "cases": report, "max_angle_deviation_deg": worst_a,
-                          "max_tip_deviation_mm": worst_t, "pass": ok}, indent=2))
+                          "max_tip_deviation_mm": worst_t, "settled": not unsettled,
+                          "settled_criterion": rest, "pass": ok}, indent=2))
     else:
         print(f"vnlkit vs MuJoCo ({'static solve on generalised forces' if args.method == 'static' else 'damped simulation to rest'})"
               + (" with loads" if loaded else ""))
@@ -474,6 +488,8 @@ def cmd_validate(args):
                       "MuJoCo residual", "paper's Adams dev. (deg / mm)"], rows))
         print(f"worst: {worst_a:.2e} deg, {worst_t:.2e} mm; target <= {target_a} deg"
               + ("" if loaded else " and <= 0.001 mm") + f": {'PASS' if ok else 'FAIL'}")
+        if unsettled:
+            print(f"FAIL: MuJoCo did not settle ({rest}) in {len(unsettled)} case(s): " + ", ".join(unsettled))
     return 0 if ok else 1
 
 
@@ -620,6 +636,9 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("source", metavar="SOURCE")
     s.add_argument("-o", "--output", required=True, metavar="FILE")
     s.add_argument("--gravity", help="gx,gy,gz in m/s^2; overrides the file's [loads]")
+    s.add_argument("--meshes", action="store_true", help="disk geoms as meshes of the curved disks")
+    s.add_argument("--contacts", action="store_true",
+                   help="mesh geoms with collisions between non-adjacent disks (implies --meshes)")
     s.set_defaults(func=cmd_export_mjcf)
     s = sub.add_parser("export-urdf", help="write a URDF robot (revolute + mimic pairs) for ROS tools")
     s.add_argument("source", metavar="SOURCE")
@@ -630,7 +649,10 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--tensions", help="comma-separated, N (with SOURCE)")
     _load_flags(s)
     s.add_argument("--method", default="static", choices=["static", "simulate"],
-                   help="static: solve MuJoCo's generalised forces; simulate: damped simulation to rest (10 s)")
+                   help="static: solve MuJoCo's generalised forces; simulate: damped simulation to rest, "
+                        "FAIL unless it settles")
+    s.add_argument("--sim-time", type=float, default=10.0, metavar="S",
+                   help="simulated seconds for --method simulate (default 10)")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_validate)
     s = sub.add_parser("sweep", help="a dataset of tensions, joint angles and tip poses (Parquet)")

@@ -43,53 +43,82 @@ def _disk_inertia(mass, L, c):
 
 
 def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: float | None = None,
-            timestep: float = 2e-4, tension_limit: float = 100.0) -> str:
+            slip_damping: float | None = None, timestep: float = 5e-4, tension_limit: float = 100.0,
+            meshes: bool = False, contacts: bool = False) -> str:
     """The manipulator as an MJCF model (a string).
 
     Bodies ``disk0`` (fixed) .. ``diskN``, each with its frame at its bottom
-    apex (world-aligned when straight); hinges ``j{k}a``/``j{k}b`` with
-    ``phi_k = q(j{k}a) + q(j{k}b)``; tendons ``t{j}`` with motors ``T{j}`` in the
-    manipulator's tendon order; a site ``tip`` at the tip frame.  Gravity is the
-    manipulator's ``[loads]`` gravity (or ``loads.gravity``); a tip force or
-    moment is not part of a model (apply it with ``xfrc_applied``).
+    apex (world-aligned when straight; see the module docstring); hinges
+    ``j{k}a``/``j{k}b`` with ``phi_k = q(j{k}a) + q(j{k}b)``, coupled by the
+    equality ``roll{k}``; tendons ``t{j}`` with motors ``T{j}`` in the
+    manipulator's tendon order; fixed tendons ``slip{k}`` (the slip
+    coordinate, a damper); a site ``tip`` at the tip frame; sensors and the
+    keyframe ``straight`` (all ``qpos`` 0) listed in the module docstring.
+    Gravity is the manipulator's ``[loads]`` gravity (or ``loads.gravity``); a
+    tip force or moment is not part of a model (apply it with ``xfrc_applied``).
 
     Parameters
     ----------
     damping, armature : float, optional
-        Per hinge, N m s/rad and kg m^2.  By default ``0.1 s`` times the
-        smallest joint stiffness at unit tensions, and 2e-6 kg m^2: from the
-        straight pose every Table I case comes to rest within 10 s of simulated
-        time (joint angles within 3e-5 deg of the static equilibrium; with
-        gravity within 0.04 deg -- slower only near a buckling load, where the
-        stiffness itself vanishes).
+        Per hinge, N m s/rad and kg m^2.  By default ``0.3 s`` times the
+        smallest joint stiffness at unit tensions, and 6e-5 kg m^2.
+    slip_damping : float, optional
+        N m s/rad on each slip coordinate ``q(j{k}a) - q(j{k}b)`` (the fixed
+        tendon ``slip{k}``; the rolling contact forbids slip), by default
+        ``3e4 * damping``.  With the defaults every Table I case, with or
+        without gravity and a tip force, settles from the straight pose within
+        10 s (see :func:`mujoco_equilibrium` and the module docstring).
     timestep : float
         s.
     tension_limit : float
         N, the motors' control range ``[0, tension_limit]``.
+    meshes : bool
+        Each disk's geom is a mesh of its shape (curved faces, side wall; MuJoCo
+        takes the convex hull, which is the disk without its holes) instead of
+        a cylinder.  Geoms are massless either way (the inertia is explicit).
+    contacts : bool
+        Implies ``meshes``; enables collisions between the disk meshes of
+        non-adjacent disks only (adjacent pairs, which touch along the rolling
+        contact line, are excluded with ``<exclude>``); frictionless
+        (``condim="1"``).  vnlkit's statics has no such contacts: use it to
+        see where a commanded shape would make disks collide.
     """
     m = load(manipulator)
     if loads is None:
         loads = m.loads
+    meshes = meshes or contacts
     g = (0.0, 0.0, 0.0) if loads is None else loads.gravity
     masses = m.masses
     L, c, r = m.disk_lengths, m.disk_radii, m.curve_radii
     # default damping: the slowest mode of a unit-tension chain relaxes in well under a second
     if armature is None:
-        armature = 2e-6
+        armature = 6e-5
     if damping is None:
         ones = np.ones(m.n_tendons)
         k_unit = 0.5 * np.hypot(ones @ m.crossing_offsets, ones @ m.crossing_heights).min()
-        damping = max(1e-5, 0.1 * k_unit)
+        damping = max(3e-5, 0.3 * k_unit)
+    if slip_damping is None:
+        slip_damping = 3e4 * damping
     out = ['<mujoco model=' + quoteattr(m.name or "vnlkit") + '>',
            '  <!-- written by vnlkit: SI units; rolling joints as coupled hinge pairs; ctrl = tension in N -->',
            '  <compiler angle="radian" autolimits="true"/>',
            f'  <option timestep="{_f(timestep)}" gravity="{_v(*g)}" integrator="implicitfast">',
-           '    <flag contact="disable"/>',
+           '    <flag contact="disable"/>' if not contacts else '    <!-- contacts between non-adjacent disks -->',
            '  </option>',
            f'  <default><joint damping="{_f(damping)}" armature="{_f(armature)}"/>'
            '<geom contype="0" conaffinity="0" rgba="0.8 0.8 0.85 1"/>'
-           '<equality solref="0.0008 1" solimp="0.99 0.999 0.0001"/></default>',
-           '  <worldbody>']
+           # MuJoCo's stiffest impedance (0.9999, 1e-4 of the tendons' pull on the slip coordinate leaks
+           # through) and its shortest time constant (2 steps)
+           f'<equality solref="{_f(2 * timestep)} 1" solimp="0.9999 0.9999 0.001"/></default>']
+    if meshes:
+        from ._mesh import disk_mesh
+
+        out.append('  <asset>')
+        for i in range(m.n_disks):
+            verts, _ = disk_mesh(m, i, around=48, rings=1)
+            out.append(f'    <mesh name="disk{i}_mesh" vertex="{_v(*verts.ravel())}"/>')
+        out.append('  </asset>')
+    out.append('  <worldbody>')
     indent = "    "
 
     def disk_contents(i, ind):
@@ -97,8 +126,12 @@ def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: 
         mass = max(float(masses[i]), 1e-9)
         ix, iy, iz = _disk_inertia(mass, L[i], c[i])
         lines.append(f'{ind}<inertial pos="0 0 {_f(L[i] / 2)}" mass="{_f(mass)}" diaginertia="{_v(ix, iy, iz)}"/>')
-        lines.append(f'{ind}<geom name="disk{i}_geom" type="cylinder" size="{_v(c[i], L[i] / 2)}" '
-                     f'pos="0 0 {_f(L[i] / 2)}" mass="0"/>')
+        if meshes:
+            collide = ' contype="1" conaffinity="1" condim="1"' if contacts else ""
+            lines.append(f'{ind}<geom name="disk{i}_geom" type="mesh" mesh="disk{i}_mesh" mass="0"{collide}/>')
+        else:
+            lines.append(f'{ind}<geom name="disk{i}_geom" type="cylinder" size="{_v(c[i], L[i] / 2)}" '
+                         f'pos="0 0 {_f(L[i] / 2)}" mass="0"/>')
         for j in range(m.n_tendons):
             e = int(m.tendon_end_disks[j])
             if i > e:
@@ -130,6 +163,11 @@ def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: 
     for k in range(m.n_disks - 1, -1, -1):
         out.append(indent + "  " * k + "</body>")
     out.append("  </worldbody>")
+    if contacts:
+        out.append("  <contact>")
+        for k in range(1, m.n_disks):
+            out.append(f'    <exclude body1="disk{k - 1}" body2="disk{k}"/>')
+        out.append("  </contact>")
     out.append("  <equality>")
     for k in range(1, m.n_disks):
         out.append(f'    <joint name="roll{k}" joint1="j{k}b" joint2="j{k}a" polycoef="0 1 0 0 0"/>')
@@ -142,11 +180,25 @@ def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: 
             out.append(f'      <site site="t{j}_d{i}_in"/>')
             out.append(f'      <site site="t{j}_d{i}_out"/>')
         out.append("    </spatial>")
+    for k in range(1, m.n_disks):
+        out.append(f'    <fixed name="slip{k}" damping="{_f(slip_damping)}">'
+                   f'<joint joint="j{k}a" coef="1"/><joint joint="j{k}b" coef="-1"/></fixed>')
     out.append("  </tendon>")
     out.append("  <actuator>")
     for j in range(m.n_tendons):
         out.append(f'    <motor name="T{j}" tendon="t{j}" gear="-1" ctrlrange="0 {_f(tension_limit)}"/>')
     out.append("  </actuator>")
+    out.append("  <sensor>")
+    for j in range(m.n_tendons):
+        out.append(f'    <tendonpos name="t{j}_length" tendon="t{j}"/>')
+    for j in range(m.n_tendons):
+        out.append(f'    <actuatorfrc name="T{j}_tension" actuator="T{j}"/>')
+    out.append('    <framepos name="tip_pos" objtype="site" objname="tip"/>')
+    out.append('    <framequat name="tip_quat" objtype="site" objname="tip"/>')
+    out.append("  </sensor>")
+    out.append("  <keyframe>")
+    out.append(f'    <key name="straight" qpos="{" ".join(["0"] * (2 * m.n_joints))}"/>')
+    out.append("  </keyframe>")
     out.append("</mujoco>")
     return "\n".join(out) + "\n"
 
@@ -156,6 +208,14 @@ def export_mjcf(manipulator, path, loads=None, **options) -> None:
     from pathlib import Path
 
     Path(path).write_text(to_mjcf(manipulator, loads, **options), encoding="utf-8")
+
+
+#: Settling criterion of ``mujoco_equilibrium(method="simulate")``: the largest hinge speed over the
+#: last :data:`SETTLE_WINDOW` seconds of the run, rad/s (the residual limit cycle of a straight joint
+#: is ~2e-7 rad/s with the default damping, see the module docstring).
+SETTLE_SPEED = 1e-6
+#: s, the window at the end of a simulation over which :data:`SETTLE_SPEED` is checked.
+SETTLE_WINDOW = 1.0
 
 
 @dataclass(frozen=True)
@@ -169,22 +229,29 @@ class MujocoEquilibrium:
     tip_pose : ndarray, shape (4, 4)
         m, of the ``tip`` site, in vnlkit's world frame.
     residual : float
-        N m, the largest generalised-force imbalance (static) or joint speed
-        (rad/s, simulated) at the end.
+        Static: N m, the largest generalised-force imbalance at the end.
+        Simulated: rad/s, the largest hinge speed ``max |qvel|`` over the last
+        ``settle_window`` seconds.
     method : str
         ``"static"`` or ``"simulate"``.
+    settled : bool
+        Static: ``residual <= 1e-9`` N m.
+        Simulated: ``residual <= settle_speed`` -- the model came to rest.
+        (Whether the rest pose is vnlkit's equilibrium is
+        :func:`validate_against_mujoco`'s question.)
     """
 
     joint_angles: np.ndarray
     tip_pose: np.ndarray
     residual: float
     method: str
+    settled: bool = True
 
 
-def _model(m, loads):
+def _model(m, loads, options=None):
     import mujoco
 
-    model = mujoco.MjModel.from_xml_string(to_mjcf(m, loads))
+    model = mujoco.MjModel.from_xml_string(to_mjcf(m, loads, **(options or {})))
     return mujoco, model, mujoco.MjData(model)
 
 
@@ -205,7 +272,9 @@ def _tip(mujoco, model, data):
 
 
 def mujoco_equilibrium(manipulator, tensions, loads=None, *, method: str = "static", start=None,
-                       sim_time: float = 10.0, tol: float = 1e-12) -> MujocoEquilibrium:
+                       sim_time: float = 10.0, tol: float = 1e-12, settle_speed: float = SETTLE_SPEED,
+                       settle_window: float = SETTLE_WINDOW, mjcf_options: dict | None = None,
+                       ) -> MujocoEquilibrium:
     """Solve the equilibrium with MuJoCo's own kinematics, tendons, actuators and gravity.
 
     ``method="static"``: Newton (``scipy.optimize.root``, finite-difference
@@ -213,15 +282,18 @@ def mujoco_equilibrium(manipulator, tensions, loads=None, *, method: str = "stat
     coordinates (each joint's two hinges moved together), computed by
     ``mj_forward`` at zero velocity: actuator forces, minus the bias (gravity),
     plus the tip wrench through ``mj_applyFT``.  ``method="simulate"``: step the
-    damped model from the straight pose for ``sim_time`` seconds with the
-    controls set and the tip wrench in ``xfrc_applied``.
+    damped model from the straight pose (or ``start``, rad) for ``sim_time``
+    seconds with the controls set and the loads applied; it has *settled* when
+    ``max |qvel|`` over the last ``settle_window`` seconds is at most
+    ``settle_speed`` (rad/s).  ``mjcf_options`` go to :func:`to_mjcf`
+    (``damping``, ``timestep``, ...).
     """
     from scipy import optimize
 
     m = load(manipulator)
     if loads is None:
         loads = m.loads
-    mujoco, model, data = _model(m, loads)
+    mujoco, model, data = _model(m, loads, mjcf_options)
     n = m.n_joints
     da, db = _hinge_addresses(mujoco, model, n, model.jnt_dofadr)
     qa, qb = _hinge_addresses(mujoco, model, n, model.jnt_qposadr)
@@ -267,34 +339,44 @@ def mujoco_equilibrium(manipulator, tensions, loads=None, *, method: str = "stat
             sol = optimize.root(residual, half, args=(scale,), method="hybr", tol=tol, options={"xtol": 1e-14})
             half = sol.x
         res = float(np.abs(residual(half, 1.0)).max())
-        return MujocoEquilibrium(2 * half, _tip(mujoco, model, data), res, "static")
+        return MujocoEquilibrium(2 * half, _tip(mujoco, model, data), res, "static", res <= 1e-9)
     if method == "simulate":
+        if not sim_time > 0 or not settle_window > 0:
+            raise ValueError(f"Expected `sim_time` and `settle_window` > 0 s, got {sim_time!r}, {settle_window!r}")
         data.qpos[:] = 0
         if start is not None:
             data.qpos[qa] = np.asarray(start) / 2
             data.qpos[qb] = np.asarray(start) / 2
         mujoco.mj_forward(model, data)
-        steps = int(round(sim_time / model.opt.timestep))
-        for _ in range(steps):
+        steps = max(1, int(round(sim_time / model.opt.timestep)))
+        watch = steps - min(steps, max(1, int(round(settle_window / model.opt.timestep))))
+        speed = 0.0
+        for step in range(steps):
             data.xfrc_applied[:] = 0
             if np.any(F) or np.any(M) or points:
                 qf = np.zeros(model.nv)
                 external(qf)
                 data.qfrc_applied[:] = qf
             mujoco.mj_step(model, data)
+            if step >= watch:
+                speed = max(speed, float(np.abs(data.qvel).max()))
         mujoco.mj_forward(model, data)
         phi = data.qpos[qa] + data.qpos[qb]
-        return MujocoEquilibrium(phi, _tip(mujoco, model, data), float(np.abs(data.qvel).max()), "simulate")
+        return MujocoEquilibrium(phi, _tip(mujoco, model, data), speed, "simulate", speed <= settle_speed)
     raise ValueError(f"Expected `method` 'static' or 'simulate', got {method!r}")
 
 
-def validate_against_mujoco(manipulator, tensions, loads=None, *, method: str = "static"):
-    """``(max |joint-angle difference| rad, tip-position difference m, vnlkit result, MuJoCo result)``."""
+def validate_against_mujoco(manipulator, tensions, loads=None, *, method: str = "static", **options):
+    """``(max |joint-angle difference| rad, tip-position difference m, vnlkit result, MuJoCo result)``.
+
+    ``options`` go to :func:`mujoco_equilibrium` (``sim_time``, ``mjcf_options``, ...);
+    ``theirs.settled`` says whether MuJoCo came to rest.
+    """
     from ._statics import solve
 
     m = load(manipulator)
     ours = solve(m, tensions, loads=loads)
-    theirs = mujoco_equilibrium(m, tensions, loads if loads is not None else m.loads, method=method)
+    theirs = mujoco_equilibrium(m, tensions, loads if loads is not None else m.loads, method=method, **options)
     dphi = float(np.abs(ours.joint_angles - theirs.joint_angles).max())
     dtip = float(np.linalg.norm(ours.tip_pose[:3, 3] - theirs.tip_pose[:3, 3]))
     return dphi, dtip, ours, theirs
