@@ -119,7 +119,7 @@ def test_straight_joints_come_to_rest():
 @pytest.mark.parametrize("case", vnlkit.paper_cases(), ids=lambda c: f"{c.manipulator}-{c.case}")
 def test_static_equilibrium_matches_mujoco(case):
     dphi, dtip, ours, theirs = sim.validate_against_mujoco(case.manipulator, case.tensions)
-    # achieved: 1.1e-13 deg, 2.2e-13 mm (README); targets stay 0.001 deg / 0.001 mm in `validate`
+    # achieved over the 17 cases: 1.1e-13 deg, 2.2e-16 m (MuJoCo 4.0.1); `validate` keeps the targets 0.001 deg / mm
     assert np.degrees(dphi) <= 1e-11 and dtip <= 1e-12
     assert theirs.residual < 1e-12 and theirs.settled
 
@@ -132,8 +132,8 @@ def test_loaded_equilibrium_matches_mujoco(name):
                   Loads(gravity=(9.81, 0, 0), point_forces=[vnlkit.PointForce(disk=2, force=(0, 0.05, 0),
                                                                                point=(0.003, 0, 0))])):
         dphi, dtip, ours, theirs = sim.validate_against_mujoco(name, T, loads)
-        # achieved: at most 5e-9 deg over these cases (README: 5e-9 deg on all 17 Table I cases)
-        assert np.degrees(dphi) <= 1e-7 and bool(ours.stable), (loads, np.degrees(dphi))
+        # achieved over these 12 cases: 3.0e-9 deg, 1.1e-11 m (MuJoCo 4.0.1); it was checked to 0.01 deg
+        assert np.degrees(dphi) <= 1e-7 and dtip <= 1e-9 and bool(ours.stable), (loads, np.degrees(dphi), dtip)
 
 
 @pytest.mark.parametrize("case", vnlkit.paper_cases(), ids=lambda c: f"{c.manipulator}-{c.case}")

@@ -11,6 +11,56 @@ so the pair composes to ``Tz(-r) Q Tz(2r) Q Tz(-r)`` -- the rolling transform.
 Each tendon is a spatial tendon through sites at its hole exits (its length
 is then exactly vnlkit's), driven by one motor whose ``ctrl`` is the tension
 in N (gear -1: a positive tension shortens the tendon).
+
+Names and frames in the MJCF (SI units; the same in every export)
+------------------------------------------------------------------
+* Body ``disk{i}``, i = 0 .. n (``disk0`` fixed, a child of the world at its
+  origin; ``disk{k}`` a child of ``disk{k-1}``).  **Its frame sits at the apex
+  of the disk's bottom face, on the disk's axis, axes parallel to the world's
+  when every joint is straight** -- vnlkit's disk frame (mid-length) shifted by
+  ``-L_i/2`` along its own ``z``.  ``disk0``'s frame is vnlkit's world frame.
+  Straight, ``disk{k}`` sits ``L_{k-1}`` above ``disk{k-1}``.  Each body's
+  inertial frame (``xipos``) is vnlkit's disk frame.
+* Hinges ``j{k}a`` (anchor ``r_k`` below ``disk{k}``'s frame: the lower face's
+  cylinder centre) and ``j{k}b`` (``r_k`` above: the upper face's), axis
+  ``(cos theta_k, sin theta_k, 0)``; ``phi_k = q(j{k}a) + q(j{k}b)``, each half.
+  Equality ``roll{k}``: ``q(j{k}b) = q(j{k}a)``.
+* Sites ``t{j}_d{i}_in`` / ``t{j}_d{i}_out``: tendon j's hole in the bottom /
+  top face of disk i; ``tip``: the tip frame (centre of the distal disk's top
+  face, vnlkit's ``tip_pose``).
+* Spatial tendons ``t{j}`` (the file's tendon order) and fixed tendons
+  ``slip{k} = q(j{k}a) - q(j{k}b)`` (zero on the rolling motion; a damper).
+* Motors ``T{j}`` on ``t{j}``: ``ctrl`` = tension, N, range ``[0, tension_limit]``.
+* Sensors: ``t{j}_length`` (``tendonpos``, m), ``T{j}_tension``
+  (``actuatorfrc``, N), ``tip_pos`` (``framepos`` of ``tip``, m, world) and
+  ``tip_quat`` (``framequat``, ``(w, x, y, z)``, world).
+* Keyframe ``straight``: every ``qpos`` 0 (the straight pose).
+* Geoms ``disk{i}_geom``: a cylinder, or with ``meshes``/``contacts`` a mesh
+  ``disk{i}_mesh`` of the curved disk; with ``contacts`` the pairs
+  ``disk{k-1}``/``disk{k}`` are excluded (``<exclude>``), so only non-adjacent
+  disks collide.
+
+Straight joints and coincident sites
+------------------------------------
+A tendon whose holes lie on joint k's contact line (lateral offset
+``y_jk = 0``, e.g. two of paper-2's four tendons at every joint) has no sag
+there, so its two sites across the joint coincide when the joint is straight
+(for ``y != 0`` they sit ``2 r (1 - cos psi)`` apart).  The span's length is
+then a cone in the slip coordinate ``q(j{k}a) - q(j{k}b)``: the tendon pulls on
+slip with a force of order ``T r`` whose sign flips as slip crosses zero, the
+soft equality lets a fraction of it through, and the time stepping pumps
+energy in at every sign flip.  The model used to chatter there at ~1e-2 rad/s
+forever.  No exact placement of the sites avoids the cone (any relative
+motion but the rolling one separates two points that coincide on the contact
+line), so the slip itself is held harder: the equality at MuJoCo's stiffest
+impedance (``solimp`` 0.9999: 1e-4 leaks through, down from 1e-2) and time
+constant (two steps), and a damper on each slip coordinate (``slip_damping``,
+the contact's resistance to slip; integrated implicitly by ``implicitfast``;
+it does no work on the rolling motion).  What is left is a limit cycle of
+slip below 3e-9 rad at up to 2.2e-7 rad/s (every Table I case, 10 s from
+straight: at most 2.2e-7 rad/s over the last second, angles within 3e-9 deg
+of vnlkit's), which :data:`SETTLE_SPEED` = 1e-6 rad/s separates from a model
+that has not come to rest: :func:`mujoco_equilibrium` reports ``settled``.
 """
 
 from __future__ import annotations
