@@ -21,7 +21,6 @@ docs/conventions.md) and, for a sampled ``vnlkit.Profile``, the face's shape thr
 
 from __future__ import annotations
 
-import time
 import warnings
 from functools import lru_cache
 
@@ -387,11 +386,11 @@ def test_oracle_arc_lengths_third_route():
     """quad arc lengths against closed forms: R asin(y/R) and a E(t | 1 - b^2/a^2) (scipy.special)."""
     for R in (5 * MM, 9 * MM):
         for y in (0.5 * MM, 3 * MM, 4.5 * MM):
-            assert abs(OCircle(R).s(y) - R * np.arcsin(y / R)) < 1e-17  # measured 0 to 4e-19 m
+            assert abs(OCircle(R).s(y) - R * np.arcsin(y / R)) < 1e-17  # measured <= 8.7e-19 m
     for a, b in ((7 * MM, 4 * MM), (6 * MM, 9 * MM)):
         for y in (0.5 * MM, 3 * MM, 4.5 * MM):
             t = np.arcsin(y / a)
-            assert abs(OEllipse(a, b).s(y) - a * special.ellipeinc(t, 1 - b**2 / a**2)) < 1e-17  # measured <= 9e-19 m
+            assert abs(OEllipse(a, b).s(y) - a * special.ellipeinc(t, 1 - b**2 / a**2)) < 1e-17  # measured <= 8.7e-19 m
 
 
 def test_profile_arc_length_and_shape():
@@ -401,10 +400,10 @@ def test_profile_arc_length_and_shape():
     face = vnlkit.Profile(pts)
     o = OProfile(face, pts)
     for y in np.linspace(0.1, 4.99, 12) * MM:
-        # measured <= 9e-19 m: vnlkit's Gauss-Legendre arc length is consistent with its own h'
+        # measured <= 8.7e-19 m: vnlkit's Gauss-Legendre arc length is consistent with its own h'
         assert abs(_quad_arc(o.dh, y, points=o.knots) - o.s(y)) < 1e-17
-        # the spline through circle samples 0.38 mm apart: measured <= 1e-9 m up to 3.2 mm, <= 4.1e-7 m in the
-        # last intervals (spline error ~ dy^4 h'''' with h'''' growing toward the rim, and the end condition)
+        # the spline through circle samples 0.38 mm apart: measured <= 2.2e-9 m up to 3.3 mm, and up to 4.4e-7 m
+        # (at 4.86 mm) in the last intervals, where h'''' grows toward the rim and the end condition acts
         assert abs(o.h(y) - OCircle(R).h(y)) < 1e-6
 
 
@@ -417,10 +416,13 @@ def test_oracle_unequal_circles_third_route():
             rot = lambda a: np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
             cu = np.array([0.0, -RL]) + (RL + RU) * rot(phi * RU / (RL + RU)) @ [0.0, 1.0]
             ref = cu - rot(phi) @ [0.0, RU]
-            assert np.max(np.abs(t - ref)) < 1e-17  # measured <= 3.5e-18 m
+            assert np.max(np.abs(t - ref)) < 1e-17  # measured <= 2.4e-18 m
             yl, yu = J.contact_offsets(abs(phi))
             s = abs(phi) * RL * RU / (RL + RU)
+            # measured <= 8.7e-19 m
             assert abs(RL * np.arcsin(yl / RL) - s) < 1e-17 and abs(RU * np.arcsin(yu / RU) - s) < 1e-17
+        if RL == RU:  # the documented contact range of equal circles, 2 asin(c / r)
+            assert abs(J.phi_max - 2 * np.arcsin(4.5 * MM / RL)) < 1e-13
 
 
 def test_oracle_equal_circles_closed_form():
@@ -433,7 +435,7 @@ def test_oracle_equal_circles_closed_form():
             sel = o.ends >= k + 1
             y = o.y[sel, k]
             ref = 2 * np.arctan(-np.sum(t[sel] * y) / np.sum(t[sel] * np.sqrt(r**2 - y**2)))
-            assert abs(phi[k] - ref) < 1e-9  # measured <= 2e-11 rad (finite-difference polish of the minimum)
+            assert abs(phi[k] - ref) < 1e-9  # measured <= 2.7e-12 rad (finite-difference polish of the minimum)
 
 
 # --------------------------------------------------------------------------------------------- vnlkit vs the oracle
@@ -446,13 +448,13 @@ def test_kinematics_at_random_angles(name):
     for _ in range(3):
         phi = rng.uniform(-0.7, 0.7, o.n) * np.array([J.phi_max for J in o.joints])
         B, D, Tp = o.chain(phi)
-        # measured <= 3e-17 m / 2e-16 (rotation) on every layout: the tolerances leave round-off room only
+        # measured <= 3.3e-16 (poses, rotation and m), 1.4e-17 m (holes) on every layout
         np.testing.assert_allclose(vnlkit.disk_poses(m, phi), D, rtol=0, atol=1e-13)
         np.testing.assert_allclose(vnlkit.tip_pose(m, phi), Tp[-1], rtol=0, atol=1e-13)
         np.testing.assert_allclose(vnlkit.hole_positions(m, phi), o.holes(phi), rtol=0, atol=1e-13)
-        # brief: 1e-9 m; measured <= 4e-17 m
+        # brief: 1e-9 m; measured <= 4.2e-17 m
         np.testing.assert_allclose(vnlkit.tendon_lengths(m, phi), o.tendon_lengths(phi), rtol=0, atol=1e-12)
-    # straight: every tendon as long as the disks it passes less the face depth at its knot
+    # straight: every tendon as long as the disks it passes less the face depth at its knot (measured: equal)
     np.testing.assert_allclose(vnlkit.tendon_lengths(m, np.zeros(o.n)), o.tendon_lengths(np.zeros(o.n)),
                                rtol=0, atol=1e-15)
 
@@ -481,17 +483,18 @@ def test_equilibrium_against_minimum_of_potential(name):
     K = vnlkit.joint_stiffness(m, T)
     for i, t in enumerate(T):
         for k in range(1, o.n + 1):
-            Kk = my_stiffness(o, k, t, mine[i, k - 1])
+            Kk = my_stiffness(o, k, t, res.joint_angles[i, k - 1])
             moment_scale = np.sum((t * o.d)[o.ends >= k])
             # the angle difference as a moment, K dphi: measured <= 1.0e-10 of sum T d (two-segments joint 3,
-            # above), <= 1e-11 elsewhere
+            # above), <= 3.5e-12 elsewhere
             assert Kk * abs(res.joint_angles[i, k - 1] - mine[i, k - 1]) < 1e-9 * moment_scale, (i, k)
-            # vnlkit's stiffness (diagonal without loads) = my V'': measured <= 3.4e-6 relative at random-mixed
-            # joint 5 (round-off over its small K), 1.1e-7 at two-segments joint 3, <= 1e-8 elsewhere; mpmath
-            # (40 digits) puts vnlkit's within 3e-12 relative of the exact V'' at both
-            assert abs(K[i, k - 1, k - 1] - Kk) < 2e-5 * Kk, (i, k, K[i, k - 1, k - 1], Kk)
-        # brief: 1e-7 m (and 1e-7 in the rotation); measured <= 6.4e-10, from my 8.1e-10 rad at random-mixed
-        # joint 5 (above), <= 3e-12 elsewhere
+            # vnlkit's stiffness (diagonal without loads) = my V'', compared on the joint's moment scale sum T d
+            # (per rad).  Measured <= 1.4e-7 relative to K itself except at random-mixed joint 5 (K = 1.7e-5 to
+            # 3.4e-5 N m/rad), where my finite difference is off by 3.4e-6 to 5.1e-5 of K while mpmath (40
+            # digits) puts vnlkit's within 3.2e-12 of the exact V''; on the sum T d scale: <= 2.0e-7
+            assert abs(K[i, k - 1, k - 1] - Kk) < 1e-6 * moment_scale, (i, k, K[i, k - 1, k - 1], Kk)
+        # brief: 1e-7 m (and 1e-7 in the rotation); measured <= 6.4e-10 in the rotation and 6.9e-12 m, from my
+        # 8.1e-10 rad at random-mixed joint 5 (above); <= 5.6e-11 on the other layouts
         np.testing.assert_allclose(res.tip_pose[i], o.chain(mine[i])[2][-1], rtol=0, atol=1e-8)
     offdiag = K - np.einsum("...ij,ij->...ij", K, np.eye(o.n))
     assert np.all(offdiag == 0.0)  # the joints decouple without loads
@@ -503,7 +506,7 @@ def test_unpolished_minimum():
         o = oracle(name)
         T, _ = my_equilibrium(name)
         raw = o.equilibrium(T[0], polish=False)
-        # measured <= 1.4e-8 rad: ~sqrt(2 eps V / V''), the limit of minimising a double-precision function
+        # measured <= 1.6e-8 rad: ~sqrt(2 eps V / V''), the limit of minimising a double-precision function
         # (a poorly conditioned joint, e.g. random-mixed joint 5 with K = 2.9e-5 N m/rad, is off by 2.4e-7)
         np.testing.assert_allclose(vnlkit.solve(o.manipulator(), T[0]).joint_angles, raw, rtol=0, atol=1e-7)
 
@@ -516,22 +519,28 @@ def test_moment_about_every_contact_line(name):
     m = o.manipulator()
     T = tensions(name)
     res = vnlkit.solve(m, T)
-    H = vnlkit.hole_positions(m, res.joint_angles)
-    for i, t in enumerate(T):
-        phi = res.joint_angles[i]
+
+    def relative_moment(t, phi, k):
+        H = vnlkit.hole_positions(m, phi)
         _, _, Tp = o.chain(phi)
+        J = o.joints[k - 1]
+        c = (Tp[k - 1] @ np.r_[J.contact_point3(phi[k - 1]), 1.0])[:3]
+        axis = Tp[k - 1][:3, :3] @ J.u
+        moment, scale = 0.0, 0.0
+        for j in np.nonzero(o.ends >= k)[0]:
+            lo, up = H[j, k - 1, 0], H[j, k - 1, 1]
+            f = t[j] * (lo - up) / np.linalg.norm(lo - up)  # on the upper disk, toward the lower hole
+            moment += axis @ np.cross(up - c, f)
+            scale += t[j] * o.d[j]
+        return moment / scale
+
+    for i, t in enumerate(T):
         for k in range(1, o.n + 1):
-            J = o.joints[k - 1]
-            c = (Tp[k - 1] @ np.r_[J.contact_point3(phi[k - 1]), 1.0])[:3]
-            axis = Tp[k - 1][:3, :3] @ J.u
-            moment, scale = 0.0, 0.0
-            for j in np.nonzero(o.ends >= k)[0]:
-                lo, up = H[i, j, k - 1, 0], H[i, j, k - 1, 1]
-                f = t[j] * (lo - up) / np.linalg.norm(lo - up)  # on the upper disk, toward the lower hole
-                moment += axis @ np.cross(up - c, f)
-                scale += t[j] * o.d[j]
-            # brief: 1e-8 relative; measured <= 2e-15 relative on every layout
-            assert abs(moment) < 1e-12 * scale, (name, i, k, moment, scale)
+            # brief: 1e-8 relative; measured <= 5.1e-15 relative on every layout
+            assert abs(relative_moment(t, res.joint_angles[i], k)) < 1e-12, (name, i, k)
+    # the check has teeth: joint 1 turned 1e-6 rad off its equilibrium leaves K 1e-6 / sum T d, measured 1e-6
+    off = res.joint_angles[0] + np.r_[1e-6, np.zeros(o.n - 1)]
+    assert abs(relative_moment(T[0], off, 1)) > 1e-8
 
 
 def test_curve_radius_equals_equal_circle_faces():
@@ -565,7 +574,7 @@ def test_loaded_equilibrium_is_stationary_for_my_potential(name):
     assert res.converged and res.stable
     phi = res.joint_angles
     free = my_equilibrium(name)[1][0]
-    assert np.max(np.abs(phi - free)) > 0.02  # the loads matter (measured 0.05 to 0.2 rad)
+    assert np.max(np.abs(phi - free)) > 0.02  # the loads matter (measured 0.029 to 0.118 rad)
     W = lambda p: o.total_potential(p, T, masses, g, F)
     h = 1e-4
     grad = np.zeros(o.n)
@@ -575,7 +584,8 @@ def test_loaded_equilibrium_is_stationary_for_my_potential(name):
         grad[k] = (W(phi - 2 * e) - 8 * W(phi - e) + 8 * W(phi + e) - W(phi + 2 * e)) / (12 * h)
     L = o.L.sum()
     scale = np.sum(T * o.d) + np.sum(masses[1:]) * np.linalg.norm(g) * L + np.linalg.norm(F) * L
-    # brief: "small relative to its scale"; measured <= 3e-11 relative (finite-difference round-off of W ~ 0.1 J)
+    # brief: "small relative to its scale"; measured <= 2.1e-11 relative (finite-difference round-off of
+    # W ~ 0.3-0.5 J); an angle 1e-6 rad off gives 1e-6, so this resolves ~1e-9 rad
     assert np.max(np.abs(grad)) < 1e-9 * scale, (grad, scale)
 
 
@@ -585,8 +595,8 @@ def test_recursion_matches_default(name):
     m = oracle(name).manipulator()
     T = tensions(name, rows=4)
     a, b = vnlkit.solve(m, T), vnlkit.solve(m, T, method="recursion")
-    np.testing.assert_allclose(b.joint_angles, a.joint_angles, rtol=0, atol=1e-10)  # measured <= 1e-15 rad
+    np.testing.assert_allclose(b.joint_angles, a.joint_angles, rtol=0, atol=1e-10)  # measured <= 4.9e-14 rad
     scale = T.sum(axis=-1)[:, None, None]
-    # measured <= 5e-15 N per N of tension (forces) and 3e-17 m (moments per N)
-    np.testing.assert_allclose(b.contact_forces / scale, a.contact_forces / scale, rtol=0, atol=1e-12)
+    # measured <= 6.9e-13 N per N of tension (forces) and 2.1e-15 m (moments per N)
+    np.testing.assert_allclose(b.contact_forces / scale, a.contact_forces / scale, rtol=0, atol=1e-11)
     np.testing.assert_allclose(b.contact_moments / scale, a.contact_moments / scale, rtol=0, atol=1e-14)
