@@ -10,13 +10,17 @@ docs/conventions.md) and, for a sampled ``vnlkit.Profile``, the face's shape thr
 * contact: ``scipy.optimize.brentq`` on the lateral offset of one face, the other face's offset from the
   tangent-angle condition ``beta_L + beta_U = |phi|`` and the residual the difference of the two arc lengths
   (vnlkit: a 2-D Newton iteration);
-* joint: a 4x4 matrix (rotation about the world-oriented rolling axis by Rodrigues, translation ``c - R p``),
+* joint: a 4x4 matrix (rotation by phi about the rolling axis u by Rodrigues' formula, translation ``c - R p``),
   disk frames by chaining those matrices, holes and tendon lengths from the chained frames (a polyline
   through every hole exit, in-disk parts included);
 * statics: the MINIMUM of the tendon potential ``V = sum_j T_j l_j`` (``minimize_scalar`` per joint, bounded to
   the contact range), polished by a root of the five-point finite-difference slope of the same ``V``
   (vnlkit: Newton on its analytic span derivatives); loaded equilibria are checked as stationary points of
   the total potential by finite differences.
+
+Runtime about 5 s on this project's machine: the slow part, my equilibria (bounded minimisations, ~3 s for the
+six layouts' 18 tension rows), is computed once per layout and cached (``my_equilibrium``); everything else
+is below 0.6 s a test.
 """
 
 from __future__ import annotations
@@ -402,8 +406,8 @@ def test_profile_arc_length_and_shape():
     for y in np.linspace(0.1, 4.99, 12) * MM:
         # measured <= 8.7e-19 m: vnlkit's Gauss-Legendre arc length is consistent with its own h'
         assert abs(_quad_arc(o.dh, y, points=o.knots) - o.s(y)) < 1e-17
-        # the spline through circle samples 0.38 mm apart: measured <= 2.2e-9 m up to 3.3 mm, and up to 4.4e-7 m
-        # (at 4.86 mm) in the last intervals, where h'''' grows toward the rim and the end condition acts
+        # the spline through circle samples 0.38 mm apart (on a 2001-point grid): measured <= 2.2e-9 m up to
+        # 3.3 mm, up to 4.4e-7 m (at 4.86 mm) in the last intervals, where h'''' grows and the end condition acts
         assert abs(o.h(y) - OCircle(R).h(y)) < 1e-6
 
 
@@ -562,6 +566,27 @@ def test_curve_radius_equals_equal_circle_faces():
     assert np.array_equal(vnlkit.joint_stiffness(a, T), vnlkit.joint_stiffness(b, T))
 
 
+def _fd_gradient(W, phi, h=1e-4):
+    """Five-point central differences of W along every joint angle."""
+    grad = np.zeros(len(phi))
+    for k in range(len(phi)):
+        e = np.zeros(len(phi))
+        e[k] = h
+        grad[k] = (W(phi - 2 * e) - 8 * W(phi - e) + 8 * W(phi + e) - W(phi + 2 * e)) / (12 * h)
+    return grad
+
+
+@pytest.mark.parametrize("name", ["alternating-ellipses", "two-segments"])
+def test_whole_tendon_potential_is_stationary_without_loads(name):
+    """Decoupling, checked on the whole chain: sum_j T_j l_j (full tendon lengths) is stationary at vnlkit's angles."""
+    o = oracle(name)
+    T = tensions(name)[0]
+    phi = vnlkit.solve(o.manipulator(), T).joint_angles
+    grad = _fd_gradient(lambda p: float(np.dot(T, o.tendon_lengths(p))), phi)
+    # measured <= 5.0e-11 of sum T d (round-off of l ~ 0.05 m over h); every angle 1e-6 rad off: 1.6e-6
+    assert np.max(np.abs(grad)) < 1e-9 * np.sum(T * o.d), grad
+
+
 @pytest.mark.parametrize("name", ["random-mixed", "two-segments", "profiles"])
 def test_loaded_equilibrium_is_stationary_for_my_potential(name):
     """Gravity + tip force: vnlkit's loaded angles make my total potential stationary (finite differences)."""
@@ -575,13 +600,7 @@ def test_loaded_equilibrium_is_stationary_for_my_potential(name):
     phi = res.joint_angles
     free = my_equilibrium(name)[1][0]
     assert np.max(np.abs(phi - free)) > 0.02  # the loads matter (measured 0.029 to 0.118 rad)
-    W = lambda p: o.total_potential(p, T, masses, g, F)
-    h = 1e-4
-    grad = np.zeros(o.n)
-    for k in range(o.n):
-        e = np.zeros(o.n)
-        e[k] = h
-        grad[k] = (W(phi - 2 * e) - 8 * W(phi - e) + 8 * W(phi + e) - W(phi + 2 * e)) / (12 * h)
+    grad = _fd_gradient(lambda p: o.total_potential(p, T, masses, g, F), phi)
     L = o.L.sum()
     scale = np.sum(T * o.d) + np.sum(masses[1:]) * np.linalg.norm(g) * L + np.linalg.norm(F) * L
     # brief: "small relative to its scale"; measured <= 2.1e-11 relative (finite-difference round-off of
