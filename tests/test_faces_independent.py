@@ -289,10 +289,15 @@ class Oracle:
         return V
 
     def joint_equilibrium(self, k, T, polish=True):
-        """argmin over phi_k of the joint's tendon potential, inside 0.95 of its contact range."""
+        """argmin over phi_k of the joint's tendon potential, inside 0.95 of its contact range: the global minimum
+        (vnlkit's documented choice where a joint has more than one stable balance), found from the lowest of
+        401 grid values and a bounded minimisation in the two grid cells around it."""
         V = lambda p: self.joint_potential(k, T, p)
         b = 0.95 * self.joints[k - 1].phi_max
-        phi0 = optimize.minimize_scalar(V, bounds=(-b, b), method="bounded", options=dict(xatol=1e-9)).x
+        grid = np.linspace(-b, b, 401)
+        i = int(np.argmin([V(p) for p in grid]))
+        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+        phi0 = optimize.minimize_scalar(V, bounds=(lo, hi), method="bounded", options=dict(xatol=1e-9)).x
         if not polish:
             return phi0
         h = 1e-4  # five-point slope of V: truncation ~h^4 V^(5)/30, negligible; round-off ~1e-11 N m

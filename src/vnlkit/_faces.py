@@ -40,6 +40,11 @@ __all__ = ["Circle", "Ellipse", "Profile", "Face", "face_from_mapping", "face_to
            "span_terms", "rolling_transforms", "contact_geometry", "pair_length_change"]
 
 
+def _mm(x) -> float:
+    """m -> mm to 12 significant digits (for display and JSON; files use the exact writer in ``_io``)."""
+    return float(f"{x * 1e3:.12g}")
+
+
 @lru_cache(maxsize=4)
 def _gauss(order):
     x, w = np.polynomial.legendre.leggauss(order)
@@ -134,7 +139,7 @@ class Circle(Face):
         return self.radius * np.sin(np.minimum(np.asarray(s, float) / self.radius, np.pi / 2))
 
     def mapping(self):
-        return {"radius_mm": self.radius * 1e3}
+        return {"radius_mm": _mm(self.radius)}
 
 
 @dataclass(frozen=True)
@@ -176,7 +181,7 @@ class Ellipse(Face):
         return b * (1.0 - ct), h1, h2, s
 
     def mapping(self):
-        return {"ellipse_mm": [self.a * 1e3, self.b * 1e3]}
+        return {"ellipse_mm": [_mm(self.a), _mm(self.b)]}
 
 
 def _tension_coeffs(dx, p):
@@ -326,7 +331,7 @@ class Profile(Face):
         return h, h1, h2, s
 
     def mapping(self):
-        return {"points_mm": [[a * 1e3, b * 1e3] for a, b in self.points]}
+        return {"points_mm": [[_mm(a), _mm(b)] for a, b in self.points]}
 
     def __eq__(self, other):
         return isinstance(other, Profile) and self.points == other.points

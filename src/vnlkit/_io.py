@@ -157,6 +157,8 @@ def _explicit(doc: dict, rd: _Reader) -> dict:
         if pair is None:
             r.append(rd.number(t, "curve_radius_mm", w, positive=True) * 1e-3)
             pair = (Circle(r[-1]), Circle(r[-1]))
+        elif isinstance(pair[0], Circle) and isinstance(pair[1], Circle) and pair[0].radius == pair[1].radius:
+            r.append(pair[0].radius)  # two equal circles: the same as curve_radius_mm
         faces.append(pair)
     general = any(not (isinstance(a, Circle) and isinstance(b, Circle) and a.radius == b.radius) for a, b in faces)
     tau, d, ends = [], [], []

@@ -25,7 +25,7 @@ from functools import cached_property
 
 import numpy as np
 
-from . import _faces, _io, _kernels, _loads
+from . import _io, _kernels, _loads
 from . import _kinematics as kin
 from ._errors import TensionError
 from ._geometry import Manipulator
@@ -79,8 +79,8 @@ _SCAN = 33  # grid points of the contact range scanned for the minima of a joint
 def _newton_in(js, y, T, lo, hi, tol, max_iter):
     """Root of ``F = sum_j T_j dg_j/dphi`` in ``[lo, hi]`` (F(lo) <= 0 < F(hi)) per row: Newton, safeguarded by
     bisection."""
-    lo = np.full(T.shape[0], lo)
-    hi = np.full(T.shape[0], hi)
+    lo = np.broadcast_to(np.asarray(lo, float), T.shape[:1]).copy()
+    hi = np.broadcast_to(np.asarray(hi, float), T.shape[:1]).copy()
     x = 0.5 * (lo + hi)
     active = np.ones(T.shape[0], dtype=bool)
     for _ in range(max_iter):
@@ -101,22 +101,37 @@ def _newton_in(js, y, T, lo, hi, tol, max_iter):
     return x
 
 
-def _lowest_minimum(js, y, T, span, candidates, refine):
-    """Per row, of the minima of ``V = sum_j T_j g_j`` bracketed by ``candidates`` ``(B, _SCAN - 1)`` on the scan
-    grid of ``[-span, span]``, the lowest: ``refine(rows, lo, hi)`` finds the root in one grid interval.
-    Returns the angle (NaN where there is none)."""
-    xs = np.linspace(-span, span, _SCAN)
+def _lowest_minimum(js, y, T, span, scan, refine):
+    """Per row, the lowest of the minima of ``V = sum_j T_j g_j`` in ``[-span, span]``; NaN where there is none.
+
+    ``scan(rows, grid)`` marks the grid cells ``(len(rows), G - 1)`` that hold a balance (a sign change of the
+    joint's moment) and ``refine(rows, lo, hi)`` finds it in a cell.  A scan of :data:`_SCAN` points over the
+    range, then a second one of the cells around the best balance (two balances close together, as where a
+    single tendon nearly closes its span, share a coarse cell); the balance of lowest V is kept.
+    """
     B = T.shape[0]
+    everyone = np.arange(B)
+    xs = np.linspace(-span, span, _SCAN)
     best_x = np.full(B, np.nan)
     best_V = np.full(B, np.inf)
-    for q in np.flatnonzero(candidates.any(axis=0)):
-        rows = np.flatnonzero(candidates[:, q])
-        x = refine(rows, xs[q], xs[q + 1])
-        g, _, _ = js.spans(y, x)
-        V = np.einsum("bj,bj->b", g, T[rows])
-        better = V < best_V[rows]
-        best_x[rows[better]] = x[better]
-        best_V[rows[better]] = V[better]
+
+    def over(rows, grid):
+        cand = scan(rows, grid)
+        for q in np.flatnonzero(cand.any(axis=0)):
+            r = np.flatnonzero(cand[:, q])
+            x = refine(rows[r], grid[r, q], grid[r, q + 1])
+            g, _, _ = js.spans(y, x)
+            V = np.einsum("bj,bj->b", g, T[rows[r]])
+            better = V < best_V[rows[r]]
+            best_x[rows[r][better]] = x[better]
+            best_V[rows[r][better]] = V[better]
+
+    over(everyone, np.broadcast_to(xs, (B, _SCAN)))
+    rows = np.flatnonzero(np.isfinite(best_x))
+    if rows.size:
+        d = 2.0 * (xs[1] - xs[0])
+        fine = np.clip(best_x[rows, None] + np.linspace(-d, d, _SCAN), -span, span)
+        over(rows, fine)
     return best_x
 
 
@@ -154,12 +169,13 @@ def decoupled_angles(manipulator, tensions, *, tol: float = 1e-15, max_iter: int
         span = m.contact_range[k] * (1 - 1e-9)
         # scan the range for the minima of the joint's potential (faces with wavy curvature can have more than
         # one stable balance; circles and ellipses have one) and keep the lowest
-        xs = np.linspace(-span, span, _SCAN)
-        _, g1, _ = js.spans(yk, np.broadcast_to(xs, (B, _SCAN)))
-        F = np.einsum("bgj,bj->bg", g1, Tk)
-        cand = (F[:, :-1] <= 0) & (F[:, 1:] > 0) & ok[:, None]
-        x = _lowest_minimum(js, yk, Tk, span, cand,
-                            lambda rows, a, b: _newton_in(js, yk, Tk[rows], a, b, tol, max_iter))
+        def scan(rows, grid, js=js, yk=yk, Tk=Tk, ok=ok):
+            _, g1, _ = js.spans(yk, grid)
+            F = np.einsum("bgj,bj->bg", g1, Tk[rows])
+            return (F[:, :-1] <= 0) & (F[:, 1:] > 0) & ok[rows, None]  # a minimum of V in the cell
+
+        x = _lowest_minimum(js, yk, Tk, span, scan,
+                            lambda rows, a, b, js=js, yk=yk, Tk=Tk: _newton_in(js, yk, Tk[rows], a, b, tol, max_iter))
         bracketed = np.isfinite(x)
         in_range &= ~ok | bracketed
         phi[:, k] = np.where(bracketed, x, np.nan)
@@ -375,13 +391,14 @@ def general_recursion(manipulator, tensions, *, tol: float = 1e-15, max_iter: in
             F_top = f_tt.sum(axis=1) + f_ct
             N_top = np.cross(r_tt, f_tt).sum(axis=1) + np.cross(r_ct, f_ct) + M_ct
 
-        def E(x, rows):
+        def E(x, rows, i=i, F_top=F_top, N_top=N_top):
             Fb, Nb, r_cb = bottom(i, x, rows)
             Ft, Nt = F_top[rows] + Fb, N_top[rows] + Nb
             return (Nt - np.cross(r_cb, Ft))[:, 0], Ft, Nt, r_cb
 
         def falsi(rows, a, b):
-            lo, hi = np.full(rows.size, a), np.full(rows.size, b)
+            lo = np.broadcast_to(np.asarray(a, float), rows.shape).copy()
+            hi = np.broadcast_to(np.asarray(b, float), rows.shape).copy()
             e_lo, e_hi = E(lo, rows)[0], E(hi, rows)[0]
             x = 0.5 * (lo + hi)
             active = np.ones(rows.size, dtype=bool)
@@ -409,13 +426,15 @@ def general_recursion(manipulator, tensions, *, tol: float = 1e-15, max_iter: in
         span = m.contact_range[col] * (1 - 1e-9)
         # scan the range for sign changes of the moment; where there are several balances keep the one
         # where the tendons' potential sum T g (span lengths only) is lowest: the stable state
-        xs = np.linspace(-span, span, _SCAN)
         everyone = np.arange(B)
-        Es = np.stack([E(np.full(B, x), everyone)[0] for x in xs], axis=1)
-        cand = np.isfinite(Es[:, :-1]) & np.isfinite(Es[:, 1:]) & (Es[:, :-1] * Es[:, 1:] <= 0) & (
-            (Es[:, :-1] != 0) | (Es[:, 1:] != 0))
+
+        def scan(rows, grid):
+            Es = np.stack([E(grid[:, q], rows)[0] for q in range(grid.shape[1])], axis=1)
+            return np.isfinite(Es[:, :-1]) & np.isfinite(Es[:, 1:]) & (Es[:, :-1] * Es[:, 1:] <= 0) & (
+                (Es[:, :-1] != 0) | (Es[:, 1:] != 0))
+
         sel = np.flatnonzero(X[:, col])
-        x = _lowest_minimum(m.joint_shapes[col], hy[sel, col], T[:, sel], span, cand, falsi)
+        x = _lowest_minimum(m.joint_shapes[col], hy[sel, col], T[:, sel], span, scan, falsi)
         ok = np.isfinite(x)
         solvable[:, col] = ok
         x = np.where(ok, x, 0.0)

@@ -240,22 +240,11 @@ def to_urdf(manipulator, mesh_prefix: str | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def export_urdf(manipulator, path, mesh_prefix: str | None = None) -> None:
     """Write :func:`to_urdf` to ``path`` (atomically: a temporary file renamed into place)."""
-    _write_atomic(Path(path), to_urdf(manipulator, mesh_prefix))
+    from ._atomic import write_text
+
+    write_text(path, to_urdf(manipulator, mesh_prefix))
 
 
 # --------------------------------------------------------------------------------------------- joint states
