@@ -1,0 +1,158 @@
+"""The numbers the CLI prints for ``stiffness``, ``inverse`` and ``estimate`` are the API's numbers.
+
+Each command runs in-process (``vnlkit.cli.main``) with ``--json`` and in its readable form; both are
+compared with a direct call of the function the command wraps.  Tolerances: JSON carries full doubles,
+and the CLI calls the same functions, so the values agree to round-off (1e-12 relative); the readable
+form prints a stated number of digits, so it is compared to that rounding.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pytest
+
+import vnlkit
+from vnlkit import Loads
+from vnlkit.cli import main
+
+T6 = [2.5, 2, 1.5, 1, 1, 2.5, 2, 1.5]  # paper-6, Table I case 3
+GRAV = (0.0, 0.0, -9.81)
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    return out
+
+
+def _csv(values):
+    return ",".join(repr(float(v)) for v in values)
+
+
+def _numbers(line):
+    return [float(x) for x in re.findall(r"[-+]?\d+\.?\d*(?:e[-+]?\d+)?", line)]
+
+
+# ---------------------------------------------------------------- stiffness
+@pytest.mark.parametrize("loads", [None, Loads(gravity=GRAV, tip_force=(0.02, -0.01, 0.0))], ids=["free", "loaded"])
+def test_stiffness_json_is_the_api(capsys, loads):
+    argv = ["stiffness", "paper-6", "--tensions", _csv(T6), "--json"]
+    if loads is not None:
+        argv += ["--gravity", _csv(loads.gravity), "--tip-force", _csv(loads.tip_force)]
+    d = json.loads(run(capsys, *argv))
+    K = vnlkit.joint_stiffness("paper-6", T6, loads=loads)
+    C = vnlkit.tip_compliance("paper-6", T6, loads=loads)
+    dirs = vnlkit.compliance_directions(C)
+    np.testing.assert_allclose(d["joint_stiffness_Nm_per_rad"], K, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(d["tip_compliance"], C, rtol=1e-12, atol=1e-12 * np.abs(C).max())
+    np.testing.assert_allclose(d["translational_compliances_m_per_N"], dirs.compliances, rtol=1e-10)
+    # directions up to sign (an eigenvector's sign is arbitrary, but the CLI calls the same eigh)
+    np.testing.assert_allclose(np.asarray(d["translational_directions"]).T, dirs.directions, atol=1e-10)
+    np.testing.assert_allclose(d["softest_direction"], dirs.softest, atol=1e-10)
+    np.testing.assert_allclose(d["stiffest_direction"], dirs.stiffest, atol=1e-10)
+    assert np.asarray(d["rigid_directions"]).reshape(-1, 3).shape[0] == dirs.rigid.shape[1]
+    if loads is None:  # without loads K is diagonal, 1/2 |sum T (y, sqrt(r^2 - y^2))| (docs/model.md section 4)
+        m = vnlkit.load("paper-6")
+        T = np.asarray(T6)  # crossing_offsets / crossing_heights: y and sqrt(r^2 - y^2), 0 where not crossed
+        np.testing.assert_allclose(np.diag(d["joint_stiffness_Nm_per_rad"]),
+                                   0.5 * np.hypot(T @ m.crossing_offsets, T @ m.crossing_heights), rtol=1e-13)
+
+
+def test_stiffness_table_prints_the_api_values(capsys):
+    out = run(capsys, "stiffness", "paper-6", "--tensions", _csv(T6))
+    K = vnlkit.joint_stiffness("paper-6", T6)
+    C = vnlkit.tip_compliance("paper-6", T6)
+    diag_line = next(ln for ln in out.splitlines() if "diagonal (joints decouple" in ln)
+    np.testing.assert_allclose(_numbers(diag_line.split(":", 1)[1]), np.diag(K), rtol=5e-6)  # %.6g
+    rows = [ln for ln in out.splitlines() if ln.startswith("  [") and "e" in ln][:6]
+    np.testing.assert_allclose([_numbers(r) for r in rows], C, rtol=5e-5, atol=5e-5 * np.abs(C).max())  # %.4e
+    dirs = vnlkit.compliance_directions(C)
+    soft = [ln for ln in out.splitlines() if "mm/N" in ln][-1]
+    assert _numbers(soft.split("]")[1])[0] == pytest.approx(dirs.compliances[-1] * 1e3, rel=5e-6)  # mm/N, %.6g
+
+
+# ---------------------------------------------------------------- inverse
+def test_inverse_angles_json_and_table(capsys):
+    m = vnlkit.load("paper-6")
+    phi = vnlkit.solve(m, T6).joint_angles
+    argv = ["inverse", "paper-6", "--angles-deg", _csv(np.degrees(phi)), "--min-tension", "0.2"]
+    d = json.loads(run(capsys, *argv, "--json"))
+    T = vnlkit.tensions_for_angles(m, phi, min_tension=0.2)
+    np.testing.assert_allclose(d["tensions_N"], T, rtol=1e-9)
+    np.testing.assert_allclose(d["joint_angles_deg"], np.degrees(phi), atol=1e-9)
+    assert d["max_angle_error_rad"] < 1e-9  # the round trip of test_inverse.py, measured ~1e-15
+    np.testing.assert_allclose(d["tip_position_mm"], vnlkit.solve(m, T).tip_pose[:3, 3] * 1e3, atol=1e-9)
+    out = run(capsys, *argv)
+    np.testing.assert_allclose(_numbers(out.splitlines()[0].split("(N)")[1]), T, rtol=5e-6)  # %.6g
+    np.testing.assert_allclose(_numbers(out.splitlines()[1].split(":")[1]), np.degrees(phi), atol=5e-5)  # 4 dp
+
+
+def test_inverse_angles_with_stiffness_and_loads(capsys):
+    m = vnlkit.load("paper-4")
+    loads = Loads(gravity=GRAV)
+    T0 = np.array([2.5, 2, 1.5, 1, 1, 2.5, 2, 1.5])
+    phi = vnlkit.solve(m, T0, loads=loads).joint_angles
+    k = np.diag(vnlkit.joint_stiffness(m, T0, loads=loads))  # one per joint: a stiffness these angles admit
+    d = json.loads(run(capsys, "inverse", "paper-4", "--angles-deg", _csv(np.degrees(phi)), "--stiffness", _csv(k),
+                       "--gravity", _csv(GRAV), "--json"))
+    T = vnlkit.tensions_for_angles(m, phi, min_tension=0.1, stiffness=k, loads=loads)
+    np.testing.assert_allclose(d["tensions_N"], T, rtol=1e-9)
+    np.testing.assert_allclose(np.diag(vnlkit.joint_stiffness(m, d["tensions_N"], loads=loads)), k, rtol=1e-8)
+
+
+def test_inverse_tip_json_and_table(capsys):
+    target = vnlkit.solve("paper-4", [2.5, 2, 1.5, 1, 1, 2.5, 2, 1.5]).tip_pose[:3, 3]
+    argv = ["inverse", "paper-4", "--tip-mm", _csv(target * 1e3)]
+    d = json.loads(run(capsys, *argv, "--json"))
+    sol = vnlkit.tensions_for_tip("paper-4", target, min_tension=0.1)
+    np.testing.assert_allclose(d["tensions_N"], sol.tensions, rtol=1e-12)
+    np.testing.assert_allclose(d["joint_angles_deg"], np.degrees(sol.joint_angles), atol=1e-12)
+    np.testing.assert_allclose(d["tip_pose"], sol.tip_pose, atol=1e-15)
+    assert d["forward_solves"] == sol.nfev and d["reachable"] is sol.reachable is True
+    assert d["position_error_mm"] == pytest.approx(sol.position_error * 1e3, rel=1e-12, abs=1e-15)
+    out = run(capsys, *argv)
+    assert "reachable: True" in out and "warning" not in out
+    np.testing.assert_allclose(_numbers(out.splitlines()[2].split(":")[1]), target * 1e3, atol=5e-5)
+
+
+def test_inverse_unreachable_tip_warns(capsys):
+    out = run(capsys, "inverse", "paper-1", "--tip-mm", "50,50,50")  # planar: x = 0 always
+    assert "reachable: False" in out and "warning: the target is not reachable" in out
+
+
+# ---------------------------------------------------------------- estimate
+@pytest.mark.parametrize("force_only", [True, False])
+def test_estimate_json_is_the_api(capsys, force_only):
+    m = vnlkit.load("paper-6")
+    F, M = np.array([0.03, -0.02, 0.01]), np.array([0.0005, 0.001, -0.0003])
+    applied = Loads(gravity=GRAV, tip_force=F, tip_moment=(0, 0, 0) if force_only else M)
+    phi = vnlkit.solve(m, T6, loads=applied, tol=1e-13).joint_angles
+    argv = ["estimate", "paper-6", "--tensions", _csv(T6), "--angles-deg", _csv(np.degrees(phi)),
+            "--gravity", _csv(GRAV), "--json"] + (["--force-only"] if force_only else [])
+    d = json.loads(run(capsys, *argv))
+    est = vnlkit.estimate_tip_force(m, T6, phi, moment=not force_only, loads=Loads(gravity=GRAV))
+    np.testing.assert_allclose(d["tip_force_N"], est.force, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(d["covariance"], est.covariance, rtol=1e-9, atol=1e-9 * np.abs(est.covariance).max())
+    assert d["residual_Nm"] == pytest.approx(est.residual, rel=1e-6, abs=1e-15)
+    # and the estimate is the applied load (paper-6 bends in 3D: the force is fully observable)
+    np.testing.assert_allclose(d["tip_force_N"], F, atol=1e-7)
+    if force_only:
+        assert d["tip_moment_Nm"] is None
+    else:
+        P = est.observable @ est.observable.T
+        np.testing.assert_allclose(P @ np.r_[d["tip_force_N"], d["tip_moment_Nm"]], P @ np.r_[F, M], atol=1e-7)
+
+
+def test_estimate_table_prints_the_api_values(capsys):
+    m = vnlkit.load("paper-6")
+    F = np.array([0.03, -0.02, 0.01])
+    phi = vnlkit.solve(m, T6, loads=Loads(tip_force=F), tol=1e-13).joint_angles
+    out = run(capsys, "estimate", "paper-6", "--tensions", _csv(T6), "--angles-deg", _csv(np.degrees(phi)),
+              "--force-only")
+    est = vnlkit.estimate_tip_force(m, T6, phi, moment=False)
+    np.testing.assert_allclose(_numbers(out.splitlines()[0].split(":")[1]), est.force, rtol=5e-6, atol=1e-12)
+    assert "residual" in out.splitlines()[-1]
