@@ -16,10 +16,13 @@ from conftest import manipulators_and_tensions, random_manipulator
 @pytest.mark.parametrize("name", ["paper-1", "paper-2", "paper-3"])
 @pytest.mark.parametrize("method", ["closed_form", "recursion"])
 def test_table_ii_rows_1_to_3(name, method):
-    """Table II prints angles to 0.01 deg; both implementations agree with it to that."""
+    """Table II prints angles to 0.01 deg, so a value that rounds to it is within 0.005 deg of it.
+
+    Measured: max deviation 0.0041 (paper-1), 0.0033 (paper-2), 0.0011 (paper-3) deg, both methods.
+    The rounding bound 0.005 is the tolerance (it already holds the measured values with a margin)."""
     case = vnlkit.paper_cases(name)[-1]
     res = vnlkit.solve(name, case.tensions, method=method)
-    np.testing.assert_allclose(np.degrees(res.joint_angles), vnlkit.TABLE_II[name], atol=0.01)
+    np.testing.assert_allclose(np.degrees(res.joint_angles), vnlkit.TABLE_II[name], rtol=0, atol=0.005)
 
 
 def test_every_table_i_case_recursion_matches_closed_form(paper):

@@ -50,10 +50,15 @@ def test_compliance_against_finite_differences(name, loads):
 @given(manipulators_and_tensions())
 def test_joint_stiffness_is_the_hessian_of_the_potential(mt):
     m, T = mt
-    loads = Loads(gravity=(0.0, -2.0, -9.81), tip_force=(0.05, 0.0, -0.02))
+    # loads scaled so that an equilibrium exists: their moment about any joint is at most 0.3 of the least
+    # the tendons can make there, min_k r_k sum_j T_j (crossing); over 300 random draws every solve converged
+    g, f = np.array([0.0, -2.0, -9.81]), np.array([0.05, 0.0, -0.02])
+    capacity = float(((T @ m.crossing) * m.curve_radii).min())
+    moment = (np.linalg.norm(f) + np.linalg.norm(g) * m.masses[1:].sum()) * m.straight_length
+    k = min(1.0, 0.3 * capacity / moment)
+    loads = Loads(gravity=tuple(k * g), tip_force=tuple(k * f))
     res = vnlkit.solve(m, T, loads=loads)
-    if not res.valid:
-        return
+    assert res.valid  # no silent skip: an invalid state here is a finding
     K = vnlkit.joint_stiffness(m, T, loads=loads)
     phi, h = res.joint_angles, 1e-4
     E = np.eye(m.n_joints) * h
