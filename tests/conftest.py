@@ -58,6 +58,14 @@ def manipulators_and_tensions(draw, batch=None):
     return m, T
 
 
+def pytest_configure(config):
+    """Every skip prints its reason in the summary (as ``-rs``), however pytest was started; scripts/test
+    also fails a CI run (CI=true) that skipped anything."""
+    chars = config.option.reportchars or ""
+    if "s" not in chars and "a" not in chars and "A" not in chars:
+        config.option.reportchars = chars + "s"
+
+
 @pytest.fixture(params=vnlkit.builtin_names())
 def paper(request):
     return vnlkit.load(request.param)
