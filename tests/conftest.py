@@ -20,12 +20,30 @@ settings.register_profile("dev", max_examples=400, deadline=None, suppress_healt
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
-def random_manipulator(rng: np.random.Generator, n_joints=None, n_tendons=None) -> vnlkit.Manipulator:
-    """A random valid manipulator: radii differ per joint, tendons end on random disks."""
-    n = int(rng.integers(1, 13)) if n_joints is None else n_joints
-    m = int(rng.integers(1, 9)) if n_tendons is None else n_tendons
-    r = rng.uniform(3e-3, 10e-3, n)
-    c = rng.uniform(3e-3, 8e-3, n + 1)
+STYLES = ("typical", "extreme_radii", "offsets_at_limit", "tiny_offsets")
+
+
+def random_manipulator(rng: np.random.Generator, n_joints=None, n_tendons=None, style: str = "typical",
+                       max_joints: int = 12, max_tendons: int = 8) -> vnlkit.Manipulator:
+    """A random valid manipulator: radii differ per joint, tendons end on random disks.
+
+    ``style`` reaches the corners of the geometry (``"typical"``, the default, draws exactly what it always
+    has, so seeded callers keep their manipulators):
+
+    * ``"extreme_radii"``: curve radii log-uniform in 0.5-200 mm (nearly flat faces to tight ones) and
+      disk radii log-uniform in 1-40 mm, independently, so either may be the smaller;
+    * ``"offsets_at_limit"``: holes within 1e-9 .. 1e-3 (relative) of the smaller of the smallest curve
+      and disk radii, where ``sqrt(r^2 - y^2)`` nearly vanishes and ``psi`` nears 90 deg;
+    * ``"tiny_offsets"``: holes at 1e-6 .. 1e-1 of that limit (almost on the axis: weak moment arms).
+    """
+    n = int(rng.integers(1, max_joints + 1)) if n_joints is None else n_joints
+    m = int(rng.integers(1, max_tendons + 1)) if n_tendons is None else n_tendons
+    if style == "extreme_radii":
+        r = 10.0 ** rng.uniform(np.log10(0.5e-3), np.log10(200e-3), n)
+        c = 10.0 ** rng.uniform(-3, np.log10(40e-3), n + 1)
+    else:
+        r = rng.uniform(3e-3, 10e-3, n)
+        c = rng.uniform(3e-3, 8e-3, n + 1)
     L = rng.uniform(0.5e-3, 15e-3, n + 1)
     for k in range(n):  # add each face's deepest drop (at the rim) to the disks it bounds
         for i in (k, k + 1):
@@ -36,26 +54,95 @@ def random_manipulator(rng: np.random.Generator, n_joints=None, n_tendons=None) 
     ends = rng.integers(1, n + 1, m)
     ends[0] = n  # every joint is crossed by at least tendon 0
     limit = min(r.min(), c.min())
-    d = rng.uniform(0.1, 0.95, m) * limit
+    if style == "offsets_at_limit":
+        d = (1.0 - 10.0 ** rng.uniform(-9, -3, m)) * limit
+    elif style == "tiny_offsets":
+        d = 10.0 ** rng.uniform(-6, -1, m) * limit
+    else:
+        d = rng.uniform(0.1, 0.95, m) * limit
     return vnlkit.Manipulator(disk_lengths=L, disk_radii=c, joint_orientations=theta, curve_radii=r,
                               tendon_angles=tau, tendon_offsets=d, tendon_end_disks=ends, name="random")
 
 
 @st.composite
-def manipulators(draw, max_joints=12, max_tendons=8):
+def manipulators(draw, max_joints=12, max_tendons=8, corners=True):
+    """Random manipulators with 1..max_joints joints and 1..max_tendons tendons; with ``corners`` a quarter
+    each of the styles of :func:`random_manipulator` (else typical ones only)."""
+    n = draw(st.integers(1, max_joints))
+    m = draw(st.integers(1, max_tendons))
+    style = draw(st.sampled_from(STYLES)) if corners else "typical"
     seed = draw(st.integers(0, 2**32 - 1))
-    return random_manipulator(np.random.default_rng(seed))
+    return random_manipulator(np.random.default_rng(seed), n, m, style=style)
+
+
+TENSION_STYLES = ("uniform", "some_zero", "near_slack", "decades")
+
+
+def random_tensions(rng, m, shape, style="uniform"):
+    """Valid tensions (no joint exactly slack: tendon 0 crosses every joint and keeps a positive tension).
+
+    * ``"uniform"``: 0..5 N, tendon 0 at least 0.05 N;
+    * ``"some_zero"``: as uniform, with each other tendon at exactly 0 N with probability 1/2;
+    * ``"near_slack"``: tendon 0 at 1e-9 .. 1e-4 N and each other tendon 0 N with probability 1/2: the
+      joints that only tendon 0 (and slack tendons) cross are nearly slack, next to joints held by newtons;
+    * ``"decades"``: log-uniform over 1e-3 .. 1e3 N, several decades apart in one row.
+    """
+    if style == "decades":
+        T = 10.0 ** rng.uniform(-3, 3, shape)
+    else:
+        T = rng.uniform(0.0, 5.0, shape)
+    if style in ("some_zero", "near_slack") and m.n_tendons > 1:
+        T[..., 1:] *= rng.random(T[..., 1:].shape) < 0.5
+    if style == "near_slack":
+        T[..., 0] = 10.0 ** rng.uniform(-9, -4, shape[:-1])
+    elif style != "decades":
+        T[..., 0] += 0.05
+    return T
 
 
 @st.composite
-def manipulators_and_tensions(draw, batch=None):
-    seed = draw(st.integers(0, 2**32 - 1))
-    rng = np.random.default_rng(seed)
-    m = random_manipulator(rng)
+def manipulators_and_tensions(draw, batch=None, max_joints=12, max_tendons=8, corners=True,
+                              tension_styles=TENSION_STYLES):
+    """``(manipulator, tensions)``: tensions ``(n_tendons,)`` or ``(batch, n_tendons)``, every row valid.
+
+    With ``corners`` the manipulator's style and the tensions' style (one of ``tension_styles``, see
+    :func:`random_tensions`) are drawn too; ``corners=False`` gives typical manipulators under uniform
+    tensions only."""
+    m = draw(manipulators(max_joints, max_tendons, corners))
+    style = draw(st.sampled_from(tension_styles)) if corners else "uniform"
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     shape = (m.n_tendons,) if batch is None else (batch, m.n_tendons)
-    T = rng.uniform(0.0, 5.0, shape)
-    T[..., 0] += 0.05  # tendon 0 crosses every joint: no slack joint
-    return m, T
+    return m, random_tensions(rng, m, shape, style)
+
+
+def load_capacity(m, T) -> float:
+    """N m: the least, over the joints, of the largest moment the tendons can make there, ``min_k r_k sum T``."""
+    return float(np.min((np.asarray(T, float) @ m.crossing) * m.curve_radii))
+
+
+@st.composite
+def random_loads(draw, m, T, fraction=0.3):
+    """Random gravity, tip force, tip moment and 0-2 point forces, scaled so that the moment of all of them
+    about any joint is at most ``fraction`` of :func:`load_capacity`: an equilibrium exists, near or far
+    from the load-free one.  Each kind is present or absent independently."""
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    on = [draw(st.booleans()) for _ in range(4)]
+    if not any(on):
+        on[1] = True
+    g = rng.normal(0, 9.81, 3) if on[0] else np.zeros(3)
+    f = rng.normal(0, 0.1, 3) if on[1] else np.zeros(3)
+    M = rng.normal(0, 0.001, 3) if on[2] else np.zeros(3)
+    pts = []
+    if on[3]:
+        for _ in range(int(rng.integers(1, 3))):
+            pts.append((int(rng.integers(1, m.n_joints + 1)), rng.normal(0, 0.1, 3), rng.normal(0, 0.003, 3)))
+    Lmax = m.straight_length + 2 * float(m.disk_radii.max())  # lever arm bound of any point on the manipulator
+    moment = (np.linalg.norm(g) * m.masses[1:].sum() + np.linalg.norm(f)) * Lmax + np.linalg.norm(M)
+    moment += sum(np.linalg.norm(p[1]) * (Lmax + np.linalg.norm(p[2])) for p in pts)
+    k = min(1.0, fraction * load_capacity(m, T) / max(moment, 1e-300))
+    return vnlkit.Loads(gravity=tuple(k * g), tip_force=tuple(k * f), tip_moment=tuple(k * M),
+                        point_forces=[vnlkit.PointForce(disk=b, force=tuple(k * fo), point=tuple(p))
+                                      for b, fo, p in pts])
 
 
 def pytest_configure(config):

@@ -142,7 +142,10 @@ def test_equilibrium_is_stationary_tendon_work(mt):
         e = np.zeros(m.n_joints)
         e[k] = h
         dV = (T @ vnlkit.tendon_lengths(m, phi + e) - T @ vnlkit.tendon_lengths(m, phi - e)) / (2 * h)
-        assert abs(dV) < 1e-8 * T.sum() * m.curve_radii[k]
+        # truncation (h^2 terms, << 1e-8 of the joint's moment scale) plus the round-off of a central
+        # difference of T.l, ~eps |T.l| / h: long disks (the corner strategies) make the second dominate
+        V = abs(T @ vnlkit.tendon_lengths(m, phi))
+        assert abs(dV) < 1e-8 * T.sum() * m.curve_radii[k] + 8 * np.finfo(float).eps * V / h
 
 
 def test_vnl_model_of_reference_14_with_equal_angles():

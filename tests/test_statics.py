@@ -62,7 +62,8 @@ def test_batch_equals_loop_of_single_calls(mt):
     for i in range(T.shape[0]):
         one = vnlkit.solve(m, T[i], method="recursion")
         np.testing.assert_allclose(one.joint_angles, batch.joint_angles[i], rtol=0, atol=1e-13)
-        np.testing.assert_allclose(one.contact_forces, batch.contact_forces[i], rtol=0, atol=1e-12)
+        # (forces scale with the tensions, which the strategy draws over six decades)
+        np.testing.assert_allclose(one.contact_forces, batch.contact_forces[i], rtol=0, atol=1e-14 * T[i].sum())
         np.testing.assert_allclose(one.tip_pose, batch.tip_pose[i], rtol=0, atol=1e-12)
         np.testing.assert_allclose(one.disk_poses, batch.disk_poses[i], rtol=0, atol=1e-12)
 
