@@ -65,12 +65,12 @@ def random_manipulator(rng: np.random.Generator, n_joints=None, n_tendons=None, 
 
 
 @st.composite
-def manipulators(draw, max_joints=12, max_tendons=8, corners=True):
-    """Random manipulators with 1..max_joints joints and 1..max_tendons tendons; with ``corners`` a quarter
-    each of the styles of :func:`random_manipulator` (else typical ones only)."""
+def manipulators(draw, max_joints=12, max_tendons=8, corners=True, styles=STYLES):
+    """Random manipulators with 1..max_joints joints and 1..max_tendons tendons; with ``corners`` one of
+    ``styles`` of :func:`random_manipulator`, drawn evenly (else typical ones only)."""
     n = draw(st.integers(1, max_joints))
     m = draw(st.integers(1, max_tendons))
-    style = draw(st.sampled_from(STYLES)) if corners else "typical"
+    style = draw(st.sampled_from(styles)) if corners else "typical"
     seed = draw(st.integers(0, 2**32 - 1))
     return random_manipulator(np.random.default_rng(seed), n, m, style=style)
 
@@ -102,13 +102,13 @@ def random_tensions(rng, m, shape, style="uniform"):
 
 @st.composite
 def manipulators_and_tensions(draw, batch=None, max_joints=12, max_tendons=8, corners=True,
-                              tension_styles=TENSION_STYLES):
+                              tension_styles=TENSION_STYLES, styles=STYLES):
     """``(manipulator, tensions)``: tensions ``(n_tendons,)`` or ``(batch, n_tendons)``, every row valid.
 
     With ``corners`` the manipulator's style and the tensions' style (one of ``tension_styles``, see
     :func:`random_tensions`) are drawn too; ``corners=False`` gives typical manipulators under uniform
     tensions only."""
-    m = draw(manipulators(max_joints, max_tendons, corners))
+    m = draw(manipulators(max_joints, max_tendons, corners, styles))
     style = draw(st.sampled_from(tension_styles)) if corners else "uniform"
     rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     shape = (m.n_tendons,) if batch is None else (batch, m.n_tendons)

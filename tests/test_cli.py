@@ -37,6 +37,8 @@ def test_solve_json_every_table_i_case(capsys, case):
 def test_solve_table(capsys):
     code, out, _ = run(capsys, "solve", "paper-1", "--tensions", "2,1")
     assert code == 0
+    # -26.9259 deg: paper-1 at (2, 1) N by hand, -2 atan(3.5 / (3 sqrt(6^2 - 3.5^2))) (test_statics.py's
+    # test_paper_1_by_hand); the paper's Table II row 1 prints -26.93
     assert "-26.9259" in out and "tip position (mm)" in out and "roll" in out
 
 
@@ -64,6 +66,7 @@ def test_reproduce(capsys):
     assert code == 0
     assert "all checks passed" in out
     assert out.count("Table II row") == 3 and "PASS" in out and "FAIL" not in out
+    # the paper's Section IV: 10 disks of 12 mm (paper-1..3, 6) and 9 disks (paper-4, 5)
     assert "straight length 108.000000 mm" in out and "straight length 120.000000 mm" in out
     code, out, _ = run(capsys, "reproduce", "--json")
     data = json.loads(out)
@@ -73,6 +76,7 @@ def test_reproduce(capsys):
 def test_show(capsys):
     code, out, _ = run(capsys, "show", "paper-6")
     assert code == 0
+    # 112.89 deg = 2 asin(5 mm / 6 mm), the derived contact range (docs/conventions.md)
     assert "crosses joints" in out and "1-6" in out and "112.89" in out and "default density" in out
     code, out, _ = run(capsys, "show", "paper-4", "--json")
     data = json.loads(out)
@@ -121,7 +125,8 @@ def test_bad_files_exit_2(tmp_path, capsys):
 def test_console_script_end_to_end(tmp_path):
     out = subprocess.run([sys.executable, "-m", "vnlkit.cli", "solve", "paper-2", "--tensions", "2,2,2,1", "--json"],
                          capture_output=True, text=True, check=True)
-    assert json.loads(out.stdout)["joint_angles_deg"][0] == pytest.approx(-10.36, abs=0.01)
+    # the paper's Table II row 2 (paper-2 under its last Table I case), printed to 0.01 deg
+    assert json.loads(out.stdout)["joint_angles_deg"][0] == pytest.approx(-10.36, abs=0.005)
     bad = subprocess.run([sys.executable, "-m", "vnlkit.cli", "solve", "paper-2", "--tensions", "2,2"],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and bad.stderr.startswith("error: ") and "Traceback" not in bad.stderr

@@ -12,9 +12,10 @@ from vnlkit import Loads
 from conftest import manipulators_and_tensions
 
 
-# (tensions 0.05-5 N: a shape made with a tendon at 0 N can need it slack, which min_tension forbids; over
-# six decades the least-norm check misses by ~1e-6 relative, see test_corners.py)
-@given(manipulators_and_tensions(tension_styles=("uniform",)))
+# (tensions 0.05-5 N: a shape made with a tendon at 0 N can need it slack, which min_tension forbids; with
+# holes within 1e-1..1e-6 of the axis the least-norm check misses by up to ~1e-6 relative: test_corners.py)
+@given(manipulators_and_tensions(tension_styles=("uniform",), styles=("typical", "extreme_radii",
+                                                                     "offsets_at_limit")))
 def test_tensions_for_angles_round_trip(mt):
     m, T0 = mt
     phi = vnlkit.solve(m, T0).joint_angles

@@ -43,6 +43,7 @@ end_disk = 2
 
 
 def test_explicit_form_in_si():
+    # expected values: EXPLICIT's numbers converted by hand (mm -> m, deg -> rad); see also test_units.py
     m = vnlkit.loads_toml(EXPLICIT)
     assert m.name == "example"
     np.testing.assert_allclose(m.disk_lengths, [0.012, 0.012, 0.010])
@@ -120,6 +121,8 @@ angles_deg = [30.0, 210.0]
 
 
 def test_paper_geometry():
+    # the paper's Section IV and Table I: joint orientations, 45/60-deg hole spacing, d = 3.5 mm, r = 6 mm,
+    # c = 5 mm, L = 12 mm, knots on disks 4/8 (paper-4, 5) and 6/9 (paper-6)
     m4 = vnlkit.load("paper-4")
     np.testing.assert_allclose(np.degrees(m4.joint_orientations), [0, 90, 0, 90, 45, 135, 45, 135])
     np.testing.assert_allclose(np.degrees(m4.tendon_angles), np.arange(0, 360, 45), atol=1e-12)

@@ -72,6 +72,7 @@ def test_rolling_geometry(mt):
 
 
 def test_straight_lengths():
+    # the paper's Section IV: 10 disks (9 for paper-4/5) of 12 mm between their apexes
     for name, length in [("paper-1", 0.120), ("paper-4", 0.108), ("paper-6", 0.120)]:
         m = vnlkit.load(name)
         tip = vnlkit.tip_pose(m, np.zeros(m.n_joints))
@@ -184,7 +185,7 @@ def test_hole_positions_mark_uncrossed_joints():
     assert P.shape == (8, 8, 2, 3)
     assert np.isnan(P[0, 4:]).all() and np.isfinite(P[0, :4]).all() and np.isfinite(P[1]).all()
     # straight: holes of tendon 0 (tau = 0) at x = d, on the apex plane of the joint (y = 0 there)
-    np.testing.assert_allclose(P[0, 0, :, 0], 0.0035)
+    np.testing.assert_allclose(P[0, 0, :, 0], 0.0035)  # the paper's d = 3.5 mm and L = 12 mm (Section IV)
     np.testing.assert_allclose(P[0, 0, :, 2], 0.012)
 
 

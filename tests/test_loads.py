@@ -182,7 +182,8 @@ def test_masses_from_density_and_volume():
     m = vnlkit.load("paper-1")
     masses, source = m.masses, m.mass_note
     assert "default density" in source
-    # middle disk: cylinder less two cylindrical caps; check the cap integral by Monte Carlo-free quadrature
+    # middle disk (the paper's r = 6 mm, c = 5 mm, L = 12 mm): cylinder less two cylindrical caps, the cap
+    # integral by quadrature
     from scipy.integrate import dblquad
 
     cap, _ = dblquad(lambda x, y: 0.006 - np.sqrt(0.006**2 - y**2), -0.005, 0.005,

@@ -30,6 +30,7 @@ def test_viewer_updates_on_its_controls():
         assert np.allclose(v.state["joint_angles_rad"], 0.0)
         v.sliders[0].value = 2.0
         v.update()
+        # paper-1 at (2, 1) N by hand: -2 atan(3.5 / (3 sqrt(6^2 - 3.5^2))) = -26.9259 deg (4 dp: 1e-6 rad)
         assert v.state["joint_angles_rad"][0] == pytest.approx(np.radians(-26.9259), abs=1e-5)
         v.tip_force.value = (0.0, 0.0, -0.01)
         v.update()
