@@ -86,6 +86,20 @@ def test_describe_row_names_the_first_offender(p6):
         "so its angle is undefined")
 
 
+def test_describe_row_finds_the_first_slack_joint():
+    """The first joint with no tension, even when the joints below carry less than 1 N; and its tendons."""
+    m = vnlkit.load("paper-6")
+    T = np.full(8, 0.2)  # joints 1-6 carry 4 x 0.2 = 0.8 N
+    T[::2] = 0.0
+    assert describe_row(m, T, Status.SLACK_JOINT).startswith("joint 7 is left with no tension: every tendon "
+                                                             "crossing it ([0, 2, 4, 6])")
+    two = vnlkit.Manipulator(disk_lengths=[0.01] * 3, disk_radii=[0.005] * 3, joint_orientations=[0.0, 0.0],
+                             curve_radii=[0.006] * 2, tendon_angles=[0.0, np.pi], tendon_offsets=[0.003] * 2,
+                             tendon_end_disks=[1, 2])
+    assert describe_row(two, [1.0, 0.0], Status.SLACK_JOINT).startswith(
+        "joint 2 is left with no tension: every tendon crossing it ([1])")
+
+
 def test_describe_row_other_codes(p6):
     T = np.ones(8)
     for code in (Status.OUT_OF_CONTACT_RANGE, Status.NOT_SOLVABLE, Status.NOT_CONVERGED):
