@@ -111,3 +111,50 @@ def test_principal_directions():
     ds = vnlkit.compliance_directions(vnlkit.tip_compliance("paper-6", np.ones(8) * 1.3))
     assert ds.rigid.shape == (3, 1)
     np.testing.assert_allclose(np.abs(ds.rigid[:, 0]), [0, 0, 1], atol=1e-9)
+
+
+def _known_compliance(w, scale=1.0):
+    """A 6x6 compliance whose force block has eigenvalues ``w`` on the columns of a fixed rotation, plus an
+    antisymmetric part (which compliance_directions must ignore: it uses the symmetric part)."""
+    from scipy.spatial.transform import Rotation
+
+    Q = Rotation.from_rotvec([0.3, -0.5, 0.8]).as_matrix()
+    C = np.zeros((6, 6))
+    C[:3, :3] = scale * (Q @ np.diag(w) @ Q.T + np.array([[0, 1, 2], [-1, 0, 3], [-2, -3, 0]]) * 1e-4)
+    return C, Q
+
+
+def _same_axis(a, b):
+    return abs(abs(float(np.dot(a, b))) - 1.0) < 1e-12
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e-12, 1e6])
+def test_compliance_directions_of_a_known_matrix(scale):
+    """Eigenvalues 0 (rigid), 2e-3 and 5e-3 m/N (times a scale: the rigid test is relative) on known axes."""
+    C, Q = _known_compliance([0.0, 2e-3, 5e-3], scale)
+    d = vnlkit.compliance_directions(C)
+    np.testing.assert_allclose(d.compliances, np.array([0.0, 2e-3, 5e-3]) * scale, rtol=1e-12, atol=0)
+    assert d.compliances[0] == 0.0  # exactly: a rigid direction reports no compliance
+    for i in range(3):
+        assert _same_axis(d.directions[:, i], Q[:, i])
+    assert _same_axis(d.softest, Q[:, 2]) and _same_axis(d.stiffest, Q[:, 1])
+    assert d.rigid.shape == (3, 1) and _same_axis(d.rigid[:, 0], Q[:, 0])
+
+
+def test_compliance_directions_rigid_is_relative_and_inclusive():
+    # a 1e-20 m/N eigenvalue next to 1e-3 m/N is rigid (rtol 1e-9) and reported as exactly 0
+    C, Q = _known_compliance([1e-20, 1e-3, 4e-3])
+    d = vnlkit.compliance_directions(C)
+    assert d.compliances[0] == 0.0 and d.rigid.shape == (3, 1)
+    # with rtol = 0 only an exact zero is rigid
+    C0 = np.zeros((6, 6))
+    C0[:3, :3] = np.diag([0.0, 1e-3, 2e-3])
+    d0 = vnlkit.compliance_directions(C0, rtol=0.0)
+    assert d0.rigid.shape == (3, 1) and _same_axis(d0.rigid[:, 0], [1, 0, 0])
+    assert _same_axis(d0.stiffest, [0, 1, 0]) and _same_axis(d0.softest, [0, 0, 1])
+
+
+def test_compliance_directions_when_everything_is_rigid():
+    d = vnlkit.compliance_directions(np.zeros((6, 6)))
+    assert d.rigid.shape == (3, 3) and (d.compliances == 0).all()
+    assert d.stiffest.shape == (3,) and np.isnan(d.stiffest).all()
