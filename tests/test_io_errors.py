@@ -244,3 +244,32 @@ def test_huge_and_tiny_values_round_trip():
     once = vnlkit.loads_toml(text)  # (as test_io.py: an API value moves by <= 1 ulp once, then is exact)
     np.testing.assert_allclose(once.disk_lengths, big.disk_lengths, rtol=3e-16, atol=0)
     assert vnlkit.loads_toml(vnlkit.dumps_toml(once)) == once
+
+
+@pytest.mark.parametrize("text, message", [
+    (E + "[[segments]]\njoints = 1\n", "top level: mixes the explicit form ([[disks]], [[joints]], [[tendons]]) with "
+                                      "the compact form ([base], [[segments]]); use one"),
+    ('name = "x"\n', "top level: no manipulator: expected [[disks]], [[joints]] and [[tendons]], or [[segments]]"),
+    # any one of the explicit tables makes the file explicit; [base] alone makes it compact
+    ("[[disks]]\nlength_mm = 12.0\nradius_mm = 5.0\n", "joints: expected at least one [[joints]] table"),
+    ("[[joints]]\norientation_deg = 0.0\ncurve_radius_mm = 6.0\n", "disks: expected at least one [[disks]] table"),
+    ("[[tendons]]\nangle_deg = 0.0\noffset_mm = 3.0\nend_disk = 1\n", "disks: expected at least one [[disks]] table"),
+    ("[base]\nlength_mm = 12.0\n", "segments: expected at least one [[segments]] table"),
+    ("name = 3\n" + E.split("\n", 2)[2], "name: expected a string, got 3"),
+    ("density_kg_m3 = 1000.0\n" + E, "density_kg_m3: give disk masses (mass_g) or a density, not both"),
+], ids=["mixed", "empty", "disks only", "joints only", "tendons only", "base only", "name", "masses and density"])
+def test_top_level_messages(text, message):
+    with pytest.raises(vnlkit.FileFormatError) as info:
+        vnlkit.loads_toml(text)
+    assert str(info.value) == "<string>: " + message
+
+
+def test_name_and_mass_source():
+    assert vnlkit.loads_toml(E.split("\n", 2)[2]).name == ""  # no name: empty
+    m = vnlkit.loads_toml(E)
+    assert m.name == "units" and m.mass_note == "file (mass_g)"
+    no_mass = E.replace("mass_g = 1.25\n", "").replace("mass_g = 0.5\n", "").replace("mass_g = 0.75\n", "")
+    assert vnlkit.loads_toml(no_mass).mass_note.startswith("not given: default density")
+    dens = vnlkit.loads_toml("density_kg_m3 = 2000.0\n" + no_mass)
+    assert dens.mass_note == "density 2000 kg/m^3 times each disk's volume"
+    assert vnlkit.loads_toml(C).mass_note == "file (mass_g)"
