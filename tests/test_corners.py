@@ -12,9 +12,9 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import vnlkit
-from vnlkit import Status, _kernels, _loads
+from vnlkit import Status, _kernels
 
-from conftest import (STYLES, TENSION_STYLES, load_capacity, manipulators, manipulators_and_tensions,
+from conftest import (STYLES, TENSION_STYLES, manipulators, manipulators_and_tensions,
                       random_loads, random_tensions)
 from test_loads import fd_gradient, potential
 
