@@ -151,9 +151,11 @@ def _explicit(doc: dict, rd: _Reader) -> dict:
     th, r, faces = [], [], []
     for k, t in enumerate(joints):
         w = f"joints[{k}]"
-        rd.keys(t, w, _JOINT_KEYS, {"orientation_deg"})
-        th.append(math.radians(rd.number(t, "orientation_deg", w)))
+        rd.keys(t, w, _JOINT_KEYS)
         pair = rd.faces(t, w)
+        if pair is None and "curve_radius_mm" not in t:
+            rd.fail(w, "missing key `curve_radius_mm` (or `lower_face` and `upper_face`)")
+        th.append(math.radians(rd.number(t, "orientation_deg", w)))
         if pair is None:
             r.append(rd.number(t, "curve_radius_mm", w, positive=True) * 1e-3)
             pair = (Circle(r[-1]), Circle(r[-1]))
