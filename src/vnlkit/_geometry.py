@@ -610,3 +610,9 @@ class Manipulator:
         label = f"{self.name!r}, " if self.name else ""
         return (f"Manipulator({label}{self.n_disks} disks, {self.n_joints} joints, {self.n_tendons} tendons, "
                 f"{self.straight_length * 1e3:.6g} mm)")
+
+    def _repr_html_(self) -> str:
+        """Notebook display: the geometry tables and a side view (see :mod:`vnlkit._display`)."""
+        from ._display import manipulator_html
+
+        return manipulator_html(self)

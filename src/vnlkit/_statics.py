@@ -684,6 +684,12 @@ class Equilibrium:
             out.append((tuple(int(i) for i in idx), msg))
         return out
 
+    def _repr_html_(self) -> str:
+        """Notebook display: status, joint angles and tip position per row (see :mod:`vnlkit._display`)."""
+        from ._display import result_html
+
+        return result_html(self)
+
 
 def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: str = "auto",
           **options) -> Equilibrium:
