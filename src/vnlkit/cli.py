@@ -49,6 +49,11 @@ def _loads_from_args(m, args):
     from ._loads import Loads
 
     base = m.loads or Loads()
+    if getattr(args, "no_loads", False):
+        given = [f for f in ("gravity", "tip_force", "tip_moment") if getattr(args, f, None) is not None]
+        if given:
+            raise _UsageError(f"--no-loads contradicts --{given[0].replace('_', '-')}: give one or the other")
+        base = Loads()
     kw = dict(gravity=base.gravity, tip_force=base.tip_force, tip_moment=base.tip_moment,
               point_forces=base.point_forces)
     if getattr(args, "gravity", None) is not None:
@@ -627,6 +632,7 @@ def _load_flags(s):
     s.add_argument("--gravity", help="gx,gy,gz in m/s^2 (world frame); overrides the file's [loads]")
     s.add_argument("--tip-force", help="fx,fy,fz in N at the tip origin (world frame)")
     s.add_argument("--tip-moment", help="mx,my,mz in N m (world frame)")
+    s.add_argument("--no-loads", action="store_true", help="ignore the file's [loads] table (no external loads)")
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -753,7 +759,65 @@ def _build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_cad)
     for extra in _EXTRA_COMMANDS:
         extra(sub)
+    _describe(p, sub)
     return p
+
+
+# per command: (the extra it needs or "", a description, an example) -- shown by `vnlkit COMMAND --help`
+_HELP = {
+    "solve": ("", "Static equilibrium of SOURCE under tendon tensions (N, in the file's tendon order), with the "
+              "file's [loads] or the load flags: joint angles, contact loads, tip pose, stability.",
+              "vnlkit solve paper-1 --tensions 2,1 --json"),
+    "show": ("", "Describe a manipulator: disks, joints (faces, contact ranges), tendons, masses, notes.",
+             "vnlkit show paper-6"),
+    "convert": ("", "Write SOURCE in the explicit TOML form, exact (load -> save -> load is identical).",
+                "vnlkit convert paper-6 -o paper6.toml"),
+    "reproduce": ("", "The paper's validation: Table II rows 1-3, the straight lengths, closed form vs "
+                  "recursion on every Table I case. Exits 1 when a check fails.", "vnlkit reproduce"),
+    "stiffness": ("", "Joint stiffness (the potential's Hessian), tip compliance and its principal directions at "
+                  "the equilibrium.", "vnlkit stiffness paper-6 --tensions 2.5,2,1.5,1,1,2.5,2,1.5"),
+    "inverse": ("", "Tensions that hold wanted joint angles or put the tip at a position (and orientation), "
+                "every tension >= --min-tension.", "vnlkit inverse paper-6 --tip-mm 30,-30,100"),
+    "estimate": ("", "Tip force (and moment) from a measured shape and the known tensions, with its "
+                 "covariance and the directions it cannot see.",
+                 "vnlkit estimate paper-1 --tensions 1,1 --angles-deg=-5,-5,-5,-5,-5,-5,-5,-5,-5"),
+    "export-mjcf": ("", "A MuJoCo MJCF model: exact rolling joints, spatial tendons, a motor per tendon "
+                    "(ctrl = tension, N), sensors, a keyframe. Running it needs the sim extra.",
+                    "vnlkit export-mjcf paper-6 -o paper6.xml"),
+    "export-urdf": ("", "A URDF robot for ROS tools: revolute + mimic pairs (q = phi/2 per hinge), inertials.",
+                    "vnlkit export-urdf paper-6 -o paper6.urdf"),
+    "export-ros": ("ros", "A ROS 2 description package: package.xml, CMakeLists.txt, urdf/, meshes/, launch/, rviz/.",
+                   "vnlkit export-ros paper-6 -o paper6_description"),
+    "validate": ("sim", "vnlkit against MuJoCo on every Table I case (or SOURCE and tensions): a static solve on "
+                 "MuJoCo's generalised forces, or a damped simulation to rest.",
+                 "vnlkit validate --gravity 0,0,-9.81 --method simulate"),
+    "sweep": ("data", "A Parquet dataset of tensions, joint angles and tip poses (random or grid), in chunks; "
+              "--workers/--dask need the dist extra.",
+              "vnlkit sweep paper-6 --random 100000 --tension-range 0.2,3 -o data.parquet"),
+    "plot": ("viz", "A 3D figure of equilibrium shapes (PNG, SVG or PDF), optionally with joint-angle bars.",
+             "vnlkit plot paper-6 --tensions 2.5,2,1.5,1,1,2.5,2,1.5 --angles -o shape.png"),
+    "view": ("viz", "An interactive 3D viewer in the browser: a slider per tension, load controls, live readouts.",
+             "vnlkit view paper-6 --port 8080"),
+    "cad": ("cad", "One watertight STL per distinct disk (mm), with tendon holes, and disks.json.",
+            "vnlkit cad paper-6 -o disks/ --hole-mm 0.8"),
+}
+
+
+def _describe(p, sub) -> None:
+    """Descriptions and examples on every sub-command; the top-level help lists which extra each needs."""
+    lines = []
+    for name, sp in sub.choices.items():
+        extra, text, example = _HELP.get(name, ("", None, None))
+        if text is None:
+            continue
+        needs = f" Needs the {extra} extra: pip install 'vnlkit[{extra}]'." if extra else ""
+        sp.description = text + needs
+        sp.epilog = f"example:\n  {example}"
+        sp.formatter_class = argparse.RawDescriptionHelpFormatter
+        lines.append(f"  {name:<12} {'[' + extra + ']' if extra else 'core'}")
+    p.epilog = ("extras each command needs (pip install 'vnlkit[EXTRA]', or 'vnlkit[all]'):\n" + "\n".join(lines)
+                + "\nexample:\n  vnlkit solve paper-1 --tensions 2,1")
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
 
 
 _EXTRA_COMMANDS: list = []
@@ -800,7 +864,8 @@ def main(argv=None) -> int:
         return 2
     except ImportError as e:
         extra = {"matplotlib": "viz", "viser": "viz", "trimesh": "cad", "manifold3d": "cad", "mujoco": "sim",
-                 "pyarrow": "data", "tqdm": "data", "dask": "dist", "distributed": "dist", "numba": "fast"}
+                 "pyarrow": "data", "tqdm": "data", "dask": "dist", "distributed": "dist", "numba": "fast",
+                 "yourdfpy": "ros"}
         name = (getattr(e, "name", None) or "").split(".")[0]
         hint = f"pip install 'vnlkit[{extra[name]}]'" if name in extra else "install the optional extra that provides it"
         print(f"error: {e} ({hint})", file=sys.stderr)

@@ -1,0 +1,59 @@
+"""CLI help: every sub-command has a description and an example; the top-level help names the extras; --no-loads."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+
+import numpy as np
+import pytest
+
+import vnlkit
+from vnlkit import cli
+
+
+def _run(argv):
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = cli.main(argv)
+        except SystemExit as e:  # --help exits 0
+            code = e.code
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_top_level_help_names_the_extra_of_every_command():
+    code, out, _ = _run(["--help"])
+    assert code == 0
+    parser = cli._build_parser()
+    commands = parser._subparsers._group_actions[0].choices
+    for name in commands:
+        extra = cli._HELP[name][0]
+        assert f"{name:<12} {'[' + extra + ']' if extra else 'core'}" in out
+    assert "vnlkit[all]" in out
+
+
+@pytest.mark.parametrize("name", list(cli._HELP))
+def test_every_command_has_a_description_and_an_example(name):
+    code, out, _ = _run([name, "--help"])
+    assert code == 0
+    extra, text, example = cli._HELP[name]
+    assert " ".join(text.split()[:6]) in " ".join(out.split())
+    assert f"example:\n  {example}" in out
+    if extra:
+        assert f"pip install 'vnlkit[{extra}]'" in " ".join(out.split())
+
+
+def test_no_loads_ignores_the_file_loads(tmp_path):
+    m = vnlkit.load("paper-1").replace(loads=vnlkit.Loads(gravity=(0.0, -9.81, 0.0)))
+    path = tmp_path / "g.toml"
+    vnlkit.save(m, path)
+    _, with_loads, _ = _run(["solve", str(path), "--tensions", "1,1", "--json"])
+    _, without, _ = _run(["solve", str(path), "--tensions", "1,1", "--json", "--no-loads"])
+    a = np.array(json.loads(with_loads)["joint_angles_rad"])
+    b = np.array(json.loads(without)["joint_angles_rad"])
+    assert np.abs(a).max() > 1e-4  # gravity across the axis bends it
+    np.testing.assert_array_equal(b, vnlkit.solve("paper-1", [1.0, 1.0]).joint_angles)  # straight, exactly
+    code, _, err = _run(["solve", str(path), "--tensions", "1,1", "--no-loads", "--gravity", "0,0,-9.81"])
+    assert code == 2 and err.count("\n") == 1 and err.startswith("error: --no-loads contradicts --gravity")
