@@ -57,3 +57,21 @@ def test_no_loads_ignores_the_file_loads(tmp_path):
     np.testing.assert_array_equal(b, vnlkit.solve("paper-1", [1.0, 1.0]).joint_angles)  # straight, exactly
     code, _, err = _run(["solve", str(path), "--tensions", "1,1", "--no-loads", "--gravity", "0,0,-9.81"])
     assert code == 2 and err.count("\n") == 1 and err.startswith("error: --no-loads contradicts --gravity")
+
+
+def test_closed_form_rotations_match_scipy():
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(7)
+    Rs = list(Rotation.random(200, random_state=rng).as_matrix())
+    Rs += [Rotation.from_euler("xyz", [0.3, np.pi / 2, -0.2]).as_matrix(), np.eye(3),
+           Rotation.from_rotvec([np.pi, 0, 0]).as_matrix(), Rotation.from_rotvec([0, 0.0, np.pi - 1e-9]).as_matrix()]
+    for R in Rs:
+        ref = Rotation.from_matrix(R)
+        np.testing.assert_allclose(Rotation.from_rotvec(cli._rotvec(R)).as_matrix(), R, atol=1e-12)
+        assert np.linalg.norm(cli._rotvec(R)) <= np.pi + 1e-12
+        np.testing.assert_allclose(Rotation.from_euler("xyz", cli._rpy_deg(R), degrees=True).as_matrix(), R,
+                                   atol=1e-9)
+        if abs(R[2, 0]) < 0.999:
+            np.testing.assert_allclose(cli._rpy_deg(R), ref.as_euler("xyz", degrees=True), atol=1e-9)
+            np.testing.assert_allclose(cli._rotvec(R), ref.as_rotvec(), atol=1e-9)

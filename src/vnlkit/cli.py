@@ -74,17 +74,49 @@ def _tensions(m, text: str, flag: str = "--tensions") -> np.ndarray:
 
 
 def _rpy_deg(R):
-    """Roll-pitch-yaw (x-y-z extrinsic, i.e. R = Rz(yaw) Ry(pitch) Rx(roll)) in degrees."""
-    from scipy.spatial.transform import Rotation
+    """Roll-pitch-yaw (x-y-z extrinsic, i.e. R = Rz(yaw) Ry(pitch) Rx(roll)) in degrees.
 
-    return Rotation.from_matrix(R).as_euler("xyz", degrees=True)
+    Closed form (no scipy import: it would double the command's start-up); at pitch +-90 deg the roll is
+    taken as 0, as scipy's ``Rotation.as_euler("xyz")`` does.
+    """
+    R = np.asarray(R, float)
+    cp = math.hypot(R[0, 0], R[1, 0])
+    pitch = math.atan2(-R[2, 0], cp)
+    if cp > 1e-12:
+        roll = math.atan2(R[2, 1], R[2, 2])
+        yaw = math.atan2(R[1, 0], R[0, 0])
+    else:
+        roll = 0.0
+        yaw = math.atan2(-R[0, 1], R[1, 1])
+    return np.degrees([roll, pitch, yaw])
+
+
+def _rotvec(R):
+    """Rotation vector (axis x angle, rad) of a rotation matrix, through its unit quaternion (stable near pi)."""
+    R = np.asarray(R, float)
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    cand = [tr, R[0, 0], R[1, 1], R[2, 2]]
+    i = int(np.argmax(cand))
+    if i == 0:
+        w = math.sqrt(1.0 + tr) / 2
+        v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / (4 * w)
+    else:
+        a, b, c = (i - 1), i % 3, (i + 1) % 3
+        q = np.zeros(3)
+        q[a] = math.sqrt(max(1.0 + R[a, a] - R[b, b] - R[c, c], 0.0)) / 2
+        q[b] = (R[b, a] + R[a, b]) / (4 * q[a])
+        q[c] = (R[c, a] + R[a, c]) / (4 * q[a])
+        w = (R[c, b] - R[b, c]) / (4 * q[a])
+        v = q
+    if w < 0:
+        w, v = -w, -v
+    s = float(np.linalg.norm(v))
+    return np.zeros(3) if s == 0 else v * (2 * math.atan2(s, w) / s)
 
 
 def _result_json(m, T, res) -> dict:
     R = res.tip_pose[:3, :3]
-    from scipy.spatial.transform import Rotation
-
-    rotvec = Rotation.from_matrix(R).as_rotvec()
+    rotvec = _rotvec(R)
     out = {
         "manipulator": m.name,
         "tensions_N": T.tolist(),
