@@ -92,3 +92,29 @@ def test_the_kernels_atan_is_within_one_ulp():
     got = np.array([f(v) for v in x])
     ref = np.arctan(x)
     assert np.all(np.abs(got - ref) <= np.spacing(np.abs(ref)) + 1e-300)
+
+
+def test_threads_give_the_same_numbers(monkeypatch):
+    """A batch split over threads (the kernel releases the GIL) equals the one-thread batch bit for bit."""
+    m = vnlkit.load("paper-6")
+    T = np.random.default_rng(2).uniform(0.0, 3.0, (60_000, 8))
+    T[5, 2] = -1.0
+    T[40_000, 0] = np.nan
+    try:
+        vnlkit.set_num_threads(1)
+        a = vnlkit.solve(m, T)
+        vnlkit.set_num_threads(3)
+        b = vnlkit.solve(m, T)
+    finally:
+        vnlkit.set_num_threads(None)
+    np.testing.assert_array_equal(a.joint_angles, b.joint_angles)
+    np.testing.assert_array_equal(a.tip_pose, b.tip_pose)
+    np.testing.assert_array_equal(a.status, b.status)
+    assert b.status[5] == vnlkit.Status.NEGATIVE_TENSION and b.status[40_000] == vnlkit.Status.NONFINITE_TENSION
+    monkeypatch.setenv("VNLKIT_NUM_THREADS", "2")
+    assert vnlkit.num_threads() == 2
+    monkeypatch.setenv("VNLKIT_NUM_THREADS", "zero")
+    with pytest.raises(ValueError, match="VNLKIT_NUM_THREADS"):
+        vnlkit.num_threads()
+    with pytest.raises(ValueError, match="whole number"):
+        vnlkit.set_num_threads(0)

@@ -42,6 +42,7 @@ from ._stiffness import ComplianceDirections, compliance_directions, joint_stiff
 from ._paper import TABLE_II, PaperCase, paper_cases
 from ._statics import Equilibrium, closed_form_angles, contact_loads, recursion, solve
 from ._tensions import Status
+from ._kernels import num_threads, set_num_threads
 from .sweep import read_sweep
 
 __version__ = "0.1.0"
@@ -112,6 +113,9 @@ __all__ = [
     "InverseError",
     # ROS
     "joint_states",
+    # threads of batch solves
+    "num_threads",
+    "set_num_threads",
     # errors
     "VnlkitError",
     "GeometryError",

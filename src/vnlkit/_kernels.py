@@ -23,7 +23,7 @@ import importlib.util
 #: numba is installed (it is imported, and the kernels compiled, on first use only)
 AVAILABLE = importlib.util.find_spec("numba") is not None
 
-__all__ = ["AVAILABLE", "closed_form_batch", "loaded_terms", "constants"]
+__all__ = ["AVAILABLE", "closed_form_batch", "loaded_terms", "constants", "num_threads", "set_num_threads"]
 
 
 def constants(manipulator):
@@ -227,8 +227,52 @@ def closed_form_batch(manipulator, T2):
     phi = np.empty((B, n))
     pose = np.empty((B, 4, 4))
     status = np.empty(B, dtype=np.int8)
-    bad = _compiled("_closed_form_rows")(T2, C, L, phi, pose, status)
+    kernel = _compiled("_closed_form_rows")
+    threads = min(num_threads(), B // _MIN_ROWS_PER_THREAD)
+    if threads <= 1:
+        bad = kernel(T2, C, L, phi, pose, status)
+    else:  # the kernel releases the GIL (nogil): contiguous row ranges on threads, one per core
+        from concurrent.futures import ThreadPoolExecutor
+
+        edges = np.linspace(0, B, threads + 1).astype(int)
+        with ThreadPoolExecutor(threads) as pool:
+            parts = [pool.submit(kernel, T2[a:b], C, L, phi[a:b], pose[a:b], status[a:b])
+                     for a, b in zip(edges[:-1], edges[1:])]
+            bad = sum(f.result() for f in parts)
     return phi, pose, status, bad
+
+
+_MIN_ROWS_PER_THREAD = 20_000  # below this a thread costs more than it saves
+_THREADS = None
+
+
+def num_threads() -> int:
+    """Threads a batch solve uses: :func:`set_num_threads`, else ``VNLKIT_NUM_THREADS``, else every core."""
+    import os
+
+    if _THREADS is not None:
+        return _THREADS
+    env = os.environ.get("VNLKIT_NUM_THREADS", "")
+    if env.strip():
+        try:
+            n = int(env)
+        except ValueError:
+            raise ValueError(f"VNLKIT_NUM_THREADS must be a whole number >= 1, got {env!r}") from None
+        if n < 1:
+            raise ValueError(f"VNLKIT_NUM_THREADS must be a whole number >= 1, got {env!r}")
+        return n
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def set_num_threads(n) -> None:
+    """Cap the threads of batch solves (``None``: back to ``VNLKIT_NUM_THREADS`` or every core).
+
+    Results do not depend on it: each row is computed by the same code on whichever thread.
+    """
+    global _THREADS
+    if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1):
+        raise ValueError(f"Expected `n` to be a whole number >= 1 or None, got {n!r}")
+    _THREADS = None if n is None else int(n)
 
 
 def _cross(a0, a1, a2, b0, b1, b2):  # pragma: no cover - compiled
