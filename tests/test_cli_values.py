@@ -119,9 +119,18 @@ def test_inverse_tip_json_and_table(capsys):
     np.testing.assert_allclose(_numbers(out.splitlines()[2].split(":")[1]), target * 1e3, atol=5e-5)
 
 
-def test_inverse_unreachable_tip_warns(capsys):
-    out = run(capsys, "inverse", "paper-1", "--tip-mm", "50,50,50")  # planar: x = 0 always
-    assert "reachable: False" in out and "warning: the target is not reachable" in out
+def test_inverse_unreachable_tip_is_an_error_like_unreachable_angles(capsys):
+    """An unreachable tip exits as unreachable angles do: 2, one error line naming the nearest reachable pose."""
+    code = main(["inverse", "paper-1", "--tip-mm", "50,50,50"])  # planar: x = 0 always
+    out, err = capsys.readouterr()
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert err.startswith("error: the tip target (50, 50, 50) mm is not reachable") and "nearest reachable tip" in err
+    sol = vnlkit.tensions_for_tip("paper-1", np.array([0.05, 0.05, 0.05]))
+    near = [float(v) for v in err.split("nearest reachable tip position (mm): [")[1].split("]")[0].split(",")]
+    np.testing.assert_allclose(near, sol.tip_pose[:3, 3] * 1e3, atol=1e-4)  # printed to 4 decimals
+    code = main(["inverse", "paper-1", "--angles-deg=90,90,90,90,90,90,90,90,90"])
+    _, err = capsys.readouterr()
+    assert code == 2 and err.count("\n") == 1 and "nearest reachable joint angles" in err
 
 
 # ---------------------------------------------------------------- estimate

@@ -236,13 +236,16 @@ def test_toml_floats():
 
 
 def test_huge_and_tiny_values_round_trip():
-    """Values whose repr has an exponent (1e16 mm, 1e-7 mm) are written in a form TOML reads back."""
+    """Values whose repr has an exponent (2e-06 mm, within vnlkit's length range) are written in a form TOML reads
+    back."""
     m = vnlkit.loads_toml(E)
-    big = m.replace(disk_lengths=np.array([1e13, 0.013, 0.0095]))
+    d = m.tendon_offsets.copy()
+    d[0] = 2e-9
+    big = m.replace(tendon_offsets=d)
     text = vnlkit.dumps_toml(big)
-    assert "length_mm = 1e+16" in text
+    assert "offset_mm = 2e-06" in text
     once = vnlkit.loads_toml(text)  # (as test_io.py: an API value moves by <= 1 ulp once, then is exact)
-    np.testing.assert_allclose(once.disk_lengths, big.disk_lengths, rtol=3e-16, atol=0)
+    np.testing.assert_allclose(once.tendon_offsets, big.tendon_offsets, rtol=3e-16, atol=0)
     assert vnlkit.loads_toml(vnlkit.dumps_toml(once)) == once
 
 

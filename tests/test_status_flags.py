@@ -5,11 +5,10 @@ untested (removing the line that sets them passed every test):
 
 * ``NOT_SOLVABLE`` (5): the paper's recursion flags a joint whose Eq. (12) has no root,
   ``|delta| > sqrt(alpha^2 + beta^2)``.  In exact arithmetic that never happens for valid tensions (the
-  recursion reproduces the closed form, docs/model.md section 3), so the flag is reached only where the
-  floating-point evaluation of Eq. (12) breaks down: tensions near the largest double, where ``alpha``
-  and ``beta`` overflow, and subnormal tensions, where they underflow to 0/0.  The closed form solves the
-  same rows (it has no sums that overflow), which is why the code exists: it is the recursion's honest
-  answer, not a state of the manipulator.
+  recursion reproduces the closed form, docs/model.md section 3); in floating point it happened only for
+  tensions near the largest double or subnormal, which are now rejected on every path as
+  ``TENSION_OUT_OF_RANGE`` (7: 0 or 1e-12 .. 1e12 N).  The code stays as the recursion's guard and is
+  checked never to fire on valid tensions (below); docs/testing.md lists it.
 * ``NOT_CONVERGED`` (6): the loaded Newton solver fails when no equilibrium exists -- a world-fixed tip
   moment larger than the largest moment the tendons can make about any joint, ``sum_j T_j r`` (the tendon
   term of ``G_k`` is ``sum_j T_j r sin(psi + phi/2)``, at most ``sum_j T_j r`` in size).
@@ -33,44 +32,30 @@ def _recursion(m, T):
         return vnlkit.solve(m, T, method="recursion")
 
 
-# ---------------------------------------------------------------- NOT_SOLVABLE (5)
-def test_not_solvable_where_eq_12_overflows():
-    """1e308 N in both tendons of paper-1: alpha = r F_z + ... overflows, R = hypot(alpha, beta) is inf
-    or NaN, and the recursion cannot place phi; the ordinary rows of the same batch are solved."""
+# ---------------------------------------------------------------- NOT_SOLVABLE (5), TENSION_OUT_OF_RANGE (7)
+@pytest.mark.parametrize("T", [[1e308, 1e308], [5e-324, 1e-323], [2e12, 1.0], [1e-13, 1.0]],
+                         ids=["near the largest double", "subnormal", "above 1e12 N", "below 1e-12 N"])
+@pytest.mark.parametrize("path", ["closed form", "numpy", "recursion", "loaded"])
+def test_tensions_out_of_range_are_flagged_on_every_path(T, path):
+    """Where Eq. (12) used to overflow (1e308 N) or underflow (subnormal tensions) and the recursion said
+    NOT_SOLVABLE -- while the numpy closed form returned NaN with status 0 -- every path now flags the row
+    TENSION_OUT_OF_RANGE, and the ordinary rows of the same batch are solved."""
     m = vnlkit.load("paper-1")
-    T = np.array([[2.0, 1.0], [1e308, 1e308], [1.0, 1.0]])
-    res = _recursion(m, T)
-    assert res.status.tolist() == [Status.OK, Status.NOT_SOLVABLE, Status.OK]
-    assert res.valid.tolist() == [True, False, True]
-    assert np.isnan(res.joint_angles[1]).all()
-    # the good rows are the closed form's (the recursion matches it to 1e-12 rad, test_statics.py)
-    np.testing.assert_allclose(res.joint_angles[[0, 2]], vnlkit.solve(m, T[[0, 2]]).joint_angles, atol=1e-12)
-    assert dict(res.errors()) == {(1,): STATUS_MESSAGES[Status.NOT_SOLVABLE]}
-    assert "solvability condition" in dict(res.errors())[(1,)]
-
-
-def test_not_solvable_where_eq_12_underflows():
-    """5e-324 N and 1e-323 N (subnormal): every term of Eq. (12) underflows and R = 0."""
-    m = vnlkit.load("paper-1")
-    res = _recursion(m, np.array([[5e-324, 1e-323], [2.0, 1.0]]))
-    assert res.status.tolist() == [Status.NOT_SOLVABLE, Status.OK]
-
-
-def test_the_closed_form_solves_the_row_the_recursion_cannot():
-    """Same tensions, other path: the closed form's atan2 of two sums does not overflow."""
-    m = vnlkit.load("paper-1")
-    for kernel in ("numpy", "auto"):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # (the slack check's sum overflows to inf > 0)
-            res = vnlkit.solve(m, np.array([[1e308, 1e308]]), kernel=kernel)
-        assert res.status.tolist() == [Status.OK]
-        np.testing.assert_allclose(res.joint_angles, 0.0, atol=1e-15)  # equal tensions: straight
+    rows = np.array([[2.0, 1.0], T, [1.0, 1.0]])
+    kw = {"closed form": {}, "numpy": dict(kernel="numpy"), "recursion": dict(method="recursion"),
+          "loaded": dict(loads=Loads(gravity=(0, 0, -9.81)))}[path]
+    res = vnlkit.solve(m, rows, **kw)
+    assert res.status.tolist() == [Status.OK, Status.TENSION_OUT_OF_RANGE, Status.OK]
+    assert np.isnan(res.joint_angles[1]).all() and not np.isnan(res.joint_angles[[0, 2]]).any()
+    assert "a tension must be 0 (slack) or between 1e-12 and 1e+12 N" in dict(res.errors())[(1,)]
+    with pytest.raises(vnlkit.TensionError, match="between 1e-12 and 1e"):
+        vnlkit.solve(m, np.array(T), **kw)
 
 
 def test_not_solvable_is_never_set_for_ordinary_tensions(paper):
-    """Every Table I case, and the same cases scaled over 24 decades: the flag stays off."""
+    """Every Table I case, and the same cases scaled over 22 decades (within 1e-12 .. 1e12 N): the flag stays off."""
     T = np.array([c.tensions for c in vnlkit.paper_cases(paper.name)])
-    for s in (1e-12, 1.0, 1e12):
+    for s in (1e-11, 1.0, 1e11):
         assert (vnlkit.solve(paper, s * T, method="recursion").status == Status.OK).all()
 
 
@@ -111,14 +96,12 @@ def test_not_converged_through_the_numpy_path_too():
 # ---------------------------------------------------------------- every code has a message
 def test_every_status_code_has_a_distinct_message():
     codes = [v for k, v in vars(Status).items() if k.isupper()]
-    assert sorted(codes) == list(range(7))
-    assert len({STATUS_MESSAGES[c] for c in codes}) == 7
+    assert sorted(codes) == list(range(8))
+    assert len({STATUS_MESSAGES[c] for c in codes}) == 8
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: the numpy closed form returns NaN angles with status 0 when "
-                   "subnormal tensions make sum T sqrt(r^2 - y^2) underflow to 0; the compiled kernel says "
-                   "SLACK_JOINT (3) for the same row. Reported, not fixed here (src/ is being rewritten)")
 def test_subnormal_tensions_get_the_same_status_on_both_paths():
+    """(Was a known gap: NaN with status 0 on the numpy path.  Both say TENSION_OUT_OF_RANGE now.)"""
     m = vnlkit.load("paper-1")
     T = np.array([[5e-324, 1e-323]])
     a = vnlkit.solve(m, T, kernel="numpy")

@@ -34,7 +34,17 @@ from functools import lru_cache
 
 import numpy as np
 
-from ._errors import GeometryError
+from ._errors import GeometryError, ShapeError, as_real_array
+
+_SIZE = (1e-9, 10.0)  # m, as vnlkit._geometry.LENGTH_RANGE
+
+
+def _size_ok(v, what):
+    if not (math.isfinite(v) and v > 0):
+        raise GeometryError(f"{what} must be positive and finite, got {v}")
+    if not _SIZE[0] <= v <= _SIZE[1]:
+        raise GeometryError(f"{what} {v * 1e3:.6g} mm is outside vnlkit's range {_SIZE[0] * 1e3:g} .. "
+                            f"{_SIZE[1] * 1e3:g} mm")
 
 __all__ = ["Circle", "Ellipse", "Profile", "Face", "face_from_mapping", "face_to_mapping", "JointShape",
            "span_terms", "rolling_transforms", "contact_geometry", "pair_length_change"]
@@ -109,8 +119,7 @@ class Circle(Face):
     kind = "circle"
 
     def __post_init__(self):
-        if not (math.isfinite(self.radius) and self.radius > 0):
-            raise GeometryError(f"circle radius must be positive and finite, got {self.radius}")
+        _size_ok(self.radius, "circle radius")
         object.__setattr__(self, "radius", float(self.radius))
 
     @property
@@ -153,8 +162,7 @@ class Ellipse(Face):
     def __post_init__(self):
         for name in ("a", "b"):
             v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise GeometryError(f"ellipse semi-axis {name} must be positive and finite, got {v}")
+            _size_ok(v, f"ellipse semi-axis {name}")
             object.__setattr__(self, name, float(v))
 
     @property
@@ -213,11 +221,16 @@ class Profile(Face):
     _s: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
-        P = np.asarray(self.points, float)
+        try:
+            P = as_real_array(self.points, "points")
+        except ShapeError as e:
+            raise GeometryError(f"profile: {e}") from None
         if P.ndim != 2 or P.shape[1] != 2 or P.shape[0] < 2:
             raise GeometryError(f"a profile needs at least 2 points [y, h], got shape {P.shape}")
         if not np.all(np.isfinite(P)):
             raise GeometryError("profile points must be finite")
+        if np.abs(P).max() > _SIZE[1]:
+            raise GeometryError(f"profile points must lie within {_SIZE[1] * 1e3:g} mm of the apex")
         if P[0, 0] != 0 or P[0, 1] != 0:
             raise GeometryError(f"profile points[0] must be the apex [0, 0], got {(P[0] * 1e3).tolist()} mm")
         dy = np.diff(P[:, 0])

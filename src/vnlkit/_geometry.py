@@ -18,14 +18,25 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 
-from ._errors import GeometryError
+from ._errors import GeometryError, ShapeError, as_real_array
 from ._faces import Circle, Ellipse, Face, JointShape
 
-__all__ = ["Manipulator", "contact_range_bound", "disk_volumes", "DEFAULT_DENSITY", "GeometryWarning"]
+__all__ = ["Manipulator", "contact_range_bound", "disk_volumes", "DEFAULT_DENSITY", "GeometryWarning",
+           "LENGTH_RANGE", "ANGLE_LIMIT", "MASS_LIMIT", "COUNT_LIMIT"]
 
 
 class GeometryWarning(UserWarning):
     """A geometry that solves but is physically odd (see :meth:`Manipulator.geometry_notes`)."""
+
+#: Lengths vnlkit accepts (disk lengths and radii, curve radii, face sizes, tendon offsets), m: beyond
+#: these the geometry is not a manipulator and double precision starts to fail (squares overflow).
+LENGTH_RANGE = (1e-9, 10.0)
+#: The largest joint or tendon angle, rad (1e4 rad: beyond, an angle's sine is defined only to ~1e-12).
+ANGLE_LIMIT = 1e4
+#: The largest disk mass, kg.
+MASS_LIMIT = 1e3
+#: The most joints and the most tendons a manipulator may have (a compact file's counts are checked first).
+COUNT_LIMIT = 10_000
 
 #: Density (kg/m^3) used for a disk's mass when a file gives neither ``mass_g`` nor ``density_kg_m3``:
 #: PLA, the usual material of 3D-printed prototype disks.
@@ -178,11 +189,17 @@ class Manipulator:
         self._init_faces()
         for attr in ("disk_lengths", "disk_radii", "joint_orientations", "curve_radii",
                      "tendon_angles", "tendon_offsets"):
-            arr = np.asarray(getattr(self, attr), dtype=float)
+            try:
+                arr = as_real_array(getattr(self, attr), attr)
+            except ShapeError as e:
+                raise GeometryError(str(e)) from None
             if arr.ndim != 1:
                 raise GeometryError(f"Expected `{attr}` to be one-dimensional, got shape {arr.shape}")
             set_(self, attr, _frozen(arr))
-        ends = np.asarray(self.tendon_end_disks)
+        try:
+            ends = as_real_array(self.tendon_end_disks, "tendon_end_disks")
+        except ShapeError as e:
+            raise GeometryError(str(e)) from None
         if ends.ndim != 1:
             raise GeometryError(f"Expected `tendon_end_disks` to be one-dimensional, got shape {ends.shape}")
         endsf = ends.astype(float)
@@ -190,7 +207,10 @@ class Manipulator:
             raise GeometryError(f"`tendon_end_disks` must be whole disk numbers, got {ends.tolist()}")
         set_(self, "tendon_end_disks", _frozen(ends, dtype=np.int64))
         if self.disk_masses is not None:
-            masses = np.asarray(self.disk_masses, dtype=float)
+            try:
+                masses = as_real_array(self.disk_masses, "disk_masses")
+            except ShapeError as e:
+                raise GeometryError(str(e)) from None
             if masses.shape != self.disk_lengths.shape:
                 raise GeometryError(
                     f"Expected `disk_masses` to have shape {self.disk_lengths.shape} (one per disk), got {masses.shape}")
@@ -204,13 +224,19 @@ class Manipulator:
         if self.faces is None:
             if self.curve_radii is None:
                 raise GeometryError("give `curve_radii` (circular faces) or `faces` (per joint, (lower, upper))")
-            r = np.asarray(self.curve_radii, dtype=float)
+            try:
+                r = as_real_array(self.curve_radii, "curve_radii")
+            except ShapeError as e:
+                raise GeometryError(str(e)) from None
             if r.ndim != 1:
                 raise GeometryError(f"Expected `curve_radii` to be one-dimensional, got shape {r.shape}")
             for i, v in enumerate(r):
                 if not (math.isfinite(v) and v > 0):
                     raise GeometryError(f"joints[{i}]: must be positive and finite, got "
                                         f"{'curve radius ' + _mm(v) if math.isfinite(v) else v}")
+                if not LENGTH_RANGE[0] <= v <= LENGTH_RANGE[1]:
+                    raise GeometryError(f"joints[{i}]: curve radius {_mm(v)} is outside vnlkit's range "
+                                        f"{_mm(LENGTH_RANGE[0])} .. {_mm(LENGTH_RANGE[1])}")
             set_(self, "faces", tuple((Circle(float(v)), Circle(float(v))) for v in r))
             return
         faces = []
@@ -235,6 +261,9 @@ class Manipulator:
         if n_disks < 2:
             raise GeometryError(f"a manipulator needs at least 2 disks (the base and one more), got {n_disks}")
         n = n_disks - 1
+        if n > COUNT_LIMIT or self.tendon_angles.size > COUNT_LIMIT:
+            raise GeometryError(f"a manipulator may have at most {COUNT_LIMIT} joints and {COUNT_LIMIT} tendons, got "
+                                f"{n} and {self.tendon_angles.size}")
         if self.disk_radii.size != n_disks:
             raise GeometryError(f"got {n_disks} disk lengths but {self.disk_radii.size} disk radii")
         if self.joint_orientations.size != n:
@@ -250,10 +279,14 @@ class Manipulator:
                 f"got {m} tendon angles, {self.tendon_offsets.size} offsets and "
                 f"{self.tendon_end_disks.size} end disks; they must match")
 
+        lo, hi = LENGTH_RANGE
+
         def positive(arr, what, unit=_mm):
             for i, v in enumerate(arr):
                 if not (math.isfinite(v) and v > 0):
                     raise GeometryError(f"{what}[{i}]: must be positive and finite, got {unit(v) if math.isfinite(v) else v}")
+                if not lo <= v <= hi:
+                    raise GeometryError(f"{what}[{i}]: {unit(v)} is outside vnlkit's range {_mm(lo)} .. {_mm(hi)}")
 
         positive(self.disk_lengths, "disks", lambda v: f"length {_mm(v)}")
         positive(self.disk_radii, "disks", lambda v: f"radius {_mm(v)}")
@@ -261,13 +294,22 @@ class Manipulator:
         for k, v in enumerate(self.joint_orientations, start=1):
             if not math.isfinite(v):
                 raise GeometryError(f"joints[{k}]: orientation must be finite, got {v}")
+            if abs(v) > ANGLE_LIMIT:
+                raise GeometryError(f"joints[{k}]: orientation {math.degrees(v):.6g} deg is beyond vnlkit's limit of "
+                                    f"+-{math.degrees(ANGLE_LIMIT):.6g} deg (its sine is no longer defined in floats)")
         for j, v in enumerate(self.tendon_angles):
             if not math.isfinite(v):
                 raise GeometryError(f"tendons[{j}]: angle must be finite, got {v}")
+            if abs(v) > ANGLE_LIMIT:
+                raise GeometryError(f"tendons[{j}]: angle {math.degrees(v):.6g} deg is beyond vnlkit's limit of "
+                                    f"+-{math.degrees(ANGLE_LIMIT):.6g} deg (its sine is no longer defined in floats)")
         if self.disk_masses is not None:
             for i, v in enumerate(self.disk_masses):
                 if not (math.isfinite(v) and v >= 0):
                     raise GeometryError(f"disks[{i}]: mass must be non-negative and finite, got {v * 1e3:.6g} g")
+                if v > MASS_LIMIT:
+                    raise GeometryError(f"disks[{i}]: mass {v * 1e3:.6g} g is beyond vnlkit's limit of "
+                                        f"{MASS_LIMIT * 1e3:g} g")
         for j, (e, d) in enumerate(zip(self.tendon_end_disks, self.tendon_offsets)):
             if not 1 <= e <= n:
                 raise GeometryError(f"tendons[{j}]: end disk must be in 1..{n}, got {int(e)}")
@@ -404,6 +446,9 @@ class Manipulator:
             nj = seg.get("joints")
             if not isinstance(nj, (int, np.integer)) or isinstance(nj, bool) or nj < 1:
                 raise GeometryError(f"segments[{s}]: `joints` must be a whole number >= 1, got {nj!r}")
+            if disk + nj > COUNT_LIMIT:
+                raise GeometryError(f"segments[{s}]: `joints` {nj} makes more than vnlkit's limit of "
+                                    f"{COUNT_LIMIT} joints")
             pattern = [float(a) for a in seg.get("orientations", (0.0,))]
             has_faces = "lower_face" in seg or "upper_face" in seg
             if has_faces and ("lower_face" not in seg or "upper_face" not in seg or "curve_radius" in seg):
@@ -441,6 +486,9 @@ class Manipulator:
                     if not isinstance(count, (int, np.integer)) or isinstance(count, bool) or count < 1:
                         raise GeometryError(
                             f"segments[{s}].tendon_sets[{t}]: `count` must be a whole number >= 1, got {count!r}")
+                    if len(tendons) + count > COUNT_LIMIT:
+                        raise GeometryError(f"segments[{s}].tendon_sets[{t}]: `count` {count} makes more than "
+                                            f"vnlkit's limit of {COUNT_LIMIT} tendons")
                     a0 = float(ts.get("first_angle", 0.0))
                     angles = [a0 + 2 * math.pi * q / count for q in range(count)]
                 for a in angles:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _kinematics as kin
-from ._errors import ShapeError, SolveError
+from ._errors import ShapeError, SolveError, as_real_array
 from ._loads import Loads, generalized_forces, is_zero
 
 __all__ = ["tensions_for_angles", "tensions_for_tip", "estimate_tip_force", "InverseError", "TipSolution",
@@ -63,7 +63,7 @@ def moment_arms(manipulator, joint_angles):
 
 
 def _angles(m, joint_angles):
-    phi = np.asarray(joint_angles, float)
+    phi = as_real_array(joint_angles, "joint_angles")
     if phi.shape != (m.n_joints,):
         raise ShapeError(f"Expected `joint_angles` to have shape ({m.n_joints},), got {phi.shape}")
     if not np.all(np.isfinite(phi)):
@@ -254,12 +254,14 @@ def tensions_for_tip(manipulator, position, orientation=None, min_tension: float
     from ._statics import solve
 
     m, loads = _setup(manipulator, loads)
-    p_target = np.asarray(position, float)
+    p_target = as_real_array(position, "position")
     if p_target.shape != (3,) or not np.all(np.isfinite(p_target)):
         raise ShapeError(f"Expected `position` to be 3 finite numbers (m), got {np.asarray(position).tolist()}")
+    if np.abs(p_target).max() > 10.0:  # vnlkit's largest length (LENGTH_RANGE): far beyond any reach
+        raise ShapeError(f"Expected `position` within 10 m of the base (m), got {p_target.tolist()}")
     R_target = None
     if orientation is not None:
-        R_target = np.asarray(orientation, float)
+        R_target = as_real_array(orientation, "orientation")
         if R_target.shape != (3, 3):
             raise ShapeError(f"Expected `orientation` to have shape (3, 3), got {R_target.shape}")
         if not np.allclose(R_target @ R_target.T, np.eye(3), atol=1e-9) or np.linalg.det(R_target) < 0:
@@ -393,7 +395,7 @@ def estimate_tip_force(manipulator, tensions, joint_angles, *, moment: bool = Tr
     """
     m, loads = _setup(manipulator, loads)
     phi = _angles(m, joint_angles)
-    T = np.asarray(tensions, float)
+    T = as_real_array(tensions, "tensions")
     if T.shape != (m.n_tendons,) or not np.all(np.isfinite(T)) or np.any(T < 0):
         raise ShapeError(f"Expected `tensions` to be {m.n_tendons} finite numbers >= 0, got {T.tolist()}")
     a, _ = moment_arms(m, phi)

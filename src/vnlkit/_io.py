@@ -16,7 +16,7 @@ from pathlib import Path
 
 from ._errors import FileFormatError, GeometryError
 from ._faces import Circle, Ellipse, face_from_mapping
-from ._geometry import Manipulator
+from ._geometry import COUNT_LIMIT, Manipulator
 
 __all__ = ["load", "loads_toml", "save", "dumps_toml", "builtin_names"]
 
@@ -66,7 +66,7 @@ class _Reader:
             self.fail(path, f"must be >= 0, got {v:g}")
         return v
 
-    def integer(self, table: dict, key: str, where: str, minimum: int):
+    def integer(self, table: dict, key: str, where: str, minimum: int, maximum: int | None = None):
         path = f"{where}.{key}"
         if key not in table:
             self.fail(where, f"missing key `{key}`")
@@ -75,6 +75,8 @@ class _Reader:
             self.fail(path, f"expected a whole number, got {v!r}")
         if v < minimum:
             self.fail(path, f"must be >= {minimum}, got {v}")
+        if maximum is not None and v > maximum:
+            self.fail(path, f"must be <= {maximum} (vnlkit's limit), got {v}")
         return v
 
     def vector(self, table: dict, key: str, where: str):
@@ -185,7 +187,7 @@ def _compact(doc: dict, rd: _Reader) -> dict:
     for s, seg in enumerate(segs):
         w = f"segments[{s}]"
         rd.keys(seg, w, _SEGMENT_KEYS, {"joints", "tendon_sets"} if s == len(segs) - 1 else {"joints"})
-        out = dict(joints=rd.integer(seg, "joints", w, 1),
+        out = dict(joints=rd.integer(seg, "joints", w, 1, COUNT_LIMIT),
                    disk_length=rd.number(seg, "disk_length_mm", w, 12.0, positive=True) * 1e-3,
                    disk_radius=rd.number(seg, "disk_radius_mm", w, 5.0, positive=True) * 1e-3,
                    orientations=[math.radians(a) for a in rd.numbers(seg, "orientations_deg", w, [0.0])])
@@ -209,7 +211,7 @@ def _compact(doc: dict, rd: _Reader) -> dict:
                     rd.fail(wt, "give either `angles_deg` or `count` and `first_angle_deg`, not both")
                 item["angles"] = [math.radians(a) for a in rd.numbers(ts, "angles_deg", wt, None)]
             else:
-                item["count"] = rd.integer(ts, "count", wt, 1)
+                item["count"] = rd.integer(ts, "count", wt, 1, COUNT_LIMIT)
                 item["first_angle"] = math.radians(rd.number(ts, "first_angle_deg", wt, 0.0))
             out["tendon_sets"].append(item)
         segments.append(out)

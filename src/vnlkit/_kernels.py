@@ -44,6 +44,7 @@ def constants(manipulator):
 
 
 _BLOCK = 256
+_TMIN, _TMAX = 1e-12, 1e12  # vnlkit._tensions.TENSION_MIN / TENSION_MAX (a test keeps them equal)
 
 
 # atan to 1 ulp without a library call (so that loops over rows vectorise): the range reduction and the
@@ -102,8 +103,10 @@ def _closed_form_rows(T, C, L, phi, pose, status):  # pragma: no cover - compile
                 if not (abs(t) < math.inf):  # NaN or infinite
                     code = 1
                     break
-                if t < 0.0 and code == 0:
+                if t < 0.0 and (code == 0 or code == 7):
                     code = 2
+                if code == 0 and ((0.0 < t < _TMIN) or t > _TMAX):
+                    code = 7  # Status.TENSION_OUT_OF_RANGE (unless a tension is negative or not finite)
             if code == 0:
                 for k in range(n):
                     num = 0.0

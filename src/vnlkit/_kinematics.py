@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _faces
-from ._errors import ShapeError
+from ._errors import ShapeError, as_real_array
 
 __all__ = [
     "joint_transforms",
@@ -35,7 +35,7 @@ __all__ = [
 
 
 def _angles(manipulator, joint_angles) -> np.ndarray:
-    phi = np.asarray(joint_angles, dtype=float)
+    phi = as_real_array(joint_angles, "joint_angles")
     if phi.ndim == 0 or phi.shape[-1] != manipulator.n_joints:
         raise ShapeError(f"Expected `joint_angles` to have shape (..., {manipulator.n_joints}), got {phi.shape}")
     return phi

@@ -30,12 +30,23 @@ from ._tensions import Status
 __all__ = ["Loads", "PointForce", "solve_loaded", "generalized_forces"]
 
 
+#: The largest load vnlkit takes (per component): beyond, the numbers mean nothing physically and the
+#: potential's terms overflow.  m/s^2, N, N m, m.
+LOAD_LIMITS = {"gravity": 1e6, "tip_force": 1e9, "tip_moment": 1e9, "force": 1e9, "point": 1e3}
+
+
 def _vec3(v, name):
-    a = np.asarray(v, dtype=float)
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise ShapeError(f"Expected `{name}` to be 3 numbers, got {v!r}") from None
     if a.shape != (3,):
         raise ShapeError(f"Expected `{name}` to have shape (3,), got {a.shape}")
     if not np.all(np.isfinite(a)):
         raise SolveError(f"`{name}` must be finite, got {a.tolist()}")
+    limit = LOAD_LIMITS.get(name, 1e9)
+    if np.any(np.abs(a) > limit):
+        raise SolveError(f"`{name}` {a.tolist()} is beyond vnlkit's limit of {limit:g} per component")
     return tuple(float(x) for x in a)
 
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from . import _io, _kernels, _loads
 from . import _kinematics as kin
-from ._errors import TensionError
+from ._errors import TensionError, as_real_array
 from ._geometry import Manipulator
 from ._tensions import STATUS_MESSAGES, Status, check_tensions, describe_row, raise_for_single
 
@@ -676,7 +676,8 @@ class Equilibrium:
         out = []
         for idx in zip(*np.nonzero(self.status)) if self.status.ndim else ([()] if self.status else []):
             code = int(self.status[idx])
-            if code in (Status.NONFINITE_TENSION, Status.NEGATIVE_TENSION, Status.SLACK_JOINT):
+            if code in (Status.NONFINITE_TENSION, Status.NEGATIVE_TENSION, Status.SLACK_JOINT,
+                        Status.TENSION_OUT_OF_RANGE):
                 raw = self.tensions if self.input_tensions is None else self.input_tensions
                 msg = describe_row(self.manipulator, raw[idx], code)
             else:
@@ -753,7 +754,7 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
     if (method in ("auto", "closed_form") and no_load and not options and kernel != "numpy"
             and _kernels.AVAILABLE and m.equal_circles):
         return _solve_kernel(m, tensions, loads)
-    raw = np.asarray(tensions, dtype=float)
+    raw = as_real_array(tensions, "tensions")
     T, status = check_tensions(m, raw)
     raise_for_single(m, raw, T, status)
     if method not in ("auto", "closed_form", "recursion", "loaded"):
@@ -796,7 +797,7 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
 
 def _solve_kernel(m, tensions, loads) -> Equilibrium:
     """The closed form through the compiled kernel: angles, tip pose and status in one pass."""
-    raw = np.asarray(tensions, dtype=float)
+    raw = as_real_array(tensions, "tensions")
     n_t = m.n_tendons
     if raw.ndim == 0 or raw.shape[-1] != n_t:
         check_tensions(m, raw)  # raises the ShapeError

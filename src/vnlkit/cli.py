@@ -418,6 +418,13 @@ def cmd_inverse(args):
                "tip_position_mm": (sol.tip_pose[:3, 3] * 1e3).tolist(), "tip_pose": sol.tip_pose.tolist(),
                "position_error_mm": sol.position_error * 1e3, "orientation_error_deg": np.degrees(sol.orientation_error),
                "reachable": sol.reachable, "forward_solves": sol.nfev}
+        if not sol.reachable:  # the same exit as for angles the layout cannot hold: 2, one line
+            raise _UsageError(
+                f"the tip target ({', '.join(f'{v:g}' for v in p * 1e3)}) mm is not reachable with this tendon layout "
+                f"and every tension >= {args.min_tension:g} N; nearest reachable tip position (mm): "
+                f"[{', '.join(f'{v:.4f}' for v in out['tip_position_mm'])}] (error {out['position_error_mm']:.4g} mm"
+                f", {out['orientation_error_deg']:.4g} deg) with tensions (N) "
+                f"[{', '.join(f'{t:.6g}' for t in out['tensions_N'])}]")
     if args.json:
         print(json.dumps(out, indent=2))
     else:
@@ -429,8 +436,6 @@ def cmd_inverse(args):
         else:
             print(f"position error {out['position_error_mm']:.3e} mm, orientation error "
                   f"{out['orientation_error_deg']:.3e} deg, reachable: {out['reachable']}")
-            if not out["reachable"]:
-                print("warning: the target is not reachable with this tendon layout; the closest pose is shown")
     return 0
 
 
@@ -875,13 +880,26 @@ def _join_negative(argv):
 def main(argv=None) -> int:
     """Run the command line; returns the exit code (0 ok, 1 a check failed, 2 bad input)."""
     argv = _join_negative(list(sys.argv[1:] if argv is None else argv))
+    import warnings
+
     try:
         parser = _build_parser()
         args = parser.parse_args(argv)
         if not getattr(args, "command", None):
             names = ", ".join(parser._subparsers._group_actions[0].choices)
             raise _UsageError(f"give a command: {names} (vnlkit --help, or vnlkit COMMAND --help)")
-        return int(args.func(args) or 0)
+        # warnings (e.g. a GeometryWarning) become one "warning:" line each after the output, never Python's
+        # multi-line warning text; on an error only the error line is printed
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            code = int(args.func(args) or 0)
+        seen = []
+        for w in caught:
+            msg = str(w.message).splitlines()[0] if str(w.message) else type(w.message).__name__
+            if msg not in seen:
+                seen.append(msg)
+                print(f"warning: {msg}", file=sys.stderr)
+        return code
     except BrokenPipeError:  # output piped into e.g. head
         try:
             sys.stdout = open(__import__("os").devnull, "w")
