@@ -111,8 +111,8 @@ def test_not_converged_through_the_numpy_path_too():
 # ---------------------------------------------------------------- every code has a message
 def test_every_status_code_has_a_distinct_message():
     codes = [v for k, v in vars(Status).items() if k.isupper()]
-    assert sorted(codes) == list(range(7))
-    assert len({STATUS_MESSAGES[c] for c in codes}) == 7
+    assert sorted(codes) == list(range(len(codes)))
+    assert len({STATUS_MESSAGES[c] for c in codes}) == len(codes)
 
 
 @pytest.mark.xfail(strict=True, reason="known gap: the numpy closed form returns NaN angles with status 0 when "

@@ -42,6 +42,15 @@ from ._stiffness import ComplianceDirections, compliance_directions, joint_stiff
 from ._paper import TABLE_II, PaperCase, paper_cases
 from ._statics import Equilibrium, closed_form_angles, contact_loads, recursion, solve
 from ._tensions import Status
+from ._actuation import (
+    ActuationError,
+    ActuatorSolution,
+    DisplacementEquilibrium,
+    displacements_for_angles,
+    displacements_for_tip,
+    elastic_tensions,
+    solve_displacements,
+)
 from .sweep import read_sweep
 
 __version__ = "0.1.0"
@@ -110,6 +119,14 @@ __all__ = [
     "estimate_tip_force",
     "TipForceEstimate",
     "InverseError",
+    # displacement actuation
+    "solve_displacements",
+    "DisplacementEquilibrium",
+    "displacements_for_angles",
+    "displacements_for_tip",
+    "ActuatorSolution",
+    "elastic_tensions",
+    "ActuationError",
     # ROS
     "joint_states",
     # errors

@@ -150,6 +150,15 @@ class Manipulator:
         Where the masses came from (shown by ``vnlkit show``).
     loads : Loads, optional
         Default external loads for :func:`vnlkit.solve` (a file's ``[loads]``).
+    faces : tuple of (Face, Face), optional
+        Per joint, its ``(lower, upper)`` faces (instead of ``curve_radii``).
+    tendon_stiffnesses : array_like, shape (n_tendons,), optional
+        ``k_j``, N/m: axial stiffness of each whole tendon, from its actuator to
+        its knot (``E A / length``); NaN where not given.  Needed only by
+        displacement actuation (:func:`vnlkit.solve_displacements`).
+    tendon_pretensions : array_like, shape (n_tendons,), optional
+        ``T0_j``, N, >= 0: each tendon's tension with the manipulator straight and
+        zero displacement (0 where not given).
 
     Examples
     --------
@@ -172,6 +181,8 @@ class Manipulator:
     mass_source: str = field(default="", compare=False)
     loads: object = None
     faces: tuple | None = None
+    tendon_stiffnesses: np.ndarray | None = None
+    tendon_pretensions: np.ndarray | None = None
 
     def __post_init__(self):
         set_ = object.__setattr__
@@ -195,6 +206,16 @@ class Manipulator:
                 raise GeometryError(
                     f"Expected `disk_masses` to have shape {self.disk_lengths.shape} (one per disk), got {masses.shape}")
             set_(self, "disk_masses", _frozen(masses))
+        for attr in ("tendon_stiffnesses", "tendon_pretensions"):
+            if getattr(self, attr) is not None:
+                arr = np.asarray(getattr(self, attr), dtype=float)
+                if attr == "tendon_stiffnesses" and arr.size and np.isnan(arr).all():
+                    set_(self, attr, None)  # none given
+                    continue
+                if arr.shape != self.tendon_angles.shape:
+                    raise GeometryError(f"Expected `{attr}` to have shape {self.tendon_angles.shape} "
+                                        f"(one per tendon), got {arr.shape}")
+                set_(self, attr, _frozen(arr))
         set_(self, "name", str(self.name))
         self._validate()
 
@@ -268,6 +289,15 @@ class Manipulator:
             for i, v in enumerate(self.disk_masses):
                 if not (math.isfinite(v) and v >= 0):
                     raise GeometryError(f"disks[{i}]: mass must be non-negative and finite, got {v * 1e3:.6g} g")
+        if self.tendon_stiffnesses is not None:
+            for j, v in enumerate(self.tendon_stiffnesses):
+                if not (math.isnan(v) or (math.isfinite(v) and v > 0)):
+                    got = f"{v * 1e-3:.6g} N/mm" if math.isfinite(v) else v
+                    raise GeometryError(f"tendons[{j}]: stiffness must be positive and finite, got {got}")
+        if self.tendon_pretensions is not None:
+            for j, v in enumerate(self.tendon_pretensions):
+                if not (math.isfinite(v) and v >= 0):
+                    raise GeometryError(f"tendons[{j}]: pretension must be non-negative and finite, got {v:.6g} N")
         for j, (e, d) in enumerate(zip(self.tendon_end_disks, self.tendon_offsets)):
             if not 1 <= e <= n:
                 raise GeometryError(f"tendons[{j}]: end disk must be in 1..{n}, got {int(e)}")
@@ -378,8 +408,10 @@ class Manipulator:
             ``(0, pi/2)`` alternates 0, 90, 0, 90 deg, ...), ``disk_mass`` (kg, optional)
             and ``tendon_sets``: a list of dicts with either ``count`` and
             ``first_angle`` (rad, default 0) for evenly spaced holes, or
-            ``angles`` (rad), and ``offset`` (m, default 0.0035).  A set is
-            knotted on the top of the segment's last disk.
+            ``angles`` (rad), and ``offset`` (m, default 0.0035), and optionally
+            ``stiffness`` (N/m) and ``pretension`` (N) for every tendon of the set
+            (see :class:`Manipulator`).  A set is knotted on the top of the
+            segment's last disk.
         base_length, base_radius : float
             The base disk's ``L`` and ``c``, m.
         base_mass : float, optional
@@ -394,7 +426,7 @@ class Manipulator:
         """
         lengths, radii, masses = [base_length], [base_radius], [base_mass]
         thetas, rs, faces = [], [], []
-        tendons = []  # (angle mod 2pi, end disk, angle, offset)
+        tendons = []  # (angle mod 2pi, end disk, angle, offset, stiffness, pretension)
         disk = 0
         for s, seg in enumerate(segments):
             unknown = set(seg) - {"joints", "disk_length", "disk_radius", "curve_radius", "orientations",
@@ -428,7 +460,7 @@ class Manipulator:
                 faces.append(pair)
             disk += nj
             for t, ts in enumerate(seg.get("tendon_sets", [])):
-                unknown = set(ts) - {"count", "first_angle", "angles", "offset"}
+                unknown = set(ts) - {"count", "first_angle", "angles", "offset", "stiffness", "pretension"}
                 if unknown:
                     raise GeometryError(f"segments[{s}].tendon_sets[{t}]: unknown field(s) {sorted(unknown)}")
                 if "angles" in ts:
@@ -445,18 +477,24 @@ class Manipulator:
                     angles = [a0 + 2 * math.pi * q / count for q in range(count)]
                 for a in angles:
                     tendons.append((round(math.fmod(math.fmod(a, 2 * math.pi) + 2 * math.pi, 2 * math.pi), 12),
-                                    disk, a, float(ts.get("offset", 0.0035))))
+                                    disk, a, float(ts.get("offset", 0.0035)), ts.get("stiffness"),
+                                    ts.get("pretension")))
         tendons.sort(key=lambda x: (x[0], x[1]))
         has_mass = [mm is not None for mm in masses]
         if any(has_mass) and not all(has_mass):
             raise GeometryError("give a mass for every disk (base and every segment) or for none")
         general = not all(math.isfinite(v) for v in rs) and all(p is not None for p in faces)
+        stiff = ([math.nan if t[4] is None else float(t[4]) for t in tendons]
+                 if any(t[4] is not None for t in tendons) else None)
+        pre = ([0.0 if t[5] is None else float(t[5]) for t in tendons]
+               if any(t[5] is not None for t in tendons) else None)
         return cls(
             disk_lengths=lengths, disk_radii=radii, joint_orientations=thetas,
             curve_radii=None if general else rs, faces=faces if general else None,
             tendon_angles=[t[2] for t in tendons], tendon_offsets=[t[3] for t in tendons],
             tendon_end_disks=[t[1] for t in tendons],
-            disk_masses=[float(x) for x in masses] if all(has_mass) else None, name=name)
+            disk_masses=[float(x) for x in masses] if all(has_mass) else None, name=name,
+            tendon_stiffnesses=stiff, tendon_pretensions=pre)
 
     def replace(self, **changes) -> "Manipulator":
         """A copy with some fields changed (validated again)."""
@@ -464,7 +502,8 @@ class Manipulator:
                       joint_orientations=self.joint_orientations, curve_radii=self.curve_radii,
                       tendon_angles=self.tendon_angles, tendon_offsets=self.tendon_offsets,
                       tendon_end_disks=self.tendon_end_disks, disk_masses=self.disk_masses, name=self.name,
-                      mass_source=self.mass_source, loads=self.loads, faces=self.faces)
+                      mass_source=self.mass_source, loads=self.loads, faces=self.faces,
+                      tendon_stiffnesses=self.tendon_stiffnesses, tendon_pretensions=self.tendon_pretensions)
         if "curve_radii" in changes and "faces" not in changes:
             fields["faces"] = None
         if "faces" in changes and "curve_radii" not in changes:
@@ -602,6 +641,11 @@ class Manipulator:
             return False
         if self.disk_masses is not None and not np.array_equal(self.disk_masses, other.disk_masses):
             return False
+        for a in ("tendon_stiffnesses", "tendon_pretensions"):
+            mine, theirs = getattr(self, a), getattr(other, a)
+            if (mine is None) != (theirs is None) or (
+                    mine is not None and not np.array_equal(mine, theirs, equal_nan=True)):
+                return False
         return same and self.name == other.name and self.loads == other.loads
 
     __hash__ = None  # mutable-looking arrays; compare with ==

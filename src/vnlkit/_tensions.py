@@ -24,6 +24,7 @@ class Status:
     OUT_OF_CONTACT_RANGE = 4
     NOT_SOLVABLE = 5
     NOT_CONVERGED = 6
+    NONFINITE_DISPLACEMENT = 7
 
 
 STATUS_MESSAGES = {
@@ -34,6 +35,7 @@ STATUS_MESSAGES = {
     Status.OUT_OF_CONTACT_RANGE: "a joint angle is beyond its contact-range bound",
     Status.NOT_SOLVABLE: "the paper's solvability condition |delta| <= sqrt(alpha^2 + beta^2) fails",
     Status.NOT_CONVERGED: "the coupled solver did not converge",
+    Status.NONFINITE_DISPLACEMENT: "a displacement is not finite",
 }
 
 

@@ -1,0 +1,593 @@
+"""Displacement actuation: elastic tendons driven by actuator displacements, slack, motor-space inverse.
+
+A motor sets a tendon's *displacement* ``delta_j`` (m, + = pulled in: pulley
+angle x radius), not its tension.  Tendon j is elastic, of axial stiffness
+``k_j`` (N/m, the whole tendon from its actuator to its knot) and pretension
+``T0_j`` (N, its tension with the manipulator straight and zero displacement).
+Its tension is
+
+.. math:: T_j = \\max\\big(0,\\ T0_j + k_j (\\delta_j + \\Delta l_j(\\phi))\\big)
+
+with ``Delta l_j`` the change of its path length inside the manipulator from the
+straight pose (:func:`vnlkit.tendon_length_changes`; a tendon cannot push, so a
+negative bracket is a slack tendon at 0 N).  The equilibrium is a stationary
+point of the total potential
+
+.. math:: U(\\phi) = \\sum_j \\frac{k_j}{2} \\max(0, T0_j/k_j + \\delta_j + \\Delta l_j(\\phi))^2 + U_{loads}(\\phi),
+
+``dU/dphi_k = sum_j T_j dg_jk/dphi_k - Q_k`` (the tension model's joint balance,
+with tensions that now depend on every joint the tendon crosses: the joints
+couple even without loads) and Hessian
+``sum_j T_j d2(Delta l_j) + sum_{taut j} k_j (d Delta l_j)(d Delta l_j)^T - dQ/dphi``.
+Newton with that Hessian from the straight pose, with continuation in the
+displacements (and loads), on the stable branch.  The derivation is in
+``docs/model.md``, section 7.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from . import _faces
+from . import _kinematics as kin
+from ._errors import ShapeError, SolveError, VnlkitError
+from ._statics import Equilibrium, contact_loads
+from ._tensions import STATUS_MESSAGES, Status
+
+__all__ = ["ActuationError", "DisplacementEquilibrium", "ActuatorSolution", "solve_displacements",
+           "displacements_for_angles", "displacements_for_tip", "elastic_tensions"]
+
+
+class ActuationError(VnlkitError):
+    """Displacement-actuation input that cannot be solved: a tendon without a stiffness, non-finite displacements."""
+
+
+# ---------------------------------------------------------------------------------------------- parameters
+def _elastic(m, stiffnesses=None, pretensions=None):
+    """``(k (n_tendons,) N/m, T0 (n_tendons,) N)``: the manipulator's, or the given ones; every tendon needs a k."""
+    nt = m.n_tendons
+    given = stiffnesses is not None
+    k = np.asarray(stiffnesses, float) if given else m.tendon_stiffnesses
+    if k is None:
+        raise ActuationError(
+            f"tendons[0] has no stiffness (the manipulator {m.name or ''} gives none): a displacement solve needs "
+            f"every tendon's `stiffness_N_per_mm` in the file (or `stiffnesses=` in N/m)".replace("  ", " "))
+    if k.shape != (nt,):
+        raise ShapeError(f"Expected `stiffnesses` to have shape ({nt},) (one per tendon), got {k.shape}")
+    for j, v in enumerate(k):
+        if np.isnan(v) and not given:
+            raise ActuationError(f"tendons[{j}] has no stiffness: a displacement solve needs every tendon's "
+                                 f"`stiffness_N_per_mm` in the file (or `stiffnesses=` in N/m)")
+        if not (np.isfinite(v) and v > 0):
+            raise ActuationError(f"tendons[{j}]: stiffness must be positive and finite, got {v} N/m")
+    T0 = np.asarray(pretensions, float) if pretensions is not None else m.tendon_pretensions
+    if T0 is None:
+        T0 = np.zeros(nt)
+    if T0.shape != (nt,):
+        raise ShapeError(f"Expected `pretensions` to have shape ({nt},) (one per tendon), got {T0.shape}")
+    for j, v in enumerate(T0):
+        if not (np.isfinite(v) and v >= 0):
+            raise ActuationError(f"tendons[{j}]: pretension must be non-negative and finite, got {v} N")
+    return k, T0
+
+
+def _setup(manipulator, loads):
+    from ._io import load
+    from ._loads import is_zero
+
+    m = load(manipulator)
+    if loads is None:
+        loads = m.loads
+    if loads is not None and is_zero(loads):
+        loads = None
+    return m, loads
+
+
+def _straight_spans(m):
+    cache = m.__dict__.setdefault("_kernel_cache", {})
+    if "spans0" not in cache:
+        cache["spans0"] = _faces.span_terms(m, np.zeros(m.n_joints))[0]
+    return cache["spans0"]
+
+
+def length_changes(m, phi):
+    """``Delta l_j(phi)`` ``(..., n_tendons)`` m from :func:`vnlkit.span_terms` (the model's own path)."""
+    g = _faces.span_terms(m, phi)[0]
+    return (g - _straight_spans(m)).sum(axis=-1)
+
+
+def elastic_tensions(manipulator, displacements, joint_angles, *, stiffnesses=None, pretensions=None):
+    """Tendon tensions at given displacements and joint angles, ``(..., n_tendons)`` N (0 where slack).
+
+    ``T_j = max(0, T0_j + k_j (delta_j + Delta l_j(phi)))`` -- the constitutive law of
+    :func:`solve_displacements`, for any (not necessarily equilibrium) angles.
+    """
+    from ._io import load
+
+    m = load(manipulator)
+    k, T0 = _elastic(m, stiffnesses, pretensions)
+    e = T0 / k + np.asarray(displacements, float) + length_changes(m, np.asarray(joint_angles, float))
+    return np.where(e > 0, k * e, 0.0)
+
+
+# ---------------------------------------------------------------------------------------------- the model
+class _Model:
+    """Energy, gradient and Hessian of ``U`` for rows of ``c = T0/k + delta`` ``(B, m)`` and load scales ``(B,)``."""
+
+    def __init__(self, m, k, loads):
+        from ._loads import _point_loads
+
+        self.m, self.k, self.loads = m, k, loads
+        self.g0 = _straight_spans(m)
+        self.potential = True
+        if loads is not None:
+            self.bodies, self.local, self.forces, moments = _point_loads(m, loads)
+            self.potential = not np.any(moments)  # a world-fixed moment has no potential
+
+    def evaluate(self, phi, c, s, hessian=True):
+        """``U (B,), G (B, n), H (B, n, n) or None, T (B, m), taut (B, m)``."""
+        m, k = self.m, self.k
+        g, g1, g2 = _faces.span_terms(m, phi)
+        e = c + (g - self.g0).sum(axis=-1)
+        taut = e > 0
+        T = np.where(taut, k * e, 0.0)
+        U = 0.5 * np.sum(np.where(taut, k * e * e, 0.0), axis=-1)
+        G = np.einsum("bj,bjk->bk", T, g1)
+        H = None
+        if hessian:
+            n = m.n_joints
+            H = np.einsum("bj,bjk,bjl->bkl", np.where(taut, k, 0.0), g1, g1)
+            H[:, np.arange(n), np.arange(n)] += np.einsum("bj,bjk->bk", T, g2)
+        if self.loads is not None:
+            from ._loads import generalized_forces
+
+            Q, D, _, _ = generalized_forces(m, self.loads, phi, jacobian=hessian)
+            G = G - s[:, None] * Q
+            if hessian:
+                H = H - s[:, None, None] * D
+            if self.potential and self.bodies.size:
+                P = kin.disk_poses(m, phi)[:, self.bodies]  # (B, P, 4, 4)
+                pw = np.einsum("bpij,pj->bpi", P[..., :3, :3], self.local) + P[..., :3, 3]
+                U = U - s * np.einsum("bpi,pi->b", pw, self.forces)
+        return U, G, H, T, taut
+
+    def slack_joints(self, taut):
+        """``(B, n)`` bool: every tendon crossing the joint is slack."""
+        return (taut.astype(float) @ self.m.crossing.astype(float)) <= 0
+
+    def min_eig(self, H, taut):
+        """Smallest eigenvalue of the symmetric part; without loads a slack joint's empty row is left out."""
+        Hs = 0.5 * (H + np.swapaxes(H, -1, -2))
+        if self.loads is None:
+            b, kk = np.nonzero(self.slack_joints(taut))
+            if b.size:  # an empty (decoupled) row: not a direction of the potential; leave it out
+                big = np.abs(Hs).max(axis=(-1, -2))
+                Hs = Hs.copy()
+                Hs[b, kk, kk] = np.where(big[b] > 0, big[b], 1.0)
+        return np.linalg.eigvalsh(Hs)[..., 0]
+
+
+def _newton(model, phi0, c, s, tol, max_iter, max_step):
+    """Newton on ``G = 0`` for every row; shifted to descend ``U`` where ``H`` is not positive definite, with an
+    Armijo line search on ``U`` (when the loads have a potential).  Returns ``phi, converged, iterations, residual,
+    stable``."""
+    phi = phi0.copy()
+    B, n = phi.shape
+    iters = np.zeros(B, dtype=np.int64)
+    conv = np.zeros(B, dtype=bool)
+    res = np.full(B, np.inf)
+    lam = np.full(B, np.nan)
+    todo = np.ones(B, dtype=bool)
+    eye = np.eye(n)
+    for it in range(max_iter + 1):
+        rows = np.flatnonzero(todo)
+        if rows.size == 0:
+            break
+        U, G, H, _, taut = model.evaluate(phi[rows], c[rows], s[rows])
+        r = np.max(np.abs(G), axis=-1)
+        res[rows] = r
+        lam[rows] = model.min_eig(H, taut)
+        done = (r < tol) | ~np.isfinite(r)
+        conv[rows[done]] = r[done] < tol
+        todo[rows[done]] = False
+        if it == max_iter:
+            break
+        keep = ~done
+        rows, U, G, H = rows[keep], U[keep], G[keep], H[keep]
+        if rows.size == 0:
+            break
+        Hs = 0.5 * (H + np.swapaxes(H, -1, -2))
+        size = np.maximum(np.abs(np.diagonal(Hs, axis1=-2, axis2=-1)).mean(axis=-1), 1e-300)
+        lm = np.linalg.eigvalsh(Hs)[..., 0]
+        mu = np.where(lm > 1e-9 * size, 0.0, 1e-3 * size - lm)
+        dx = -np.linalg.solve(H + mu[:, None, None] * eye, G[..., None])[..., 0]
+        big = np.max(np.abs(dx), axis=-1, keepdims=True)
+        dx = dx * np.minimum(1.0, max_step / np.maximum(big, 1e-300))
+        t = np.ones(rows.size)
+        if model.potential:
+            slope = np.einsum("bk,bk->b", G, dx)
+            pend = np.arange(rows.size)
+            for _ in range(30):
+                Ut = model.evaluate(phi[rows[pend]] + t[pend, None] * dx[pend], c[rows[pend]], s[rows[pend]],
+                                    hessian=False)[0]
+                ok = Ut <= U[pend] + 1e-4 * t[pend] * slope[pend] + 1e-13 * np.abs(U[pend]) + 1e-300
+                pend = pend[~ok]
+                if pend.size == 0:
+                    break
+                t[pend] /= 2
+        phi[rows] += t[:, None] * dx
+        iters[rows] += 1
+    return phi, conv, iters, res, lam
+
+
+def _continuation(model, c0, dc, loads_on, *, tol, max_iter, ramp_steps, max_jump, min_step):
+    """From straight: the pretension state (``c0``, no load), then ``c0 + lam dc`` and the loads ramped to 1."""
+    B, n = c0.shape[0], model.m.n_joints
+    phi, conv0, it0, _, lam0 = _newton(model, np.zeros((B, n)), c0, np.zeros(B), tol, 4 * max_iter, 0.25)
+    total = it0.copy()
+    failed = ~conv0
+    stable = np.where(np.isfinite(lam0), lam0 > 0, True)
+    lam = np.zeros(B)
+    step = np.full(B, 1.0 / max(1, int(ramp_steps)))
+    need = np.any(dc != 0, axis=-1) | loads_on
+    lam[~need] = 1.0
+    while True:
+        todo = ~failed & (lam < 1.0)
+        rows = np.flatnonzero(todo)
+        if rows.size == 0:
+            break
+        target = np.minimum(1.0, lam[rows] + step[rows])
+        x, conv, it, _, lm = _newton(model, phi[rows], c0[rows] + target[:, None] * dc[rows],
+                                     target if loads_on else np.zeros_like(target),
+                                     tol, max_iter, 0.25)
+        total[rows] += it
+        jump = np.max(np.abs(x - phi[rows]), axis=-1)
+        st = lm > 0
+        keeps = st | ~stable[rows] | (step[rows] <= min_step)
+        ok = conv & (jump <= max_jump) & keeps
+        good, bad = rows[ok], rows[~ok]
+        stable[good] = st[ok]
+        phi[good] = x[ok]
+        lam[good] = target[ok]
+        step[good] = np.minimum(2 * step[good], 1.0)
+        step[bad] /= 2
+        failed[bad[step[bad] < min_step]] = True
+    return phi, ~failed, total
+
+
+# ---------------------------------------------------------------------------------------------- results
+@dataclass(frozen=True, eq=False)
+class DisplacementEquilibrium(Equilibrium):
+    """The equilibrium under actuator displacements: an :class:`~vnlkit.Equilibrium` with the solved tensions.
+
+    Extra attributes
+    ----------------
+    displacements : ndarray, shape (..., n_tendons)
+        m, as given (+ = pulled in).
+    slack : ndarray of bool, shape (..., n_tendons)
+        The tendon went slack (``T0 + k (delta + Delta l) <= 0``): it carries 0 N.
+    stiffnesses, pretensions : ndarray, shape (n_tendons,)
+        N/m and N, the tendons' ``k`` and ``T0`` used.
+
+    ``.tensions`` are the solved tensions (N, 0 where slack, NaN in rejected rows);
+    ``.stable`` / ``.min_eigenvalue`` come from the Hessian of the elastic
+    potential (with the ``k a a^T`` terms of the taut tendons).
+    """
+
+    displacements: np.ndarray | None = None
+    slack: np.ndarray | None = None
+    stiffnesses: np.ndarray | None = None
+    pretensions: np.ndarray | None = None
+    _slack_joints: np.ndarray | None = field(default=None, repr=False)
+
+    @cached_property
+    def _stability(self):
+        m = self.manipulator
+        phi = np.asarray(self.joint_angles, float)
+        shape = phi.shape[:-1]
+        ph = np.nan_to_num(phi.reshape(-1, m.n_joints))
+        loads = self.loads
+        from ._loads import is_zero
+
+        loads = None if loads is None or is_zero(loads) else loads
+        model = _Model(m, self.stiffnesses, loads)
+        c = self.pretensions / self.stiffnesses + np.nan_to_num(self.displacements.reshape(-1, m.n_tendons))
+        _, _, H, _, taut = model.evaluate(ph, c, np.ones(ph.shape[0]))
+        ev = model.min_eig(H, taut)
+        ev = np.where(np.isfinite(phi.reshape(-1, m.n_joints)).all(axis=-1), ev, np.nan).reshape(shape)
+        with np.errstate(invalid="ignore"):
+            return ev > 0, ev
+
+    @cached_property
+    def tendon_stiffness_matrix(self) -> np.ndarray:
+        """``(..., n_joints, n_joints)`` N m/rad: the joint stiffness under displacement control (the potential's
+        Hessian, ``sum_j T_j d2l_j + sum_taut k_j dl_j dl_j^T - dQ/dphi``)."""
+        m = self.manipulator
+        phi = np.asarray(self.joint_angles, float)
+        from ._loads import is_zero
+
+        loads = None if self.loads is None or is_zero(self.loads) else self.loads
+        model = _Model(m, self.stiffnesses, loads)
+        ph = phi.reshape(-1, m.n_joints)
+        c = self.pretensions / self.stiffnesses + self.displacements.reshape(-1, m.n_tendons)
+        H = model.evaluate(np.nan_to_num(ph), np.nan_to_num(c), np.ones(ph.shape[0]))[2]
+        H[~np.isfinite(ph).all(axis=-1)] = np.nan
+        return H.reshape(phi.shape + (m.n_joints,))
+
+    def errors(self) -> list[tuple[tuple, str]]:
+        """``[(index, message), ...]`` for every rejected row of the batch."""
+        out = []
+        m = self.manipulator
+        for idx in zip(*np.nonzero(self.status)) if self.status.ndim else ([()] if self.status else []):
+            code = int(self.status[idx])
+            if code == Status.NONFINITE_DISPLACEMENT:
+                d = np.asarray(self.displacements)[idx]
+                j = int(np.flatnonzero(~np.isfinite(d))[0])
+                msg = f"displacements[{j}] is {d[j]}; displacements must be finite"
+            elif code == Status.SLACK_JOINT and self._slack_joints is not None:
+                msg = _slack_message(m, self._slack_joints[idx], self.slack[idx])
+            else:
+                msg = STATUS_MESSAGES.get(code, f"status {code}")
+            out.append((tuple(int(i) for i in idx), msg))
+        return out
+
+
+def _slack_message(m, slack_joints, slack):
+    k = int(np.flatnonzero(slack_joints)[0]) + 1
+    crossing = np.flatnonzero(m.crossing[:, k - 1]).tolist()
+    gone = np.flatnonzero(slack).tolist()
+    return (f"joint {k} is slack: every tendon crossing it ({crossing}) went slack (tendons {gone} carry 0 N), "
+            f"so its angle is undefined (NaN)")
+
+
+def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=None, pretensions=None,
+                        tol: float = 1e-13, max_iter: int = 40, ramp_steps: int = 1, max_jump: float = 0.35,
+                        min_step: float = 1.0 / 1024) -> DisplacementEquilibrium:
+    """Static equilibrium under actuator displacements of elastic tendons (and optional loads).
+
+    Parameters
+    ----------
+    manipulator : Manipulator or str
+        With every tendon's stiffness (``stiffness_N_per_mm`` in the file,
+        :attr:`Manipulator.tendon_stiffnesses` N/m) and optional pretensions.
+    displacements : array_like, shape (..., n_tendons)
+        ``delta``, m: how far each actuator has pulled its tendon in (+) or paid
+        it out (-) from the straight, pretensioned state.
+    loads : Loads, optional
+        External loads (coupled with the elastic tendons); by default the
+        manipulator's own, ``vnlkit.Loads()`` for none.
+    stiffnesses, pretensions : array_like, shape (n_tendons,), optional
+        N/m and N, instead of the manipulator's.
+    tol : float
+        N m: converged rows have ``max |dU/dphi| < tol``.
+    max_iter, ramp_steps, max_jump, min_step :
+        Newton iterations per continuation step, initial steps of the ramp,
+        largest accepted change of a joint angle per step (rad), smallest step.
+
+    Returns
+    -------
+    DisplacementEquilibrium
+        An :class:`~vnlkit.Equilibrium` (joint angles, tip pose, contact loads,
+        status, stability, ...) with ``.tensions`` the solved tensions
+        ``(..., n_tendons)`` N, ``.slack`` ``(..., n_tendons)`` bool and
+        ``.displacements``.  A joint that every crossing tendon leaves slack has
+        no defined angle: NaN there (and above it; everywhere under loads), status
+        ``SLACK_JOINT``.  Rows with non-finite displacements get status
+        ``NONFINITE_DISPLACEMENT``; the others are computed.
+
+    Raises
+    ------
+    ActuationError
+        A tendon has no stiffness (named), or a single (1-D) row of
+        displacements is not finite.
+    ShapeError
+        The last axis of ``displacements`` is not ``n_tendons`` long.
+    SolveError
+        A single row did not converge.
+
+    Examples
+    --------
+    >>> import vnlkit
+    >>> m = vnlkit.load("paper-1").replace(tendon_stiffnesses=[2e3, 2e3], tendon_pretensions=[1.0, 1.0])
+    >>> res = vnlkit.solve_displacements(m, [0.5e-3, -0.5e-3])   # pull tendon 0 in by 0.5 mm, pay 1 out
+    >>> np.round(np.degrees(res.joint_angles[0]), 3), res.slack.tolist()
+    (np.float64(-11.053), [False, True])
+    """
+    from ._loads import loaded_contacts
+
+    m, loads = _setup(manipulator, loads)
+    k, T0 = _elastic(m, stiffnesses, pretensions)
+    raw = np.asarray(displacements, dtype=float)
+    nt, n = m.n_tendons, m.n_joints
+    if raw.ndim == 0 or raw.shape[-1] != nt:
+        raise ShapeError(f"Expected `displacements` to have shape (..., {nt}) (one per tendon of "
+                         f"{m.name or 'the manipulator'}), got {raw.shape}")
+    shape = raw.shape[:-1]
+    D = raw.reshape(-1, nt)
+    B = D.shape[0]
+    finite = np.isfinite(D).all(axis=-1)
+    if not shape and not finite[0]:
+        j = int(np.flatnonzero(~np.isfinite(D[0]))[0])
+        raise ActuationError(f"displacements[{j}] is {D[0, j]}; displacements must be finite (m)")
+    status = np.where(finite, Status.OK, Status.NONFINITE_DISPLACEMENT).astype(np.int8)
+    model = _Model(m, k, loads)
+    Ds = np.where(finite[:, None], D, 0.0)
+    c0 = np.broadcast_to(T0 / k, (B, nt)).copy()
+    rows = np.flatnonzero(finite)
+    phi = np.full((B, n), np.nan)
+    conv = np.zeros(B, dtype=bool)
+    iters = np.zeros(B, dtype=np.int64)
+    if rows.size:
+        p, cv, it = _continuation(model, c0[rows], Ds[rows], loads is not None, tol=tol, max_iter=max_iter,
+                                  ramp_steps=ramp_steps, max_jump=max_jump, min_step=min_step)
+        phi[rows], conv[rows], iters[rows] = p, cv, it
+    c = c0 + Ds
+    s1 = np.ones(B)
+    # one more Newton step where it helps: converged rows from tol to the round-off floor
+    ok = np.flatnonzero(conv)
+    if ok.size:
+        _, G, H, _, taut = model.evaluate(phi[ok], c[ok], s1[ok])
+        full = ~model.slack_joints(taut).any(axis=-1) & (model.min_eig(H, taut) > 0)
+        ok, G, H = ok[full], G[full], H[full]
+        if ok.size:
+            x = phi[ok] - np.linalg.solve(H, G[..., None])[..., 0]
+            G1 = model.evaluate(x, c[ok], s1[ok], hessian=False)[1]
+            better = np.max(np.abs(G1), axis=-1) < np.max(np.abs(G), axis=-1)
+            phi[ok[better]] = x[better]
+    _, G, _, T, taut = model.evaluate(np.nan_to_num(phi), c, s1, hessian=False)
+    residual = np.where(finite, np.max(np.abs(G), axis=-1), np.nan)
+    slack_j = model.slack_joints(taut) & finite[:, None]
+    status[finite & ~conv] = Status.NOT_CONVERGED
+    has_slack = finite & conv & slack_j.any(axis=-1)
+    status[has_slack] = Status.SLACK_JOINT
+    if loads is None:
+        phi[slack_j] = np.nan  # the joints every crossing tendon leaves slack (a suffix: the others are defined)
+    else:
+        phi[has_slack] = np.nan  # loads above a floppy joint make every joint below it undefined too
+        T[has_slack] = np.nan
+    bad = status != Status.OK
+    hard = bad & ~has_slack
+    phi[hard] = np.nan
+    T[hard] = np.nan
+    slack = ~taut
+    slack[~finite] = False
+    with np.errstate(invalid="ignore"):
+        out_of_range = ~(np.abs(phi) <= m.contact_range).all(axis=-1) & (status == Status.OK)
+    status[out_of_range] = Status.OUT_OF_CONTACT_RANGE
+    if not shape and int(status[0]) == Status.NOT_CONVERGED:
+        raise SolveError(f"the displacement solve did not converge (residual {float(residual[0]):.3g} N m after "
+                         f"{int(iters[0])} Newton iterations)")
+    phi_o = phi.reshape(shape + (n,))
+    T_o = T.reshape(shape + (nt,))
+    conv_o = (conv & (status != Status.NOT_CONVERGED)).reshape(shape)
+
+    def contacts():
+        if loads is None:
+            return contact_loads(m, T_o, phi_o)
+        return loaded_contacts(m, T_o, phi_o, loads)
+
+    return DisplacementEquilibrium(
+        m, T_o, phi_o, status.reshape(shape), method="displacement", loads=loads if loads is not None else m.loads,
+        converged=conv_o, iterations=iters.reshape(shape), residual=residual.reshape(shape), _contacts=contacts,
+        displacements=raw, slack=slack.reshape(shape + (nt,)), stiffnesses=k, pretensions=T0,
+        _slack_joints=slack_j.reshape(shape + (n,)))
+
+
+# ---------------------------------------------------------------------------------------------- inverse
+@dataclass(frozen=True)
+class ActuatorSolution:
+    """Actuator displacements that hold a wanted shape (:func:`displacements_for_angles`, :func:`displacements_for_tip`).
+
+    Attributes
+    ----------
+    displacements : ndarray, shape (n_tendons,)
+        m, + = pulled in.
+    tensions : ndarray, shape (n_tendons,)
+        N, each ``>= min_tension``, in the held shape.
+    joint_angles : ndarray, shape (n_joints,)
+        rad, the held shape.
+    tip_pose : ndarray, shape (4, 4)
+        ``world_T_tip``, m.
+    position_error, orientation_error : float
+        m and rad from the target tip (0 for a joint-angle target).
+    reachable : bool
+    """
+
+    displacements: np.ndarray
+    tensions: np.ndarray
+    joint_angles: np.ndarray
+    tip_pose: np.ndarray
+    position_error: float = 0.0
+    orientation_error: float = 0.0
+    reachable: bool = True
+
+
+def _to_displacements(m, k, T0, T, phi):
+    """``delta = (T - T0)/k - Delta l(phi)``: the displacements that give tensions T at angles phi (all taut)."""
+    return (T - T0) / k - length_changes(m, phi)
+
+
+def displacements_for_angles(manipulator, joint_angles, min_tension: float = 0.1, *, loads=None, stiffnesses=None,
+                             pretensions=None) -> ActuatorSolution:
+    """Actuator displacements that hold given joint angles with every tension ``>= min_tension``.
+
+    The tensions are :func:`vnlkit.tensions_for_angles`' (least norm, every
+    tension ``>= min_tension``, balancing ``loads``); the displacements follow
+    from the constitutive law, ``delta_j = (T_j - T0_j)/k_j - Delta l_j(phi)``.
+    Every tendon is taut there, so :func:`solve_displacements` with these
+    displacements returns the angles (the unique, stable equilibrium without loads).
+
+    Parameters
+    ----------
+    joint_angles : array_like, shape (n_joints,)
+        rad.
+    min_tension : float
+        N, lower bound on every tension (> 0 keeps every tendon taut).
+    loads : Loads, optional
+    stiffnesses, pretensions : array_like, shape (n_tendons,), optional
+        N/m and N, instead of the manipulator's.
+
+    Returns
+    -------
+    ActuatorSolution
+
+    Raises
+    ------
+    InverseError
+        The layout cannot hold the angles (see :func:`vnlkit.tensions_for_angles`).
+
+    Examples
+    --------
+    >>> import vnlkit
+    >>> m = vnlkit.load("paper-1").replace(tendon_stiffnesses=[2e3, 2e3], tendon_pretensions=[1.0, 1.0])
+    >>> sol = vnlkit.displacements_for_angles(m, np.radians([-10.0] * 9), min_tension=0.5)
+    >>> np.round(sol.displacements * 1e3, 4).tolist(), np.round(sol.tensions, 4).tolist()
+    ([0.2694, -1.0342], [0.5, 1.2345])
+    """
+    from ._inverse import _angles, tensions_for_angles
+
+    m, loads = _setup(manipulator, loads)
+    k, T0 = _elastic(m, stiffnesses, pretensions)
+    phi = _angles(m, joint_angles)
+    from ._loads import Loads
+
+    T = tensions_for_angles(m, phi, min_tension=min_tension, loads=loads if loads is not None else Loads())
+    delta = _to_displacements(m, k, T0, T, phi)
+    return ActuatorSolution(delta, T, phi, kin.tip_pose(m, phi))
+
+
+def displacements_for_tip(manipulator, position, orientation=None, min_tension: float = 0.1, *, loads=None,
+                          stiffnesses=None, pretensions=None, **options) -> ActuatorSolution:
+    """Actuator displacements that put the tip at a position (and optionally an orientation).
+
+    The tensions and the shape are :func:`vnlkit.tensions_for_tip`'s (every
+    tension ``>= min_tension``; ``options`` go to it); the displacements follow
+    from the constitutive law as in :func:`displacements_for_angles`.
+
+    Parameters
+    ----------
+    position : array_like, shape (3,)
+        m, world frame.
+    orientation : array_like, shape (3, 3), optional
+        Wanted ``world_R_tip``.
+    min_tension : float
+        N.
+
+    Returns
+    -------
+    ActuatorSolution
+        With the reached tip pose, its errors and ``reachable``.
+    """
+    from ._inverse import tensions_for_tip
+    from ._loads import Loads
+
+    m, loads = _setup(manipulator, loads)
+    k, T0 = _elastic(m, stiffnesses, pretensions)
+    sol = tensions_for_tip(m, position, orientation, min_tension=min_tension,
+                           loads=loads if loads is not None else Loads(), **options)
+    delta = _to_displacements(m, k, T0, sol.tensions, sol.joint_angles)
+    return ActuatorSolution(delta, np.asarray(sol.tensions), np.asarray(sol.joint_angles), sol.tip_pose,
+                            sol.position_error, sol.orientation_error, sol.reachable)
