@@ -136,6 +136,9 @@ class _Model:
         T = np.where(taut, k * e, 0.0)
         U = 0.5 * np.sum(np.where(taut, k * e * e, 0.0), axis=-1)
         G = np.einsum("bj,bjk->bk", T, g1)
+        # the round-off floor of G: each tension is k (c + sum g - sum g0), good to a few ulps of its terms
+        ulp = 8 * np.finfo(float).eps * np.where(taut, k * (np.abs(c) + (g + self.g0).sum(axis=-1)) + T, 0.0)
+        self.floor = np.einsum("bj,bjk->b", ulp, np.abs(g1))
         H = None
         if hessian:
             n = m.n_joints
@@ -188,10 +191,11 @@ def _newton(model, phi0, c, s, tol, max_iter, max_step):
             break
         U, G, H, _, taut = model.evaluate(phi[rows], c[rows], s[rows])
         r = np.max(np.abs(G), axis=-1)
+        tol_r = np.maximum(tol, model.floor)
         res[rows] = r
         lam[rows] = model.min_eig(H, taut)
-        done = (r < tol) | ~np.isfinite(r)
-        conv[rows[done]] = r[done] < tol
+        done = (r < tol_r) | ~np.isfinite(r)
+        conv[rows[done]] = r[done] < tol_r[done]
         todo[rows[done]] = False
         if it == max_iter:
             break
@@ -362,7 +366,8 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
     stiffnesses, pretensions : array_like, shape (n_tendons,), optional
         N/m and N, instead of the manipulator's.
     tol : float
-        N m: converged rows have ``max |dU/dphi| < tol``.
+        N m: converged rows have ``max |dU/dphi| < tol`` (or below the round-off floor of the tensions, for very
+        stiff tendons).
     max_iter, ramp_steps, max_jump, min_step :
         Newton iterations per continuation step, initial steps of the ramp,
         largest accepted change of a joint angle per step (rad), smallest step.
@@ -391,10 +396,12 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
     Examples
     --------
     >>> import vnlkit
-    >>> m = vnlkit.load("paper-1").replace(tendon_stiffnesses=[2e3, 2e3], tendon_pretensions=[1.0, 1.0])
-    >>> res = vnlkit.solve_displacements(m, [0.5e-3, -0.5e-3])   # pull tendon 0 in by 0.5 mm, pay 1 out
-    >>> np.round(np.degrees(res.joint_angles[0]), 3), res.slack.tolist()
-    (np.float64(-11.053), [False, True])
+    >>> m = vnlkit.load("paper-2").replace(tendon_stiffnesses=[2e3] * 4, tendon_pretensions=[1.0] * 4)
+    >>> res = vnlkit.solve_displacements(m, [1e-3, -1e-3, -1e-3, -1e-3])   # mm: pull tendon 0, pay the rest out
+    >>> np.round(np.degrees(res.joint_angles[:2]), 3).tolist(), np.round(res.tensions, 4).tolist()
+    ([0.0, 3.989], [1.098, 0.0, 0.9965, 0.0])
+    >>> res.slack.tolist(), int(res.status)
+    ([False, True, False, True], 0)
     """
     from ._loads import loaded_contacts
 
@@ -545,7 +552,7 @@ def displacements_for_angles(manipulator, joint_angles, min_tension: float = 0.1
     >>> m = vnlkit.load("paper-1").replace(tendon_stiffnesses=[2e3, 2e3], tendon_pretensions=[1.0, 1.0])
     >>> sol = vnlkit.displacements_for_angles(m, np.radians([-10.0] * 9), min_tension=0.5)
     >>> np.round(sol.displacements * 1e3, 4).tolist(), np.round(sol.tensions, 4).tolist()
-    ([0.2694, -1.0342], [0.5, 1.2345])
+    ([4.9764, -6.0746], [0.6387, 0.5])
     """
     from ._inverse import _angles, tensions_for_angles
 
