@@ -5,7 +5,7 @@ straight spans between the world hole positions (``vnlkit.hole_positions``, not 
 elastic energy ``U = sum_j k_j/2 max(0, T0_j/k_j + delta_j + dl_j(phi))^2`` (plus ``-sum f . p`` for loads,
 the load points from ``vnlkit.disk_poses``) is minimised by ``scipy.optimize.minimize`` (BFGS, several starts,
 the lowest kept), polished by Newton steps on its finite-difference gradient (4th-order stencil, h = 1e-4,
-whose error is ~1e-12 N m here).  Measured agreement: 4e-11 rad, 7e-11 relative on the tensions.
+whose error is ~1e-12 N m here).  Measured agreement: 1.3e-11 rad, 1.3e-11 relative on the tensions.
 """
 
 from __future__ import annotations
@@ -348,3 +348,19 @@ pretension_N = 1.1
         vnlkit.loads_toml(EXPLICIT.replace("stiffness_N_per_mm = 2.5", "stiffness_N_per_mm = 0"))
     with pytest.raises(vnlkit.FileFormatError, match=r"segments\[0\]\.tendon_sets\[0\]\.pretension_N: must be >= 0"):
         vnlkit.loads_toml(compact.replace("pretension_N = 1.1", "pretension_N = -1"))
+
+
+def test_the_readme_example_runs_and_its_numbers_hold():
+    import pathlib
+    import re
+
+    text = (pathlib.Path(__file__).parent.parent / "README.md").read_text()
+    code = re.search(r"## Displacement actuation.*?```python\n(.*?)```", text, re.S).group(1)
+    ns: dict = {"vnlkit": vnlkit}
+    exec(compile(code, "README.md", "exec"), ns)
+    res, sol = ns["res"], ns["sol"]
+    np.testing.assert_allclose(res.tensions, [1.098, 0.0, 0.9965, 0.0], atol=5e-4)
+    assert res.slack.tolist() == [False, True, False, True] and res.valid
+    back = vnlkit.solve_displacements(ns["m"], sol.displacements)
+    np.testing.assert_allclose(back.joint_angles, res.joint_angles, atol=1e-9)
+    assert sol.tensions.min() == pytest.approx(0.2, abs=1e-12)
