@@ -10,6 +10,8 @@ whose error is ~1e-12 N m here).  Measured agreement: 1.3e-11 rad, 1.3e-11 relat
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from scipy import optimize
@@ -352,7 +354,6 @@ pretension_N = 1.1
 
 def test_the_readme_example_runs_and_its_numbers_hold():
     import pathlib
-    import re
 
     text = (pathlib.Path(__file__).parent.parent / "README.md").read_text()
     code = re.search(r"## Displacement actuation.*?```python\n(.*?)```", text, re.S).group(1)
@@ -364,3 +365,60 @@ def test_the_readme_example_runs_and_its_numbers_hold():
     back = vnlkit.solve_displacements(ns["m"], sol.displacements)
     np.testing.assert_allclose(back.joint_angles, res.joint_angles, atol=1e-9)
     assert sol.tensions.min() == pytest.approx(0.2, abs=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------- CLI
+
+
+def _cli(capsys, *argv):
+    from vnlkit.cli import main
+
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_cli_solve_displacements_gives_the_api_numbers(tmp_path, capsys):
+    import json
+
+    path = tmp_path / "m.toml"
+    path.write_text("[[segments]]\njoints = 9\norientations_deg = [0.0, 90.0]\n[[segments.tendon_sets]]\n"
+                    "count = 4\nstiffness_N_per_mm = 2.0\npretension_N = 1.0\n")
+    m = vnlkit.load(path)
+    D = [1.0, -0.25, -1.0, 0.125]  # mm
+    api = vnlkit.solve_displacements(m, np.array(D) * 1e-3, loads=vnlkit.Loads(gravity=(0.0, 0.0, -9.81)))
+    code, out, err = _cli(capsys, "solve", str(path), "--displacements-mm=" + ",".join(map(repr, D)),
+                          "--gravity", "0,0,-9.81", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    np.testing.assert_allclose(doc["joint_angles_rad"], api.joint_angles, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(doc["tensions_N"], api.tensions, rtol=1e-15)
+    np.testing.assert_allclose(doc["tip_pose"], api.tip_pose, rtol=0, atol=1e-15)
+    assert doc["slack"] == api.slack.tolist() and doc["displacements_mm"] == D and doc["status"] == 0
+    # the readable form; overriding the file's stiffness and pretension from the command line
+    k, T0 = [3.0, 2.0, 1.0, 2.5], [0.5, 1.0, 1.5, 0.0]
+    api2 = vnlkit.solve_displacements(m, np.array(D) * 1e-3, stiffnesses=np.array(k) * 1e3, pretensions=T0)
+    code, out, err = _cli(capsys, "solve", str(path), "--displacements-mm=" + ",".join(map(repr, D)),
+                          "--stiffness-N-per-mm", ",".join(map(str, k)), "--pretension-N", ",".join(map(str, T0)))
+    assert code == 0, err
+    rows = [line.split() for line in out.splitlines() if re.match(r"^\s+\d+\s", line)]
+    np.testing.assert_allclose([float(r[2]) for r in rows], np.degrees(api2.joint_angles), atol=5e-5)
+    # a slack joint: undefined angles are null in JSON, "undefined" in the table, never numbers
+    code, out, err = _cli(capsys, "solve", str(path), "--displacements-mm=-1,-1,-1,-1", "--json")
+    doc = json.loads(out)
+    assert code == 0 and doc["status"] == Status.SLACK_JOINT and doc["joint_angles_rad"] == [None] * 9
+    assert "joint 1 is slack" in doc["error"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--displacements-mm", "1,0"], "error: tendons[0] has no stiffness"),
+    (["--displacements-mm", "1,0,0", "--stiffness-N-per-mm", "2,2"],
+     "error: --displacements-mm: paper-1 has 2 tendons, got 3 displacements ('1,0,0')"),
+    (["--displacements-mm", "1,nan", "--stiffness-N-per-mm", "2,2"],
+     "error: --displacements-mm: every value must be finite, got '1,nan'"),
+    (["--tensions", "1,1", "--displacements-mm", "1,0"], "error: argument --displacements-mm: not allowed with"),
+    (["--tensions", "1,1", "--pretension-N", "1,1"], "error: --stiffness-N-per-mm and --pretension-N apply only"),
+])
+def test_cli_bad_displacement_input_one_error_line(capsys, argv, message):
+    code, out, err = _cli(capsys, "solve", "paper-1", *argv)
+    assert code == 2 and err.startswith(message) and len(err.strip().splitlines()) == 1

@@ -54,13 +54,13 @@ def _elastic(m, stiffnesses=None, pretensions=None):
     if k is None:
         raise ActuationError(
             f"tendons[0] has no stiffness (the manipulator {m.name or ''} gives none): a displacement solve needs "
-            f"every tendon's `stiffness_N_per_mm` in the file (or `stiffnesses=` in N/m)".replace("  ", " "))
+            f"every tendon's `stiffness_N_per_mm` in the file (or `stiffnesses=` in N/m, --stiffness-N-per-mm)".replace("  ", " "))
     if k.shape != (nt,):
         raise ShapeError(f"Expected `stiffnesses` to have shape ({nt},) (one per tendon), got {k.shape}")
     for j, v in enumerate(k):
         if np.isnan(v) and not given:
             raise ActuationError(f"tendons[{j}] has no stiffness: a displacement solve needs every tendon's "
-                                 f"`stiffness_N_per_mm` in the file (or `stiffnesses=` in N/m)")
+                                 f"`stiffness_N_per_mm` in the file (or `stiffnesses=` in N/m, --stiffness-N-per-mm)")
         if not (np.isfinite(v) and v > 0):
             raise ActuationError(f"tendons[{j}]: stiffness must be positive and finite, got {v} N/m")
     T0 = np.asarray(pretensions, float) if pretensions is not None else m.tendon_pretensions

@@ -163,6 +163,10 @@ def cmd_solve(args):
     from ._statics import solve
 
     m = load(args.source)
+    if args.displacements_mm is not None:
+        return _solve_displacements(m, args)
+    if args.stiffness_N_per_mm is not None or args.pretension_N is not None:
+        raise _UsageError("--stiffness-N-per-mm and --pretension-N apply only with --displacements-mm")
     T = _tensions(m, args.tensions)
     loads = _loads_from_args(m, args)
     # one state: the numpy path (same numbers to 1e-12) starts in a fraction of numba's import time
@@ -171,6 +175,65 @@ def cmd_solve(args):
         print(json.dumps(_result_json(m, T, res), indent=2))
     else:
         _print_result(m, T, res)
+    return 0
+
+
+def _solve_displacements(m, args):
+    """``solve --displacements-mm``: elastic tendons driven by actuator displacements (docs/model.md, section 7)."""
+    from ._actuation import solve_displacements
+
+    def per_tendon(text, flag, what):
+        vals = _floats(text, flag)
+        if len(vals) != m.n_tendons:
+            raise _UsageError(f"{flag}: {m.name or 'the manipulator'} has {m.n_tendons} tendons, got {len(vals)} "
+                              f"{what} ({text!r})")
+        return np.array(vals)
+
+    D = per_tendon(args.displacements_mm, "--displacements-mm", "displacements") * 1e-3
+    k = None if args.stiffness_N_per_mm is None else per_tendon(
+        args.stiffness_N_per_mm, "--stiffness-N-per-mm", "stiffnesses") * 1e3
+    T0 = None if args.pretension_N is None else per_tendon(args.pretension_N, "--pretension-N", "pretensions")
+    loads = _loads_from_args(m, args)
+    res = solve_displacements(m, D, loads=loads, stiffnesses=k, pretensions=T0)
+    T = res.tensions
+    extra = {"displacements_mm": (D * 1e3).tolist(), "slack": res.slack.tolist(),
+             "tendon_stiffnesses_N_per_mm": (res.stiffnesses * 1e-3).tolist(),
+             "pretensions_N": res.pretensions.tolist(), "converged": bool(res.converged),
+             "iterations": int(res.iterations), "residual_Nm": float(res.residual)}
+    if res.loads is not None:
+        L = res.loads
+        extra["loads"] = {"gravity_m_s2": list(L.gravity), "tip_force_N": list(L.tip_force),
+                          "tip_moment_Nm": list(L.tip_moment)}
+    if not res.valid:  # e.g. a slack joint: undefined angles are null, never numbers
+        def clean(v):
+            if isinstance(v, list):
+                return [clean(x) for x in v]
+            return None if isinstance(v, float) and not math.isfinite(v) else v
+
+        phi = res.joint_angles
+        out = {"manipulator": m.name, "tensions_N": clean(T.tolist()), "joint_angles_deg": clean(np.degrees(phi).tolist()),
+               "joint_angles_rad": clean(phi.tolist()), "status": int(res.status), "valid": False,
+               "error": "; ".join(msg for _, msg in res.errors()), "method": res.method, **extra}
+        if args.json:
+            print(json.dumps(out, indent=2))
+        else:
+            print(f"{m.name or 'manipulator'}: {m.n_disks} disks, {m.n_joints} joints, {m.n_tendons} tendons")
+            print("displacements (mm): " + ", ".join(f"{v:g}" for v in D * 1e3))
+            print("tensions (N): " + ", ".join("undefined" if not np.isfinite(t) else f"{t:g}" for t in T)
+                  + "; slack: " + (", ".join(str(j) for j in np.flatnonzero(res.slack)) or "none"))
+            print("joint angles (deg): " + ", ".join("undefined" if not np.isfinite(a) else _f(math.degrees(a), 4)
+                                                    for a in phi))
+            print("warning: " + out["error"])
+        return 0
+    if args.json:
+        out = _result_json(m, T, res)
+        out.update(extra)
+        print(json.dumps(out, indent=2))
+        return 0
+    print("displacements (mm): " + ", ".join(f"{v:g}" for v in D * 1e3) + "; slack tendons: "
+          + (", ".join(str(j) for j in np.flatnonzero(res.slack)) or "none")
+          + f"; Newton: {int(res.iterations)} iterations, residual {float(res.residual):.2e} N m")
+    _print_result(m, T, res)
     return 0
 
 
@@ -638,7 +701,15 @@ def _build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     s = sub.add_parser("solve", help="static equilibrium under tensions (and loads)")
     s.add_argument("source", metavar="SOURCE")
-    s.add_argument("--tensions", required=True, help="comma-separated, N, in the file's tendon order")
+    given = s.add_mutually_exclusive_group(required=True)
+    given.add_argument("--tensions", help="comma-separated, N, in the file's tendon order")
+    given.add_argument("--displacements-mm", metavar="D", help="comma-separated actuator displacements, mm (+ = "
+                       "pulled in; a leading minus needs --displacements-mm=-1,...): elastic tendons, see "
+                       "docs/model.md section 7")
+    s.add_argument("--stiffness-N-per-mm", metavar="K", help="with --displacements-mm: every tendon's stiffness, "
+                   "comma-separated (default: the file's stiffness_N_per_mm)")
+    s.add_argument("--pretension-N", metavar="T0", help="with --displacements-mm: every tendon's pretension, "
+                   "comma-separated (default: the file's pretension_N, else 0)")
     _load_flags(s)
     s.add_argument("--method", default="auto", choices=["auto", "closed_form", "recursion", "loaded"])
     s.add_argument("--json", action="store_true", help="one JSON object (SI, units in the keys)")
