@@ -96,8 +96,8 @@ def test_not_converged_through_the_numpy_path_too():
 # ---------------------------------------------------------------- every code has a message
 def test_every_status_code_has_a_distinct_message():
     codes = [v for k, v in vars(Status).items() if k.isupper()]
-    assert sorted(codes) == list(range(8))
-    assert len({STATUS_MESSAGES[c] for c in codes}) == 8
+    assert sorted(codes) == list(range(len(codes)))
+    assert len({STATUS_MESSAGES[c] for c in codes}) == len(codes)
 
 
 def test_subnormal_tensions_get_the_same_status_on_both_paths():

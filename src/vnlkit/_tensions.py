@@ -25,6 +25,7 @@ class Status:
     NOT_SOLVABLE = 5
     NOT_CONVERGED = 6
     TENSION_OUT_OF_RANGE = 7
+    NONFINITE_DISPLACEMENT = 8
 
 
 #: Tensions vnlkit accepts, N: 0 (a slack tendon) or between these.  Outside, the numbers mean nothing
@@ -43,6 +44,7 @@ STATUS_MESSAGES = {
     Status.NOT_SOLVABLE: "the paper's solvability condition |delta| <= sqrt(alpha^2 + beta^2) fails",
     Status.NOT_CONVERGED: "the coupled solver did not converge",
     Status.TENSION_OUT_OF_RANGE: "a tension is outside 0 or 1e-12 .. 1e12 N",
+    Status.NONFINITE_DISPLACEMENT: "a displacement is not finite",
 }
 
 
