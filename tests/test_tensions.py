@@ -50,10 +50,10 @@ def test_batch_axes_and_integer_input(p6):
 def test_a_joint_is_slack_only_at_exactly_zero(p6):
     T = np.zeros((3, 8))
     T[:, 1::2] = 1.0
-    T[1, 0] = 1e-300  # the smallest positive tension on the distal set: not slack
-    T[2, 0] = 5e-324
+    T[1, 0] = 1e-12  # the smallest tension vnlkit takes (TENSION_MIN), on the distal set: not slack
+    T[2, 0] = 5e-324  # subnormal: below TENSION_MIN, flagged (its sums would underflow to "slack" or 0/0)
     _, status = check_tensions(p6, T)
-    assert status.tolist() == [Status.SLACK_JOINT, Status.OK, Status.OK]
+    assert status.tolist() == [Status.SLACK_JOINT, Status.OK, Status.TENSION_OUT_OF_RANGE]
 
 
 def test_good_input_is_passed_through(p6):
