@@ -19,7 +19,7 @@ from functools import cached_property, lru_cache
 import numpy as np
 
 from ._errors import GeometryError
-from ._faces import Circle, Ellipse, Face, JointShape
+from ._faces import Circle, Ellipse, Face, JointShape, Profile
 
 __all__ = ["Manipulator", "contact_range_bound", "disk_volumes", "DEFAULT_DENSITY", "GeometryWarning"]
 
@@ -47,16 +47,44 @@ def _gauss(order):
     return np.polynomial.legendre.leggauss(order)
 
 
+def _gauss_pieces(f, edges, order):
+    """Gauss-Legendre of ``f`` over consecutive ``edges`` (one rule per piece)."""
+    x, w = _gauss(order)
+    total = 0.0
+    for a, b in zip(edges[:-1], edges[1:]):
+        if b > a:
+            total += float(np.sum(w * f((a + b) / 2 + (b - a) / 2 * x))) * (b - a) / 2
+    return total
+
+
 def _face_sag_area(face, c, order=64):
-    """``integral of h(y) dA`` over a disk of radius c, for a face of depth ``h`` (a float: a circle's radius)."""
+    """``integral of h(y) dA`` over a disk of radius c, for a face of depth ``h`` (a float: a circle's radius).
+
+    The chord weight is ``2 sqrt(c^2 - y^2) dy``; ``h`` is even, so only ``y >= 0`` is integrated (and
+    doubled).  Where the face covers the disk (half-width ``w >= c``), ``y = c sin(t)`` makes the weight
+    ``2 c^2 cos^2(t) dt`` smooth and Gauss-Legendre converges fast.  Where the face ends inside the disk
+    (``w < c``: a circle of radius smaller than the disk, an ellipse's semi-axis, a profile's last point)
+    its depth is constant beyond ``w`` (a shoulder): the integral splits at the kink, ``t* = asin(w / c)``;
+    the shoulder part is ``h(w)`` times the chord area in ``t* <= t <= pi/2``, and the face part uses
+    ``y = w sin(s)``, which also smooths the square-root end of a circle or an ellipse at ``y = w``.  A
+    profile's spline is split at its knots too (its third derivative jumps there).
+    """
     if not isinstance(face, Face):
         face = Circle(float(face))
-    # y = c sin(t) removes the square-root end points, so Gauss-Legendre converges fast
-    x, w = _gauss(order)
-    t = x * np.pi / 2
-    y = c * np.sin(t)
-    sag = face.depth(y)
-    return float(np.sum(w * (np.pi / 2) * 2 * (c * np.cos(t)) ** 2 * sag))
+    hw = float(face.half_width)
+    knots = np.asarray(face.points)[1:-1, 0] if isinstance(face, Profile) else np.empty(0)
+    if hw >= c:
+        edges = [0.0, *np.arcsin(knots[knots < c] / c), np.pi / 2]
+        return 2.0 * _gauss_pieces(lambda t: 2 * (c * np.cos(t)) ** 2 * face.depth(c * np.sin(t)), edges, order)
+
+    def inner(s):  # y = w sin(s), 0 <= s <= pi/2
+        y = hw * np.sin(s)
+        return 2 * np.sqrt(c * c - y * y) * hw * np.cos(s) * face.depth(y)
+
+    area = _gauss_pieces(inner, [0.0, *np.arcsin(knots / hw), np.pi / 2], order)
+    ts = math.asin(hw / c)  # the shoulder: h(w) times the integral of 2 c^2 cos^2 t from t* to pi/2
+    chord = c * c * ((np.pi / 2 - ts) - math.sin(2 * ts) / 2)
+    return 2.0 * (area + float(face.depth(hw)) * chord)
 
 
 def disk_volumes(lengths, radii, curve_radii=None, faces=None) -> np.ndarray:
