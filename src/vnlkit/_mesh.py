@@ -14,21 +14,35 @@ from . import _kinematics as kin
 __all__ = ["disk_mesh", "disk_apex_poses", "tendon_paths"]
 
 
-def _face_drop(m, joint_index, x, y):
-    """Drop of joint ``joint_index``'s (1-based) curved face below its apex at (x, y); 0 for a flat face."""
+def _face_drop(m, joint_index, x, y, side):
+    """Depth of one face of joint ``joint_index`` (1-based) below (``side`` 0, the lower face: the top of disk
+    ``joint_index - 1``) or above (``side`` 1, the upper face: the bottom of disk ``joint_index``) its apex, at
+    the points ``(x, y)`` of the disk's apex frame, m; 0 where there is no joint (the base's flat bottom, the
+    distal disk's flat top).
+
+    The face is extruded along the joint's rolling axis ``(cos theta, sin theta)``: its depth is
+    ``h(y_l)`` of the lateral offset ``y_l = (-sin theta, cos theta) . (x, y)`` (``manipulator.faces``).
+    """
+    x = np.asarray(x, float)
     if not 1 <= joint_index <= m.n_joints:
         return np.zeros_like(x)
     th = m.joint_orientations[joint_index - 1]
-    r = m.curve_radii[joint_index - 1]
-    yl = -x * np.sin(th) + y * np.cos(th)  # offset perpendicular to the rolling axis
-    return r - np.sqrt(np.maximum(r * r - yl * yl, 0.0))
+    yl = -x * np.sin(th) + np.asarray(y, float) * np.cos(th)  # offset perpendicular to the rolling axis
+    return np.asarray(m.faces[joint_index - 1][side].depth(yl), float)
+
+
+def _disk_sides(m, i, x, y):
+    """Heights of disk i's bottom and top faces at ``(x, y)`` in its apex frame: ``zb = h_U(joint i)``,
+    ``zt = L_i - h_L(joint i+1)``, m."""
+    return _face_drop(m, i, x, y, 1), m.disk_lengths[i] - _face_drop(m, i + 1, x, y, 0)
 
 
 def disk_mesh(manipulator, i: int, around: int = 48, rings: int = 6):
     """A closed triangle mesh of disk ``i``: ``(vertices (V, 3) m, faces (F, 3) int)``, in its apex frame.
 
-    Bottom face (curved at joint i, flat on the base), top face (curved at
-    joint i+1, flat on the distal disk) and the side wall between their rims.
+    Bottom face (joint i's upper face, flat on the base), top face (joint
+    i+1's lower face, flat on the distal disk) -- any face kinds, from
+    ``manipulator.faces`` -- and the side wall between their rims.
     """
     m = manipulator
     L, c = m.disk_lengths[i], m.disk_radii[i]
@@ -36,8 +50,7 @@ def disk_mesh(manipulator, i: int, around: int = 48, rings: int = 6):
     rho = np.linspace(0, c, rings + 1)[1:]
     x = np.concatenate([[0.0], (rho[:, None] * np.cos(a)).ravel()])
     y = np.concatenate([[0.0], (rho[:, None] * np.sin(a)).ravel()])
-    zb = _face_drop(m, i, x, y)
-    zt = L - _face_drop(m, i + 1, x, y)
+    zb, zt = _disk_sides(m, i, x, y)
     nv = x.size
     verts = np.concatenate([np.stack([x, y, zb], -1), np.stack([x, y, zt], -1)])
 
@@ -82,7 +95,7 @@ def tendon_paths(manipulator, joint_angles) -> list[np.ndarray]:
         e = int(m.tendon_end_disks[j])
         x, y = m.tendon_offsets[j] * np.cos(m.tendon_angles[j]), m.tendon_offsets[j] * np.sin(m.tendon_angles[j])
         start = np.broadcast_to(np.array([x, y, 0.0]), phi.shape[:-1] + (3,))
-        z = m.disk_lengths[e] - _face_drop(m, e + 1, np.array(x), np.array(y))
+        z = m.disk_lengths[e] - _face_drop(m, e + 1, np.array(x), np.array(y), 0)
         knot = np.einsum("...ab,b->...a", A[..., e, :3, :3], np.array([x, y, float(z)])) + A[..., e, :3, 3]
         mid = P[..., j, :e, :, :].reshape(phi.shape[:-1] + (2 * e, 3))
         out.append(np.concatenate([start[..., None, :], mid, knot[..., None, :]], axis=-2))

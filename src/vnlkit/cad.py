@@ -1,11 +1,14 @@
 """Printable disks (optional extra ``cad``): one watertight STL per distinct disk, built by CSG.
 
 Each disk is the constructive solid ``cylinder(c, L)`` intersected with the
-solids under its curved top face and above its curved bottom face (a cylinder
-of the joint's radius about the rolling axis, united with the half-space
-beyond its centre), less a vertical hole of the given diameter for every tendon
-that passes through it -- all with manifold3d, which guarantees a manifold
-(watertight) result.  STL files are in millimetres, in the disk's own frame:
+solids under its top face and above its bottom face, less a vertical hole of
+the given diameter for every tendon that passes through it -- all with
+manifold3d, which guarantees a manifold (watertight) result.  The faces are
+the manipulator's own (``manipulator.faces``: circles of any radii, ellipses,
+profiles): each is its depth curve ``h(y)`` in the joint plane, sampled densely
+(``y = w sin(s)``, uniform in ``s``, so the steep ends of a circle or an
+ellipse get the most points; beyond the half-width ``w`` the face's shoulder,
+a constant depth), closed into a polygon and extruded along the rolling axis.  STL files are in millimetres, in the disk's own frame:
 origin at the apex of its bottom face, x along its bottom rolling axis.
 """
 
@@ -41,14 +44,48 @@ def _holes(m, i):
 def _signature(m, i):
     ref = _reference_angle(m, i)
     faces = []
-    for k in (i, i + 1):  # bottom face (joint i) and top face (joint i+1)
+    for k, side in ((i, 1), (i + 1, 0)):  # bottom face (joint i's upper) and top face (joint i+1's lower)
         if 1 <= k <= m.n_joints:
-            rel = math.fmod(m.joint_orientations[k - 1] - ref, math.pi) % math.pi
-            faces.append((round(float(m.curve_radii[k - 1]), 12), round(rel, 9)))
+            rel = math.fmod(m.joint_orientations[k - 1] - ref, math.pi) % math.pi  # faces are symmetric: mod pi
+            faces.append((m.faces[k - 1][side], round(rel, 9)))
         else:
             faces.append(None)
     holes = tuple((round(a, 9), round(d, 12)) for a, d in _holes(m, i))
     return (round(float(m.disk_lengths[i]), 12), round(float(m.disk_radii[i]), 12), tuple(faces), holes)
+
+
+def _face_outline(face, reach, points):
+    """Points ``(y, h(y))`` of a face across ``-reach <= y <= reach`` (m), ``(P, 2)``, increasing ``y``.
+
+    ``y = w sin(s)`` with ``s`` uniform on ``[-pi/2, pi/2]`` (``w`` the half-width, or ``reach`` if smaller),
+    then, where the face ends inside ``reach``, its shoulder out to ``+-reach`` at the edge depth.
+    """
+    w = min(float(face.half_width), reach)
+    y = w * np.sin(np.linspace(-np.pi / 2, np.pi / 2, points))
+    if w < reach:
+        y = np.concatenate([[-reach], y, [reach]])
+    return np.stack([y, face.depth(y)], axis=-1)
+
+
+def _face_cut(face, theta, top, L, reach, big, points):
+    """The solid on the disk's side of one face (a ``Manifold``, m, in the disk's own frame).
+
+    ``top``: everything below the top face ``z = L - h(y)``; else everything above the bottom face
+    ``z = h(y)``; ``y`` is the lateral offset along ``(-sin theta, cos theta, 0)``, the face extruded along
+    the rolling axis ``(cos theta, sin theta, 0)`` over ``[-big, big]``.
+    """
+    from manifold3d import CrossSection, Manifold
+
+    yh = _face_outline(face, reach, points)
+    if top:  # counter-clockwise in (y, z): along z = -big left to right, back along z = L - h right to left
+        pts = np.concatenate([[[-reach, -big], [reach, -big]], np.stack([yh[:, 0], L - yh[:, 1]], -1)[::-1]])
+    else:  # boundary at z = h from left to right, then up to L + big
+        pts = np.concatenate([np.stack([yh[:, 0], yh[:, 1]], -1), [[reach, L + big], [-reach, L + big]]])
+    section = CrossSection([pts.tolist()])
+    prism = Manifold.extrude(section, 2 * big).translate((0.0, 0.0, -big))
+    c, s = math.cos(theta), math.sin(theta)
+    # (Y, Z, X) of the prism -> lateral v = (-s, c, 0), the disk axis e_z, the rolling axis u = (c, s, 0)
+    return prism.transform([[-s, 0.0, c, 0.0], [c, 0.0, s, 0.0], [0.0, 1.0, 0.0, 0.0]])
 
 
 def distinct_disks(manipulator) -> list[list[int]]:
@@ -71,20 +108,16 @@ def disk_solid(manipulator, i: int, hole_diameter: float, segments: int = 128):
         raise GeometryError(f"disks[{i}]: its curved faces cross {where} (length {L * 1e3:g} mm, "
                             f"{-t * 1e3:.3g} mm too short): it cannot be made as a solid disk")
     ref = _reference_angle(m, i)
-    big = 4 * (c + L + float(m.curve_radii.max()))
+    reach = 1.25 * c
+    deepest = max([float(m.faces[k - 1][side].depth(reach)) for k, side in ((i, 1), (i + 1, 0))
+                   if 1 <= k <= m.n_joints] + [0.0])
+    big = 4 * (c + L + deepest)
     body = Manifold.cylinder(L, c, circular_segments=segments)
-    for k, top in ((i + 1, True), (i, False)):
+    for k, side in ((i + 1, 0), (i, 1)):  # top face: joint i+1's lower face; bottom face: joint i's upper
         if not 1 <= k <= m.n_joints:
             continue
-        r = float(m.curve_radii[k - 1])
-        th = math.degrees(m.joint_orientations[k - 1] - ref)
-        centre = L - r if top else r
-        # a cylinder of radius r about the rolling axis (x rotated by th), through (0, 0, centre)
-        cyl = (Manifold.cylinder(big, r, circular_segments=4 * segments, center=True)
-               .rotate((0.0, 90.0, 0.0)).rotate((0.0, 0.0, th)).translate((0.0, 0.0, centre)))
-        beyond = Manifold.cube((big, big, big), center=True).translate((0.0, 0.0, centre - big / 2 if top
-                                                                       else centre + big / 2))
-        body = body ^ (cyl + beyond)
+        body = body ^ _face_cut(m.faces[k - 1][side], m.joint_orientations[k - 1] - ref, side == 0, L, reach,
+                                big, 4 * segments + 1)
     hr = hole_diameter / 2
     for a, d in _holes(m, i):
         if d + hr >= c:

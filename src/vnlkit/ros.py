@@ -4,30 +4,37 @@ Imported only when used (``vnlkit.ros``, ``vnlkit.joint_states``); the URDF
 itself needs only numpy, the package's meshes need the ``cad`` extra
 (trimesh, manifold3d; ``pip install 'vnlkit[ros]'`` installs them and yourdfpy).
 
-**The URDF.**  Rolling joint k (angle ``phi_k``) is two revolute joints about
-its rolling axis ``u_k = (cos theta_k, sin theta_k, 0)``: ``j{k}a`` through the
-centre of the lower face's cylinder (``r_k`` below disk k-1's top apex) turns
-the intermediate link ``roll{k}``; ``j{k}b``, a ``mimic`` of ``j{k}a`` with
-multiplier 1, turns ``disk{k}`` about the parallel axis through the upper
-face's cylinder centre, ``2 r_k`` further along.  Each turns ``q = phi_k / 2``;
-together they are exactly the rolling transform ``Tz(-r) Q Tz(2r) Q Tz(-r)``
-of :func:`vnlkit.joint_transforms`.  Link frames, all world-aligned when
-straight:
+**The URDF.**  Rolling joint k (angle ``phi_k``) between two circular faces,
+radius ``R_L`` (the top of disk k-1) and ``R_U`` (the bottom of disk k), is two
+revolute joints about its rolling axis ``u_k = (cos theta_k, sin theta_k, 0)``:
+``j{k}a`` through the centre of the lower circle (``R_L`` below disk k-1's top
+apex) turns the intermediate link ``roll{k}`` -- and with it the line of
+centres -- by ``q_a = phi_k R_U / (R_L + R_U)``; ``j{k}b``, a ``mimic`` of
+``j{k}a`` with multiplier ``R_L / R_U``, turns ``disk{k}`` by
+``q_b = phi_k R_L / (R_L + R_U)`` about the parallel axis through the upper
+circle's centre, ``R_L + R_U`` further along.  Rolling without slip is
+exactly this (equal arcs ``R_L q_a = R_U q_b``); two equal circles of radius
+``r`` give ``q_a = q_b = phi_k / 2`` and the transform
+``Tz(-r) Q Tz(2r) Q Tz(-r)`` of :func:`vnlkit.joint_transforms`.  Faces that
+are not circles (ellipses, profiles) have no such exact form and are refused
+with a :class:`vnlkit.GeometryError` naming the joint.  Link frames, all
+world-aligned when straight:
 
 * ``disk0``: vnlkit's world frame (centre of the base's bottom face);
-* ``disk{k}``, k >= 1: on the axis, ``r_k`` above the disk's bottom apex (the
-  upper cylinder centre of joint k), i.e. vnlkit's disk frame shifted by
-  ``r_k - L_k / 2`` along its z;
-* ``roll{k}``: at the lower cylinder centre of joint k;
+* ``disk{k}``, k >= 1: on the axis, ``R_U`` above the disk's bottom apex (the
+  upper circle's centre of joint k), i.e. vnlkit's disk frame shifted by
+  ``R_U - L_k / 2`` along its z;
+* ``roll{k}``: at the lower circle's centre of joint k;
 * ``tip``: vnlkit's tip frame (fixed to ``disk{n}``).
 
-Joint limits are half the contact range per hinge (``|q| <= asin(min(1, c/r))``);
+Joint limits are each hinge's share of the contact range (``+-range R_U / (R_L + R_U)``
+for ``j{k}a``, ``+-range R_L / (R_L + R_U)`` for ``j{k}b``: half of it for equal circles);
 ``effort``/``velocity`` (required by URDF) are nominal: the joints have no
 actuators, the tendons drive them.
 
 **Masses.**  Every link has an inertial and the masses add up to
 ``manipulator.masses.sum()``.  A disk's inertial is that of the solid disk --
-the cylinder cut by its two curved faces, without the tendon holes -- of
+the cylinder cut by its two faces (any kinds), without the tendon holes -- of
 uniform density scaled to the disk's mass: centre of mass and full inertia
 tensor by quadrature of the exact faces (:func:`disk_inertials`; checked
 against trimesh's mass properties of the ``vnlkit cad`` solid).  This is the
@@ -53,7 +60,7 @@ from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
-from ._errors import ShapeError
+from ._errors import GeometryError, ShapeError
 from ._io import load
 
 __all__ = ["to_urdf", "export_urdf", "export_ros", "joint_states", "JointStates", "disk_inertials",
@@ -71,6 +78,31 @@ def _f(x) -> str:
 
 def _v(*xs) -> str:
     return " ".join(_f(x) for x in xs)
+
+
+def circle_radii(manipulator, what: str = "URDF export"):
+    """Radii ``(R_L, R_U)`` of every joint's two circular faces, ``(n_joints,)`` each, m.
+
+    Raises :class:`vnlkit.GeometryError` naming the first joint whose faces are
+    not both circles (``what`` says who needs them, e.g. ``"MJCF export"``):
+    only two circles roll exactly as two hinges through their centres.
+    """
+    lo, up = [], []
+    for k, (a, b) in enumerate(manipulator.faces):
+        if a.kind != "circle" or b.kind != "circle":
+            raise GeometryError(f"joints[{k}] (joint {k + 1}, disks {k}/{k + 1}): {what} needs circular faces "
+                                f"(two circles roll exactly as two hinges through their centres), got "
+                                f"{a.kind} / {b.kind}")
+        lo.append(a.radius)
+        up.append(b.radius)
+    return np.array(lo), np.array(up)
+
+
+def hinge_shares(manipulator, what: str = "URDF export"):
+    """Per joint, the fractions ``(w_a, w_b)`` of ``phi_k`` turned by the hinges through the lower and the
+    upper circle's centre: ``R_U / (R_L + R_U)`` and ``R_L / (R_L + R_U)`` (``1/2`` each for equal circles)."""
+    RL, RU = circle_radii(manipulator, what)
+    return RU / (RL + RU), RL / (RL + RU)
 
 
 # --------------------------------------------------------------------------------------------- mass properties
@@ -93,8 +125,9 @@ def disk_inertials(manipulator):
     The solid is the cylinder of radius ``c_i`` between the disk's two faces
     (flat at the base's bottom and the distal disk's top, otherwise the curved
     face of the joint), without the tendon holes, integrated column by column:
-    Gauss-Legendre radially, the periodic rule around (exact to ~1e-12 when
-    ``r > c``; where a face of radius ``r <= c`` ends in a shoulder, to ~1e-5).
+    Gauss-Legendre radially, the periodic rule around (exact to ~1e-12 for
+    faces wider than the disk; where a face ends inside it in a shoulder, to
+    ~1e-5).  Any face kinds (``manipulator.faces``).
 
     Returns
     -------
@@ -107,15 +140,14 @@ def disk_inertials(manipulator):
         kg m^2, about the centre of mass, axes of the apex frame, for the
         disk's mass ``manipulator.masses[i]``.
     """
-    from ._mesh import _face_drop
+    from ._mesh import _disk_sides
 
     m = load(manipulator)
     n = m.n_disks
     vol, com, inertia = np.empty(n), np.empty((n, 3)), np.empty((n, 3, 3))
     for i in range(n):
         x, y, w = _disk_quadrature(float(m.disk_radii[i]))
-        zb = _face_drop(m, i, x, y)
-        zt = m.disk_lengths[i] - _face_drop(m, i + 1, x, y)
+        zb, zt = _disk_sides(m, i, x, y)
         h0, h1, h2 = zt - zb, (zt**2 - zb**2) / 2, (zt**3 - zb**3) / 3
         V = float(w @ h0)
         S = np.array([w @ (x * h0), w @ (y * h0), w @ h1]) / V
@@ -164,9 +196,9 @@ def urdf_joint_names(n_joints: int, mimic: bool = True) -> list[str]:
     return [f"j{k}{s}" for k in range(1, n_joints + 1) for s in (("a", "b") if mimic else ("a",))]
 
 
-def _frame_offsets(m):
-    """Height of each disk link's frame above the disk's bottom apex (0 for the base, r_k for disk k)."""
-    return np.concatenate([[0.0], m.curve_radii])
+def _frame_offsets(m, RU):
+    """Height of each disk link's frame above the disk's bottom apex (0 for the base, R_U of joint k for disk k)."""
+    return np.concatenate([[0.0], RU])
 
 
 def to_urdf(manipulator, mesh_prefix: str | None = None) -> str:
@@ -181,6 +213,12 @@ def to_urdf(manipulator, mesh_prefix: str | None = None) -> str:
         visual and collision geometry, scaled by 0.001.  Without it, a
         cylinder of the disk's radius and length stands in for both.
 
+    Raises
+    ------
+    GeometryError
+        A joint whose faces are not both circles (named, with the face kinds):
+        its rolling has no exact revolute-pair form.
+
     Examples
     --------
     >>> import xml.etree.ElementTree as ET
@@ -189,9 +227,10 @@ def to_urdf(manipulator, mesh_prefix: str | None = None) -> str:
     (20, 20, 9)
     """
     m = load(manipulator)
-    L, c, r = m.disk_lengths, m.disk_radii, m.curve_radii
+    RL, RU = circle_radii(m, "URDF export")
+    L, c = m.disk_lengths, m.disk_radii
     n = m.n_joints
-    off = _frame_offsets(m)
+    off = _frame_offsets(m, RU)
     _, com, inertia = disk_inertials(m)
     disk_mass, roll_mass, tip_mass = _link_masses(m)
     mesh_of = {}
@@ -203,7 +242,7 @@ def to_urdf(manipulator, mesh_prefix: str | None = None) -> str:
                 mesh_of[i] = (f"{mesh_prefix}disk-{q}.stl", _reference_angle(m, i))
     lines = ['<?xml version="1.0"?>', f'<robot name={quoteattr(m.name or "vnlkit")}>',
              "  <!-- written by vnlkit: SI units; rolling joint k = j{k}a + j{k}b (mimic), "
-             "q(j{k}a) = q(j{k}b) = phi_k / 2 -->",
+             "q(j{k}a) = phi_k R_U / (R_L + R_U), q(j{k}b) = phi_k R_L / (R_L + R_U) -->",
              '  <material name="disk"><color rgba="0.8 0.8 0.85 1"/></material>']
     for i in range(n + 1):
         full = float(m.masses[i])
@@ -225,14 +264,19 @@ def to_urdf(manipulator, mesh_prefix: str | None = None) -> str:
     for k in range(1, n + 1):
         th = m.joint_orientations[k - 1]
         ax = _v(math.cos(th), math.sin(th), 0.0)
-        lim = f'<limit lower="{_f(-bound[k - 1] / 2)}" upper="{_f(bound[k - 1] / 2)}" effort="100" velocity="10"/>'
+        rl, ru = RL[k - 1], RU[k - 1]
+
+        def lim(share):
+            q = bound[k - 1] * share
+            return f'<limit lower="{_f(-q)}" upper="{_f(q)}" effort="100" velocity="10"/>'
+
         lines += [f'  <link name="roll{k}">', _tiny_inertial(roll_mass[k - 1], "    "), "  </link>",
                   f'  <joint name="j{k}a" type="revolute"><parent link="disk{k - 1}"/><child link="roll{k}"/>'
-                  f'<origin xyz="0 0 {_f(L[k - 1] - off[k - 1] - r[k - 1])}" rpy="0 0 0"/><axis xyz="{ax}"/>{lim}'
-                  "</joint>",
+                  f'<origin xyz="0 0 {_f(L[k - 1] - off[k - 1] - rl)}" rpy="0 0 0"/><axis xyz="{ax}"/>'
+                  f'{lim(ru / (rl + ru))}</joint>',
                   f'  <joint name="j{k}b" type="revolute"><parent link="roll{k}"/><child link="disk{k}"/>'
-                  f'<origin xyz="0 0 {_f(2 * r[k - 1])}" rpy="0 0 0"/><axis xyz="{ax}"/>{lim}'
-                  f'<mimic joint="j{k}a" multiplier="1" offset="0"/></joint>']
+                  f'<origin xyz="0 0 {_f(rl + ru)}" rpy="0 0 0"/><axis xyz="{ax}"/>{lim(rl / (rl + ru))}'
+                  f'<mimic joint="j{k}a" multiplier="{_f(rl / ru)}" offset="0"/></joint>']
     lines += ['  <link name="tip">', _tiny_inertial(tip_mass, "    "), "  </link>",
               f'  <joint name="tip_fixed" type="fixed"><parent link="disk{n}"/><child link="tip"/>'
               f'<origin xyz="0 0 {_f(L[n] - off[n])}" rpy="0 0 0"/></joint>',
@@ -272,24 +316,31 @@ class JointStates:
         return {n: float(q) for n, q in zip(self.names, row)}
 
 
-def joint_states(result, mimic: bool = True) -> JointStates:
+def joint_states(result, mimic: bool = True, manipulator=None) -> JointStates:
     """The URDF joint positions of an equilibrium (or of joint angles), for a ``JointState`` message.
 
     Parameters
     ----------
     result : Equilibrium or array_like, shape (..., n_joints)
-        A :func:`vnlkit.solve` result (its ``joint_angles``), or joint angles
-        in rad.
+        A :func:`vnlkit.solve` result (its ``joint_angles`` and its
+        manipulator), or joint angles in rad.
     mimic : bool
         Include the ``mimic`` joints ``j{k}b`` (default).  ``robot_state_publisher``
         fills them in from ``j{k}a`` itself; simulators that ignore ``mimic``
         (pybullet) need them.
+    manipulator : Manipulator or str, optional
+        Whose URDF (:func:`to_urdf`): it says how each joint's angle is
+        shared between its two hinges.  By default a result's own manipulator;
+        for bare joint angles, two equal circles at every joint (``phi_k / 2``
+        each).  Faces that are not circles raise :class:`vnlkit.GeometryError`.
 
     Returns
     -------
     JointStates
         ``names`` (URDF joint names) and ``positions`` ``(..., n_urdf_joints)``
-        rad: ``q(j{k}a) = q(j{k}b) = phi_k / 2`` (:func:`to_urdf`).
+        rad: ``q(j{k}a) = phi_k R_U / (R_L + R_U)``,
+        ``q(j{k}b) = phi_k R_L / (R_L + R_U)`` (:func:`to_urdf`; ``phi_k / 2``
+        each for equal circles).
 
     Examples
     --------
@@ -306,8 +357,17 @@ def joint_states(result, mimic: bool = True) -> JointStates:
     phi = np.asarray(phi, dtype=float)
     if phi.ndim == 0 or phi.shape[-1] < 1:
         raise ShapeError(f"Expected joint angles of shape (..., n_joints), got {phi.shape}")
-    half = phi / 2
-    pos = np.repeat(half, 2, axis=-1) if mimic else half.copy()
+    if manipulator is None:
+        manipulator = getattr(result, "manipulator", None)
+    if manipulator is None:
+        wa = wb = np.full(phi.shape[-1], 0.5)
+    else:
+        m = load(manipulator)
+        if m.n_joints != phi.shape[-1]:
+            raise ShapeError(f"Expected joint angles of shape (..., {m.n_joints}), got {phi.shape}")
+        wa, wb = hinge_shares(m, "joint_states")
+    qa, qb = phi * wa, phi * wb
+    pos = np.stack([qa, qb], axis=-1).reshape(phi.shape[:-1] + (2 * phi.shape[-1],)) if mimic else qa.copy()
     return JointStates(urdf_joint_names(phi.shape[-1], mimic), pos)
 
 
@@ -521,8 +581,11 @@ Window Geometry:
 
 def _readme(name, m, n_links, hole_diameter):
     n = m.n_joints
-    rows = "\n".join(f"| {k} | `j{k}a`, `j{k}b` (mimic) | {math.degrees(m.joint_orientations[k - 1]):.6g} | "
-                     f"{m.curve_radii[k - 1] * 1e3:.6g} | {math.degrees(m.contact_range[k - 1] / 2):.6g} |"
+    RL, RU = circle_radii(m, "ROS export")
+    rows = "\n".join(f"| {k} | `j{k}a`, `j{k}b` (mimic x {RL[k - 1] / RU[k - 1]:.6g}) | "
+                     f"{math.degrees(m.joint_orientations[k - 1]):.6g} | {RL[k - 1] * 1e3:.6g} / {RU[k - 1] * 1e3:.6g} | "
+                     f"{math.degrees(m.contact_range[k - 1] * RU[k - 1] / (RL[k - 1] + RU[k - 1])):.6g} / "
+                     f"{math.degrees(m.contact_range[k - 1] * RL[k - 1] / (RL[k - 1] + RU[k - 1])):.6g} |"
                      for k in range(1, n + 1))
     return f"""# {name}
 
@@ -537,11 +600,13 @@ as a ROS 2 description package, written by vnlkit (`vnlkit export-ros`).
 
 Rolling joint k of angle `phi_k` (vnlkit's `joint_angles[k-1]`, rad, right-handed about the rolling axis
 `(cos theta_k, sin theta_k, 0)`) is two revolute joints about that axis, through the centres of its two
-faces' cylinders (`r_k` below and above the contact):
+circular faces (radius `R_L` of the top of disk k-1, `R_L` below the contact; `R_U` of the bottom of disk k,
+`R_U` above it):
 
-    q(j{{k}}a) = q(j{{k}}b) = phi_k / 2          (j{{k}}b is a mimic of j{{k}}a, multiplier 1)
+    q(j{{k}}a) = phi_k R_U / (R_L + R_U),   q(j{{k}}b) = phi_k R_L / (R_L + R_U)
+    (j{{k}}b is a mimic of j{{k}}a, multiplier R_L / R_U; two equal circles: phi_k / 2 each)
 
-Together they are exactly the rolling motion (the faces roll without slipping). `vnlkit.joint_states(result)`
+Together they are exactly the rolling motion (the faces roll without slipping: equal arcs). `vnlkit.joint_states(result)`
 gives the names and positions for a `sensor_msgs/JointState`:
 
 ```python
@@ -550,18 +615,19 @@ js = vnlkit.joint_states(vnlkit.solve(vnlkit.load(...), tensions))
 msg = JointState(name=js.names, position=js.positions.tolist())   # j1a, j1b, j2a, ...
 ```
 
-| joint k | URDF joints | theta_k (deg) | r_k (mm) | limit of each, ±(deg) |
+| joint k | URDF joints | theta_k (deg) | R_L / R_U (mm) | limits of j{{k}}a / j{{k}}b, ±(deg) |
 |---|---|---|---|---|
 {rows}
 
-Each hinge's limit is half the contact range `2 asin(min(1, c/r))`. `effort` and `velocity` are nominal
+Each hinge's limit is its share of the contact range (the largest |phi_k| that keeps the contact on both
+faces within the disks; `2 asin(min(1, c/r))` for equal circles). `effort` and `velocity` are nominal
 (URDF requires them): the tendons, not joint motors, drive the manipulator.
 
 ## Frames (SI units, metres)
 
 - `disk0`: vnlkit's world frame, at the centre of the base's bottom face, z along the axis. It is the root
   link; robot_state_publisher warns that KDL ignores a root link's inertia (the base is fixed anyway).
-- `disk{{k}}`: on the disk's axis, `r_k` above the apex of its bottom face (the upper cylinder centre of
+- `disk{{k}}`: on the disk's axis, `R_U` above the apex of its bottom face (the upper circle's centre of
   joint k); world-aligned when straight.
 - `roll{{k}}`: between the two hinges of joint k. `tip`: vnlkit's tip frame, the centre of the distal
   disk's top face.
@@ -601,6 +667,8 @@ def export_ros(manipulator, directory, *, package_name: str | None = None, hole_
     The package is written into a temporary sibling directory and renamed into
     place when complete; an existing non-empty ``directory`` is refused unless
     ``overwrite`` (then it is replaced as a whole).  Needs the ``cad`` extra.
+    Every joint's faces must be circles (:func:`to_urdf`; a
+    :class:`vnlkit.GeometryError` names the first that is not).
 
     Parameters
     ----------
@@ -620,6 +688,7 @@ def export_ros(manipulator, directory, *, package_name: str | None = None, hole_
     from .cad import write_disks
 
     m = load(manipulator)
+    circle_radii(m, "ROS export")  # before anything is written: only circular faces have an exact URDF
     name = package_name_for(m) if package_name is None else package_name
     if not _PACKAGE_NAME.match(name):
         raise ValueError(f"package name {name!r}: ROS 2 package names are lowercase letters, digits and "

@@ -4,10 +4,16 @@ Optional extra ``sim`` (``pip install 'vnlkit[sim]'``); mujoco is imported only
 inside the functions that need it.
 
 The MJCF model makes every rolling joint exact: disk k carries two hinges about
-joint k's rolling axis, one through the lower face's cylinder centre and one
-through the upper face's, coupled 1:1 by a joint equality.  MuJoCo applies a
-body's joints in order, each about its own anchor in the already-moved frame,
-so the pair composes to ``Tz(-r) Q Tz(2r) Q Tz(-r)`` -- the rolling transform.
+joint k's rolling axis, one through the lower face's circle centre (radius
+``R_L``, the top of disk k-1) and one through the upper face's (``R_U``, the
+bottom of disk k), coupled by a joint equality in the ratio of the radii.
+MuJoCo applies a body's joints in order, each about its own anchor in the
+already-moved frame: the first turns the line of centres by
+``phi R_U / (R_L + R_U)`` about the lower centre, the second the disk by the
+rest, ``phi R_L / (R_L + R_U)``, about the upper centre -- rolling without slip
+(equal arcs), and for equal circles ``Tz(-r) Q Tz(2r) Q Tz(-r)``.  Faces that
+are not circles (ellipses, profiles) have no exact hinge form: :func:`to_mjcf`
+refuses them with a :class:`vnlkit.GeometryError` naming the joint.
 Each tendon is a spatial tendon through sites at its hole exits (its length
 is then exactly vnlkit's), driven by one motor whose ``ctrl`` is the tension
 in N (gear -1: a positive tension shortens the tendon).
@@ -21,15 +27,18 @@ Names and frames in the MJCF (SI units; the same in every export)
   ``-L_i/2`` along its own ``z``.  ``disk0``'s frame is vnlkit's world frame.
   Straight, ``disk{k}`` sits ``L_{k-1}`` above ``disk{k-1}``.  Each body's
   inertial frame (``xipos``) is vnlkit's disk frame.
-* Hinges ``j{k}a`` (anchor ``r_k`` below ``disk{k}``'s frame: the lower face's
-  cylinder centre) and ``j{k}b`` (``r_k`` above: the upper face's), axis
-  ``(cos theta_k, sin theta_k, 0)``; ``phi_k = q(j{k}a) + q(j{k}b)``, each half.
-  Equality ``roll{k}``: ``q(j{k}b) = q(j{k}a)``.
+* Hinges ``j{k}a`` (anchor ``R_L`` below ``disk{k}``'s frame: the lower face's
+  circle centre) and ``j{k}b`` (``R_U`` above: the upper face's), axis
+  ``(cos theta_k, sin theta_k, 0)``; ``phi_k = q(j{k}a) + q(j{k}b)``, with
+  ``q(j{k}a) = phi_k R_U / (R_L + R_U)`` (each half for equal circles).
+  Equality ``roll{k}``: ``q(j{k}b) = (R_L / R_U) q(j{k}a)``.
 * Sites ``t{j}_d{i}_in`` / ``t{j}_d{i}_out``: tendon j's hole in the bottom /
-  top face of disk i; ``tip``: the tip frame (centre of the distal disk's top
+  top face of disk i (at the faces' depths, ``manipulator.face_depths``); ``tip``: the tip frame (centre of the distal disk's top
   face, vnlkit's ``tip_pose``).
 * Spatial tendons ``t{j}`` (the file's tendon order) and fixed tendons
-  ``slip{k} = q(j{k}a) - q(j{k}b)`` (zero on the rolling motion; a damper).
+  ``slip{k} = (2 R_L q(j{k}a) - 2 R_U q(j{k}b)) / (R_L + R_U)`` (the difference
+  of the arcs rolled on the two faces over their mean radius, ``q(j{k}a) - q(j{k}b)``
+  for equal circles: zero on the rolling motion; a damper).
 * Motors ``T{j}`` on ``t{j}``: ``ctrl`` = tension, N, range ``[0, tension_limit]``.
 * Sensors: ``t{j}_length`` (``tendonpos``, m), ``T{j}_tension``
   (``actuatorfrc``, N), ``tip_pos`` (``framepos`` of ``tip``, m, world) and
@@ -72,7 +81,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from ._io import load
-from ._kinematics import _sag
+from .ros import circle_radii, hinge_shares
 
 __all__ = ["to_mjcf", "export_mjcf", "to_urdf", "export_urdf", "mujoco_equilibrium", "MujocoEquilibrium",
            "validate_against_mujoco"]
@@ -106,6 +115,8 @@ def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: 
     keyframe ``straight`` (all ``qpos`` 0) listed in the module docstring.
     Gravity is the manipulator's ``[loads]`` gravity (or ``loads.gravity``); a
     tip force or moment is not part of a model (apply it with ``xfrc_applied``).
+    Every joint's two faces must be circles (of any radii); otherwise a
+    :class:`vnlkit.GeometryError` names the first joint that is not.
 
     Parameters
     ----------
@@ -134,18 +145,25 @@ def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: 
         see where a commanded shape would make disks collide.
     """
     m = load(manipulator)
+    RL, RU = circle_radii(m, "MJCF export")
     if loads is None:
         loads = m.loads
     meshes = meshes or contacts
     g = (0.0, 0.0, 0.0) if loads is None else loads.gravity
     masses = m.masses
-    L, c, r = m.disk_lengths, m.disk_radii, m.curve_radii
+    L, c = m.disk_lengths, m.disk_radii
+    fd = m.face_depths  # (n_tendons, n_joints, 2): lower and upper face depth at each hole
     # default damping: the slowest mode of a unit-tension chain relaxes in well under a second
     if armature is None:
         armature = 6e-5
     if damping is None:
         ones = np.ones(m.n_tendons)
-        k_unit = 0.5 * np.hypot(ones @ m.crossing_offsets, ones @ m.crossing_heights).min()
+        if m.equal_circles:
+            k_unit = 0.5 * np.hypot(ones @ m.crossing_offsets, ones @ m.crossing_heights).min()
+        else:  # the joints' stiffness at unit tensions, straight: sum_j g''_jk(0)
+            from ._faces import span_terms
+
+            k_unit = float(np.abs(ones @ span_terms(m, np.zeros(m.n_joints))[2]).min())
         damping = max(3e-5, 0.3 * k_unit)
     if slip_damping is None:
         slip_damping = 3e4 * damping
@@ -187,12 +205,12 @@ def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: 
             if i > e:
                 continue
             x, y = m.tendon_offsets[j] * math.cos(m.tendon_angles[j]), m.tendon_offsets[j] * math.sin(m.tendon_angles[j])
-            if i >= 1:  # entry on the bottom face (joint i)
-                zb = _sag(r[i - 1], m.lateral_offsets[j, i - 1])
+            if i >= 1:  # entry on the bottom face (joint i's upper face)
+                zb = fd[j, i - 1, 1]
                 lines.append(f'{ind}<site name="t{j}_d{i}_in" pos="{_v(x, y, zb)}" size="0.0003"/>')
             else:  # the base's flat bottom face
                 lines.append(f'{ind}<site name="t{j}_d0_in" pos="{_v(x, y, 0.0)}" size="0.0003"/>')
-            zt = L[i] - (_sag(r[i], m.lateral_offsets[j, i]) if i < m.n_joints else 0.0)
+            zt = L[i] - (fd[j, i, 0] if i < m.n_joints else 0.0)  # exit on the top face (joint i+1's lower)
             lines.append(f'{ind}<site name="t{j}_d{i}_out" pos="{_v(x, y, zt)}" size="0.0003"/>')
         if i == m.n_joints:
             lines.append(f'{ind}<site name="tip" pos="0 0 {_f(L[i])}" size="0.0005"/>')
@@ -206,8 +224,8 @@ def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: 
         th = m.joint_orientations[k - 1]
         ax = _v(math.cos(th), math.sin(th), 0.0)
         out.append(f'{ind}<body name="disk{k}" pos="0 0 {_f(L[k - 1])}">')
-        out.append(f'{ind}  <joint name="j{k}a" type="hinge" pos="0 0 {_f(-r[k - 1])}" axis="{ax}"/>')
-        out.append(f'{ind}  <joint name="j{k}b" type="hinge" pos="0 0 {_f(r[k - 1])}" axis="{ax}"/>')
+        out.append(f'{ind}  <joint name="j{k}a" type="hinge" pos="0 0 {_f(-RL[k - 1])}" axis="{ax}"/>')
+        out.append(f'{ind}  <joint name="j{k}b" type="hinge" pos="0 0 {_f(RU[k - 1])}" axis="{ax}"/>')
         out += disk_contents(k, ind + "  ")
         depth += 1
     for k in range(m.n_disks - 1, -1, -1):
@@ -220,7 +238,8 @@ def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: 
         out.append("  </contact>")
     out.append("  <equality>")
     for k in range(1, m.n_disks):
-        out.append(f'    <joint name="roll{k}" joint1="j{k}b" joint2="j{k}a" polycoef="0 1 0 0 0"/>')
+        ratio = RL[k - 1] / RU[k - 1]  # q(j{k}b) = (R_L / R_U) q(j{k}a): equal arcs on the two faces
+        out.append(f'    <joint name="roll{k}" joint1="j{k}b" joint2="j{k}a" polycoef="0 {_f(ratio)} 0 0 0"/>')
     out.append("  </equality>")
     out.append("  <tendon>")
     for j in range(m.n_tendons):
@@ -231,8 +250,10 @@ def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: 
             out.append(f'      <site site="t{j}_d{i}_out"/>')
         out.append("    </spatial>")
     for k in range(1, m.n_disks):
+        rl, ru = RL[k - 1], RU[k - 1]  # (2 R_L q_a - 2 R_U q_b) / (R_L + R_U): 1, -1 for equal circles
         out.append(f'    <fixed name="slip{k}" damping="{_f(slip_damping)}">'
-                   f'<joint joint="j{k}a" coef="1"/><joint joint="j{k}b" coef="-1"/></fixed>')
+                   f'<joint joint="j{k}a" coef="{_f(2 * rl / (rl + ru))}"/>'
+                   f'<joint joint="j{k}b" coef="{_f(-2 * ru / (rl + ru))}"/></fixed>')
     out.append("  </tendon>")
     out.append("  <actuator>")
     for j in range(m.n_tendons):
@@ -345,6 +366,7 @@ def mujoco_equilibrium(manipulator, tensions, loads=None, *, method: str = "stat
         loads = m.loads
     mujoco, model, data = _model(m, loads, mjcf_options)
     n = m.n_joints
+    wa, wb = hinge_shares(m, "MJCF export")  # q(j{k}a) = wa phi_k, q(j{k}b) = wb phi_k
     da, db = _hinge_addresses(mujoco, model, n, model.jnt_dofadr)
     qa, qb = _hinge_addresses(mujoco, model, n, model.jnt_qposadr)
     data.ctrl[:] = np.asarray(tensions, float)
@@ -368,18 +390,18 @@ def mujoco_equilibrium(manipulator, tensions, loads=None, *, method: str = "stat
             mujoco.mj_applyFT(model, data, scale * np.asarray(p.force), np.zeros(3), point, bid, qfrc)
 
     if method == "static":
-        def residual(half, scale):
+        def residual(half, scale):  # half = phi / 2; the generalised force on it, (dq/d half) . f
             model.opt.gravity[:] = scale * gravity
             data.qpos[:] = 0
-            data.qpos[qa] = half
-            data.qpos[qb] = half
+            data.qpos[qa] = 2 * wa * half
+            data.qpos[qb] = 2 * wb * half
             data.qvel[:] = 0
             mujoco.mj_forward(model, data)
             f = data.qfrc_actuator - data.qfrc_bias
             ext = np.zeros(model.nv)
             external(ext, scale)
             f = f + ext
-            return f[da] + f[db]
+            return 2 * wa * f[da] + 2 * wb * f[db]
 
         # from the straight pose by default (nothing of vnlkit's solution is used), without the loads
         # first, then ramping them up: the branch the manipulator follows as the loads grow
@@ -395,8 +417,8 @@ def mujoco_equilibrium(manipulator, tensions, loads=None, *, method: str = "stat
             raise ValueError(f"Expected `sim_time` and `settle_window` > 0 s, got {sim_time!r}, {settle_window!r}")
         data.qpos[:] = 0
         if start is not None:
-            data.qpos[qa] = np.asarray(start) / 2
-            data.qpos[qb] = np.asarray(start) / 2
+            data.qpos[qa] = wa * np.asarray(start, float)
+            data.qpos[qb] = wb * np.asarray(start, float)
         mujoco.mj_forward(model, data)
         steps = max(1, int(round(sim_time / model.opt.timestep)))
         watch = steps - min(steps, max(1, int(round(settle_window / model.opt.timestep))))
