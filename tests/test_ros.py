@@ -20,6 +20,7 @@ from vnlkit import ros, sim
 from vnlkit.cli import main
 
 from conftest import random_manipulator
+from test_faces import mixed
 
 yourdfpy = pytest.importorskip("yourdfpy")
 pytest.importorskip("manifold3d")
@@ -36,8 +37,20 @@ def _random():
     return m
 
 
+def unequal_circles():
+    """paper-6 with unequal circles: 6 | 9 mm, 7.5 | 4.5 mm (smaller than the 5 mm disks: a shoulder), 8 | 8 mm."""
+    faces = ([(vnlkit.Circle(0.006), vnlkit.Circle(0.009))] * 3 + [(vnlkit.Circle(0.0075), vnlkit.Circle(0.0045))] * 3
+             + [(vnlkit.Circle(0.008), vnlkit.Circle(0.008))] * 3)
+    return vnlkit.load("paper-6").replace(faces=faces, disk_lengths=np.full(10, 0.014))
+
+
+def _radii(m):
+    """(R_L, R_U) of every joint, m."""
+    return np.array([lo.radius for lo, _ in m.faces]), np.array([up.radius for _, up in m.faces])
+
+
 MANIPULATORS = {"paper-1": lambda: vnlkit.load("paper-1"), "paper-6": lambda: vnlkit.load("paper-6"),
-                "random": _random}
+                "random": _random, "unequal": unequal_circles}
 
 
 @pytest.fixture(scope="module", params=list(MANIPULATORS))
@@ -114,8 +127,12 @@ def test_rviz_config(package):
 def test_readme_states_the_joint_mapping(package):
     m, d, _, _ = package
     text = (d / "README.md").read_text()
-    assert "q(j{k}a) = q(j{k}b) = phi_k / 2" in text and "vnlkit.joint_states" in text
-    assert all(f"| {k} | `j{k}a`, `j{k}b` (mimic) |" in text for k in range(1, m.n_joints + 1))
+    assert "q(j{k}a) = phi_k R_U / (R_L + R_U),   q(j{k}b) = phi_k R_L / (R_L + R_U)" in text
+    assert "two equal circles: phi_k / 2 each" in text and "vnlkit.joint_states" in text
+    RL, RU = _radii(m)
+    for k in range(1, m.n_joints + 1):
+        assert f"| {k} | `j{k}a`, `j{k}b` (mimic x {RL[k - 1] / RU[k - 1]:.6g}) | " in text
+        assert f"| {RL[k - 1] * 1e3:.6g} / {RU[k - 1] * 1e3:.6g} |" in text
 
 
 # --------------------------------------------------------------------------------------------- the URDF
@@ -148,31 +165,39 @@ def test_joints_mimic_pairs_and_limits(package):
     n = m.n_joints
     assert robot.actuated_joint_names == [f"j{k}a" for k in range(1, n + 1)]
     assert info["joints"] == 2 * n
+    RL, RU = _radii(m)
     for k in range(1, n + 1):
         a, b = robot.joint_map[f"j{k}a"], robot.joint_map[f"j{k}b"]
-        assert a.mimic is None and b.mimic.joint == f"j{k}a" and b.mimic.multiplier == 1 and b.mimic.offset == 0
-        for j in (a, b):
+        rl, ru = RL[k - 1], RU[k - 1]
+        assert a.mimic is None and b.mimic.joint == f"j{k}a" and b.mimic.offset == 0
+        assert b.mimic.multiplier == pytest.approx(rl / ru, rel=1e-15)  # 1 for equal circles
+        # the hinges' distance: R_L + R_U (2 r for equal circles)
+        assert b.origin[2, 3] == pytest.approx(rl + ru, rel=1e-15) and np.all(b.origin[:2, 3] == 0)
+        for j, share in ((a, ru / (rl + ru)), (b, rl / (rl + ru))):
             assert j.type == "revolute"
             np.testing.assert_allclose(j.axis, [math.cos(m.joint_orientations[k - 1]),
                                                 math.sin(m.joint_orientations[k - 1]), 0.0], atol=1e-15)
-            half = m.contact_range[k - 1] / 2
-            assert j.limit.lower == pytest.approx(-half, abs=1e-15) and j.limit.upper == pytest.approx(half, abs=1e-15)
+            q = m.contact_range[k - 1] * share  # half the range for equal circles
+            assert j.limit.lower == pytest.approx(-q, abs=1e-15) and j.limit.upper == pytest.approx(q, abs=1e-15)
+        # at the limits the two hinges reach theirs together: the mimic maps one onto the other
+        assert a.limit.upper * b.mimic.multiplier == pytest.approx(b.limit.upper, rel=1e-14)
     assert robot.joint_map["tip_fixed"].type == "fixed"
 
 
 def test_forward_kinematics_matches_vnlkit(package):
     m, _, _, robot = package
     rng = np.random.default_rng(5)
+    RU = _radii(m)[1]
     for _ in range(6):
         phi = rng.uniform(-0.95, 0.95, m.n_joints) * m.contact_range
-        robot.update_cfg(ros.joint_states(phi, mimic=False).positions)
+        robot.update_cfg(ros.joint_states(phi, mimic=False, manipulator=m).positions)
         T = robot.get_transform("tip")
         ref = vnlkit.tip_pose(m, phi)
         assert np.abs(T[:3, 3] - ref[:3, 3]).max() <= 1e-9
         assert np.abs(T[:3, :3] - ref[:3, :3]).max() <= 1e-9
         disks = vnlkit.disk_poses(m, phi)
-        for k in range(1, m.n_disks):  # disk{k}'s frame: vnlkit's disk frame shifted r_k - L_k/2 along z
-            expect = disks[k] @ _tz(m.curve_radii[k - 1] - m.disk_lengths[k] / 2)
+        for k in range(1, m.n_disks):  # disk{k}'s frame: vnlkit's disk frame shifted R_U - L_k/2 along z
+            expect = disks[k] @ _tz(RU[k - 1] - m.disk_lengths[k] / 2)
             assert np.abs(robot.get_transform(f"disk{k}") - expect).max() <= 1e-9
     robot.update_cfg(np.zeros(m.n_joints))
 
@@ -220,7 +245,7 @@ def test_bent_meshes_follow_the_disks(package):
     phi = np.random.default_rng(2).uniform(-0.8, 0.8, m.n_joints) * m.contact_range
     robot.update_cfg(np.zeros(m.n_joints))
     straight = _disk_geometry(robot, robot.scene)
-    robot.update_cfg(ros.joint_states(phi, mimic=False).positions)
+    robot.update_cfg(ros.joint_states(phi, mimic=False, manipulator=m).positions)
     bent = _disk_geometry(robot, robot.scene)
     robot.update_cfg(np.zeros(m.n_joints))
     P0, P = vnlkit.disk_poses(m, np.zeros(m.n_joints)), vnlkit.disk_poses(m, phi)
@@ -234,18 +259,57 @@ def test_disk_inertials_against_the_cad_solid():
     """Quadrature of the exact faces vs trimesh's mass properties of the manifold3d solid (faceted: 1e-3)."""
     from vnlkit import cad
 
-    for m in (vnlkit.load("paper-6"), _random()):
+    # faces wider than the disks: the quadrature is exact (paper-6: 1e-12; mixed -- circles, ellipses, a
+    # profile: 3e-12, the spline's knots); a face that ends inside its disk in a shoulder (the random one; a
+    # 4.5 mm circle on 5 mm disks: 2.1e-6)
+    for m, rtol in ((vnlkit.load("paper-6"), 1e-12), (mixed(), 1e-11), (_random(), None), (unequal_circles(), 1e-5)):
         vol, com, inertia = ros.disk_inertials(m)
-        if m.name == "paper-6":  # smooth faces (r > c): the quadrature is exact
-            np.testing.assert_allclose(vol, vnlkit.disk_volumes(m.disk_lengths, m.disk_radii, m.curve_radii),
-                                       rtol=1e-12)
-        for i in range(m.n_disks):
+        if rtol is not None:
+            np.testing.assert_allclose(vol, vnlkit.disk_volumes(m.disk_lengths, m.disk_radii, faces=m.faces),
+                                       rtol=rtol)
+        for i in (group[0] for group in cad.distinct_disks(m)):  # every distinct shape
             mesh = cad._trimesh(cad.disk_solid(m, i, 1e-5), scale=1.0)  # 10 um holes: 1e-5 of the volume
             mesh.apply_transform(trimesh.transformations.rotation_matrix(cad._reference_angle(m, i), [0, 0, 1]))
             mesh.density = m.masses[i] / mesh.volume
             assert vol[i] == pytest.approx(mesh.volume, rel=1e-3)
             assert np.abs(mesh.center_mass - com[i]).max() <= 1e-4 * m.disk_lengths[i]
             assert np.abs(mesh.moment_inertia - inertia[i]).max() <= 1e-3 * np.abs(inertia[i]).max()
+
+
+def test_non_circular_faces_are_refused_naming_the_joint(tmp_path, capsys):
+    """Ellipses and profiles have no exact revolute-pair form: the URDF writer, the package writer and
+    joint_states refuse them, naming the joint and the face kinds; the CLI says so in one line, exit 2."""
+    m = mixed()
+    with pytest.raises(vnlkit.GeometryError, match=r"^joints\[3\] \(joint 4, disks 3/4\): URDF export needs circular "
+                                                   r"faces .*got ellipse / circle$"):
+        ros.to_urdf(m)
+    with pytest.raises(vnlkit.GeometryError, match=r"joints\[3\].*ROS export needs circular faces"):
+        ros.export_ros(m, tmp_path / "pkg")
+    assert _entries(tmp_path) == []  # refused before anything is written
+    with pytest.raises(vnlkit.GeometryError, match=r"joints\[3\].*joint_states needs circular faces"):
+        vnlkit.joint_states(np.zeros(9), manipulator=m)
+    path = tmp_path / "mixed.toml"
+    vnlkit.save(m, path)
+    for cmd in ("export-ros", "export-urdf"):
+        assert main([cmd, str(path), "-o", str(tmp_path / "out")]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: joints[3] (joint 4") and err.count("\n") == 1 and "got ellipse / circle" in err
+    assert _entries(tmp_path) == ["mixed.toml"]
+
+
+def test_joint_states_of_unequal_circles_share_each_angle_in_the_ratio_of_the_radii():
+    m = unequal_circles()
+    res = vnlkit.solve(m, vnlkit.paper_cases("paper-6")[-1].tensions)
+    RL, RU = _radii(m)
+    js = vnlkit.joint_states(res)  # the result's own manipulator
+    np.testing.assert_allclose(js.positions[0::2], res.joint_angles * RU / (RL + RU), rtol=1e-15)
+    np.testing.assert_allclose(js.positions[1::2], res.joint_angles * RL / (RL + RU), rtol=1e-15)
+    np.testing.assert_allclose(js.positions[0::2] + js.positions[1::2], res.joint_angles, rtol=1e-15)
+    np.testing.assert_array_equal(vnlkit.joint_states(res.joint_angles, manipulator=m).positions, js.positions)
+    # equal arcs rolled on the two faces: R_L q_a = R_U q_b
+    np.testing.assert_allclose(RL * js.positions[0::2], RU * js.positions[1::2], rtol=1e-15)
+    with pytest.raises(vnlkit.ShapeError, match=r"\(\.\.\., 9\)"):
+        vnlkit.joint_states(np.zeros(4), manipulator=m)
 
 
 def test_urdf_without_meshes_and_zero_masses():
@@ -297,10 +361,10 @@ def test_joint_states_drive_the_urdf(package):
     """The names and positions fed to yourdfpy by name (mimic joints included) give vnlkit's tip."""
     m, _, _, robot = package
     phi = np.random.default_rng(9).uniform(-0.5, 0.5, m.n_joints) * m.contact_range
-    js = vnlkit.joint_states(phi)
+    js = vnlkit.joint_states(phi, manipulator=m)
     cfg = {n: q for n, q in js.as_dict().items() if n in robot.actuated_joint_names}
     robot.update_cfg(cfg)
-    # yourdfpy computes j{k}b from j{k}a: both ends of each pair turn by the same half angle
+    # yourdfpy computes j{k}b from j{k}a by the mimic: j{k}b turns by its share, R_L / (R_L + R_U) of phi_k
     for k in range(1, m.n_joints + 1):
         R = robot.get_transform(f"disk{k}", f"roll{k}")[:3, :3]
         assert math.acos(min(1.0, (np.trace(R) - 1) / 2)) == pytest.approx(abs(js.as_dict()[f"j{k}b"]), abs=1e-9)

@@ -15,8 +15,16 @@ from vnlkit import Loads, sim
 from vnlkit.cli import main
 
 from conftest import random_manipulator
+from test_faces import mixed
 
 mujoco = pytest.importorskip("mujoco")
+
+
+def unequal_circles():
+    """paper-6 with unequal circles: 6 | 9 mm, 7.5 | 4.5 mm (smaller than the 5 mm disks: a shoulder), 8 | 8 mm."""
+    faces = ([(vnlkit.Circle(0.006), vnlkit.Circle(0.009))] * 3 + [(vnlkit.Circle(0.0075), vnlkit.Circle(0.0045))] * 3
+             + [(vnlkit.Circle(0.008), vnlkit.Circle(0.008))] * 3)
+    return vnlkit.load("paper-6").replace(faces=faces, disk_lengths=np.full(10, 0.014))
 
 
 def _model(m, loads=None):
@@ -24,11 +32,13 @@ def _model(m, loads=None):
     return model, mujoco.MjData(model)
 
 
-def _set_angles(model, data, phi):
+def _set_angles(model, data, phi, m=None):
+    """Hinge angles for joint angles ``phi``: R_U / (R_L + R_U) and R_L / (R_L + R_U) of each (halves by default)."""
     for k, p in enumerate(phi, start=1):
-        for s in "ab":
+        rl, ru = (m.faces[k - 1][0].radius, m.faces[k - 1][1].radius) if m is not None else (1.0, 1.0)
+        for s, share in (("a", ru / (rl + ru)), ("b", rl / (rl + ru))):
             jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"j{k}{s}")
-            data.qpos[model.jnt_qposadr[jid]] = p / 2
+            data.qpos[model.jnt_qposadr[jid]] = p * share
     mujoco.mj_forward(model, data)
 
 
@@ -83,6 +93,84 @@ def test_mjcf_sensors_match_vnlkit(seed):
     q = _sensor(model, data, "tip_quat")  # (w, x, y, z)
     np.testing.assert_allclose(Rotation.from_quat(q[[1, 2, 3, 0]]).as_matrix(), tip[:3, :3], atol=1e-9)
     assert model.nsensor == 2 * m.n_tendons + 2
+
+
+def test_unequal_circles_roll_exactly_as_two_hinges_in_the_ratio_of_the_radii():
+    """Tip site, disk bodies and tendon lengths of the MJCF against vnlkit's rolling by equal arcs, at random
+    angles across the contact range; the equality roll{k} and the zero slip hold on the rolling motion."""
+    m = unequal_circles()
+    assert not m.equal_circles
+    model, data = _model(m)
+    rng = np.random.default_rng(4)
+    eq = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_EQUALITY, e): model.eq_data[e, :5] for e in range(model.neq)}
+    for k, (lo, up) in enumerate(m.faces, start=1):
+        np.testing.assert_allclose(eq[f"roll{k}"], [0, lo.radius / up.radius, 0, 0, 0], rtol=1e-15)
+    for _ in range(8):
+        phi = rng.uniform(-0.95, 0.95, m.n_joints) * m.contact_range
+        _set_angles(model, data, phi, m)
+        tip = vnlkit.tip_pose(m, phi)
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "tip")
+        # achieved: 1.4e-16 m, 1.3e-15 (rotation), 1.4e-16 m (tendons)
+        np.testing.assert_allclose(data.site_xpos[sid], tip[:3, 3], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(data.site_xmat[sid].reshape(3, 3), tip[:3, :3], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(data.ten_length[:m.n_tendons], vnlkit.tendon_lengths(m, phi), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(data.ten_length[m.n_tendons:], 0.0, atol=1e-15)  # slip{k}: none
+        D = vnlkit.disk_poses(m, phi)
+        for i in range(m.n_disks):
+            bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"disk{i}")
+            np.testing.assert_allclose(data.xipos[bid], D[i][:3, 3], rtol=0, atol=1e-12)
+        mujoco.mj_forward(model, data)
+        assert np.abs(data.efc_pos[data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY]).max() <= 1e-15
+    np.testing.assert_allclose(model.body_mass[1:], m.masses, rtol=1e-12)
+
+
+def test_unequal_circles_static_and_simulated_equilibria_match_vnlkit():
+    """MuJoCo's static equilibrium (its own kinematics, tendons, actuators, gravity) against vnlkit.solve, with
+    and without loads, and the damped model stepped to rest."""
+    m = unequal_circles()
+    rng = np.random.default_rng(8)
+    for T in (vnlkit.paper_cases("paper-6")[-1].tensions, rng.uniform(0.2, 3.0, 8)):
+        dphi, dtip, ours, theirs = sim.validate_against_mujoco(m, T)
+        # achieved: 6.4e-14 deg, 1.8e-16 m
+        assert np.degrees(dphi) <= 1e-8 and dtip <= 1e-12 and theirs.settled
+    loads = Loads(gravity=(0, 0, -9.81), tip_force=(0.01, -0.02, 0.0))
+    dphi, dtip, ours, _ = sim.validate_against_mujoco(m, T, loads)  # achieved: 1.8e-9 deg, 6.7e-12 m
+    assert np.degrees(dphi) <= 1e-8 and dtip <= 1e-10 and bool(ours.stable)
+    dphi, dtip, _, theirs = sim.validate_against_mujoco(m, T, method="simulate", sim_time=10.0)
+    # achieved: 2.9e-7 deg, 1.8e-9 m, at 4.1e-8 rad/s
+    assert theirs.settled and np.degrees(dphi) <= 1e-6 and dtip <= 1e-8
+
+
+def test_cli_validate_and_export_unequal_circles(tmp_path, capsys):
+    path = tmp_path / "unequal.toml"
+    vnlkit.save(unequal_circles(), path)
+    assert main(["validate", str(path), "--tensions", "2.5,2,1.5,1,1,2.5,2,1.5", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["pass"] and data["max_angle_deviation_deg"] < 1e-8
+    assert main(["export-mjcf", str(path), "-o", str(tmp_path / "u.xml"), "--contacts"]) == 0
+    model = mujoco.MjModel.from_xml_path(str(tmp_path / "u.xml"))
+    assert model.nmesh == 10 and model.neq == 9
+
+
+def test_non_circular_faces_are_refused_naming_the_joint(tmp_path, capsys):
+    m = mixed()  # joints 4-6: ellipse / circle, joints 7-9: profile / ellipse
+    with pytest.raises(vnlkit.GeometryError, match=r"^joints\[3\] \(joint 4, disks 3/4\): MJCF export needs "
+                                                   r"circular faces .*got ellipse / circle$"):
+        sim.to_mjcf(m)
+    with pytest.raises(vnlkit.GeometryError, match=r"joints\[3\].*URDF export needs circular faces"):
+        sim.to_urdf(m)
+    with pytest.raises(vnlkit.GeometryError, match=r"joints\[6\].*got profile / ellipse"):
+        sim.to_mjcf(m.replace(faces=[(vnlkit.Circle(0.006), vnlkit.Circle(0.008))] * 6 + list(m.faces[6:])))
+    path = tmp_path / "mixed.toml"
+    vnlkit.save(m, path)
+    capsys.readouterr()
+    for cmd in ("export-mjcf", "export-urdf"):
+        assert main([cmd, str(path), "-o", str(tmp_path / "out")]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: joints[3] (joint 4") and err.count("\n") == 1 and "ellipse / circle" in err
+    assert main(["validate", str(path), "--tensions", "1,1,1,1,1,1,1,1"]) == 2
+    assert "MJCF export needs circular faces" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
 
 
 def test_keyframe_straight():

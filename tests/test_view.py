@@ -43,6 +43,31 @@ def test_viewer_updates_on_its_controls():
         v.stop()
 
 
+def test_viewer_draws_the_real_faces():
+    """A manipulator with unequal circles, ellipses and a profile (tests/test_faces.py's mixed()): the scene's
+    disk meshes are the display meshes of those faces, posed at vnlkit's disk apex frames."""
+    from test_faces import mixed
+
+    import vnlkit
+    from vnlkit import _mesh
+    from vnlkit.view import Viewer
+
+    m = mixed()
+    T = [3.0, 0.3, 0.3, 0.3, 0.3, 0.3, 3.0, 0.3]
+    v = Viewer(m, T, port=_free_port())
+    try:
+        phi = vnlkit.solve(m, T).joint_angles
+        np.testing.assert_allclose(v.state["joint_angles_rad"], phi, rtol=0, atol=1e-15)
+        poses = _mesh.disk_apex_poses(m, phi)
+        for i, h in enumerate(v._disks):
+            verts, faces = _mesh.disk_mesh(m, i, around=48, rings=4)
+            np.testing.assert_allclose(np.asarray(h.vertices, float), verts, rtol=0, atol=1e-9)  # float32 in viser
+            np.testing.assert_array_equal(np.asarray(h.faces), faces)
+            np.testing.assert_allclose(np.asarray(h.position, float), poses[i, :3, 3], rtol=0, atol=1e-12)
+    finally:
+        v.stop()
+
+
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 

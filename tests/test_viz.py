@@ -12,8 +12,30 @@ from vnlkit import _mesh
 from vnlkit.cli import main
 
 from conftest import random_manipulator
+from test_faces import mixed
 
 trimesh = pytest.importorskip("trimesh")
+
+
+def unequal_circles():
+    """paper-6 with unequal circles: 6 | 9 mm, 7.5 | 4.5 mm (smaller than the 5 mm disks: a shoulder), 8 | 8 mm."""
+    faces = ([(vnlkit.Circle(0.006), vnlkit.Circle(0.009))] * 3 + [(vnlkit.Circle(0.0075), vnlkit.Circle(0.0045))] * 3
+             + [(vnlkit.Circle(0.008), vnlkit.Circle(0.008))] * 3)
+    return vnlkit.load("paper-6").replace(faces=faces, disk_lengths=np.full(10, 0.014))
+
+
+def _hole_volume(m, i, hole):
+    """Volume of straight holes of diameter ``hole`` through disk i at every tendon it carries, between its faces
+    (the thickness at the hole's centre: the faces' curvature over a 0.8 mm hole is a 1e-5 effect), m^3."""
+    out = 0.0
+    for j in np.flatnonzero(i <= m.tendon_end_disks):
+        thick = m.disk_lengths[i]
+        if i >= 1:
+            thick -= m.face_depths[j, i - 1, 1]  # bottom: joint i's upper face
+        if i < m.n_joints:
+            thick -= m.face_depths[j, i, 0]  # top: joint i+1's lower face
+        out += np.pi * (hole / 2) ** 2 * thick
+    return out
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -25,6 +47,34 @@ def test_display_mesh_is_closed_and_has_the_disk_volume(seed):
         t = trimesh.Trimesh(v, f, process=True)
         assert t.is_watertight and t.is_winding_consistent and t.volume > 0
         assert t.volume == pytest.approx(V[i], rel=5e-3)  # polygonal faces; steep where r < c
+
+
+@pytest.mark.parametrize("make", [mixed, unequal_circles], ids=["mixed", "unequal"])
+def test_display_mesh_of_general_faces(make):
+    """Circles of unequal radii, ellipses and a profile: the display mesh is closed, has the disk's volume
+    (an independent quadrature of the faces, vnlkit.disk_volumes), and its faces are the manipulator's."""
+    m = make()
+    V = vnlkit.disk_volumes(m.disk_lengths, m.disk_radii, faces=m.faces)
+    for i in range(m.n_disks):
+        v, f = _mesh.disk_mesh(m, i, around=128, rings=32)
+        t = trimesh.Trimesh(v, f, process=True)
+        assert t.is_watertight and t.is_winding_consistent and t.volume > 0
+        assert t.volume == pytest.approx(V[i], rel=2e-3)  # polygonal faces and rim; achieved 4.1e-4 .. 4.5e-4
+    # the face heights are the faces' depths at the lateral offset from each joint's rolling axis
+    i, k = 7, 7  # disk 7's top face: joint 8's lower face (a profile, theta 90 deg)
+    v, _ = _mesh.disk_mesh(m, i, around=48, rings=4)
+    top = v[v.shape[0] // 2:]
+    th = m.joint_orientations[k]
+    y = -top[:, 0] * np.sin(th) + top[:, 1] * np.cos(th)
+    np.testing.assert_allclose(m.disk_lengths[i] - top[:, 2], m.faces[k][0].depth(y), rtol=0, atol=1e-15)
+
+
+def test_tendon_paths_of_general_faces_have_the_tendon_lengths():
+    m = mixed()
+    phi = vnlkit.solve(m, [2.5, 2, 1.5, 1, 1, 2.5, 2, 1.5]).joint_angles
+    assert np.abs(phi).max() > np.radians(5)
+    for path, length in zip(_mesh.tendon_paths(m, phi), vnlkit.tendon_lengths(m, phi)):
+        assert np.linalg.norm(np.diff(path, axis=0), axis=1).sum() == pytest.approx(length, rel=1e-12)
 
 
 def test_tendon_paths_have_the_tendon_lengths():
@@ -47,6 +97,38 @@ def test_figures_are_written_and_non_trivial(tmp_path):
     assert img.shape[0] > 500 and img[..., :3].std() > 0.05  # a picture, not a blank canvas
     with pytest.raises(ValueError, match="suffix"):
         viz.save_shape("paper-1", [1, 1], tmp_path / "s.jpg")
+
+
+def test_figure_of_general_faces(tmp_path, capsys, monkeypatch):
+    """``vnlkit plot`` of a manipulator with unequal circles, ellipses and a profile draws the display meshes
+    of those faces (checked above), posed where vnlkit puts the disks."""
+    pytest.importorskip("matplotlib")
+    from mpl_toolkits.mplot3d import art3d
+
+    from vnlkit import viz
+
+    drawn = []
+
+    class Spy(art3d.Poly3DCollection):
+        def __init__(self, verts, *args, **kwargs):
+            drawn.append(np.array(verts, float))
+            super().__init__(verts, *args, **kwargs)
+
+    monkeypatch.setattr(art3d, "Poly3DCollection", Spy)
+    m = mixed()
+    T = [3.0, 0.3, 0.3, 0.3, 0.3, 0.3, 3.0, 0.3]
+    fig = viz.plot_shape(m, T)
+    viz._plt().close(fig)
+    assert len(drawn) == m.n_disks
+    poses = _mesh.disk_apex_poses(m, vnlkit.solve(m, T).joint_angles)
+    for i, tris in enumerate(drawn):  # each disk's triangles: its mesh in its pose, mm
+        v, f = _mesh.disk_mesh(m, i, around=36, rings=3)
+        np.testing.assert_allclose(tris, (v @ poses[i, :3, :3].T + poses[i, :3, 3])[f] * 1e3, rtol=0, atol=1e-9)
+    path = tmp_path / "m.toml"
+    vnlkit.save(m, path)
+    out = tmp_path / "g.png"
+    assert main(["plot", str(path), "--tensions", ",".join(map(str, T)), "-o", str(out), "--angles"]) == 0
+    assert out.stat().st_size > 20_000
 
 
 def test_cli_plot_overlay_and_reproduce_plots(tmp_path, capsys):
@@ -91,6 +173,51 @@ def test_printable_disks(tmp_path):
     assert manifest["hole_diameter_mm"] == pytest.approx(0.8) and len(manifest["parts"]) == len(report)
     with pytest.raises(vnlkit.GeometryError, match="breaks through the rim"):
         cad.write_disks(m, tmp_path / "x", hole_diameter=3.5e-3)
+
+
+@pytest.mark.parametrize("make", [mixed, unequal_circles], ids=["mixed", "unequal"])
+def test_printable_disks_of_general_faces(tmp_path, make):
+    """The STL parts cut the real faces: watertight, the volume of vnlkit.disk_volumes less the holes (0.5 %),
+    the faces' depths at the rim, and one part per distinct shape."""
+    pytest.importorskip("manifold3d")
+    from vnlkit import cad
+
+    m = make()
+    hole = 0.8e-3
+    report = cad.write_disks(m, tmp_path, hole_diameter=hole)
+    assert sorted(i for r in report for i in r["disks"]) == list(range(m.n_disks))
+    V = vnlkit.disk_volumes(m.disk_lengths, m.disk_radii, faces=m.faces)
+    for r in report:
+        mesh = trimesh.load(tmp_path / r["file"])
+        assert mesh.is_watertight and r["watertight"]
+        i = r["disks"][0]
+        # achieved: 1.6e-4 .. 3.2e-4 (the 128-gon rim, the 48-gon holes)
+        assert mesh.volume == pytest.approx((V[i] - _hole_volume(m, i, hole)) * 1e9, rel=5e-3)
+        assert mesh.extents[2] == pytest.approx(m.disk_lengths[i] * 1e3, abs=1e-4)  # apex to apex, mm
+        # the lowest point of the top face, at the rim: L - h(c) of joint i+1's lower face (the disk's own frame
+        # has x along its bottom rolling axis: the top axis is at theta_{i+1} - theta_i)
+        if i < m.n_joints:
+            c = m.disk_radii[i]
+            rim = np.abs(np.hypot(mesh.vertices[:, 0], mesh.vertices[:, 1]) - c * 1e3) < 1e-6
+            high = mesh.vertices[rim, 2] > m.disk_lengths[i] * 1e3 / 2
+            lowest_top = mesh.vertices[rim][high, 2].min()
+            expect = m.disk_lengths[i] - float(m.faces[i][0].depth(c))
+            assert lowest_top == pytest.approx(expect * 1e3, abs=1e-4)
+    # disks that are the same part share a file; different faces make different parts
+    for r in report:
+        for i in r["disks"][1:]:
+            assert m.disk_lengths[i] == m.disk_lengths[r["disks"][0]]
+    assert len(report) == len({tuple(r["disks"]) for r in report})
+
+
+def test_cli_cad_general_faces(tmp_path, capsys):
+    pytest.importorskip("manifold3d")
+    path = tmp_path / "m.toml"
+    vnlkit.save(mixed(), path)
+    assert main(["cad", str(path), "-o", str(tmp_path / "parts"), "--hole-mm", "0.8"]) == 0
+    out = capsys.readouterr().out
+    assert "watertight True" in out and "watertight False" not in out
+    assert len(json.loads((tmp_path / "parts" / "disks.json").read_text())["parts"]) == 7
 
 
 def test_cli_cad(tmp_path, capsys):
