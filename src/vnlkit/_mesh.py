@@ -45,7 +45,7 @@ def disk_mesh(manipulator, i: int, around: int = 48, rings: int = 6):
     ``manipulator.faces`` -- and the side wall between their rims.
     """
     m = manipulator
-    L, c = m.disk_lengths[i], m.disk_radii[i]
+    c = m.disk_radii[i]
     a = np.linspace(0, 2 * np.pi, around, endpoint=False)
     rho = np.linspace(0, c, rings + 1)[1:]
     x = np.concatenate([[0.0], (rho[:, None] * np.cos(a)).ravel()])

@@ -266,8 +266,8 @@ def to_urdf(manipulator, mesh_prefix: str | None = None) -> str:
         ax = _v(math.cos(th), math.sin(th), 0.0)
         rl, ru = RL[k - 1], RU[k - 1]
 
-        def lim(share):
-            q = bound[k - 1] * share
+        def lim(share, rng=float(bound[k - 1])):
+            q = rng * share
             return f'<limit lower="{_f(-q)}" upper="{_f(q)}" effort="100" velocity="10"/>'
 
         lines += [f'  <link name="roll{k}">', _tiny_inertial(roll_mass[k - 1], "    "), "  </link>",
