@@ -562,7 +562,7 @@ def cmd_export_ros(args):
                       overwrite=args.overwrite, maintainer=args.maintainer, email=args.email, license=args.license)
     print(f"wrote {args.output}: ROS 2 package {info['package']} ({len(info['files'])} files), {info['links']} "
           f"links with inertials ({info['mass_kg'] * 1e3:.6g} g), {m.n_joints} rolling joints as "
-          f"j{{k}}a + j{{k}}b (mimic), q = phi/2 each")
+          f"j{{k}}a + j{{k}}b (mimic), q(j{{k}}a) + q(j{{k}}b) = phi_k")
     print(f"  colcon build --packages-select {info['package']} && ros2 launch {info['package']} display.launch.py")
     return 0
 
