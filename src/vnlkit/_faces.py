@@ -343,6 +343,16 @@ class Profile(Face):
             s[sel] = self._s[i] + self._arc_in(i, np.full(yy.shape, self._y[i]), yy)
         return h, h1, h2, s
 
+    def depth(self, y):
+        """Depth ``h(|y|)`` (the edge's depth beyond the last point), without the arc lengths ``eval`` computes."""
+        y = np.minimum(np.abs(np.asarray(y, float)), self.half_width)
+        idx = np.clip(np.searchsorted(self._y, y, side="right") - 1, 0, self._y.size - 2)
+        h = np.empty_like(y)
+        for i in np.unique(idx):
+            sel = idx == i
+            h[sel] = self._local(i, y[sel])[0]
+        return h
+
     def mapping(self):
         return {"points_mm": [[_mm(a), _mm(b)] for a, b in self.points]}
 
