@@ -82,7 +82,7 @@ faces = {
     "circles r 6 / r 6 (paper, Kim et al. 2014)": (Circle(6e-3), Circle(6e-3)),
     "circles r 8 / r 4 (unequal)": (Circle(8e-3), Circle(4e-3)),
     "ellipses 6 x 4 / 6 x 4 (flat)": (Ellipse(6e-3, 4e-3), Ellipse(6e-3, 4e-3)),
-    "ellipses 5 x 6 / 5 x 6 (tall)": (Ellipse(5e-3, 6e-3), Ellipse(5e-3, 6e-3)),
+    "ellipses 5.5 x 6 / 5.5 x 6 (tall)": (Ellipse(5.5e-3, 6e-3), Ellipse(5.5e-3, 6e-3)),
 }
 same = design(KNOTS["same"])
 faces["optimised, same face both sides"] = (same, same)
