@@ -83,6 +83,17 @@ def test_same_face_both_sides_matches_the_mirror_formula(face):
     np.testing.assert_allclose(pair_length_change(face, face, Y, phi), _mirror(face, Y, phi), rtol=0, atol=1e-14)
 
 
+@pytest.mark.parametrize("face", [Ellipse(6e-3, 4e-3), Ellipse(5.5e-3, 6e-3),
+                                  Profile(((0, 0), (1e-3, 0.1e-3), (3e-3, 1e-3), (5e-3, 2.5e-3)))],
+                         ids=lambda f: f.describe())
+def test_same_face_to_second_order(face):
+    # docs/model.md section 5: dL ~ 4 (rho_apex - h(y)) (1 - cos(phi/2)) for small phi, any face (a cubic
+    # spline's curvature varies linearly from the apex: the relative error is O(phi), 1.8e-3 at 0.1 deg)
+    phi = np.radians(0.02)
+    ref = 4 * (face.apex_radius - float(face.depth(Y))) * (1 - np.cos(phi / 2))
+    assert float(pair_length_change(face, face, Y, phi)) == pytest.approx(ref, rel=1e-3)
+
+
 def _design(out, name):
     """The example's printed design: the rebuilt face, its printed max |dL| and bound (m)."""
     head = _line(out, f"{name}: max |dL|")
