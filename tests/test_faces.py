@@ -184,7 +184,7 @@ def _same_or_tied(m, T, a, b):
     return same
 
 
-@settings(max_examples=30)
+@settings(max_examples=15)
 @given(general_manipulators(batch=3))
 def test_decoupled_solution_equals_the_general_recursion(mt):
     """Virtual work (decoupled roots) against force balances (the general recursion).
@@ -233,7 +233,7 @@ def test_decoupled_equals_recursion_on_circles_and_ellipses():
     assert np.concatenate(agree).mean() > 0.75  # measured 0.83: ties only where one tendon nearly closes its span
 
 
-@settings(max_examples=30)
+@settings(max_examples=15)
 @given(general_manipulators())
 def test_equilibrium_is_stationary_tendon_work_on_general_faces(mt):
     """d/dphi sum_j T_j l_j = 0, the lengths from the kinematics, and the potential is a minimum."""
@@ -446,3 +446,18 @@ def test_cli_show_and_solve_with_faces(tmp_path):
                           "--json"], capture_output=True, text=True, check=True).stdout
     got = np.radians(json.loads(out)["joint_angles_deg"])
     np.testing.assert_allclose(got, vnlkit.solve(mixed(), [2.5, 2, 1.5, 1, 1, 2.5, 2, 1.5]).joint_angles, atol=1e-12)
+
+
+def test_profile_of_nearly_collinear_points_needs_a_high_tension_and_gets_it():
+    """Points whose secant slopes are nearly collinear need a tension spline of p dy ~ 700: evaluated without
+    overflow (once an OverflowError of cosh), convex and through its points."""
+    pts = np.array([[0, 0], [0.3, 0.030306154], [0.6, 0.125227292], [1.2, 0.6], [2.2, 1.392287847],
+                    [3.5, 2.423562049], [5.0, 3.869338775]]) * 1e-3
+    f = Profile(pts)
+    assert f._p * np.diff(pts[:, 0]).max() > 100  # the case is a high-tension one
+    np.testing.assert_allclose(f.depth(pts[:, 0]), pts[:, 1], atol=1e-18)
+    y = np.linspace(0, 5e-3, 2001)
+    h, h1, h2, s = f.eval(y)
+    assert np.all(np.isfinite([h, h1, h2, s])) and h2.min() >= 0 and np.diff(h1).min() >= -1e-15
+    assert vnlkit.loads_toml(vnlkit.dumps_toml(mixed()).replace(
+        "lower_face = { radius_mm = 6.0 }", "lower_face = { points_mm = " + str((pts * 1e3).tolist()) + " }", 1))

@@ -197,7 +197,18 @@ def _tension_coeffs(dx, p):
     z = p * dx
     if z < 1e-3:
         return dx / 3 - dx * z * z / 45, dx / 6 + 7 * dx * z * z / 360
-    return math.cosh(z) / (p * math.sinh(z)) - 1 / (p * z), 1 / (p * z) - 1 / (p * math.sinh(z))
+    q = math.exp(-2 * z)  # coth z = (1 + q)/(1 - q), 1/sinh z = 2 sqrt(q)/(1 - q): no overflow at any tension
+    return (1 + q) / ((1 - q) * p) - 1 / (p * z), 1 / (p * z) - 2 * math.exp(-z) / ((1 - q) * p)
+
+
+def _sinh_ratio(x, z):
+    """``sinh(x) / sinh(z)`` for ``0 <= x <= z`` without overflow."""
+    return np.exp(x - z) * (1 - np.exp(-2 * x)) / (1 - math.exp(-2 * z))
+
+
+def _cosh_ratio(x, z):
+    """``cosh(x) / sinh(z)`` for ``0 <= x <= z`` without overflow."""
+    return np.exp(x - z) * (1 + np.exp(-2 * x)) / (1 - math.exp(-2 * z))
 
 
 @dataclass(frozen=True, eq=False)
@@ -250,13 +261,13 @@ class Profile(Face):
         object.__setattr__(self, "points", tuple(map(tuple, P.tolist())))
         y, h = P[:, 0], P[:, 1]
         scale = float(np.mean(dy))
-        for q in range(60):
+        for q in range(200):  # as the tension grows the M_i tend to (delta_i - delta_{i-1}) p / 2 > 0
             p = 0.0 if q == 0 else 0.05 * 1.5 ** (q - 1) / scale
             M = self._solve_M(y, h, p)
-            if np.all(M >= 0) and (p * dy).max() < 60:
+            if np.all(M >= 0):
                 break
-        else:  # pragma: no cover - strictly convex data always converge (Spath)
-            raise GeometryError("profile: no convex interpolant found")
+        else:  # pragma: no cover - strictly convex points always reach M >= 0 (Spath)
+            raise GeometryError("profile: no convex interpolant found (the points are too nearly collinear)")
         object.__setattr__(self, "_y", y)
         object.__setattr__(self, "_h", h)
         object.__setattr__(self, "_M", M)
@@ -305,11 +316,11 @@ class Profile(Face):
             d1 = -M0 * a * a / (2 * d) + M1 * b * b / (2 * d) + delta - (M1 - M0) * d / 6
             d2 = (M0 * a + M1 * b) / d
             return hh, d1, d2
-        sh = math.sinh(p * d)
-        hh = (M0 * np.sinh(p * a) + M1 * np.sinh(p * b)) / (p * p * sh) + (h0 - M0 / p ** 2) * a / d \
-            + (h1 - M1 / p ** 2) * b / d
-        d1 = (-M0 * np.cosh(p * a) + M1 * np.cosh(p * b)) / (p * sh) + delta - (M1 - M0) / (p * p * d)
-        d2 = (M0 * np.sinh(p * a) + M1 * np.sinh(p * b)) / sh
+        z = p * d
+        sa, sb = _sinh_ratio(p * a, z), _sinh_ratio(p * b, z)
+        hh = (M0 * sa + M1 * sb) / (p * p) + (h0 - M0 / p ** 2) * a / d + (h1 - M1 / p ** 2) * b / d
+        d1 = (-M0 * _cosh_ratio(p * a, z) + M1 * _cosh_ratio(p * b, z)) / p + delta - (M1 - M0) / (p * p * d)
+        d2 = M0 * sa + M1 * sb
         return hh, d1, d2
 
     def _arc_in(self, i, ya, yb):
