@@ -555,9 +555,9 @@ class Equilibrium:
     ----------
     manipulator : Manipulator
     tensions : ndarray, shape (..., n_tendons)
-        N, as given (NaN in rejected rows).
+        N, as given (NaN in flagged rows; the given ones are in ``input_tensions``).
     joint_angles : ndarray, shape (..., n_joints)
-        rad, right-handed about each joint's rolling axis (NaN in rejected rows).
+        rad, right-handed about each joint's rolling axis (NaN in flagged rows).
     status : ndarray of int8, shape (...)
         0 where the row is valid; otherwise a :class:`vnlkit.Status` code.
     method : str
@@ -567,7 +567,14 @@ class Equilibrium:
         methods; for loaded solves see :func:`vnlkit.solve`.
 
     The heavy outputs (:attr:`disk_poses`, :attr:`contact_forces`, ...) are
-    computed when first read.
+    computed when first read; so are the trust checks (:attr:`clearance`,
+    :attr:`collides`, :attr:`contact_normal_forces`, :attr:`contact_separates`,
+    :attr:`required_contact_friction`, :attr:`feasible`).
+
+    A flagged row (``status != 0``) holds NaN in every float output and
+    False in every bool output; ``converged``, ``iterations`` and
+    ``residual`` describe the solver's attempt and keep their values
+    (``docs/conventions.md``).
     """
 
     manipulator: object
@@ -670,6 +677,85 @@ class Equilibrium:
     def min_eigenvalue(self) -> np.ndarray:
         """``(...)`` N m/rad: the Hessian's smallest eigenvalue (symmetric part, see :mod:`vnlkit.loads`)."""
         return self._stability[1]
+
+    # -------------------------------------------------------------- trust: collision and contact feasibility
+    @cached_property
+    def _collision(self):
+        from ._feasibility import collision
+
+        return collision(self.manipulator, np.where(self.valid[..., None], self.joint_angles, np.nan))
+
+    @property
+    def clearance(self) -> np.ndarray:
+        """``(...)`` m: smallest distance between the solids of non-adjacent disks (``<= 0``: minus the depth of the
+        deepest overlap; ``inf`` without such pairs; NaN in flagged rows).  See :mod:`vnlkit._feasibility`."""
+        return self._collision[0]
+
+    @property
+    def collides(self) -> np.ndarray:
+        """``(...)`` bool: two non-adjacent disks overlap or touch (``clearance <= 0``)."""
+        return self._collision[1]
+
+    @cached_property
+    def _contact_split(self):
+        from ._feasibility import contact_feasibility
+
+        return contact_feasibility(self.manipulator, self.contact_forces, self.joint_angles)
+
+    @property
+    def contact_normal_forces(self) -> np.ndarray:
+        """``(..., n_joints)`` N: contact force on disk k along the faces' common normal (positive: compression)."""
+        return self._contact_split[0]
+
+    @property
+    def contact_tangential_forces(self) -> np.ndarray:
+        """``(..., n_joints)`` N: in-plane tangential contact force, along ``x cross n`` of disk k's paper frame."""
+        return self._contact_split[1]
+
+    @property
+    def contact_separates(self) -> np.ndarray:
+        """``(..., n_joints)`` bool: the contact would have to pull (negative normal force): the disks lift off."""
+        with np.errstate(invalid="ignore"):
+            return self._contact_split[0] < 0
+
+    @property
+    def required_contact_friction(self) -> np.ndarray:
+        """``(..., n_joints)``: ``|tangential| / normal``, the friction coefficient needed to roll without slip
+        (``inf`` where the contact separates, NaN in flagged rows)."""
+        return self._contact_split[2]
+
+    @property
+    def feasible(self) -> np.ndarray:
+        """``(...)`` bool: valid, every joint in its contact range, no self-collision, no contact separating."""
+        return (self.valid & self.in_contact_range.all(axis=-1) & ~self.collides
+                & ~self.contact_separates.any(axis=-1))
+
+    def _flag_rows(self) -> None:
+        """The flagged-row rule (docs/conventions.md): a row whose status is not OK holds NaN in every float
+        output; its given tensions stay in ``input_tensions``."""
+        bad = self.status != Status.OK
+        if not np.any(bad):
+            return
+        phi = self.joint_angles
+        if phi.flags.writeable:
+            phi[bad] = np.nan  # in place: a lazy output's closure (the loaded contacts) shares the array
+        else:
+            phi = np.array(phi, dtype=float)
+            phi[bad] = np.nan
+            object.__setattr__(self, "joint_angles", phi)
+        T = np.array(self.tensions, dtype=float)  # a copy: it may be the caller's array
+        T[bad] = np.nan
+        object.__setattr__(self, "tensions", T)
+        for key in ("tip_pose",):
+            if key in self.__dict__:
+                arr = np.array(self.__dict__[key], dtype=float)
+                arr[bad] = np.nan
+                self.__dict__[key] = arr
+        if isinstance(self._contacts, tuple):
+            f, M = (np.array(a, dtype=float) for a in self._contacts)
+            f[bad] = np.nan
+            M[bad] = np.nan
+            object.__setattr__(self, "_contacts", (f, M))
 
     def errors(self) -> list[tuple[tuple, str]]:
         """``[(index, message), ...]`` for every rejected row of the batch."""
@@ -776,6 +862,11 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
         result = Equilibrium(m, T, phi, status, method="decoupled", loads=loads)
     else:
         phi = closed_form_angles(m, T, kernel="numpy")
+        # tensions so small (subnormal) that a joint's sums underflow to 0: slack, as the compiled kernel says
+        status = np.where((status == 0) & ~np.isfinite(phi).all(axis=-1), np.int8(Status.SLACK_JOINT), status)
+        status = np.asarray(status, dtype=np.int8)
+        if raw.ndim == 1 and status != 0:
+            raise TensionError(describe_row(m, raw, int(status)))
         result = Equilibrium(m, T, phi, status, method="closed_form", loads=loads)
     if result.method not in ("closed_form", "decoupled"):
         # (the load-free closed form never leaves the range: r|sin(phi/2)| <= max|y| < d < c, see the docs)
@@ -783,8 +874,9 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
             out_of_range = ~(np.abs(result.joint_angles) <= m.contact_range).all(axis=-1)
         st = result.status
         st[(st == 0) & out_of_range] = Status.OUT_OF_CONTACT_RANGE
-    if np.any(status != 0):
+    if np.any(result.status != 0):
         object.__setattr__(result, "input_tensions", raw)
+    result._flag_rows()
     return result
 
 
@@ -809,4 +901,6 @@ def _solve_kernel(m, tensions, loads) -> Equilibrium:
     res.__dict__.update(manipulator=m, tensions=T, joint_angles=phi.reshape(batch + (m.n_joints,)),
                         status=status.reshape(batch), method="closed_form", loads=loads,
                         input_tensions=raw if bad else None, tip_pose=pose.reshape(batch + (4, 4)))
+    if bad:
+        res._flag_rows()
     return res

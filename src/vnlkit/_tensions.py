@@ -78,6 +78,9 @@ def describe_row(manipulator, tensions_row, code: int) -> str:
         return f"tensions[{j}] is {T[j]:g} N; tensions must be >= 0"
     if code == Status.SLACK_JOINT:
         load = np.abs(T) @ manipulator.crossing.astype(float)
+        if not (load <= 0).any():  # subnormal tensions: the closed form's sums underflow to 0
+            return (f"the tensions ({', '.join(f'{t:g}' for t in T)} N) are so small that the joint sums underflow "
+                    f"to 0, so the joint angles are undefined")
         k = int(np.flatnonzero(load <= 0)[0]) + 1
         crossing = np.flatnonzero(manipulator.crossing[:, k - 1]).tolist()
         return (f"joint {k} is left with no tension: every tendon crossing it ({crossing}) has zero tension, "
