@@ -115,13 +115,13 @@ def test_every_status_code_has_a_distinct_message():
     assert len({STATUS_MESSAGES[c] for c in codes}) == 7
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: the numpy closed form returns NaN angles with status 0 when "
-                   "subnormal tensions make sum T sqrt(r^2 - y^2) underflow to 0; the compiled kernel says "
-                   "SLACK_JOINT (3) for the same row. Reported, not fixed here (src/ is being rewritten)")
 def test_subnormal_tensions_get_the_same_status_on_both_paths():
+    """Subnormal tensions make sum T sqrt(r^2 - y^2) underflow to 0: both paths say SLACK_JOINT (3)."""
     m = vnlkit.load("paper-1")
     T = np.array([[5e-324, 1e-323]])
     a = vnlkit.solve(m, T, kernel="numpy")
     b = vnlkit.solve(m, T)
     assert a.status.tolist() == b.status.tolist()
     assert not (a.valid & np.isnan(a.joint_angles).any(axis=-1)).any()
+    assert a.status.tolist() == [Status.SLACK_JOINT]
+    assert "underflow" in a.errors()[0][1]
