@@ -622,12 +622,12 @@ class Equilibrium:
     @cached_property
     def tip_pose(self) -> np.ndarray:
         """``world_T_tip``, ``(..., 4, 4)``, m."""
-        return kin.tip_pose(self.manipulator, self.joint_angles)
+        return self._nan_flagged(kin.tip_pose(self.manipulator, self.joint_angles))
 
     @cached_property
     def disk_poses(self) -> np.ndarray:
         """``world_T_disk`` for every disk, ``(..., n_disks, 4, 4)``, m."""
-        return kin.disk_poses(self.manipulator, self.joint_angles)
+        return self._nan_flagged(kin.disk_poses(self.manipulator, self.joint_angles))
 
     def _contact(self):
         if self._contacts is None:
@@ -639,27 +639,27 @@ class Equilibrium:
     @cached_property
     def contact_forces(self) -> np.ndarray:
         """``(..., n_joints, 3)`` N: force on disk k from disk k-1, in disk k's paper frame."""
-        return self._contact()[0]
+        return self._nan_flagged(self._contact()[0])
 
     @cached_property
     def contact_moments(self) -> np.ndarray:
         """``(..., n_joints, 3)`` N m: pure contact moment on disk k, about the contact line's centre."""
-        return self._contact()[1]
+        return self._nan_flagged(self._contact()[1])
 
     @cached_property
     def hole_positions(self) -> np.ndarray:
         """World positions of the hole exits, ``(..., n_tendons, n_joints, 2, 3)``; see :func:`vnlkit.hole_positions`."""
-        return kin.hole_positions(self.manipulator, self.joint_angles)
+        return self._nan_flagged(kin.hole_positions(self.manipulator, self.joint_angles))
 
     @cached_property
     def tendon_lengths(self) -> np.ndarray:
         """``(..., n_tendons)`` m, base bottom face to knot."""
-        return kin.tendon_lengths(self.manipulator, self.joint_angles)
+        return self._nan_flagged(kin.tendon_lengths(self.manipulator, self.joint_angles))
 
     @cached_property
     def tendon_length_changes(self) -> np.ndarray:
         """``(..., n_tendons)`` m, relative to straight; negative when pulled in."""
-        return kin.tendon_length_changes(self.manipulator, self.joint_angles)
+        return self._nan_flagged(kin.tendon_length_changes(self.manipulator, self.joint_angles))
 
     @cached_property
     def _stability(self):
@@ -729,6 +729,14 @@ class Equilibrium:
         """``(...)`` bool: valid, every joint in its contact range, no self-collision, no contact separating."""
         return (self.valid & self.in_contact_range.all(axis=-1) & ~self.collides
                 & ~self.contact_separates.any(axis=-1))
+
+    def _nan_flagged(self, arr):
+        """``arr`` (batch axes first) with NaN in the flagged rows (the rule of docs/conventions.md)."""
+        bad = self.status != Status.OK
+        if np.any(bad):
+            arr = np.array(arr, dtype=float)
+            arr[bad] = np.nan
+        return arr
 
     def _flag_rows(self) -> None:
         """The flagged-row rule (docs/conventions.md): a row whose status is not OK holds NaN in every float

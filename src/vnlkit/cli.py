@@ -79,7 +79,8 @@ def _result_json(m, T, res) -> dict:
     R = res.tip_pose[:3, :3]
     from scipy.spatial.transform import Rotation
 
-    rotvec = Rotation.from_matrix(R).as_rotvec()
+    # a flagged row holds NaN (docs/conventions.md): no rotation to convert
+    rotvec = Rotation.from_matrix(R).as_rotvec() if bool(res.valid) else np.full(3, np.nan)
     out = {
         "manipulator": m.name,
         "tensions_N": T.tolist(),
@@ -88,7 +89,7 @@ def _result_json(m, T, res) -> dict:
         "tip_pose": res.tip_pose.tolist(),
         "tip_position_mm": (res.tip_pose[:3, 3] * 1e3).tolist(),
         "tip_rotation_vector_rad": rotvec.tolist(),
-        "tip_rpy_deg": _rpy_deg(R).tolist(),
+        "tip_rpy_deg": (_rpy_deg(R) if bool(res.valid) else np.full(3, np.nan)).tolist(),
         "contact_forces_N": res.contact_forces.tolist(),
         "contact_moments_Nm": res.contact_moments.tolist(),
         "contact_frame": "disk k's paper frame: origin at mid-length, z along the axis, x along joint k's rolling axis",
@@ -100,13 +101,38 @@ def _result_json(m, T, res) -> dict:
         "min_stiffness_eigenvalue_Nm_per_rad": float(res.min_eigenvalue),
         "method": res.method,
     }
+    from ._feasibility import colliding_disks
+
+    def num(v):  # JSON has no inf / NaN: null
+        return float(v) if np.isfinite(v) else None
+
+    out.update({
+        "clearance_mm": num(res.clearance * 1e3),
+        "self_collision": bool(res.collides),
+        "colliding_disks": list(colliding_disks(res)),
+        "contact_normal_forces_N": [num(v) for v in res.contact_normal_forces],
+        "contact_tangential_forces_N": [num(v) for v in res.contact_tangential_forces],
+        "contact_separates": [bool(v) for v in res.contact_separates],
+        "required_contact_friction": [num(v) for v in res.required_contact_friction],
+        "feasible": bool(res.feasible),
+    })
     if res.method == "loaded":
         out.update(converged=bool(res.converged), iterations=int(res.iterations),
                    residual_Nm=float(res.residual))
         L = res.loads
         out["loads"] = {"gravity_m_s2": list(L.gravity), "tip_force_N": list(L.tip_force),
                         "tip_moment_Nm": list(L.tip_moment)}
-    return out
+
+    def finite(v):  # strict JSON: a flagged row's NaN (and an infinite value) becomes null
+        if isinstance(v, float):
+            return v if math.isfinite(v) else None
+        if isinstance(v, list):
+            return [finite(x) for x in v]
+        if isinstance(v, dict):
+            return {k: finite(x) for k, x in v.items()}
+        return v
+
+    return finite(out)
 
 
 def _f(v: float, digits: int) -> str:
@@ -136,12 +162,17 @@ def _print_result(m, T, res, out=None):
               f"{list(L.tip_moment)} N m; Newton: {int(res.iterations)} iterations, residual "
               f"{float(res.residual):.2e} N m", file=out)
     rows = []
+    normal, mu = res.contact_normal_forces, res.required_contact_friction
     for k in range(m.n_joints):
         rows.append([k + 1, f"{math.degrees(m.joint_orientations[k]):.1f}", _f(math.degrees(res.joint_angles[k]), 4),
                      f"{math.degrees(m.contact_range[k]):.1f}",
-                     f"{np.linalg.norm(res.contact_forces[k]):.4f}", f"{np.linalg.norm(res.contact_moments[k]) * 1e3:.4f}"])
+                     f"{np.linalg.norm(res.contact_forces[k]):.4f}", f"{np.linalg.norm(res.contact_moments[k]) * 1e3:.4f}",
+                     _f(normal[k], 4), "lift-off" if normal[k] < 0 else ("-" if not np.isfinite(mu[k]) else f"{mu[k]:.4f}")])
     print(_table(["joint", "theta (deg)", "angle (deg)", "range +/- (deg)", "|contact force| (N)",
-                  "|contact moment| (N mm)"], rows), file=out)
+                  "|contact moment| (N mm)", "normal force (N)", "friction needed"], rows), file=out)
+    if not bool(res.valid):  # a flagged row holds NaN: say why instead of printing a pose
+        print("warning: " + "; ".join(msg for _, msg in res.errors()), file=out)
+        return
     p = res.tip_pose[:3, 3] * 1e3
     R = res.tip_pose[:3, :3]
     bend = math.degrees(math.acos(max(-1.0, min(1.0, R[2, 2]))))
@@ -151,8 +182,19 @@ def _print_result(m, T, res, out=None):
           f"(R = Rz(yaw) Ry(pitch) Rx(roll)); tip axis {bend:.4f} deg from world z", file=out)
     for row in R:
         print("  [" + "  ".join(f"{v: .6f}" for v in row) + "]", file=out)
+    if res.valid:
+        print(f"clearance between non-adjacent disks (mm): {res.clearance * 1e3:.4f}", file=out)
     if not res.valid:
         print("warning: " + "; ".join(msg for _, msg in res.errors()), file=out)
+    if bool(res.collides):
+        from ._feasibility import colliding_disks
+
+        print(f"warning: self-collision: disks {', '.join(map(str, colliding_disks(res)))} overlap a non-adjacent "
+              f"disk (clearance {res.clearance * 1e3:.4f} mm)", file=out)
+    if res.contact_separates.any():
+        ks = ", ".join(str(k + 1) for k in np.flatnonzero(res.contact_separates))
+        print(f"warning: contact separation at joint(s) {ks}: the contact force would pull the disks apart "
+              f"(negative normal force)", file=out)
     if not bool(res.stable):
         print(f"warning: unstable equilibrium (smallest stiffness eigenvalue {float(res.min_eigenvalue):.3g} N m/rad)",
               file=out)
