@@ -333,3 +333,28 @@ def test_flagged_rows_hold_nan_on_every_path(path):
         assert not far.feasible.any() and (far.residual > 0.5).all()
         return
     _check_rule(res, raw)
+
+
+# ---------------------------------------------------------------------------------------------- the CLI
+def test_cli_solve_reports_collision_and_lift_off(capsys):
+    import json
+
+    from vnlkit.cli import main
+
+    assert main(["solve", "paper-1", "--tensions", "3,1"]) == 0
+    out = capsys.readouterr().out
+    assert "normal force (N)" in out and "friction needed" in out
+    assert "warning: self-collision: disks 0, 9 overlap" in out
+    assert main(["solve", "paper-1", "--tensions", "1,1", "--tip-force", "0,0,3", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["contact_normal_forces_N"] == pytest.approx([-1.0] * 9, abs=1e-12)
+    assert data["contact_separates"] == [True] * 9 and data["feasible"] is False
+    assert data["required_contact_friction"] == [None] * 9  # inf: no friction holds a tensile contact
+    assert data["clearance_mm"] == pytest.approx(12.0, abs=1e-6) and data["self_collision"] is False
+    assert main(["solve", "paper-1", "--tensions", "1,1", "--tip-force", "0,0,3"]) == 0
+    assert "warning: contact separation at joint(s) 1, 2, 3" in capsys.readouterr().out
+    assert main(["solve", "paper-1", "--tensions", "2.5,1", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["feasible"] is True and data["colliding_disks"] == []
+    assert data["clearance_mm"] == pytest.approx(2.7288, abs=1e-4)
+    assert vnlkit.colliding_disks(vnlkit.solve("paper-1", [3.0, 1.0])) == (0, 9)

@@ -42,6 +42,7 @@ from ._stiffness import ComplianceDirections, compliance_directions, joint_stiff
 from ._paper import TABLE_II, PaperCase, paper_cases
 from ._statics import Equilibrium, closed_form_angles, contact_loads, recursion, solve
 from ._tensions import Status
+from ._feasibility import colliding_disks
 from .sweep import read_sweep
 
 __version__ = "0.1.0"
@@ -84,6 +85,7 @@ __all__ = [
     "closed_form_angles",
     "recursion",
     "contact_loads",
+    "colliding_disks",
     # kinematics
     "joint_transforms",
     "disk_poses",
