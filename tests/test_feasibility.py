@@ -13,7 +13,6 @@ import warnings
 
 import numpy as np
 import pytest
-from scipy.optimize import minimize
 
 import vnlkit
 from vnlkit import Circle, Ellipse, Loads, Profile, Status

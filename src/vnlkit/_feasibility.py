@@ -11,12 +11,12 @@ but at the joints, and treats every rolling contact as able to push and hold):
   m).  The distance between two disks is found by GJK on the support functions
   (vectorised over every pair and batch row), stopped when its duality gap -- the
   distance of the simplex's nearest point minus the separation the last support
-  direction proves -- is below :data:`TOL` (1 nm).  Where the solids overlap the
-  clearance is minus a penetration depth: the largest separation ``min over A - B of
-  n . x`` over unit ``n`` found by a local search on the sphere from many starts (a
-  lower bound of the signed distance: the reported depth is never smaller than the
-  true one).  Pairs whose capsule bound (distance of the disks' axis segments less both
-  radii) exceeds the row's smallest axis distance cannot be the closest and are skipped.
+  direction proves -- is below :data:`TOL` (1 nm).  Where the solids overlap (GJK's simplex
+  holds the origin) the clearance is minus the penetration depth -- the distance from the
+  origin to the boundary of ``A - B``, the shortest translation that separates them -- by
+  EPA on the same support functions, bracketed to :data:`TOL_DEPTH` (10 nm).  Pairs whose
+  capsule bound (distance of the disks' axis segments less both radii) exceeds the row's
+  smallest axis distance can be neither the closest pair nor colliding and are skipped.
 * **Contact feasibility.**  At joint k the two faces touch at one line; the common
   normal there is the lower face's normal at its contact point (tangent angle
   ``beta_L = atan h_L'(y_L)``, on the ``-sign(phi)`` side).  The contact force on disk
@@ -272,14 +272,6 @@ def _gjk(D, ia, ib, RA, oA, RB, oB, v0):
         tet[idx[got]] = np.where(keep[got][..., None] | inside[got, None, None], Pi[got], np.nan)
         active[idx[done | tiny]] = False
     return ub, lb, overlap, tet
-
-
-def _fibonacci(n):
-    k = np.arange(n) + 0.5
-    z = 1 - 2 * k / n
-    r = np.sqrt(1 - z * z)
-    a = np.pi * (1 + 5 ** 0.5) * k
-    return np.stack([r * np.cos(a), r * np.sin(a), z], axis=-1)
 
 
 def _reach(D, ia, ib, RA, oA, RB, oB, n):
