@@ -477,6 +477,8 @@ def pair_clearances(manipulator, joint_angles, *, prune: bool = True, return_gap
             depth, dgap = _penetration(D, ia[o], ib[o], RA[o], oA[o], RB[o], oB[o], tet[o])
             val[o] = np.minimum(depth, 0.0)
             gap[o] = dgap
+        # the solids lie in their capsules: never below the capsule bound (tightens EPA's last nanometres)
+        val = np.maximum(val, lo[rows, q])
         res[rows, q] = val
         gaps[rows, q] = gap
     res = res.reshape(batch + (pr.shape[0],))
