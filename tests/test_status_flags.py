@@ -108,3 +108,5 @@ def test_subnormal_tensions_get_the_same_status_on_both_paths():
     b = vnlkit.solve(m, T)
     assert a.status.tolist() == b.status.tolist()
     assert not (a.valid & np.isnan(a.joint_angles).any(axis=-1)).any()
+    assert a.status.tolist() == [Status.TENSION_OUT_OF_RANGE]
+    assert "between 1e-12 and 1e+12 N" in a.errors()[0][1]

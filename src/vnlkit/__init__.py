@@ -52,6 +52,7 @@ from ._actuation import (
     elastic_tensions,
     solve_displacements,
 )
+from ._feasibility import colliding_disks
 from .sweep import read_sweep
 
 __version__ = "0.1.0"
@@ -94,6 +95,7 @@ __all__ = [
     "closed_form_angles",
     "recursion",
     "contact_loads",
+    "colliding_disks",
     # kinematics
     "joint_transforms",
     "disk_poses",
