@@ -294,7 +294,7 @@ def _one_joint():
                                   "loaded-numpy", "loaded-kernel", "general-loaded"])
 def test_flagged_rows_hold_nan_on_every_path(path):
     """A negative tension (2) on every path; an out-of-range row (4) and an unconverged one (6) on the loaded
-    paths; an overflowing recursion row (5): every float output NaN, every bool output False."""
+    paths; a tension out of range (7; it once overflowed the recursion, 5): every float output NaN, every bool output False."""
     m1 = vnlkit.load("paper-1")
     T = np.array([[2.0, 1.0], [-1.0, 1.0], [1e308, 1e308], [1.0, 1.0]])
     if path == "numpy":
@@ -307,7 +307,7 @@ def test_flagged_rows_hold_nan_on_every_path(path):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             res = vnlkit.solve(m1, T, method="recursion")
-        assert res.status.tolist() == [0, Status.NEGATIVE_TENSION, Status.NOT_SOLVABLE, 0]
+        assert res.status.tolist() == [0, Status.NEGATIVE_TENSION, Status.TENSION_OUT_OF_RANGE, 0]
         raw = T
     elif path.startswith("general") and path != "general-loaded":
         m = _mixed()
