@@ -6,11 +6,12 @@
     python benchmarks/loaded_robustness.py --json      # machine-readable
 
 Case ``i`` depends only on ``(seed, i)``: a random manipulator (as ``tests/conftest.py``'s
-``random_manipulator``: 1-12 joints, 1-8 tendons, radii per joint; one case in seven with general faces,
-ellipses and unequal circles, on the numpy path), random tensions (uniform, some tendons slack, or spread
-over decades), gravity of random direction and size, a random tip force and point forces, and in one case
+``random_manipulator``: 1-12 joints, 1-8 tendons, radii per joint; 70 % typical, 10 % each of its corner
+styles: extreme radii, holes at the radius limit, holes almost on the axis; one case in seven with general faces,
+ellipses and unequal circles, on the numpy path), random tensions (as conftest's: uniform, some tendons slack, nearly
+slack, or spread over decades), gravity of random direction and size, a random tip force and point forces, and in one case
 in four a world-fixed tip moment.  The loads are scaled so that their moment bound about any joint is a
-random fraction, 0 to 1.5, of the least moment the tendons can make there (``min_k r_k sum_j T_j``): most
+random fraction, 0 to 2, of the least moment the tendons can make there (``min_k r_k sum_j T_j``): most
 cases have an equilibrium within reach, some are at or beyond what the tendons can hold.
 
 Each case runs ``vnlkit.solve`` on one row (timed, after a warm-up); a row with ``status`` NOT_CONVERGED
@@ -42,12 +43,19 @@ from vnlkit import Circle, Ellipse, Loads, PointForce, Status
 
 
 # ------------------------------------------------------------------ random cases
-def random_manipulator(rng):
-    """As tests/conftest.py ``random_manipulator`` (style "typical")."""
+STYLES = ("typical", "extreme_radii", "offsets_at_limit", "tiny_offsets")
+
+
+def random_manipulator(rng, style="typical"):
+    """As tests/conftest.py ``random_manipulator``, with its corner styles."""
     n = int(rng.integers(1, 13))
     m = int(rng.integers(1, 9))
-    r = rng.uniform(3e-3, 10e-3, n)
-    c = rng.uniform(3e-3, 8e-3, n + 1)
+    if style == "extreme_radii":
+        r = 10.0 ** rng.uniform(np.log10(0.5e-3), np.log10(200e-3), n)
+        c = 10.0 ** rng.uniform(-3, np.log10(40e-3), n + 1)
+    else:
+        r = rng.uniform(3e-3, 10e-3, n)
+        c = rng.uniform(3e-3, 8e-3, n + 1)
     L = rng.uniform(0.5e-3, 15e-3, n + 1)
     for k in range(n):
         for i in (k, k + 1):
@@ -57,7 +65,13 @@ def random_manipulator(rng):
     tau = rng.uniform(-np.pi, np.pi, m)
     ends = rng.integers(1, n + 1, m)
     ends[0] = n
-    d = rng.uniform(0.1, 0.95, m) * min(r.min(), c.min())
+    limit = min(r.min(), c.min())
+    if style == "offsets_at_limit":
+        d = (1.0 - 10.0 ** rng.uniform(-9, -3, m)) * limit
+    elif style == "tiny_offsets":
+        d = 10.0 ** rng.uniform(-6, -1, m) * limit
+    else:
+        d = rng.uniform(0.1, 0.95, m) * limit
     return vnlkit.Manipulator(disk_lengths=L, disk_radii=c, joint_orientations=theta, curve_radii=r,
                               tendon_angles=tau, tendon_offsets=d, tendon_end_disks=ends, name="random")
 
@@ -84,14 +98,26 @@ def with_general_faces(m, rng):
 
 
 def random_tensions(rng, m):
-    style = rng.choice(["uniform", "some_zero", "decades"], p=[0.6, 0.25, 0.15])
+    """As tests/conftest.py ``random_tensions``: uniform 0-5 N, some tendons slack, near slack, or decades."""
+    style = rng.choice(["uniform", "some_zero", "near_slack", "decades"], p=[0.5, 0.2, 0.15, 0.15])
     if style == "decades":
-        return 10.0 ** rng.uniform(-2, 2, m.n_tendons)
+        return 10.0 ** rng.uniform(-3, 3, m.n_tendons)
     T = rng.uniform(0.0, 5.0, m.n_tendons)
-    if style == "some_zero":
+    if style in ("some_zero", "near_slack"):
         T[1:] *= rng.random(m.n_tendons - 1) < 0.5
-    T[0] += 0.05
+    if style == "near_slack":
+        T[0] = 10.0 ** rng.uniform(-9, -4)
+    else:
+        T[0] += 0.05
     return T
+
+
+def resolvable(m, T):
+    """False where some joint is held a million times more weakly than another (a joint crossed only by a
+    nearly slack tendon next to joints held by newtons): the oracle's finite differences of the potential
+    (round-off ~1e-16 of the strong tendons' work) cannot resolve the weak joints' moments there."""
+    s = T @ m.crossing
+    return bool(s.min() >= 1e-6 * s.max())
 
 
 def tendon_moment_bound(m, T):
@@ -103,7 +129,7 @@ def tendon_moment_bound(m, T):
 def random_case(seed, i):
     """``(manipulator, tensions (n_tendons,), Loads, general_faces)`` of case ``i``."""
     rng = np.random.default_rng([seed, i])
-    m = random_manipulator(rng)
+    m = random_manipulator(rng, STYLES[int(rng.choice(4, p=[0.7, 0.1, 0.1, 0.1]))])
     general = rng.random() < 1 / 7
     if general:
         m = with_general_faces(m, rng)
@@ -118,7 +144,7 @@ def random_case(seed, i):
     Lmax = m.straight_length + 2 * float(m.disk_radii.max())
     moment = (np.linalg.norm(g) * m.masses[1:].sum() + np.linalg.norm(f)) * Lmax + np.linalg.norm(M)
     moment += sum(np.linalg.norm(p[1]) * (Lmax + np.linalg.norm(p[2])) for p in pts)
-    k = rng.uniform(0.0, 1.5) * tendon_moment_bound(m, T) / max(moment, 1e-300)
+    k = rng.uniform(0.0, 2.0) * tendon_moment_bound(m, T) / max(moment, 1e-300)
     loads = Loads(gravity=tuple(k * g), tip_force=tuple(k * f), tip_moment=tuple(k * M),
                   point_forces=[PointForce(disk=b, force=tuple(k * fo), point=tuple(p)) for b, fo, p in pts])
     return m, T, loads, general
@@ -210,10 +236,11 @@ def run(cases, seed, quick=False, check_converged=True):
     # warm-up: numba compilation / cache load, both paths
     w, wT, wl, _ = random_case(seed, 0)
     vnlkit.solve(w, wT[None], loads=Loads(tip_force=(0.0, 0.01, 0.0)))
-    times, failures, out_of_range, worst_grad, general_cases = [], [], 0, 0.0, 0
+    times, failures, out_of_range, worst_grad, general_cases, is_general = [], [], 0, 0.0, 0, []
     for i in range(cases):
         m, T, loads, general = random_case(seed, i)
         general_cases += general
+        is_general.append(general)
         t0 = time.perf_counter()
         res = vnlkit.solve(m, T[None], loads=loads)
         times.append(time.perf_counter() - t0)
@@ -225,26 +252,38 @@ def run(cases, seed, quick=False, check_converged=True):
                                  reason=str(reason[0]) if reason is not None else ""))
         elif check_converged:
             out_of_range += st == Status.OUT_OF_CONTACT_RANGE
-            gs = float(np.sum(T)) * float(m.disk_radii.max())  # N m, a tendon moment
-            worst_grad = max(worst_grad, float(np.max(np.abs(oracle_gradient(m, T, res.joint_angles[0], loads)))) / gs)
-    solver_failures = []
+            worst_grad = max(worst_grad, float(np.max(np.abs(oracle_gradient(m, T, res.joint_angles[0], loads)))))
+    solver_failures, unresolved = [], []
     for f in failures:
         m, T, loads, _ = random_case(seed, f["case"])
+        if not resolvable(m, T):
+            f["oracle_stable_equilibrium"] = None  # beyond the oracle's resolution
+            unresolved.append(f["case"])
+            continue
         found = oracle(m, T, loads, starts=12 if quick else 40)
         f["oracle_stable_equilibrium"] = bool(found)
         if found:
             f["oracle_angles_rad"] = found[0][0].tolist()
             solver_failures.append(f["case"])
     t = np.array(times)
+    gen = np.array(is_general, dtype=bool)
+
+    def pct(x, q):
+        return float(np.percentile(x, q)) if x.size else float("nan")
+
     return {
         "cases": cases, "seed": seed, "general_face_cases": int(general_cases),
         "not_converged": len(failures),
         "solver_failures": len(solver_failures),  # NOT_CONVERGED where the oracle found a stable equilibrium
         "solver_failure_cases": solver_failures,
+        "unresolved": len(unresolved),  # NOT_CONVERGED where the oracle cannot decide (see `resolvable`)
+        "unresolved_cases": unresolved,
         "out_of_contact_range": int(out_of_range),
-        "max_oracle_gradient_at_converged_rel": worst_grad,
+        "max_oracle_gradient_at_converged_Nm": worst_grad,
         "p50_s": float(np.percentile(t, 50)), "p99_s": float(np.percentile(t, 99)), "max_s": float(t.max()),
         "total_s": float(t.sum()),
+        "equal_circles_p50_s": pct(t[~gen], 50), "equal_circles_p99_s": pct(t[~gen], 99),
+        "general_faces_p50_s": pct(t[gen], 50), "general_faces_p99_s": pct(t[gen], 99),
         "failures": failures,
         "machine": {"python": platform.python_version(), "numpy": np.__version__, "vnlkit": vnlkit.__version__},
     }
@@ -264,17 +303,21 @@ def main(argv=None):
         return 0
     print(f"{out['cases']} random loaded cases (seed {out['seed']}; {out['general_face_cases']} with general faces)")
     print(f"NOT_CONVERGED: {out['not_converged']}; of them with a stable equilibrium found by the oracle "
-          f"(solver failures): {out['solver_failures']} {out['solver_failure_cases']}")
+          f"(solver failures): {out['solver_failures']} {out['solver_failure_cases']}; beyond the oracle's "
+          f"resolution: {out['unresolved']} {out['unresolved_cases']}")
     for f in out["failures"]:
         print(f"  case {f['case']}: {f['n_joints']} joints{', general faces' if f['general_faces'] else ''}"
               f"{', tip moment' if f['tip_moment'] else ''}; oracle: "
-              f"{'a stable equilibrium exists' if f['oracle_stable_equilibrium'] else 'none found'}"
+              f"{ {True: 'a stable equilibrium exists', False: 'none found', None: 'unresolved'}[f['oracle_stable_equilibrium']]}"
               + (f"; reason: {f['reason']}" if f["reason"] else ""))
     print(f"converged rows out of the contact range: {out['out_of_contact_range']}; "
-          f"largest oracle gradient at a converged answer: {out['max_oracle_gradient_at_converged_rel']:.2g} "
-          f"(relative to sum T x largest disk radius)")
+          f"largest oracle gradient at a converged answer: {out['max_oracle_gradient_at_converged_Nm']:.2g} N m "
+          f"(finite differences of the potential; the solver's tolerance is max|G| < 1e-12 N m)")
     print(f"time per case: p50 {out['p50_s'] * 1e3:.2f} ms, p99 {out['p99_s'] * 1e3:.2f} ms, "
           f"max {out['max_s'] * 1e3:.1f} ms (total {out['total_s']:.1f} s)")
+    print(f"  equal circles (compiled kernel): p50 {out['equal_circles_p50_s'] * 1e3:.2f} ms, "
+          f"p99 {out['equal_circles_p99_s'] * 1e3:.2f} ms; general faces (numpy path): "
+          f"p50 {out['general_faces_p50_s'] * 1e3:.2f} ms, p99 {out['general_faces_p99_s'] * 1e3:.2f} ms")
     return 0
 
 

@@ -474,7 +474,7 @@ def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter:
             best = np.where((tries[1][3] < tries[0][3])[:, None], tries[1][0], tries[0][0])
             reason[F[lost]] = _no_equilibrium_reasons(
                 manipulator, Tsafe[F[lost]], loads, lam[F[lost]], best[lost],
-                np.minimum(tries[0][3], tries[1][3])[lost], tries[0][4][lost] | tries[1][4][lost])
+                np.minimum(tries[0][3], tries[1][3])[lost], tries[0][4][lost] | tries[1][4][lost], tol)
     G, _ = _residual(manipulator, Tsafe, np.where(active[..., None], phi, 0.0), loads, np.ones(batch), kernel=kernel)
     residual = np.where(active, np.max(np.abs(G), axis=-1), np.nan)
     converged = active & ~failed
@@ -511,17 +511,25 @@ def tendon_capacity(manipulator, T, samples: int = 1441):
     return np.nanmax(np.abs(g), axis=-2)
 
 
-def _no_equilibrium_reasons(manipulator, T, loads, lam, phi, res, left):
+def _no_equilibrium_reasons(manipulator, T, loads, lam, phi, res, left, tol):
     """One true sentence per row on why no stable equilibrium was found (rows of ``T``, ``phi``)."""
     Q, _, _, _ = generalized_forces(manipulator, loads, phi, jacobian=False)
     cap = tendon_capacity(manipulator, T)
+    # is the descent's best state next to an equilibrium that is not stable?  (plain Newton from there)
+    rows = T.shape[0]
+    x, conv, _, _, _ = _newton(manipulator, T, phi, loads, np.ones(rows), np.ones(rows, dtype=bool), tol, 30, 0.25)
+    _, Kx = _residual(manipulator, T, x, loads, np.ones(rows))
+    ev = np.linalg.eigvalsh(0.5 * (Kx + np.swapaxes(Kx, -1, -2)))[:, 0]
     out = []
-    for i in range(T.shape[0]):
-        text = (f"no stable equilibrium found: the continuation followed the stable branch to {lam[i]:.1%} of the "
-                f"load, and a trust-region descent of the potential at the full load, from there and from the "
+    for i in range(rows):
+        text = (f"no stable equilibrium found: the continuation held the stable branch to {lam[i]:.1%} of the "
+                f"load; a trust-region descent of the potential at the full load, from there and from the "
                 f"load-free state, ")
         if left[i]:
             text += "ran past |phi| = 360 deg (the loads do more work than the tendons can store)"
+        elif conv[i] and ev[i] <= 0:
+            text += (f"stopped at max|G| = {res[i]:.3g} N m, next to an equilibrium that is not stable (smallest "
+                     f"eigenvalue of K's symmetric part {ev[i]:.3g} N m/rad)")
         else:
             text += f"stopped at max|G| = {res[i]:.3g} N m"
         over = np.abs(Q[i]) - cap[i]
