@@ -200,3 +200,18 @@ def test_descent_finds_the_minimum_from_far_away_and_leaves_a_saddle():
     st, ev = _loads.stability(p1, np.array([1.0, 1.0]), x[0], push)
     assert bool(st) and ev > 0
     assert np.abs(lr.oracle_gradient(p1, np.array([1.0, 1.0]), x[0], push)).max() < 1e-8
+
+
+def test_robustness_benchmark_quick_run():
+    """The benchmark script runs (--quick: 40 cases); its timings are reported, never asserted."""
+    import json
+    import subprocess
+    import sys
+
+    script = pathlib.Path(__file__).parent.parent / "benchmarks" / "loaded_robustness.py"
+    out = subprocess.run([sys.executable, str(script), "--quick", "--json"], capture_output=True, text=True,
+                         timeout=600, check=True)
+    data = json.loads(out.stdout)
+    assert data["cases"] == 40 and data["solver_failures"] == 0
+    assert data["p99_s"] >= data["p50_s"] > 0
+    assert data["max_oracle_gradient_at_converged_Nm"] < 1e-7

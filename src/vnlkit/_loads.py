@@ -295,8 +295,8 @@ def _newton(manipulator, T, phi0, loads, scale, active, tol, max_iter, max_step,
     return phi, conv, iters, res, lam_min > 0
 
 
-def _descend(manipulator, T, phi0, loads, scale, tol, *, max_iter=300, max_step=0.5, bound=2 * np.pi,
-             kernel="auto"):
+def _descend(manipulator, T, phi0, loads, scale, tol, *, max_iter=150, stall=40, max_step=0.5,
+             bound=2 * np.pi, kernel="auto"):
     """Globalised Newton: a trust region on the total potential, for rows the continuation gives up on.
 
     Each step is ``p = -(K + mu I)^-1 G``, capped at ``max_step`` rad, with
@@ -314,7 +314,8 @@ def _descend(manipulator, T, phi0, loads, scale, tol, *, max_iter=300, max_step=
     joint space.  At a saddle (``G = 0``, ``K`` indefinite) the step goes along
     the most negative curvature.  Rows stop converged only with ``max|G| < tol``
     and ``K``'s symmetric part positive definite; a row whose step would leave
-    ``|phi| <= bound`` stops there.
+    ``|phi| <= bound`` stops there, and so does one whose ``max|G|`` has not
+    reached a new low in ``stall`` iterations (or after ``max_iter``).
 
     Returns ``(phi, converged, iterations, residual, left_bound)`` per row.
     """
@@ -326,6 +327,8 @@ def _descend(manipulator, T, phi0, loads, scale, tol, *, max_iter=300, max_step=
     iters = np.zeros(rows, dtype=np.int64)
     dead = np.zeros(rows, dtype=bool)
     left = np.zeros(rows, dtype=bool)
+    best = np.full(rows, np.inf)
+    since = np.zeros(rows, dtype=np.int64)
     # per joint, the size of the moments in G_k (N m): the round-off of the work along a step is about
     # eps sum_k |p_k| s_k, below which the ratio of actual to predicted decrease means nothing
     tendon = (np.abs(T) @ m.crossing) * float(np.max(m.disk_radii))
@@ -338,6 +341,9 @@ def _descend(manipulator, T, phi0, loads, scale, tol, *, max_iter=300, max_step=
         d = 1.0 / np.sqrt(np.maximum(D, 1e-300))
         w, vec = np.linalg.eigh(d[:, :, None] * Ks * d[:, None, :])
         conv = (res < tol) & (w[:, 0] > 0) & (np.linalg.eigvalsh(Ks)[:, 0] > 0)
+        since = np.where(res < best, 0, since + 1)
+        best = np.minimum(best, res)
+        dead |= since > stall
         live = ~conv & ~dead & np.isfinite(res)
         if not live.any() or it == max_iter:
             break
