@@ -480,7 +480,7 @@ def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter:
             best = np.where((tries[1][3] < tries[0][3])[:, None], tries[1][0], tries[0][0])
             reason[F[lost]] = _no_equilibrium_reasons(
                 manipulator, Tsafe[F[lost]], loads, lam[F[lost]], best[lost],
-                np.minimum(tries[0][3], tries[1][3])[lost], tries[0][4][lost] | tries[1][4][lost], tol)
+                np.minimum(tries[0][3], tries[1][3])[lost], tries[0][4][lost] | tries[1][4][lost], tol, kernel)
     G, _ = _residual(manipulator, Tsafe, np.where(active[..., None], phi, 0.0), loads, np.ones(batch), kernel=kernel)
     residual = np.where(active, np.max(np.abs(G), axis=-1), np.nan)
     converged = active & ~failed
@@ -517,14 +517,15 @@ def tendon_capacity(manipulator, T, samples: int = 1441):
     return np.nanmax(np.abs(g), axis=-2)
 
 
-def _no_equilibrium_reasons(manipulator, T, loads, lam, phi, res, left, tol):
+def _no_equilibrium_reasons(manipulator, T, loads, lam, phi, res, left, tol, kernel="auto"):
     """One true sentence per row on why no stable equilibrium was found (rows of ``T``, ``phi``)."""
     Q, _, _, _ = generalized_forces(manipulator, loads, phi, jacobian=False)
     cap = tendon_capacity(manipulator, T)
     # is the descent's best state next to an equilibrium that is not stable?  (plain Newton from there)
     rows = T.shape[0]
-    x, conv, _, _, _ = _newton(manipulator, T, phi, loads, np.ones(rows), np.ones(rows, dtype=bool), tol, 30, 0.25)
-    _, Kx = _residual(manipulator, T, x, loads, np.ones(rows))
+    x, conv, _, _, _ = _newton(manipulator, T, phi, loads, np.ones(rows), np.ones(rows, dtype=bool), tol, 30, 0.25,
+                               kernel=kernel)
+    _, Kx = _residual(manipulator, T, x, loads, np.ones(rows), kernel=kernel)
     ev = np.linalg.eigvalsh(0.5 * (Kx + np.swapaxes(Kx, -1, -2)))[:, 0]
     out = []
     for i in range(rows):
