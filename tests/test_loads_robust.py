@@ -168,7 +168,10 @@ def test_batch_equals_loop_with_fallback_rows():
     m, T, loads = _case(FOLD)
     rows = np.stack([T, 0.9 * T, 1.5 * T, 0.7 * T])
     batch = vnlkit.solve(m, rows, loads=loads)
-    assert batch.converged.all() and batch.stable.all()
+    # (1.5 T bends a joint past its contact range: flagged OUT_OF_CONTACT_RANGE, so NaN and not "stable" by the
+    # flagged-row rule; the solver still converged there)
+    assert batch.converged.all() and batch.stable[batch.valid].all()
+    assert batch.status.tolist() == [0, 0, Status.OUT_OF_CONTACT_RANGE, 0]
     for i in range(rows.shape[0]):
         one = vnlkit.solve(m, rows[i], loads=loads)
         np.testing.assert_allclose(one.joint_angles, batch.joint_angles[i], atol=1e-11)
