@@ -393,7 +393,7 @@ def test_cli_solve_displacements_gives_the_api_numbers(tmp_path, capsys):
     doc = json.loads(out)
     np.testing.assert_allclose(doc["joint_angles_rad"], api.joint_angles, rtol=0, atol=1e-15)
     np.testing.assert_allclose(doc["tensions_N"], api.tensions, rtol=1e-15)
-    np.testing.assert_allclose(doc["tip_pose"], api.tip_pose, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(doc["tip_pose_m"], api.tip_pose, rtol=0, atol=1e-15)
     assert doc["slack"] == api.slack.tolist() and doc["displacements_mm"] == D and doc["status"] == 0
     # the readable form; overriding the file's stiffness and pretension from the command line
     k, T0 = [3.0, 2.0, 1.0, 2.5], [0.5, 1.0, 1.5, 0.0]

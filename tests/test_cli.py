@@ -28,7 +28,7 @@ def test_solve_json_every_table_i_case(capsys, case):
     # (the CLI uses the numpy path, the API default the compiled kernel: the same to 1e-12)
     np.testing.assert_allclose(data["joint_angles_rad"], ref.joint_angles, rtol=0, atol=1e-13)
     np.testing.assert_allclose(data["joint_angles_deg"], np.degrees(ref.joint_angles), rtol=0, atol=1e-11)
-    np.testing.assert_allclose(data["tip_pose"], ref.tip_pose, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(data["tip_pose_m"], ref.tip_pose, rtol=0, atol=1e-13)
     np.testing.assert_allclose(data["contact_forces_N"], ref.contact_forces, rtol=0, atol=1e-13)
     np.testing.assert_allclose(data["contact_moments_Nm"], ref.contact_moments, rtol=0, atol=1e-15)
     assert data["valid"] is True and data["status"] == 0

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import contextlib
+import math
+import re
 import io
 import json
 
@@ -75,3 +77,35 @@ def test_closed_form_rotations_match_scipy():
         if abs(R[2, 0]) < 0.999:
             np.testing.assert_allclose(cli._rpy_deg(R), ref.as_euler("xyz", degrees=True), atol=1e-9)
             np.testing.assert_allclose(cli._rotvec(R), ref.as_rotvec(), atol=1e-9)
+
+
+@pytest.mark.parametrize("argv", [
+    ["solve", "paper-1", "--tensions", "2,1", "--json"],
+    ["solve", "paper-1", "--tensions", "1,1", "--json"],  # straight: zeros that could be -0.0
+    ["solve", "paper-6", "--tensions", "1,1,1,1,1,1,1,1", "--gravity", "0,-9.81,0", "--json"],
+    ["show", "paper-6", "--json"],
+    ["stiffness", "paper-1", "--tensions", "1,1", "--json"],
+    ["inverse", "paper-1", "--angles-deg=-20,-20,-20,-20,-20,-20,-20,-20,-20", "--json"],
+    ["estimate", "paper-1", "--tensions", "1,1", "--angles-deg=-1,-1,-1,-1,-1,-1,-1,-1,-1", "--json"],
+    ["reproduce", "--json"],
+])
+def test_json_follows_the_schema_rules(argv):
+    code, out, err = _run(argv)
+    assert code in (0, 1), err
+    doc = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-strict JSON constant {c}"))
+    assert list(doc)[:3] == ["schema", "schema_version", "vnlkit_version"]
+    assert doc["schema"] == f"vnlkit.{argv[0]}" and doc["schema_version"] == cli.JSON_SCHEMA_VERSION
+    assert doc["vnlkit_version"] == vnlkit.__version__
+    assert not re.search(r"-0\.0\b(?![0-9])", out) and "tip_pose\"" not in out
+
+    def floats(v):
+        if isinstance(v, float):
+            yield v
+        elif isinstance(v, list):
+            for x in v:
+                yield from floats(x)
+        elif isinstance(v, dict):
+            for x in v.values():
+                yield from floats(x)
+
+    assert all(math.copysign(1.0, x) > 0 or x != 0 for x in floats(doc))  # no negative zero anywhere

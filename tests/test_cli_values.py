@@ -111,7 +111,7 @@ def test_inverse_tip_json_and_table(capsys):
     sol = vnlkit.tensions_for_tip("paper-4", target, min_tension=0.1)
     np.testing.assert_allclose(d["tensions_N"], sol.tensions, rtol=1e-12)
     np.testing.assert_allclose(d["joint_angles_deg"], np.degrees(sol.joint_angles), atol=1e-12)
-    np.testing.assert_allclose(d["tip_pose"], sol.tip_pose, atol=1e-15)
+    np.testing.assert_allclose(d["tip_pose_m"], sol.tip_pose, atol=1e-15)
     assert d["forward_solves"] == sol.nfev and d["reachable"] is sol.reachable is True
     assert d["position_error_mm"] == pytest.approx(sol.position_error * 1e3, rel=1e-12, abs=1e-15)
     out = run(capsys, *argv)

@@ -182,7 +182,7 @@ def test_solve_json_units(capsys):
     np.testing.assert_allclose(d["joint_angles_deg"], np.asarray(d["joint_angles_rad"]) * 180 / np.pi, rtol=1e-15)
     np.testing.assert_allclose(d["joint_angles_rad"], ref.joint_angles, atol=1e-13)
     np.testing.assert_allclose(d["tip_position_mm"], ref.tip_pose[:3, 3] * 1000, rtol=1e-13)
-    np.testing.assert_allclose(np.asarray(d["tip_pose"])[:3, 3], ref.tip_pose[:3, 3], rtol=1e-13)  # metres
+    np.testing.assert_allclose(np.asarray(d["tip_pose_m"])[:3, 3], ref.tip_pose[:3, 3], rtol=1e-13)  # metres
     np.testing.assert_allclose(d["tendon_length_changes_mm"], ref.tendon_length_changes * 1000, rtol=1e-12)
     # README's worked example, 3 decimals: tip at (20.455, -25.425, 101.011) mm
     np.testing.assert_allclose(d["tip_position_mm"], [20.455, -25.425, 101.011], atol=5e-4)
@@ -236,7 +236,7 @@ def test_inverse_angles_deg_and_rpy_deg_are_degrees(capsys):
     d = _json(capsys, "inverse", "paper-6", "--tip-mm", ",".join(repr(float(v)) for v in pose[:3, 3] * 1e3),
               "--rpy-deg", ",".join(repr(float(v)) for v in rpy), "--json")
     assert d["reachable"] is True and d["orientation_error_deg"] < 1e-4
-    np.testing.assert_allclose(np.asarray(d["tip_pose"])[:3, :3], pose[:3, :3], atol=1e-6)
+    np.testing.assert_allclose(np.asarray(d["tip_pose_m"])[:3, :3], pose[:3, :3], atol=1e-6)
 
 
 def test_cad_hole_mm_is_millimetres(tmp_path, capsys, monkeypatch):

@@ -172,6 +172,33 @@ def _result_json(m, T, res) -> dict:
     return finite(out)
 
 
+JSON_SCHEMA_VERSION = 1
+
+
+def _print_json(args, doc) -> None:
+    """Print one JSON object: ``schema`` (``vnlkit.COMMAND``), ``schema_version``, ``vnlkit_version`` first,
+    then the command's keys, each with its unit in its name (docs/json.md).  Strict JSON: NaN and infinite
+    values are ``null``, and ``-0.0`` is written ``0.0``."""
+    from . import __version__
+
+    def clean(v):
+        if isinstance(v, (float, np.floating)):
+            v = float(v)
+            return None if not math.isfinite(v) else (0.0 if v == 0 else v)
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        if isinstance(v, dict):
+            return {("tip_pose_m" if k == "tip_pose" else k): clean(x) for k, x in v.items()}
+        if isinstance(v, np.ndarray):
+            return clean(v.tolist())
+        if isinstance(v, (np.integer, np.bool_)):
+            return v.item()
+        return v
+
+    head = {"schema": f"vnlkit.{args.command}", "schema_version": JSON_SCHEMA_VERSION, "vnlkit_version": __version__}
+    print(json.dumps({**head, **clean(doc)}, indent=2, allow_nan=False))
+
+
 def _f(v: float, digits: int) -> str:
     """Fixed-point text without a "-0.00"."""
     s = f"{v:.{digits}f}"
@@ -251,7 +278,7 @@ def cmd_solve(args):
     # one state: the numpy path (same numbers to 1e-12) starts in a fraction of numba's import time
     res = solve(m, T, loads=loads, method=args.method, kernel="numpy")
     if args.json:
-        print(json.dumps(_result_json(m, T, res), indent=2))
+        _print_json(args, _result_json(m, T, res))
     else:
         _print_result(m, T, res)
     return 0
@@ -294,7 +321,7 @@ def _solve_displacements(m, args):
                "joint_angles_rad": clean(phi.tolist()), "status": int(res.status), "valid": False,
                "error": "; ".join(msg for _, msg in res.errors()), "method": res.method, **extra}
         if args.json:
-            print(json.dumps(out, indent=2))
+            _print_json(args, out)
         else:
             print(f"{m.name or 'manipulator'}: {m.n_disks} disks, {m.n_joints} joints, {m.n_tendons} tendons")
             print("displacements (mm): " + ", ".join(f"{v:g}" for v in D * 1e3))
@@ -307,7 +334,7 @@ def _solve_displacements(m, args):
     if args.json:
         out = _result_json(m, T, res)
         out.update(extra)
-        print(json.dumps(out, indent=2))
+        _print_json(args, out)
         return 0
     print("displacements (mm): " + ", ".join(f"{v:g}" for v in D * 1e3) + "; slack tendons: "
           + (", ".join(str(j) for j in np.flatnonzero(res.slack)) or "none")
@@ -322,7 +349,7 @@ def cmd_show(args):
     m = load(args.source)
     masses, source = m.masses, m.mass_note
     if args.json:
-        print(json.dumps({
+        _print_json(args, {
             "name": m.name, "n_disks": m.n_disks, "n_joints": m.n_joints, "n_tendons": m.n_tendons,
             "straight_length_mm": m.straight_length * 1e3,
             "disks": [{"length_mm": L * 1e3, "radius_mm": c * 1e3, "mass_g": w * 1e3}
@@ -337,7 +364,7 @@ def cmd_show(args):
             "tendons": [{"angle_deg": math.degrees(t), "offset_mm": d * 1e3, "end_disk": int(e),
                          "joints_crossed": list(range(1, int(e) + 1))}
                         for t, d, e in zip(m.tendon_angles, m.tendon_offsets, m.tendon_end_disks)],
-        }, indent=2))
+        })
         return 0
     print(f"{m.name or args.source}: {m.n_disks} disks (base = disk 0, fixed), {m.n_joints} rolling joints, "
           f"{m.n_tendons} tendons; straight length {m.straight_length * 1e3:g} mm")
@@ -428,7 +455,7 @@ def cmd_reproduce(args):
     summary = "all checks passed" if not failures else f"{failures} check(s) FAILED"
     report["failures"] = failures
     if args.json:
-        print(json.dumps(report, indent=2))
+        _print_json(args, report)
     else:
         print("Reproducing Huang et al., 'A Static Model for a Stiffness-Adjustable Snake-Like Robot' "
               "(Tables I and II)\n")
@@ -457,14 +484,14 @@ def cmd_stiffness(args):
     C = tip_compliance(m, T, loads=loads)
     dirs = compliance_directions(C)
     if args.json:
-        print(json.dumps({
+        _print_json(args, {
             "tensions_N": T.tolist(), "joint_stiffness_Nm_per_rad": K.tolist(),
             "tip_compliance": C.tolist(),
             "tip_compliance_units": "rows/cols [force N (3); moment N m (3)] -> [displacement m (3); rotation rad (3)]",
             "translational_compliances_m_per_N": dirs.compliances.tolist(),
             "translational_directions": dirs.directions.T.tolist(),
             "stiffest_direction": dirs.stiffest.tolist(), "softest_direction": dirs.softest.tolist(),
-            "rigid_directions": dirs.rigid.T.tolist()}, indent=2))
+            "rigid_directions": dirs.rigid.T.tolist()})
         return 0
     print(f"{m.name or args.source}: tensions (N) " + ", ".join(f"{t:g}" for t in T))
     print("joint stiffness K (N m/rad), the potential's Hessian:")
@@ -531,7 +558,7 @@ def cmd_inverse(args):
                 f", {out['orientation_error_deg']:.4g} deg) with tensions (N) "
                 f"[{', '.join(f'{t:.6g}' for t in out['tensions_N'])}]")
     if args.json:
-        print(json.dumps(out, indent=2))
+        _print_json(args, out)
     else:
         print(f"{m.name or args.source}: tensions (N) " + ", ".join(f"{t:.6g}" for t in out["tensions_N"]))
         print("joint angles (deg): " + ", ".join(_f(v, 4) for v in out["joint_angles_deg"]))
@@ -557,7 +584,7 @@ def cmd_estimate(args):
            "covariance": est.covariance.tolist(), "unobservable_directions": est.unobservable.T.tolist(),
            "residual_Nm": est.residual}
     if args.json:
-        print(json.dumps(out, indent=2))
+        _print_json(args, out)
         return 0
     print("tip force (N, world): " + ", ".join(f"{v:.6g}" for v in est.force))
     if est.moment is not None:
@@ -654,9 +681,9 @@ def cmd_validate(args):
     else:
         rest = "MuJoCo's generalised-force residual <= 1e-9 N m"
     if args.json:
-        print(json.dumps({"method": args.method, "cases": report, "max_angle_deviation_deg": worst_a,
+        _print_json(args, {"method": args.method, "cases": report, "max_angle_deviation_deg": worst_a,
                           "max_tip_deviation_mm": worst_t, "settled": not unsettled,
-                          "settled_criterion": rest, "pass": ok}, indent=2))
+                          "settled_criterion": rest, "pass": ok})
     else:
         print(f"vnlkit vs MuJoCo ({'static solve on generalised forces' if args.method == 'static' else 'damped simulation to rest'})"
               + (" with loads" if loaded else ""))
