@@ -150,6 +150,10 @@ class Manipulator:
         Where the masses came from (shown by ``vnlkit show``).
     loads : Loads, optional
         Default external loads for :func:`vnlkit.solve` (a file's ``[loads]``).
+    tendon_friction : array_like, shape (n_tendons,), optional
+        The capstan coefficient ``mu`` of each tendon at its hole edges (>= 0;
+        ``None``: frictionless).  Used by :func:`vnlkit.solve` and
+        :func:`vnlkit.solve_path` (docs/model.md, section 8).
 
     Examples
     --------
@@ -172,6 +176,7 @@ class Manipulator:
     mass_source: str = field(default="", compare=False)
     loads: object = None
     faces: tuple | None = None
+    tendon_friction: np.ndarray | None = None
 
     def __post_init__(self):
         set_ = object.__setattr__
@@ -197,6 +202,22 @@ class Manipulator:
             set_(self, "disk_masses", _frozen(masses))
         set_(self, "name", str(self.name))
         self._validate()
+        self._init_friction()
+
+    def _init_friction(self) -> None:
+        """``tendon_friction``: None, or one capstan coefficient >= 0 per tendon (read-only)."""
+        if self.tendon_friction is None:
+            return
+        mu = np.asarray(self.tendon_friction, dtype=float)
+        if mu.ndim == 0:
+            mu = np.full(self.n_tendons, float(mu))
+        if mu.shape != (self.n_tendons,):
+            raise GeometryError(f"Expected `tendon_friction` to have shape ({self.n_tendons},) (one per tendon), "
+                                f"got {mu.shape}")
+        for j, v in enumerate(mu):
+            if not (math.isfinite(v) and v >= 0):
+                raise GeometryError(f"tendons[{j}]: friction must be non-negative and finite, got {v}")
+        object.__setattr__(self, "tendon_friction", _frozen(mu))
 
     def _init_faces(self) -> None:
         """``faces`` (per joint ``(lower, upper)``) and ``curve_radii`` made consistent: either determines the other."""
@@ -378,7 +399,8 @@ class Manipulator:
             ``(0, pi/2)`` alternates 0, 90, 0, 90 deg, ...), ``disk_mass`` (kg, optional)
             and ``tendon_sets``: a list of dicts with either ``count`` and
             ``first_angle`` (rad, default 0) for evenly spaced holes, or
-            ``angles`` (rad), and ``offset`` (m, default 0.0035).  A set is
+            ``angles`` (rad), ``offset`` (m, default 0.0035) and ``friction``
+            (the capstan coefficient of its tendons, optional).  A set is
             knotted on the top of the segment's last disk.
         base_length, base_radius : float
             The base disk's ``L`` and ``c``, m.
@@ -428,7 +450,7 @@ class Manipulator:
                 faces.append(pair)
             disk += nj
             for t, ts in enumerate(seg.get("tendon_sets", [])):
-                unknown = set(ts) - {"count", "first_angle", "angles", "offset"}
+                unknown = set(ts) - {"count", "first_angle", "angles", "offset", "friction"}
                 if unknown:
                     raise GeometryError(f"segments[{s}].tendon_sets[{t}]: unknown field(s) {sorted(unknown)}")
                 if "angles" in ts:
@@ -445,18 +467,21 @@ class Manipulator:
                     angles = [a0 + 2 * math.pi * q / count for q in range(count)]
                 for a in angles:
                     tendons.append((round(math.fmod(math.fmod(a, 2 * math.pi) + 2 * math.pi, 2 * math.pi), 12),
-                                    disk, a, float(ts.get("offset", 0.0035))))
+                                    disk, a, float(ts.get("offset", 0.0035)), ts.get("friction")))
         tendons.sort(key=lambda x: (x[0], x[1]))
         has_mass = [mm is not None for mm in masses]
         if any(has_mass) and not all(has_mass):
             raise GeometryError("give a mass for every disk (base and every segment) or for none")
         general = not all(math.isfinite(v) for v in rs) and all(p is not None for p in faces)
+        has_mu = any(t[4] is not None for t in tendons)
+        friction = [float(t[4]) if t[4] is not None else 0.0 for t in tendons] if has_mu else None
         return cls(
             disk_lengths=lengths, disk_radii=radii, joint_orientations=thetas,
             curve_radii=None if general else rs, faces=faces if general else None,
             tendon_angles=[t[2] for t in tendons], tendon_offsets=[t[3] for t in tendons],
             tendon_end_disks=[t[1] for t in tendons],
-            disk_masses=[float(x) for x in masses] if all(has_mass) else None, name=name)
+            disk_masses=[float(x) for x in masses] if all(has_mass) else None, name=name,
+            tendon_friction=friction)
 
     def replace(self, **changes) -> "Manipulator":
         """A copy with some fields changed (validated again)."""
@@ -464,7 +489,8 @@ class Manipulator:
                       joint_orientations=self.joint_orientations, curve_radii=self.curve_radii,
                       tendon_angles=self.tendon_angles, tendon_offsets=self.tendon_offsets,
                       tendon_end_disks=self.tendon_end_disks, disk_masses=self.disk_masses, name=self.name,
-                      mass_source=self.mass_source, loads=self.loads, faces=self.faces)
+                      mass_source=self.mass_source, loads=self.loads, faces=self.faces,
+                      tendon_friction=self.tendon_friction)
         if "curve_radii" in changes and "faces" not in changes:
             fields["faces"] = None
         if "faces" in changes and "curve_radii" not in changes:
@@ -601,6 +627,10 @@ class Manipulator:
         if (self.disk_masses is None) != (other.disk_masses is None):
             return False
         if self.disk_masses is not None and not np.array_equal(self.disk_masses, other.disk_masses):
+            return False
+        if (self.tendon_friction is None) != (other.tendon_friction is None):
+            return False
+        if self.tendon_friction is not None and not np.array_equal(self.tendon_friction, other.tendon_friction):
             return False
         return same and self.name == other.name and self.loads == other.loads
 

@@ -123,11 +123,11 @@ class _Reader:
 
 _DISK_KEYS = {"length_mm", "radius_mm", "mass_g"}
 _JOINT_KEYS = {"orientation_deg", "curve_radius_mm", "lower_face", "upper_face"}
-_TENDON_KEYS = {"angle_deg", "offset_mm", "end_disk"}
+_TENDON_KEYS = {"angle_deg", "offset_mm", "end_disk", "friction"}
 _TOP_KEYS = {"name", "disks", "joints", "tendons", "base", "segments", "density_kg_m3", "loads"}
 _SEGMENT_KEYS = {"joints", "disk_length_mm", "disk_radius_mm", "curve_radius_mm", "orientations_deg",
                  "disk_mass_g", "tendon_sets", "lower_face", "upper_face"}
-_SET_KEYS = {"count", "first_angle_deg", "angles_deg", "offset_mm"}
+_SET_KEYS = {"count", "first_angle_deg", "angles_deg", "offset_mm", "friction"}
 _LOAD_KEYS = {"gravity_m_s2", "tip_force_N", "tip_moment_Nm", "point_forces"}
 _POINT_KEYS = {"disk", "force_N", "point_mm"}
 
@@ -163,10 +163,11 @@ def _explicit(doc: dict, rd: _Reader) -> dict:
             r.append(pair[0].radius)  # two equal circles: the same as curve_radius_mm
         faces.append(pair)
     general = any(not (isinstance(a, Circle) and isinstance(b, Circle) and a.radius == b.radius) for a, b in faces)
-    tau, d, ends = [], [], []
+    tau, d, ends, mu = [], [], [], []
     for j, t in enumerate(tendons):
         w = f"tendons[{j}]"
-        rd.keys(t, w, _TENDON_KEYS, _TENDON_KEYS)
+        rd.keys(t, w, _TENDON_KEYS, _TENDON_KEYS - {"friction"})
+        mu.append(rd.number(t, "friction", w, nonneg=True) if "friction" in t else None)
         tau.append(math.radians(rd.number(t, "angle_deg", w)))
         d.append(rd.number(t, "offset_mm", w, positive=True) * 1e-3)
         ends.append(rd.integer(t, "end_disk", w, 1))
@@ -174,7 +175,8 @@ def _explicit(doc: dict, rd: _Reader) -> dict:
             rd.fail(f"{w}.end_disk", f"must be a disk in 1..{len(disks) - 1}, got {ends[-1]}")
     return dict(disk_lengths=L, disk_radii=c, joint_orientations=th, curve_radii=None if general else r,
                 faces=tuple(faces) if general else None, tendon_angles=tau, tendon_offsets=d, tendon_end_disks=ends,
-                disk_masses=mass if all(x is not None for x in mass) else None)
+                disk_masses=mass if all(x is not None for x in mass) else None,
+                tendon_friction=[x or 0.0 for x in mu] if any(x is not None for x in mu) else None)
 
 
 def _compact(doc: dict, rd: _Reader) -> dict:
@@ -204,6 +206,8 @@ def _compact(doc: dict, rd: _Reader) -> dict:
             wt = f"{w}.tendon_sets[{t}]"
             rd.keys(ts, wt, _SET_KEYS, set())
             item = dict(offset=rd.number(ts, "offset_mm", wt, 3.5, positive=True) * 1e-3)
+            if "friction" in ts:
+                item["friction"] = rd.number(ts, "friction", wt, nonneg=True)
             if "angles_deg" in ts:
                 if "count" in ts or "first_angle_deg" in ts:
                     rd.fail(wt, "give either `angles_deg` or `count` and `first_angle_deg`, not both")
@@ -223,7 +227,7 @@ def _compact(doc: dict, rd: _Reader) -> dict:
     return dict(disk_lengths=m.disk_lengths, disk_radii=m.disk_radii, joint_orientations=m.joint_orientations,
                 curve_radii=m.curve_radii if m.equal_circles else None, faces=None if m.equal_circles else m.faces,
                 tendon_angles=m.tendon_angles, tendon_offsets=m.tendon_offsets,
-                tendon_end_disks=m.tendon_end_disks, disk_masses=m.disk_masses)
+                tendon_end_disks=m.tendon_end_disks, disk_masses=m.disk_masses, tendon_friction=m.tendon_friction)
 
 
 def _loads_table(doc: dict, rd: _Reader):
@@ -417,6 +421,8 @@ def dumps_toml(manipulator: Manipulator) -> str:
         lines.append(f"angle_deg = {_num(_deg(m.tendon_angles[j]))}")
         lines.append(f"offset_mm = {_num(_mm(m.tendon_offsets[j]))}")
         lines.append(f"end_disk = {int(m.tendon_end_disks[j])}")
+        if m.tendon_friction is not None:
+            lines.append(f"friction = {_num(m.tendon_friction[j])}")
         lines.append("")
     if m.loads is not None:
         lines.extend(m.loads.toml_lines())

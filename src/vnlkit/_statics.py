@@ -581,6 +581,7 @@ class Equilibrium:
     residual: np.ndarray | float = 0.0
     _contacts: object = field(default=None, repr=False)
     input_tensions: np.ndarray | None = field(default=None, repr=False)
+    _extra: dict | None = field(default=None, repr=False)  # friction: span tensions, coefficients, sliding
 
     def __repr__(self) -> str:
         m = self.manipulator
@@ -655,6 +656,27 @@ class Equilibrium:
         return kin.tendon_length_changes(self.manipulator, self.joint_angles)
 
     @cached_property
+    def span_tensions(self) -> np.ndarray:
+        """``(..., n_tendons, n_joints)`` N: tendon j's tension in its span at joint k (0 where it does not cross).
+
+        Without friction every span carries the tendon's tension; with it, the
+        capstan losses from the actuator (docs/model.md, section 8).
+        """
+        if self._extra is not None and "span_tensions" in self._extra:
+            return self._extra["span_tensions"]
+        return np.where(self.manipulator.crossing, np.asarray(self.tensions, float)[..., None], 0.0)
+
+    @property
+    def friction(self):
+        """``(n_tendons,)`` capstan coefficients used, or None for a frictionless solve."""
+        return None if self._extra is None else self._extra.get("friction")
+
+    @property
+    def sliding(self):
+        """``(..., n_tendons)`` sliding direction of every tendon (+1 toward its actuator, -1 away), or None."""
+        return None if self._extra is None else self._extra.get("sliding")
+
+    @cached_property
     def _stability(self):
         from ._loads import is_zero, stability
 
@@ -692,7 +714,7 @@ class Equilibrium:
 
 
 def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: str = "auto",
-          **options) -> Equilibrium:
+          friction=None, sliding=None, **options) -> Equilibrium:
     """Static equilibrium of a manipulator under tendon tensions (and optional external loads).
 
     Parameters
@@ -714,6 +736,16 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
         when numba is installed) or the numpy paths, for the closed form and
         the loaded solver.  Both give the same numbers to 1e-12; numpy starts
         faster (no compilation or cache load), numba runs faster.
+    friction : float or array_like, shape (n_tendons,), optional
+        The capstan coefficient of every tendon at its hole edges; overrides the
+        manipulator's ``tendon_friction`` (a file's ``friction``).  Zero (or none
+        given anywhere) is the frictionless model, exactly.
+    sliding : array_like, shape (..., n_tendons), optional
+        With friction: the branch, per tendon +1 (sliding toward its actuator,
+        ``t_jk = T_j exp(-mu_j beta_jk)``) or -1 (away, ``exp(+mu_j beta_jk)``).
+        ``None``: each tendon's direction from the sign of its frictionless
+        length change (monotone loading from straight).  ``.span_tensions``
+        gives the tensions along every tendon (docs/model.md, section 8).
     **options
         Options of the loaded solver (``tol``, ``max_iter``, ``ramp_steps``).
 
@@ -743,6 +775,13 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
     ([0, 0, 2], (3, 4, 4))
     """
     m = manipulator if type(manipulator) is Manipulator else _io.load(manipulator)
+    if friction is not None or m.tendon_friction is not None:
+        from . import _friction
+
+        mu = _friction.friction_coefficients(m, friction)
+        if mu is not None:
+            return _friction.solve_friction(m, tensions, mu, sliding, loads=loads, method=method, kernel=kernel,
+                                            **options)
     if loads is None:
         loads = m.loads
     no_load = loads is None or _loads.is_zero(loads)

@@ -1,0 +1,370 @@
+"""Tendon friction: capstan losses at the hole edges, the sliding branches, and quasi-static paths.
+
+A tendon runs parallel to the axis inside each disk and straight across each
+gap, so it bends only at the edges of its holes: leaving disk k-1 (the *lower*
+edge of joint k) and entering disk k (the *upper* edge).  At an edge where it
+turns by ``b`` the capstan law bounds the ratio of the tensions on either side:
+
+.. math:: e^{-\\mu b} \\le t_{\\text{distal}} / t_{\\text{proximal}} \\le e^{\\mu b}
+
+and where the tendon slides it sits at the bound, the tension falling in the
+direction of sliding.  The two edges of one disk's hole slide together (the
+piece between them keeps its length), so each disk i < end disk is one capstan
+of turn ``b_ji = a_U(joint i) + a_L(joint i+1)``; the span of tendon j at joint
+k carries
+
+.. math:: t_{jk} = T_j \\exp\\Big(\\sum_{i<k} \\ell_{ji}\\Big), \\qquad |\\ell_{ji}| \\le \\mu_j b_{ji}
+
+(``T_j`` the actuator tension).  Everything above joint k is loaded by the
+span-k tensions and the contact only (the edge forces are internal to it), so
+joint k balances ``sum_j t_jk dg_jk/dphi_k = Q_k``.  On a *sliding branch*
+(every edge of tendon j sliding one way, ``s_j = +1`` toward its actuator)
+``t_jk = T_j exp(-s_j mu_j beta_jk)``, ``beta_jk`` the turn between the actuator
+and the span.  Derivations and checks: docs/model.md, section 8.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _faces, _loads
+from ._errors import ShapeError, SolveError
+from ._tensions import Status, check_tensions, raise_for_single
+
+__all__ = ["edge_turns", "span_turns", "branch_span_tensions", "solve_friction", "solve_path", "PathResult",
+           "friction_coefficients"]
+
+
+def friction_coefficients(manipulator, friction=None):
+    """The capstan coefficient of every tendon, ``(n_tendons,)``, or None when there is no friction.
+
+    ``friction`` (a number, or one per tendon) overrides the manipulator's
+    ``tendon_friction``; zero everywhere counts as no friction.
+    """
+    m = manipulator
+    if friction is None:
+        mu = m.tendon_friction
+        if mu is None:
+            return None
+    else:
+        mu = np.asarray(friction, dtype=float)
+        if mu.ndim == 0:
+            mu = np.full(m.n_tendons, float(mu))
+        if mu.shape != (m.n_tendons,):
+            raise ShapeError(f"Expected `friction` to be a number or have shape ({m.n_tendons},) (one per tendon), "
+                             f"got {mu.shape}")
+        bad = np.flatnonzero(~(np.isfinite(mu) & (mu >= 0)))
+        if bad.size:
+            raise SolveError(f"friction[{bad[0]}]: must be non-negative and finite, got {mu[bad[0]]}")
+    mu = np.asarray(mu, dtype=float)
+    return mu if np.any(mu > 0) else None
+
+
+# ------------------------------------------------------------------------------------------- geometry
+def _plane_spans(manipulator, phi):
+    """Span vectors in each joint's plane: ``v`` (lower hole -> upper hole) and ``w`` (upper hole from the
+    contact, in the lower apex frame), ``(..., n_tendons, n_joints, 2)`` each; zero where a tendon does not cross."""
+    m = manipulator
+    y = m.lateral_offsets
+    depth = m.face_depths
+    shape = phi.shape[:-1] + (m.n_tendons, m.n_joints, 2)
+    v = np.zeros(shape)
+    w = np.zeros(shape)
+    for k, js in enumerate(m.joint_shapes):
+        sel = np.flatnonzero(m.crossing[:, k])
+        pk = phi[..., k]
+        c, dc, p, _ = js.plane(pk)
+        yk = y[sel, k]
+        cp, sp = np.cos(pk)[..., None], np.sin(pk)[..., None]
+        q0, q1 = yk - p[..., 0:1], depth[sel, k, 1] - p[..., 1:2]
+        w0, w1 = cp * q0 - sp * q1, sp * q0 + cp * q1
+        v0, v1 = c[..., 0:1] + w0 - yk, c[..., 1:2] + w1 + depth[sel, k, 0]
+        g = np.hypot(v0, v1)
+        tiny = g <= 1e-14 * (1e-3 + np.abs(yk))
+        # a zero-length span (the holes meet at the contact) lies along the limit direction -(w + J dc)
+        v0 = np.where(tiny, -(w0 - dc[..., 1:2]), v0)
+        v1 = np.where(tiny, -(w1 + dc[..., 0:1]), v1)
+        v[..., sel, k, 0], v[..., sel, k, 1] = v0, v1
+        w[..., sel, k, 0], w[..., sel, k, 1] = w0, w1
+    return v, w
+
+
+def edge_turns(manipulator, joint_angles):
+    """Turn of every tendon at both hole edges of every joint it crosses, and its rate.
+
+    In joint k's plane the lower disk's axis is ``(0, 1)``, the upper one's
+    ``R(phi) (0, 1)`` and the span runs along ``v``, at the signed angle
+    ``theta = atan2(-v_y, v_z)`` from the lower axis.  Leaving disk k-1 the
+    tendon turns by ``|theta|`` (the *lower* edge), entering disk k by
+    ``|phi - theta|`` (the *upper* edge).  Since the upper disk turns about
+    the contact line, ``dv/dphi = J w`` and ``dtheta/dphi = v.w / |v|^2``.
+    Two equal circles: ``theta = phi/2``, both turns ``|phi|/2``.
+
+    Parameters
+    ----------
+    manipulator : Manipulator
+    joint_angles : array_like, shape (..., n_joints)
+        rad.
+
+    Returns
+    -------
+    turns, rates : ndarray, shape (..., n_tendons, n_joints, 2)
+        rad and rad/rad (``d turn / d phi_k``); ``[..., 0]`` the lower edge,
+        ``[..., 1]`` the upper one; zero where a tendon does not cross.
+    """
+    m = manipulator
+    phi = np.asarray(joint_angles, dtype=float)
+    X = m.crossing
+    if m.equal_circles:
+        half = np.broadcast_to((np.abs(phi) / 2)[..., None, :, None], phi.shape[:-1] + X.shape + (2,))
+        rate = np.broadcast_to((np.sign(phi) / 2)[..., None, :, None], half.shape)
+        return half * X[..., None], rate * X[..., None]
+    v, w = _plane_spans(m, phi)
+    th = np.arctan2(-v[..., 0], v[..., 1])
+    g2 = np.sum(v * v, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dth = np.where(g2 > 0, np.sum(v * w, axis=-1) / np.where(g2 > 0, g2, 1.0), 0.5)
+    up = phi[..., None, :] - th
+    turns = np.stack([np.abs(th), np.abs(up)], axis=-1) * X[..., None]
+    rates = np.stack([np.sign(th) * dth, np.sign(up) * (1.0 - dth)], axis=-1) * X[..., None]
+    return turns, rates
+
+
+def span_turns(manipulator, joint_angles):
+    """``beta_jk``: the total turn of tendon j between its actuator and its span at joint k, ``(..., m, n)`` rad.
+
+    The lower and upper edges of joints ``1 .. k-1`` and the lower edge of joint
+    k (for equal circles ``sum_{i<k} |phi_i| + |phi_k|/2``); zero where the
+    tendon does not cross.
+    """
+    A, _ = edge_turns(manipulator, joint_angles)
+    return _beta(A) * manipulator.crossing
+
+
+def _beta(A):
+    whole = A[..., 0] + A[..., 1]
+    return np.cumsum(whole, axis=-1) - A[..., 1]
+
+
+def _disk_turns(A, dA):
+    """Capstan of disk i (0..n-1) per tendon: its turn ``b`` ``(..., m, n)`` and the rates ``db/dphi_{i-1}``
+    (its bottom edge, joint i) and ``db/dphi_i`` (its top edge, joint i+1)."""
+    b = A[..., 0].copy()
+    b[..., 1:] += A[..., :-1, 1]
+    d_bottom = np.zeros_like(b)
+    d_bottom[..., 1:] = dA[..., :-1, 1]
+    return b, d_bottom, dA[..., 0]
+
+
+def branch_span_tensions(manipulator, tensions, joint_angles, friction, sliding):
+    """Span tensions on a sliding branch, ``t_jk = T_j exp(-s_j mu_j beta_jk)``, ``(..., m, n)`` N (0 off the tendon)."""
+    m = manipulator
+    T = np.asarray(tensions, dtype=float)
+    mu = np.broadcast_to(np.asarray(friction, float), (m.n_tendons,))
+    s = np.broadcast_to(np.asarray(sliding, float), T.shape)
+    beta = span_turns(m, joint_angles)
+    return np.where(m.crossing, T[..., None] * np.exp(-(s * mu)[..., None] * beta), 0.0)
+
+
+# ---------------------------------------------------------------------------------------- the balance
+def _span_balance(m, phi, loads):
+    """Per-joint pieces shared by every residual: ``g'``, ``g''`` (..., m, n) and the loads' ``Q``, ``dQ/dphi``."""
+    _, g1, g2 = _faces.span_terms(m, phi)
+    if loads is None:
+        return g1, g2, None, None
+    Q, D, _, _ = _loads.generalized_forces(m, loads, phi)
+    return g1, g2, Q, D
+
+
+def _branch_residual(m, T, ms, phi, loads):
+    """``G_k = sum_j t_jk g'_jk - Q_k`` on a sliding branch and its Jacobian, for rows ``(B, n)``.
+
+    ``ms = s * mu`` ``(B, m)``.  ``dt_jk/dphi_l = -ms_j t_jk dbeta_jk/dphi_l``, with ``beta_jk`` depending on the
+    angles of joints ``1..k`` (lower-triangular).
+    """
+    n = m.n_joints
+    A, dA = edge_turns(m, phi)
+    beta = _beta(A)
+    t = np.where(m.crossing, T[..., None] * np.exp(-ms[..., None] * beta), 0.0)
+    g1, g2, Q, D = _span_balance(m, phi, loads)
+    G = np.einsum("bjk,bjk->bk", t, g1)
+    c = -ms[..., None] * t * g1  # (B, m, n)
+    J = np.einsum("bjk,bjl->bkl", c, dA[..., 0] + dA[..., 1]) * np.tri(n, n, -1, dtype=bool)
+    J[:, np.arange(n), np.arange(n)] += np.einsum("bjk,bjk->bk", t, g2) + np.einsum("bjk,bjk->bk", c, dA[..., 0])
+    if Q is not None:
+        G = G - Q
+        J = J - D
+    return G, J, t
+
+
+def _newton(fun, phi0, tol, max_iter=60, max_step=0.2):
+    """Damped Newton on ``G(phi) = 0`` per row: ``fun(rows, phi) -> (G, J)``; backtracking on ``max |G|``.
+
+    Returns ``phi, converged, iterations, residual``.
+    """
+    phi = phi0.copy()
+    B = phi.shape[0]
+    rows = np.arange(B)
+    G, J = fun(rows, phi)
+    res = np.max(np.abs(G), axis=-1)
+    iters = np.zeros(B, dtype=np.int64)
+    tol = np.broadcast_to(tol, (B,))
+    for _ in range(max_iter):
+        todo = np.flatnonzero(np.isfinite(res) & (res > tol))
+        if not todo.size:
+            break
+        try:
+            dx = -np.linalg.solve(J[todo], G[todo][..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            dx = -np.stack([np.linalg.lstsq(J[r], G[r], rcond=None)[0] for r in todo])
+        big = np.max(np.abs(dx), axis=-1, keepdims=True)
+        dx *= np.minimum(1.0, max_step / np.maximum(big, 1e-300))
+        lam = np.ones(todo.size)
+        pending = np.arange(todo.size)
+        for _ in range(30):
+            x = phi[todo[pending]] + lam[pending, None] * dx[pending]
+            Gn, Jn = fun(todo[pending], x)
+            rn = np.max(np.abs(Gn), axis=-1)
+            better = np.isfinite(rn) & ((rn < res[todo[pending]]) | (lam[pending] < 1e-6))
+            acc = todo[pending[better]]
+            phi[acc], G[acc], J[acc], res[acc] = x[better], Gn[better], Jn[better], rn[better]
+            pending = pending[~better]
+            if not pending.size:
+                break
+            lam[pending] /= 2
+        iters[todo] += 1
+    return phi, res <= tol, iters, res
+
+
+def _tol(T, m):
+    return 1e-13 * np.maximum(np.nansum(np.abs(T), axis=-1), 1e-300) * float(np.max(m.tendon_offsets))
+
+
+def solve_friction(m, tensions, friction, sliding=None, *, loads=None, method="auto", kernel="auto", tol=None,
+                   max_iter: int = 60, **options):
+    """The equilibrium on a sliding branch (see :func:`vnlkit.solve`'s ``friction`` and ``sliding``)."""
+    from ._statics import Equilibrium, solve
+
+    if method not in ("auto", "loaded"):
+        raise ValueError(f"method={method!r} is frictionless; with friction use method='auto'")
+    mu = friction_coefficients(m, friction)
+    raw = np.asarray(tensions, dtype=float)
+    T, status = check_tensions(m, raw)
+    raise_for_single(m, raw, T, status)
+    if loads is None:
+        loads = m.loads
+    use_loads = None if loads is None or _loads.is_zero(loads) else loads
+    # the frictionless equilibrium: the starting point, and (sliding=None) the directions of monotone loading
+    base = solve(m, raw, loads=use_loads if use_loads is not None else _loads.Loads(), kernel=kernel,
+                 friction=0.0, **options)
+    batch = T.shape[:-1]
+    n, nt = m.n_joints, m.n_tendons
+    T2 = T.reshape(-1, nt)
+    status2 = np.asarray(base.status).reshape(-1).copy()
+    ok = status2 == Status.OK
+    if sliding is None:
+        dl = np.nan_to_num(base.tendon_length_changes).reshape(-1, nt)
+        s = np.where(dl <= 0, 1.0, -1.0)
+    else:
+        s_in = np.asarray(sliding, dtype=float)
+        try:
+            s = np.broadcast_to(s_in, T.shape).reshape(-1, nt).copy()
+        except ValueError:
+            raise ShapeError(f"Expected `sliding` to broadcast to the tensions' shape {T.shape}, "
+                             f"got {s_in.shape}") from None
+        if not np.all(np.isin(s, (-1.0, 1.0))):
+            raise SolveError(f"`sliding` must be +1 (toward the actuator) or -1 (away) per tendon, "
+                             f"got {np.unique(s_in).tolist()}")
+    phi0 = np.nan_to_num(np.asarray(base.joint_angles).reshape(-1, n))
+    Ts = np.where(ok[:, None], T2, 0.0)
+    ms = s * mu
+    tol_r = _tol(Ts, m) if tol is None else np.full(Ts.shape[0], float(tol))
+    phi = phi0.copy()
+    conv = ~ok
+    iters = np.zeros(Ts.shape[0], dtype=np.int64)
+    res = np.zeros(Ts.shape[0])
+    # continuation in mu where the direct Newton step from the frictionless answer fails
+    for steps in (1, 4, 16):
+        rows = np.flatnonzero(~conv)
+        if not rows.size:
+            break
+        x = phi0[rows].copy()
+        good = np.ones(rows.size, dtype=bool)
+        for q in range(1, steps + 1):
+            frac = q / steps
+
+            def fun(r, p, rows=rows, frac=frac):
+                G, J, _ = _branch_residual(m, Ts[rows[r]], frac * ms[rows[r]], p, use_loads)
+                return G, J
+
+            x, c, it, rr = _newton(fun, x, tol_r[rows], max_iter=max_iter)
+            iters[rows] += it
+            good &= c
+        done = good
+        phi[rows[done]] = x[done]
+        res[rows] = rr
+        conv[rows[done]] = True
+    failed = ok & ~conv
+    status2[failed] = Status.NOT_CONVERGED
+    if not batch and failed.any():
+        raise SolveError(f"the friction solve did not converge (residual {float(res[0]):.3g} N m after "
+                         f"{int(iters[0])} Newton iterations)")
+    good = status2 == Status.OK
+    phi[~good] = np.nan
+    with np.errstate(invalid="ignore"):
+        out = ~(np.abs(phi) <= m.contact_range).all(axis=-1)
+    status2[good & out] = Status.OUT_OF_CONTACT_RANGE
+    G, J, t = _branch_residual(m, Ts, ms, np.nan_to_num(phi), use_loads)
+    t = np.where(good[:, None, None], t, np.nan)
+    J = np.where(good[:, None, None], J, np.nan)
+    residual = np.where(ok, np.max(np.abs(G), axis=-1), np.nan)
+    shape_n = batch + (n,)
+    t_out = t.reshape(batch + (nt, n))
+    phi_out = phi.reshape(shape_n)
+    sl = s.reshape(batch + (nt,))
+    extra = dict(span_tensions=t_out, friction=mu, sliding=sl, stiffness=J.reshape(batch + (n, n)))
+
+    def contacts():
+        return span_contact_loads(m, t_out, phi_out, use_loads)
+
+    result = Equilibrium(m, T, phi_out, status2.reshape(batch), method="friction", loads=loads,
+                         converged=good.reshape(batch) if batch else bool(good[0]),
+                         iterations=iters.reshape(batch) if batch else int(iters[0]),
+                         residual=residual.reshape(batch) if batch else float(residual[0]),
+                         _contacts=contacts, _extra=extra)
+    Kn = np.nan_to_num(J)
+    ev = np.linalg.eigvalsh(0.5 * (Kn + np.swapaxes(Kn, -1, -2)))[..., 0]
+    ev = np.where(good, ev, np.nan)
+    with np.errstate(invalid="ignore"):
+        result.__dict__["_stability"] = ((ev > 0).reshape(batch), ev.reshape(batch))
+    if np.any(np.asarray(status2) != 0):
+        object.__setattr__(result, "input_tensions", raw)
+    return result
+
+
+def span_contact_loads(m, span_tensions, joint_angles, loads=None):
+    """Contact force and pure moment at every joint from the span tensions (disk k's paper frame).
+
+    The balance of everything above joint k: the spans at joint k, each pulling
+    with its own tension ``t_jk`` along its own direction, the loads above, and
+    the contact.  Returns ``forces, moments`` ``(..., n_joints, 3)``.
+    """
+    from ._statics import span_forces
+
+    phi = np.asarray(joint_angles, dtype=float)
+    t = np.asarray(span_tensions, dtype=float)
+    f, r_tb, r_cb = span_forces(m, np.nan_to_num(phi))
+    fT = np.nan_to_num(t)[..., None] * f
+    forces = -fT.sum(axis=-3)
+    moments = -np.cross(r_tb - r_cb[..., None, :, :], fT).sum(axis=-3)
+    if loads is not None:
+        lf, lm = _loads.loaded_contacts(m, np.zeros(phi.shape[:-1] + (m.n_tendons,)), np.nan_to_num(phi), loads)
+        forces = forces + lf
+        moments = moments + lm
+    moments[..., 0] = 0.0  # zero by the joint's balance (sum_j t_jk g'_jk = Q_k); drop round-off
+    bad = ~np.isfinite(phi).all(axis=-1)
+    forces[bad] = np.nan
+    moments[bad] = np.nan
+    return forces, moments
