@@ -1,0 +1,330 @@
+"""Tendon friction (docs/model.md section 8): capstan turns, sliding branches, paths and their energy.
+
+The independent paths: the turns from the world hole positions and disk axes (kinematics only); every disk's
+force and moment balance in the world frame with explicit normal and friction forces at each hole edge; and a
+scipy root of the joints' moment balances assembled from the world geometry.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import optimize
+
+import vnlkit
+from vnlkit import _friction
+from vnlkit import _kinematics as kin
+from conftest import random_manipulator
+
+
+def _rz(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def general(rng, n=None, m=None):
+    """A random manipulator whose joints mix unequal circles and ellipses."""
+    base = random_manipulator(rng, n, m)
+    faces = []
+    for k in range(base.n_joints):
+        r = base.curve_radii[k]
+        c = max(base.disk_radii[k], base.disk_radii[k + 1])
+        if rng.random() < 0.5:
+            faces.append((vnlkit.Circle(r), vnlkit.Circle(r * rng.uniform(1.1, 2.0))))
+        else:
+            faces.append((vnlkit.Ellipse(c * rng.uniform(1.05, 1.6), r * rng.uniform(0.7, 1.5)), vnlkit.Circle(r)))
+    return base.replace(faces=tuple(faces))
+
+
+def cases(seed, count, faces=False):
+    """Random manipulators (circles, or mixed faces), tensions, coefficients and directions; no span closed
+    (a hole at the contact: its direction is a limit, which the world-geometry oracle does not take)."""
+    rng = np.random.default_rng(seed)
+    done = 0
+    while done < count:
+        n = int(rng.integers(1, 7))
+        m = general(rng, n) if faces else random_manipulator(rng, n)
+        T = rng.uniform(0.2, 3.0, m.n_tendons)
+        g, _, _ = vnlkit.span_terms(m, vnlkit.solve(m, T).joint_angles)
+        if g[m.crossing].min() < 1e-6:
+            continue
+        done += 1
+        mu = rng.uniform(0.0, 0.3, m.n_tendons)
+        s = rng.choice([-1.0, 1.0], m.n_tendons)
+        yield m, T, mu, s
+
+
+# ------------------------------------------------------------------------- independent geometry
+def world_turns(m, phi):
+    """Per tendon and joint, the turns at the lower and upper hole edges from the world geometry."""
+    H = vnlkit.hole_positions(m, phi)  # (nt, n, 2, 3)
+    D = vnlkit.disk_poses(m, phi)
+    out = np.zeros((m.n_tendons, m.n_joints, 2))
+    for j in range(m.n_tendons):
+        for k in range(1, m.tendon_end_disks[j] + 1):
+            v = H[j, k - 1, 1] - H[j, k - 1, 0]
+            g = np.linalg.norm(v)
+            if g < 1e-12:
+                continue
+            v /= g
+            out[j, k - 1, 0] = np.arccos(np.clip(v @ D[k - 1][:3, 2], -1, 1))
+            out[j, k - 1, 1] = np.arccos(np.clip(v @ D[k][:3, 2], -1, 1))
+    return out
+
+
+def capstan_tensions(m, T, mu, s, phi):
+    """Span tensions on a sliding branch from the world turns: each edge at its capstan bound."""
+    A = world_turns(m, phi)
+    t = np.zeros((m.n_tendons, m.n_joints))
+    for j in range(m.n_tendons):
+        tension = T[j]
+        for k in range(m.tendon_end_disks[j]):
+            tension *= np.exp(-s[j] * mu[j] * A[j, k, 0])  # leaving disk k
+            t[j, k] = tension
+            tension *= np.exp(-s[j] * mu[j] * A[j, k, 1])  # entering disk k+1
+    return t
+
+
+def disk_balance(m, res, span_tensions, inner, tip_force=None):
+    """Net force (N) and moment about the origin (N m) on every moving disk, in the world frame.
+
+    At every hole edge the tendon presses on the disk with the normal force ``t_m (d_out - d_in)`` and drags it
+    with the friction force ``(t_out - t_in) (d_in + d_out) / 2`` (``d_in``, ``d_out`` the tendon's directions
+    into and out of the edge, ``t_m`` the mean tension); their sum is ``t_out d_out - t_in d_in``.  ``inner``
+    ``(nt, n_disks)`` is the tension inside each disk's hole (between its two edges); the knot holds the rest.
+    """
+    P = vnlkit.hole_positions(m, res.joint_angles)
+    D = res.disk_poses
+    n = m.n_joints
+    F = np.zeros((n + 1, 3))
+    M = np.zeros((n + 1, 3))
+
+    def add(body, f, p):
+        F[body] += f
+        M[body] += np.cross(p, f)
+
+    def edge(body, t_in, d_in, t_out, d_out, p):
+        normal = 0.5 * (t_in + t_out) * (d_out - d_in)
+        friction = (t_out - t_in) * 0.5 * (d_in + d_out)
+        add(body, normal + friction, p)
+
+    for j in range(m.n_tendons):
+        e = m.tendon_end_disks[j]
+        for k in range(1, e + 1):
+            lo, up = P[j, k - 1]
+            gap = np.linalg.norm(up - lo)
+            v = (up - lo) / gap if gap > 1e-9 else (D[k - 1][:3, 2] + D[k][:3, 2]) / np.linalg.norm(
+                D[k - 1][:3, 2] + D[k][:3, 2])
+            t = span_tensions[j, k - 1]
+            edge(k - 1, inner[j, k - 1], D[k - 1][:3, 2], t, v, lo)  # leaving disk k-1
+            edge(k, t, v, inner[j, k], D[k][:3, 2], up)  # entering disk k
+        # the knot on the top of disk e takes the tension inside its hole (a force along the hole)
+        add(e, -inner[j, e] * D[e][:3, 2], P[j, e - 1, 1])  # along the hole's line
+    _, _, _, _, _, c, _ = kin._contact_frames(m, res.joint_angles)
+    for k in range(1, n + 1):
+        R = D[k][:3, :3] @ _rz(m.joint_orientations[k - 1])  # paper frame of disk k
+        f = R @ res.contact_forces[k - 1]
+        mo = R @ res.contact_moments[k - 1]
+        add(k, f, c[k - 1])
+        M[k] += mo
+        add(k - 1, -f, c[k - 1])
+        M[k - 1] -= mo
+    if tip_force is not None:
+        add(n, np.asarray(tip_force), res.tip_pose[:3, 3])
+    return F[1:], M[1:]
+
+
+def inner_tensions(m, T, mu, s, phi):
+    """Tension inside every disk's hole on a sliding branch (after its bottom edge)."""
+    A = world_turns(m, phi)
+    out = np.zeros((m.n_tendons, m.n_disks))
+    for j in range(m.n_tendons):
+        tension = T[j]
+        out[j, 0] = tension
+        for k in range(m.tendon_end_disks[j]):
+            tension *= np.exp(-s[j] * mu[j] * (A[j, k, 0] + A[j, k, 1]))
+            out[j, k + 1] = tension
+    return out
+
+
+def world_moments(m, T, mu, s, phi):
+    """Each joint's balance from the world geometry: the moment about its contact line of its span forces."""
+    t = capstan_tensions(m, T, mu, s, phi)
+    H = vnlkit.hole_positions(m, phi)
+    _, _, _, _, u, c, _ = kin._contact_frames(m, phi)
+    out = np.zeros(m.n_joints)
+    for k in range(m.n_joints):
+        for j in np.flatnonzero(m.crossing[:, k]):
+            lo, up = H[j, k]
+            v = up - lo
+            g = np.linalg.norm(v)
+            if g > 1e-12:
+                out[k] += u[k] @ np.cross(up - c[k], -t[j, k] * v / g)
+    return out
+
+
+# -------------------------------------------------------------------------------------- the turns
+@pytest.mark.parametrize("faces", [False, True])
+def test_edge_turns_match_the_world_geometry(faces):
+    rng = np.random.default_rng(3)
+    for _ in range(6):
+        m = general(rng) if faces else random_manipulator(rng)
+        phi = rng.uniform(-0.6, 0.6, m.n_joints) * m.contact_range / np.maximum(m.contact_range, 1.0)
+        A, _ = _friction.edge_turns(m, phi)
+        np.testing.assert_allclose(A, world_turns(m, phi), rtol=0, atol=1e-9)
+
+
+def test_equal_circles_turn_by_half_the_angle_at_each_edge():
+    """The general-face construction on two equal circles gives |phi|/2 at both edges (the bisector)."""
+    m = vnlkit.load("paper-6")
+    phi = np.linspace(-1.0, 1.0, m.n_joints)
+    v, w = _friction._plane_spans(m, phi)  # the general-face span vectors, forced on circles
+    th = np.arctan2(-v[..., 0], v[..., 1])
+    np.testing.assert_allclose(np.where(m.crossing, th, 0), np.where(m.crossing, phi / 2, 0), rtol=0, atol=1e-14)
+    A, dA = _friction.edge_turns(m, phi)
+    np.testing.assert_allclose(A, (np.abs(phi)[:, None] / 2 * m.crossing[..., None]) * np.ones(2), atol=0)
+    beta = _friction.span_turns(m, phi)
+    expect = (np.cumsum(np.abs(phi)) - np.abs(phi) / 2) * m.crossing
+    np.testing.assert_allclose(beta, expect, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("faces", [False, True])
+def test_turn_rates_are_the_derivatives(faces):
+    rng = np.random.default_rng(4)
+    for _ in range(4):
+        m = general(rng) if faces else random_manipulator(rng)
+        phi = rng.uniform(0.05, 0.5, m.n_joints) * rng.choice([-1, 1], m.n_joints)
+        _, dA = _friction.edge_turns(m, phi)
+        h = 1e-6
+        Ap, _ = _friction.edge_turns(m, phi + h)
+        Am, _ = _friction.edge_turns(m, phi - h)
+        np.testing.assert_allclose(dA, (Ap - Am) / (2 * h), rtol=1e-6, atol=1e-7)
+
+
+# ------------------------------------------------------------------------------- sliding branches
+@pytest.mark.parametrize("faces", [False, True])
+def test_branch_against_an_independent_solution(faces):
+    """vnlkit's branch vs a scipy root of the world-frame joint balances, with world-geometry capstan tensions."""
+    for m, T, mu, s in cases(11 if faces else 10, 5, faces):
+        res = vnlkit.solve(m, T, friction=mu, sliding=s)
+        assert res.valid and res.converged
+        ref = optimize.root(lambda p: world_moments(m, T, mu, s, p) / T.sum() / 1e-3,
+                            vnlkit.solve(m, T).joint_angles, method="hybr", tol=1e-15)
+        np.testing.assert_allclose(res.joint_angles, ref.x, rtol=0, atol=1e-9)
+        t = capstan_tensions(m, T, mu, s, res.joint_angles)
+        np.testing.assert_allclose(res.span_tensions, t, rtol=1e-9, atol=0)
+
+
+@pytest.mark.parametrize("faces", [False, True])
+def test_every_disk_balances_with_explicit_edge_friction(faces):
+    """Joint k's balance uses only the span-k tensions: the world balance of every disk, with the friction
+    and normal forces at every hole edge and the contact loads vnlkit reports, closes."""
+    rng = np.random.default_rng(12)
+    for m, T, mu, s in cases(13 if faces else 12, 5, faces):
+        tip = rng.normal(0, 0.02, 3) if rng.random() < 0.5 else None
+        loads = vnlkit.Loads(tip_force=tuple(tip)) if tip is not None else None
+        res = vnlkit.solve(m, T, friction=mu, sliding=s, loads=loads)
+        assert res.valid
+        inner = inner_tensions(m, T, mu, s, res.joint_angles)
+        F, M = disk_balance(m, res, res.span_tensions, inner, tip)
+        assert np.abs(F).max() <= 1e-9 * T.sum()
+        assert np.abs(M).max() <= 1e-9 * T.sum() * m.straight_length
+        # the capstan bound holds at every edge, at equality (sliding)
+        A = world_turns(m, res.joint_angles)
+        for j in range(m.n_tendons):
+            seq = [T[j]]
+            for k in range(m.tendon_end_disks[j]):
+                seq.append(res.span_tensions[j, k])
+                ratio = seq[-1] / seq[-2]
+                turn = A[j, k, 0] + (A[j, k - 1, 1] if k else 0.0)
+                np.testing.assert_allclose(ratio, np.exp(-s[j] * mu[j] * turn), rtol=1e-12)
+
+
+def test_friction_zero_is_the_frictionless_answer_exactly():
+    rng = np.random.default_rng(20)
+    for faces in (False, True):
+        m = general(rng) if faces else random_manipulator(rng)
+        T = rng.uniform(0.2, 3.0, (3, m.n_tendons))
+        loads = vnlkit.Loads(tip_force=(0.01, -0.005, 0.0))
+        for kw in ({}, {"loads": loads}):
+            a = vnlkit.solve(m, T, **kw)
+            for f in (0.0, np.zeros(m.n_tendons)):
+                b = vnlkit.solve(m, T, friction=f, sliding=np.ones(m.n_tendons), **kw)
+                np.testing.assert_array_equal(a.joint_angles, b.joint_angles)
+                np.testing.assert_array_equal(a.contact_forces, b.contact_forces)
+            mf = m.replace(tendon_friction=np.full(m.n_tendons, 0.2))
+            c = vnlkit.solve(mf, T, friction=0.0, **kw)
+            np.testing.assert_array_equal(a.joint_angles, c.joint_angles)
+            np.testing.assert_array_equal(c.span_tensions, np.where(m.crossing, T[..., None], 0.0))
+
+
+def test_the_same_direction_and_coefficient_everywhere_keeps_the_shape():
+    """t_jk = T_j exp(-s mu beta_jk) with one s mu: all span tensions at joint k scale together."""
+    for m, T, _, _ in cases(30, 4):
+        base = vnlkit.solve(m, T)
+        for s in (1.0, -1.0):
+            res = vnlkit.solve(m, T, friction=0.25, sliding=np.full(m.n_tendons, s))
+            np.testing.assert_allclose(res.joint_angles, base.joint_angles, rtol=0, atol=1e-12)
+            ratio = res.span_tensions / np.where(m.crossing, T[:, None], 1.0)
+            col = np.nanmax(np.where(m.crossing, ratio, np.nan), axis=0)
+            np.testing.assert_allclose(np.where(m.crossing, ratio, col), np.broadcast_to(col, ratio.shape), rtol=1e-14)
+            assert np.all((ratio[m.crossing] < 1) if s > 0 else (ratio[m.crossing] > 1))
+
+
+def test_sliding_none_follows_the_frictionless_length_changes():
+    m = vnlkit.load("paper-4")
+    T = np.array([2.5, 2, 1.5, 1, 1, 2.5, 2, 1.5])
+    s = np.where(vnlkit.solve(m, T).tendon_length_changes <= 0, 1.0, -1.0)
+    a = vnlkit.solve(m, T, friction=0.1)
+    b = vnlkit.solve(m, T, friction=0.1, sliding=s)
+    np.testing.assert_array_equal(a.joint_angles, b.joint_angles)
+    np.testing.assert_array_equal(a.sliding, s)
+    # pulling one tendon of paper-1: friction holds back the bend, more toward the tip
+    r0 = vnlkit.solve("paper-1", [2.0, 1.0])
+    r = vnlkit.solve("paper-1", [2.0, 1.0], friction=0.1)
+    assert np.all(np.abs(r.joint_angles) < np.abs(r0.joint_angles))
+    assert np.all(np.diff(np.abs(r.joint_angles)) < 0)
+
+
+def test_batches_match_single_rows_and_flag_bad_rows():
+    m = vnlkit.load("paper-6")
+    rng = np.random.default_rng(5)
+    T = rng.uniform(0.5, 3.0, (6, m.n_tendons))
+    T[2, 0] = -1.0
+    res = vnlkit.solve(m, T, friction=0.15)
+    assert res.status.tolist() == [0, 0, 2, 0, 0, 0]
+    for i in (0, 1, 3, 5):
+        one = vnlkit.solve(m, T[i], friction=0.15)
+        np.testing.assert_allclose(res.joint_angles[i], one.joint_angles, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(res.span_tensions[i], one.span_tensions, rtol=1e-14)
+    assert np.isnan(res.joint_angles[2]).all() and np.isnan(res.span_tensions[2]).all()
+    with pytest.raises(vnlkit.TensionError):
+        vnlkit.solve(m, T[2], friction=0.15)
+    with pytest.raises(vnlkit.ShapeError):
+        vnlkit.solve(m, T[0], friction=[0.1, 0.2])
+    with pytest.raises(vnlkit.SolveError, match="friction"):
+        vnlkit.solve(m, T[0], friction=-0.1)
+    with pytest.raises(vnlkit.SolveError, match="sliding"):
+        vnlkit.solve(m, T[0], friction=0.1, sliding=np.zeros(m.n_tendons))
+
+
+def test_file_friction_is_the_default_and_the_keyword_overrides_it(tmp_path):
+    text = vnlkit.dumps_toml(vnlkit.load("paper-1"))
+    text = text.replace("end_disk = 9\n", "end_disk = 9\nfriction = 0.1\n", 1)
+    p = tmp_path / "f.toml"
+    p.write_text(text)
+    m = vnlkit.load(p)
+    assert m.tendon_friction.tolist() == [0.1, 0.0]
+    assert vnlkit.loads_toml(vnlkit.dumps_toml(m)) == m
+    T = [2.0, 1.0]
+    np.testing.assert_array_equal(vnlkit.solve(m, T).joint_angles,
+                                  vnlkit.solve("paper-1", T, friction=[0.1, 0.0]).joint_angles)
+    np.testing.assert_array_equal(vnlkit.solve(m, T, friction=0).joint_angles, vnlkit.solve("paper-1", T).joint_angles)
+    compact = ("[[segments]]\njoints = 4\n[[segments.tendon_sets]]\ncount = 2\nfirst_angle_deg = 90\n"
+               "friction = 0.2\n")
+    mc = vnlkit.loads_toml(compact)
+    assert mc.tendon_friction.tolist() == [0.2, 0.2]
+    with pytest.raises(vnlkit.FileFormatError, match=r"tendons\[0\].friction: must be >= 0"):
+        vnlkit.loads_toml(text.replace("friction = 0.1", "friction = -0.1"))
+    with pytest.raises(vnlkit.GeometryError, match=r"tendons\[1\]: friction"):
+        vnlkit.load("paper-1").replace(tendon_friction=[0.1, np.nan])
