@@ -41,6 +41,7 @@ from ._loads import Loads, PointForce
 from ._stiffness import ComplianceDirections, compliance_directions, joint_stiffness, tip_compliance
 from ._paper import TABLE_II, PaperCase, paper_cases
 from ._statics import Equilibrium, closed_form_angles, contact_loads, recursion, solve
+from ._friction import edge_turns, solve_path, span_turns
 from ._tensions import Status
 from .sweep import read_sweep
 
@@ -84,6 +85,10 @@ __all__ = [
     "closed_form_angles",
     "recursion",
     "contact_loads",
+    # tendon friction
+    "solve_path",
+    "edge_turns",
+    "span_turns",
     # kinematics
     "joint_transforms",
     "disk_poses",

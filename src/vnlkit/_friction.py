@@ -33,7 +33,7 @@ from . import _faces, _loads
 from ._errors import ShapeError, SolveError
 from ._tensions import Status, check_tensions, raise_for_single
 
-__all__ = ["edge_turns", "span_turns", "branch_span_tensions", "solve_friction", "solve_path", "PathResult",
+__all__ = ["edge_turns", "span_turns", "branch_span_tensions", "solve_friction", "solve_path",
            "friction_coefficients"]
 
 
@@ -199,10 +199,12 @@ def _branch_residual(m, T, ms, phi, loads):
     return G, J, t
 
 
-def _newton(fun, phi0, tol, max_iter=60, max_step=0.2):
+def _newton(fun, phi0, tol, max_iter=60, max_step=0.2, stall=1e3):
     """Damped Newton on ``G(phi) = 0`` per row: ``fun(rows, phi) -> (G, J)``; backtracking on ``max |G|``.
 
-    Returns ``phi, converged, iterations, residual``.
+    ``G`` may have kinks (the turns' ``|.|``, the capstans' clipping): a row whose line search finds no
+    decrease stops there, converged if its residual is within ``stall x tol`` (a root on a kink, where
+    round-off leaves Newton hopping across it).  Returns ``phi, converged, iterations, residual``.
     """
     phi = phi0.copy()
     B = phi.shape[0]
@@ -211,8 +213,10 @@ def _newton(fun, phi0, tol, max_iter=60, max_step=0.2):
     res = np.max(np.abs(G), axis=-1)
     iters = np.zeros(B, dtype=np.int64)
     tol = np.broadcast_to(tol, (B,))
-    for _ in range(max_iter):
-        todo = np.flatnonzero(np.isfinite(res) & (res > tol))
+    stuck = np.zeros(B, dtype=bool)
+    best, best_res = phi.copy(), res.copy()
+    for it in range(max_iter):
+        todo = np.flatnonzero(np.isfinite(res) & (res > tol) & ~stuck)
         if not todo.size:
             break
         try:
@@ -223,19 +227,24 @@ def _newton(fun, phi0, tol, max_iter=60, max_step=0.2):
         dx *= np.minimum(1.0, max_step / np.maximum(big, 1e-300))
         lam = np.ones(todo.size)
         pending = np.arange(todo.size)
-        for _ in range(30):
+        for _ in range(12):
             x = phi[todo[pending]] + lam[pending, None] * dx[pending]
             Gn, Jn = fun(todo[pending], x)
             rn = np.max(np.abs(Gn), axis=-1)
-            better = np.isfinite(rn) & ((rn < res[todo[pending]]) | (lam[pending] < 1e-6))
+            # non-monotone: a full step may raise the residual a little (crossing a kink) early on
+            slack = 10.0 if it < max_iter // 2 else 1.0
+            better = np.isfinite(rn) & ((rn < res[todo[pending]]) | ((lam[pending] == 1) & (rn < slack * res[todo[pending]])))
             acc = todo[pending[better]]
             phi[acc], G[acc], J[acc], res[acc] = x[better], Gn[better], Jn[better], rn[better]
+            imp = acc[res[acc] < best_res[acc]]
+            best[imp], best_res[imp] = phi[imp], res[imp]
             pending = pending[~better]
             if not pending.size:
                 break
-            lam[pending] /= 2
+            lam[pending] /= 4
+        stuck[todo[pending]] = True
         iters[todo] += 1
-    return phi, res <= tol, iters, res
+    return best, (best_res <= tol) | (best_res <= stall * tol) & (stuck | (iters >= max_iter)), iters, best_res
 
 
 def _tol(T, m):
@@ -368,3 +377,227 @@ def span_contact_loads(m, span_tensions, joint_angles, loads=None):
     forces[bad] = np.nan
     moments[bad] = np.nan
     return forces, moments
+
+
+# ------------------------------------------------------------------------------------------- paths
+def _distal(m, g):
+    """``D_ji = sum_{k > i} g_jk``: tendon j's span length beyond disk i (i = 0..n-1), ``(..., m, n)``."""
+    return np.flip(np.cumsum(np.flip(g, axis=-1), axis=-1), axis=-1)
+
+
+class _PathStep:
+    """The balance of one path step: ``G(phi) = 0`` with every capstan's log ratio from its return mapping
+
+    ``l_ji = clip(l_ji^prev + (D_ji(phi) - D_ji^prev) / eta, -mu_j b_ji(phi), mu_j b_ji(phi))``
+
+    (``D_ji`` the tendon's length beyond disk i: its decrease is the tendon's slide through disk i toward
+    the actuator).  Clipped low: sliding toward the actuator; high: away; between: stuck.
+    """
+
+    def __init__(self, m, mu, loads, eta):
+        self.m, self.mu, self.loads, self.eta = m, mu, loads, eta
+        n = m.n_joints
+        self.upper = np.triu(np.ones((n, n)))  # [i, l]: l >= i
+
+    def terms(self, phi, T, ell_p, D_p):
+        m, mu = self.m, self.mu
+        X = m.crossing
+        A, dA = edge_turns(m, phi)
+        b, d_bot, d_top = _disk_turns(A, dA)
+        g, g1, g2 = _faces.span_terms(m, phi)
+        D = _distal(m, g)
+        u = ell_p + (D - D_p) / self.eta
+        lo, hi = -mu[:, None] * b, mu[:, None] * b
+        ell = np.where(X, np.clip(u, lo, hi), 0.0)
+        state = np.where(X, np.where(u < lo, 1, np.where(u > hi, -1, 0)), 0).astype(np.int8)
+        t = np.where(X, T[:, None] * np.exp(np.cumsum(ell, axis=-1)), 0.0)
+        return dict(A=A, dA=dA, b=b, d_bot=d_bot, d_top=d_top, g=g, g1=g1, g2=g2, D=D, u=u, ell=ell,
+                    state=state, t=t)
+
+    def residual(self, phi, T, ell_p, D_p):
+        m, n = self.m, self.m.n_joints
+        q = self.terms(phi, T, ell_p, D_p)
+        t, g1, g2, st = q["t"], q["g1"], q["g2"], q["state"]
+        # d ell_ji / d phi_l: stuck -> (1/eta) dD_ji/dphi_l = g'_jl / eta (l >= i); at a bound -> -+ mu db_ji/dphi_l
+        stuck = (st == 0) & m.crossing & (q["b"] > 0) & (self.mu[:, None] > 0)
+        dl = stuck[..., None] * (g1[:, None, :] * self.upper[None]) / self.eta  # (m, i, l)
+        sgn = np.where(st == 1, -1.0, np.where(st == -1, 1.0, 0.0)) * self.mu[:, None]
+        idx = np.arange(n)
+        dl[:, idx, idx] += sgn * q["d_top"]
+        dl[:, idx[1:], idx[:-1]] += (sgn * q["d_bot"])[:, 1:]
+        dL = np.cumsum(dl, axis=1)  # d log t_jk / d phi_l
+        G = np.einsum("jk,jk->k", t, g1)
+        J = np.einsum("jk,jkl->kl", t * g1, dL)
+        J[idx, idx] += np.einsum("jk,jk->k", t, g2)
+        if self.loads is not None:
+            Q, DQ, _, _ = _loads.generalized_forces(m, self.loads, phi)
+            G = G - Q
+            J = J - DQ
+        return G, J, q
+
+
+@dataclass(frozen=True, eq=False)
+class _PathInfo:
+    """What :func:`solve_path` adds to the stacked :class:`~vnlkit.Equilibrium` (see its docstring)."""
+
+    slip: np.ndarray
+    actuator_work: np.ndarray
+    dissipation: np.ndarray
+    log_ratios: np.ndarray
+
+
+def solve_path(manipulator, tensions, *, loads=None, friction=None, stick_compliance: float = 1e-6,
+               tol=None, max_iter: int = 60, max_split: int = 8):
+    """A quasi-static history from straight, with every hole edge sticking or sliding as the motion says.
+
+    The manipulator starts straight (every tension ratio 1); row s of
+    ``tensions`` is the actuators' tensions at step s.  Each step solves the
+    joints' balance ``sum_j t_jk dg_jk/dphi_k = Q_k`` together with the
+    capstan complementarity at every disk's hole (docs/model.md, section 8):
+    where the tendon slides through the hole toward its actuator the tension
+    ratio sits at ``exp(-mu b)``, away from it at ``exp(+mu b)``, and where it
+    does not slide the ratio lies between.  Stick is regularised by a return
+    mapping: a stuck hole's log tension ratio changes by one per
+    ``stick_compliance`` (m) of slide, so a stuck shape creeps by about
+    ``stick_compliance x`` the ratio change (a micrometre per unit by default).
+    A step that Newton's method cannot finish is split (tensions interpolated
+    linearly) up to ``max_split`` times.
+
+    Parameters
+    ----------
+    manipulator : Manipulator or str
+    tensions : array_like, shape (n_steps, n_tendons)
+        N, every row valid.
+    loads : Loads, optional
+        Constant external loads (default: the manipulator's).
+    friction : float or array_like, shape (n_tendons,), optional
+        Capstan coefficients (default: the manipulator's ``tendon_friction``; none is frictionless).
+    stick_compliance : float
+        m, > 0.
+
+    Returns
+    -------
+    Equilibrium
+        Batch shape ``(n_steps,)``: ``.joint_angles`` ``(n_steps, n_joints)``, ``.span_tensions``
+        ``(n_steps, n_tendons, n_joints)``, contact loads, poses, ..., and
+
+        * ``.slip`` ``(n_steps, n_tendons, n_joints, 2)`` int8: the state of the lower ``[..., 0]`` and
+          upper ``[..., 1]`` hole edge of every joint: +1 sliding toward the actuator, -1 away, 0 stuck
+          (and 0 where the tendon does not cross; the hole of the knot's disk never slides);
+        * ``.actuator_work`` ``(n_steps,)`` J: the actuators' work from the start, cumulative
+          (``-sum_j int T_j dl_j``, trapezoidal in the steps);
+        * ``.dissipation`` ``(n_steps,)`` J: the friction work at the holes, cumulative
+          (``sum (t_proximal - t_distal) x slide``); over a closed cycle the two are equal and >= 0.
+
+    Raises
+    ------
+    TensionError
+        A row of tensions is negative, non-finite or leaves a joint slack (the row is named).
+    SolveError
+        A step did not converge even after splitting.
+    """
+    from ._io import load
+    from ._statics import Equilibrium
+    from ._tensions import describe_row
+    from ._errors import TensionError
+
+    m = load(manipulator)
+    raw = np.asarray(tensions, dtype=float)
+    if raw.ndim != 2 or raw.shape[-1] != m.n_tendons:
+        raise ShapeError(f"Expected `tensions` to have shape (n_steps, {m.n_tendons}), got {raw.shape}")
+    T_all, status = check_tensions(m, raw)
+    bad = np.flatnonzero(status)
+    if bad.size:
+        raise TensionError(f"tensions[{bad[0]}]: {describe_row(m, raw[bad[0]], int(status[bad[0]]))}")
+    if not (np.isfinite(stick_compliance) and stick_compliance > 0):
+        raise SolveError(f"`stick_compliance` must be positive, got {stick_compliance}")
+    mu = friction_coefficients(m, friction)
+    mu = np.zeros(m.n_tendons) if mu is None else mu
+    if loads is None:
+        loads = m.loads
+    use_loads = None if loads is None or _loads.is_zero(loads) else loads
+    n, nt = m.n_joints, m.n_tendons
+    N = T_all.shape[0]
+    step = _PathStep(m, mu, use_loads, float(stick_compliance))
+    phi = np.zeros(n)
+    g0, _, _ = _faces.span_terms(m, phi)
+    D_p = _distal(m, g0)
+    ell_p = np.zeros((nt, n))
+    T_p = T_all[0]
+    out_phi = np.empty((N, n))
+    out_t = np.empty((N, nt, n))
+    out_ell = np.empty((N, nt, n))
+    slip = np.zeros((N, nt, n, 2), dtype=np.int8)
+    iters = np.zeros(N, dtype=np.int64)
+    resid = np.zeros(N)
+    work = np.zeros(N)
+    diss = np.zeros(N)
+    t_p = np.where(m.crossing, T_p[:, None], 0.0)
+    W = E = 0.0
+
+    def attempt(T, phi0, ell0, D0):
+        tl = _tol(T[None], m)[0] * 10 if tol is None else float(tol)
+
+        def fun(r, p):
+            G, J, _ = step.residual(p[0], T, ell0, D0)
+            return G[None], J[None]
+
+        x, c, it, rr = _newton(fun, phi0[None], np.array([tl]), max_iter=max_iter)
+        return x[0], bool(c[0]), int(it[0]), float(rr[0])
+
+    for s in range(N):
+        T = T_all[s]
+        # advance from the previous state to T, splitting the step where Newton fails
+        todo = [(T_p, T)] if s else [(T, T)]
+        total_it, r_last = 0, 0.0
+        depth = 0
+        while todo:
+            Ta, Tb = todo.pop(0)
+            ok = False
+            for guess in range(2):  # the last state, then a fresh start from the frictionless shape
+                p0 = phi if guess == 0 else np.nan_to_num(_frictionless(m, Tb, use_loads))
+                x, ok, it, rr = attempt(Tb, p0, ell_p, D_p)
+                total_it += it
+                if ok:
+                    break
+            if not ok:
+                depth += 1
+                if depth > max_split or s == 0:
+                    raise SolveError(f"solve_path: step {s} did not converge (residual {rr:.3g} N m)")
+                mid = 0.5 * (Ta + Tb)
+                todo = [(Ta, mid), (mid, Tb)] + todo
+                continue
+            _, _, q = step.residual(x, Tb, ell_p, D_p)
+            # energy over the (sub)step: actuators' work and friction work, trapezoidal
+            Tfull_new = np.concatenate([Tb[:, None], q["t"]], axis=-1)  # t_{j,0} = T_j, then spans 1..n
+            Tfull_old = np.concatenate([Ta[:, None] if s else Tb[:, None], t_p], axis=-1)
+            tm = 0.5 * (Tfull_new + Tfull_old)
+            dD = q["D"] - D_p
+            W += float(-np.sum(0.5 * (Ta + Tb) * dD[:, 0])) if s else float(-np.sum(Tb * dD[:, 0]))
+            E += float(np.sum(np.where(m.crossing, (tm[:, :-1] - tm[:, 1:]) * -dD, 0.0)))
+            phi, ell_p, D_p, t_p = x, q["ell"], q["D"], q["t"]
+            state = q["state"]
+            r_last = rr
+        out_phi[s], out_t[s], out_ell[s] = phi, t_p, ell_p
+        slip[s, :, :, 0] = state
+        slip[s, :, :-1, 1] = np.where(m.crossing[:, 1:], state[:, 1:], 0)
+        iters[s], resid[s], work[s], diss[s] = total_it, r_last, W, E
+        T_p = T
+    status = np.zeros(N, dtype=np.int8)
+    with np.errstate(invalid="ignore"):
+        status[~(np.abs(out_phi) <= m.contact_range).all(axis=-1)] = Status.OUT_OF_CONTACT_RANGE
+    info = _PathInfo(slip=slip, actuator_work=work, dissipation=diss, log_ratios=out_ell)
+    extra = dict(span_tensions=out_t, friction=mu, sliding=None, path=info)
+
+    def contacts():
+        return span_contact_loads(m, out_t, out_phi, use_loads)
+
+    res = Equilibrium(m, T_all, out_phi, status, method="path", loads=loads, converged=np.ones(N, dtype=bool),
+                      iterations=iters, residual=resid, _contacts=contacts, _extra=extra)
+    return res
+
+
+def _frictionless(m, T, loads):
+    from ._statics import solve
+
+    return solve(m, T, loads=loads if loads is not None else _loads.Loads(), friction=0.0).joint_angles

@@ -672,6 +672,27 @@ class Equilibrium:
         return None if self._extra is None else self._extra.get("friction")
 
     @property
+    def slip(self):
+        """:func:`vnlkit.solve_path` only: ``(n_steps, n_tendons, n_joints, 2)`` int8 state of every hole edge
+        (lower, upper) of every joint: +1 sliding toward the actuator, -1 away, 0 stuck."""
+        return self._path_info("slip")
+
+    @property
+    def actuator_work(self):
+        """:func:`vnlkit.solve_path` only: ``(n_steps,)`` J, the actuators' work from the start (cumulative)."""
+        return self._path_info("actuator_work")
+
+    @property
+    def dissipation(self):
+        """:func:`vnlkit.solve_path` only: ``(n_steps,)`` J, the friction work at the holes (cumulative)."""
+        return self._path_info("dissipation")
+
+    def _path_info(self, name):
+        if self._extra is None or "path" not in self._extra:
+            raise AttributeError(f"`{name}` belongs to vnlkit.solve_path results")
+        return getattr(self._extra["path"], name)
+
+    @property
     def sliding(self):
         """``(..., n_tendons)`` sliding direction of every tendon (+1 toward its actuator, -1 away), or None."""
         return None if self._extra is None else self._extra.get("sliding")
