@@ -328,3 +328,148 @@ def test_file_friction_is_the_default_and_the_keyword_overrides_it(tmp_path):
         vnlkit.loads_toml(text.replace("friction = 0.1", "friction = -0.1"))
     with pytest.raises(vnlkit.GeometryError, match=r"tendons\[1\]: friction"):
         vnlkit.load("paper-1").replace(tendon_friction=[0.1, np.nan])
+
+
+# ------------------------------------------------------------------------------------------------ paths
+def ramp(T0, T1, steps):
+    a = np.linspace(0.0, 1.0, steps)[:, None]
+    return (1 - a) * np.asarray(T0, float) + a * np.asarray(T1, float)
+
+
+def cycle(m, j, top, steps=21):
+    """Tendon j's tension 1 -> top -> 1 N, every other tendon at 1 N."""
+    up = np.ones((steps, m.n_tendons))
+    up[:, j] = np.linspace(1.0, top, steps)
+    return np.concatenate([up, up[-2::-1]])
+
+
+@pytest.mark.parametrize("name,target", [("paper-1", [2.5, 1.0]), ("paper-3", [1.0, 1.5, 1.0])])
+def test_loading_from_straight_is_the_pulling_branch(name, target):
+    """Where each tendon slides one way at all its holes (here), the path is the branch of vnlkit.solve."""
+    m = vnlkit.load(name)
+    T = ramp(np.ones(m.n_tendons), target, 11)
+    path = vnlkit.solve_path(m, T, friction=0.1)
+    branch = vnlkit.solve(m, T, friction=0.1)
+    np.testing.assert_allclose(path.joint_angles, branch.joint_angles, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(path.span_tensions, branch.span_tensions, rtol=1e-9, atol=0)
+    # every hole slides, each tendon one way (the knot's hole never does)
+    s = branch.sliding[-1]
+    for j in range(m.n_tendons):
+        e = m.tendon_end_disks[j]
+        assert np.all(path.slip[-1, j, :e, 0] == s[j])
+        assert np.all(path.slip[-1, j, :e - 1, 1] == s[j]) and path.slip[-1, j, e - 1, 1] == 0
+
+
+def test_every_path_state_is_admissible_and_continuous():
+    m = vnlkit.load("paper-6")
+    rng = np.random.default_rng(7)
+    T1 = rng.uniform(0.5, 3.0, m.n_tendons)
+    T = np.concatenate([ramp(np.ones(8), T1, 9), ramp(T1, T1[::-1], 17)[1:], ramp(T1[::-1], np.ones(8), 9)[1:]])
+    mu = rng.uniform(0.05, 0.2, m.n_tendons)
+    path = vnlkit.solve_path(m, T, friction=mu)
+    assert path.valid.all()
+    for s in range(0, T.shape[0], 5):
+        phi = path.joint_angles[s]
+        A = world_turns(m, phi)
+        ell = path._extra["path"].log_ratios[s]
+        b = A[..., 0].copy()
+        b[:, 1:] += A[:, :-1, 1]
+        # within the capstan bounds (to the world geometry's precision: short spans lose digits)
+        assert np.all(np.abs(ell) <= mu[:, None] * b * (1 + 1e-9) + 1e-10)
+        t = path.span_tensions[s]
+        ratio = np.concatenate([T[s][:, None], t], axis=1)
+        np.testing.assert_allclose(np.where(m.crossing, ratio[:, 1:] / np.where(m.crossing, ratio[:, :-1], 1.0), 1.0),
+                                   np.where(m.crossing, np.exp(ell), 1.0), rtol=1e-12)
+        one = path_row(path, s)
+        inner = np.concatenate([T[s][:, None], t], axis=1)  # any split of a hole's ratio between its edges
+        F, M = disk_balance(m, one, t, inner)
+        assert np.abs(F).max() <= 1e-9 * T[s].sum()
+        assert np.abs(M).max() <= 1e-9 * T[s].sum() * m.straight_length
+    # continuous input, continuous shape: halving the steps halves the largest change
+    Tf = np.empty((2 * T.shape[0] - 1, m.n_tendons))
+    Tf[0::2], Tf[1::2] = T, (T[:-1] + T[1:]) / 2
+    fine = vnlkit.solve_path(m, Tf, friction=mu)
+    d1 = np.abs(np.diff(path.joint_angles, axis=0)).max()
+    d2 = np.abs(np.diff(fine.joint_angles, axis=0)).max()
+    assert d2 <= 0.6 * d1 and d1 < 0.1
+
+
+def path_row(path, s):
+    """Row s of a path as a single Equilibrium (for the disk balance)."""
+    class Row:
+        pass
+    r = Row()
+    r.joint_angles = path.joint_angles[s]
+    r.disk_poses = path.disk_poses[s]
+    r.contact_forces = path.contact_forces[s]
+    r.contact_moments = path.contact_moments[s]
+    r.tip_pose = path.tip_pose[s]
+    return r
+
+
+def test_a_planar_cycle_is_hysteretic_and_ends_straight():
+    m = vnlkit.load("paper-1")
+    T = cycle(m, 0, 3.0)
+    path = vnlkit.solve_path(m, T, friction=0.1)
+    mid = T.shape[0] // 2
+    np.testing.assert_allclose(path.joint_angles[-1], 0.0, atol=1e-9)
+    # on the way down the same tensions hold a different shape, bent further (friction holds it)
+    up, down = path.joint_angles[mid // 2], path.joint_angles[mid + mid // 2]
+    np.testing.assert_array_equal(T[mid // 2], T[mid + mid // 2])
+    assert np.all(np.abs(down) > np.abs(up) + 1e-3)
+    # where the motion reverses the holes stick: the first step down moves no distal joint
+    step = np.abs(path.joint_angles[mid + 1] - path.joint_angles[mid])
+    assert step[-1] < 1e-6 and np.all(path.slip[mid + 1, :, -1] == 0) and np.all(path.slip[mid, :, -1, 0] != 0)
+    # without friction the path is the frictionless solution at every step
+    free = vnlkit.solve_path(m, T, friction=0.0)
+    np.testing.assert_allclose(free.joint_angles, vnlkit.solve(m, T).joint_angles, rtol=0, atol=1e-12)
+
+
+def test_cycle_work_equals_dissipation_and_grows_with_friction():
+    m = vnlkit.load("paper-1")
+    T = cycle(m, 0, 3.0, steps=31)
+    W = []
+    for mu in (0.0, 0.01, 0.02, 0.05):
+        path = vnlkit.solve_path(m, T, friction=mu)
+        w, e = path.actuator_work[-1], path.dissipation[-1]
+        if mu == 0:
+            assert abs(w) < 1e-12 and e == 0
+        else:
+            assert w > 0 and e > 0
+            assert abs(w - e) <= 0.01 * e  # trapezoidal in the steps: equal to O(step^2)
+        W.append(w)
+    assert W[0] < W[1] < W[2] < W[3]
+    # with gravity (a conservative load) too, over a loop in paper-6's tensions
+    m6 = vnlkit.load("paper-6")
+    top = [2.5, 1, 1, 1.5, 1, 1, 1, 1]
+    T6 = np.concatenate([ramp(np.ones(8), top, 21), ramp(top, np.ones(8), 21)[1:]])
+    g = vnlkit.Loads(gravity=(0, 0, -9.81))
+    path = vnlkit.solve_path(m6, T6, friction=0.1, loads=g)
+    np.testing.assert_allclose(path.actuator_work[-1], path.dissipation[-1], rtol=0.02)
+    assert path.dissipation[-1] > 0
+
+
+def test_path_input_errors():
+    m = vnlkit.load("paper-1")
+    with pytest.raises(vnlkit.TensionError, match=r"tensions\[2\]"):
+        vnlkit.solve_path(m, [[1, 1], [2, 1], [-1, 1]], friction=0.1)
+    with pytest.raises(vnlkit.ShapeError):
+        vnlkit.solve_path(m, [1.0, 1.0], friction=0.1)
+    with pytest.raises(AttributeError, match="solve_path"):
+        vnlkit.solve(m, [1.0, 1.0]).slip
+
+
+def test_holes_of_one_tendon_can_slide_opposite_ways():
+    """paper-4, loading from straight: a distal tendon pulled in overall pays out through the holes where its
+    spans lengthen; the path follows each hole (and so differs from the one-direction branch)."""
+    m = vnlkit.load("paper-4")
+    T = ramp(np.ones(8), [2.5, 2, 1.5, 1, 1, 2.5, 2, 1.5], 11)
+    path = vnlkit.solve_path(m, T, friction=0.1)
+    slip = path.slip[-1, :, :, 0]
+    mixed = [j for j in range(8) if len(set(slip[j, :m.tendon_end_disks[j]].tolist()) - {0}) > 1]
+    assert mixed
+    g, _, _ = vnlkit.span_terms(m, path.joint_angles)
+    D = np.flip(np.cumsum(np.flip(g, -1), -1), -1)  # length beyond each disk
+    dD = D[-1] - D[-2]
+    moving = np.abs(dD) > 1e-9
+    np.testing.assert_array_equal(slip[moving], -np.sign(dD[moving]))

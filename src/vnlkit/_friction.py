@@ -409,7 +409,8 @@ class _PathStep:
         u = ell_p + (D - D_p) / self.eta
         lo, hi = -mu[:, None] * b, mu[:, None] * b
         ell = np.where(X, np.clip(u, lo, hi), 0.0)
-        state = np.where(X, np.where(u < lo, 1, np.where(u > hi, -1, 0)), 0).astype(np.int8)
+        # sliding where the trial ratio passes a bound by more than round-off (a slide of ~1e-15 eta / 1e-6 m)
+        state = np.where(X, np.where(u < lo - 1e-9, 1, np.where(u > hi + 1e-9, -1, 0)), 0).astype(np.int8)
         t = np.where(X, T[:, None] * np.exp(np.cumsum(ell, axis=-1)), 0.0)
         return dict(A=A, dA=dA, b=b, d_bot=d_bot, d_top=d_top, g=g, g1=g1, g2=g2, D=D, u=u, ell=ell,
                     state=state, t=t)
@@ -434,6 +435,54 @@ class _PathStep:
             G = G - Q
             J = J - DQ
         return G, J, q
+
+    def system(self, z, T, ell_p, D_p, scale):
+        """The step as a mixed complementarity problem in ``z = (phi, l)``, scaled, and its Jacobian.
+
+        Rows: the joints' balance ``G / scale``, and per capstan ``l - mid(lo, l - c F, hi)`` with
+        ``F = eta (l - l_prev) - (D - D_prev)`` (zero where the hole sticks; ``c = 1 / max offset``).
+        The same solution as the return mapping, with a Newton system that stays well scaled across stick
+        and slip (semismooth Newton, the generalised Jacobian of ``mid``).
+        """
+        m, mu, eta = self.m, self.mu, self.eta
+        n, nt = m.n_joints, m.n_tendons
+        X = m.crossing
+        phi, ell = z[:n], z[n:].reshape(nt, n)
+        A, dA = edge_turns(m, phi)
+        b, d_bot, d_top = _disk_turns(A, dA)
+        g, g1, g2 = _faces.span_terms(m, phi)
+        D = _distal(m, g)
+        c = 1.0 / float(np.max(m.tendon_offsets))
+        F = eta * (ell - ell_p) - (D - D_p)
+        lo, hi = -mu[:, None] * b, mu[:, None] * b
+        trial = ell - c * F
+        at_lo, at_hi = X & (trial <= lo), X & (trial >= hi) & ~(trial <= lo)
+        inner = X & ~at_lo & ~at_hi
+        R = np.where(inner, c * F, np.where(at_lo, ell - lo, np.where(at_hi, ell - hi, ell)))
+        t = np.where(X, T[:, None] * np.exp(np.cumsum(np.where(X, ell, 0.0), axis=-1)), 0.0)
+        G = np.einsum("jk,jk->k", t, g1)
+        Jz = np.zeros((n + nt * n, n + nt * n))
+        idx = np.arange(n)
+        # balance rows
+        Jz[idx, idx] = np.einsum("jk,jk->k", t, g2)
+        tg = t * g1  # d G_k / d l_ji = t_jk g'_jk for i <= k
+        Jz[:n, n:] = (tg.T[:, :, None] * self.upper.T[:, None, :]).reshape(n, nt * n)
+        if self.loads is not None:
+            Q, DQ, _, _ = _loads.generalized_forces(m, self.loads, phi)
+            G = G - Q
+            Jz[:n, :n] -= DQ
+        Jz[:n] /= scale
+        # capstan rows
+        rows = n + np.arange(nt * n).reshape(nt, n)
+        dRdl = np.where(inner, c * eta, 1.0)
+        Jz[rows.ravel(), rows.ravel()] = dRdl.ravel()
+        # inner: -c dD_ji/dphi_l = -c g'_jl (l >= i); at a bound: -+ mu db_ji/dphi (joints i-1 and i)
+        dphi = np.where(inner[..., None], -c * g1[:, None, :] * self.upper[None], 0.0)
+        sg = np.where(at_lo, 1.0, np.where(at_hi, -1.0, 0.0)) * mu[:, None]  # R = l + mu b or l - mu b
+        dphi[:, idx, idx] += sg * d_top
+        dphi[:, idx[1:], idx[:-1]] += (sg * d_bot)[:, 1:]
+        Jz[n:, :n] = dphi.reshape(nt * n, n)
+        return np.concatenate([G / scale, R.ravel()]), Jz
 
 
 @dataclass(frozen=True, eq=False)
@@ -536,14 +585,18 @@ def solve_path(manipulator, tensions, *, loads=None, friction=None, stick_compli
     W = E = 0.0
 
     def attempt(T, phi0, ell0, D0):
-        tl = _tol(T[None], m)[0] * 10 if tol is None else float(tol)
+        scale = float(np.sum(T) * np.max(m.tendon_offsets))
+        tl = 1e-12 if tol is None else float(tol) / scale
 
-        def fun(r, p):
-            G, J, _ = step.residual(p[0], T, ell0, D0)
-            return G[None], J[None]
+        def fun(r, z):
+            Rz, Jz = step.system(z[0], T, ell0, D0, scale)
+            return Rz[None], Jz[None]
 
-        x, c, it, rr = _newton(fun, phi0[None], np.array([tl]), max_iter=max_iter)
-        return x[0], bool(c[0]), int(it[0]), float(rr[0])
+        z0 = np.concatenate([phi0, ell0.ravel()])
+        z, c, it, rr = _newton(fun, z0[None], np.array([tl]), max_iter=max_iter)
+        x = z[0, :n]
+        G, _, _ = step.residual(x, T, ell0, D0)
+        return x, bool(c[0]), int(it[0]), float(np.max(np.abs(G)))
 
     for s in range(N):
         T = T_all[s]
