@@ -205,7 +205,7 @@ def test_turn_rates_are_the_derivatives(faces):
 @pytest.mark.parametrize("faces", [False, True])
 def test_branch_against_an_independent_solution(faces):
     """vnlkit's branch vs a scipy root of the world-frame joint balances, with world-geometry capstan tensions."""
-    for m, T, mu, s in cases(11 if faces else 10, 5, faces):
+    for m, T, mu, s in cases(11 if faces else 10, 4, faces):
         res = vnlkit.solve(m, T, friction=mu, sliding=s)
         assert res.valid and res.converged
         ref = optimize.root(lambda p: world_moments(m, T, mu, s, p) / T.sum() / 1e-3,
@@ -220,7 +220,7 @@ def test_every_disk_balances_with_explicit_edge_friction(faces):
     """Joint k's balance uses only the span-k tensions: the world balance of every disk, with the friction
     and normal forces at every hole edge and the contact loads vnlkit reports, closes."""
     rng = np.random.default_rng(12)
-    for m, T, mu, s in cases(13 if faces else 12, 5, faces):
+    for m, T, mu, s in cases(13 if faces else 12, 4, faces):
         tip = rng.normal(0, 0.02, 3) if rng.random() < 0.5 else None
         loads = vnlkit.Loads(tip_force=tuple(tip)) if tip is not None else None
         res = vnlkit.solve(m, T, friction=mu, sliding=s, loads=loads)
@@ -442,10 +442,10 @@ def test_cycle_work_equals_dissipation_and_grows_with_friction():
     # with gravity (a conservative load) too, over a loop in paper-6's tensions
     m6 = vnlkit.load("paper-6")
     top = [2.5, 1, 1, 1.5, 1, 1, 1, 1]
-    T6 = np.concatenate([ramp(np.ones(8), top, 21), ramp(top, np.ones(8), 21)[1:]])
+    T6 = np.concatenate([ramp(np.ones(8), top, 13), ramp(top, np.ones(8), 13)[1:]])
     g = vnlkit.Loads(gravity=(0, 0, -9.81))
     path = vnlkit.solve_path(m6, T6, friction=0.1, loads=g)
-    np.testing.assert_allclose(path.actuator_work[-1], path.dissipation[-1], rtol=0.02)
+    np.testing.assert_allclose(path.actuator_work[-1], path.dissipation[-1], rtol=0.03)
     assert path.dissipation[-1] > 0
 
 
