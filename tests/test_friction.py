@@ -473,3 +473,54 @@ def test_holes_of_one_tendon_can_slide_opposite_ways():
     dD = D[-1] - D[-2]
     moving = np.abs(dD) > 1e-9
     np.testing.assert_array_equal(slip[moving], -np.sign(dD[moving]))
+
+
+def test_stiffness_on_a_branch_is_the_derivative_of_the_balance():
+    """The friction tangent stiffness dG/dphi (analytic, lower-triangular coupling) against the sliding
+    branch's response: a small tip force moves the equilibrium by K^-1 J^T f."""
+    m = vnlkit.load("paper-4")
+    T = np.array([2.5, 2, 1.5, 1, 1, 2.5, 2, 1.5])
+    K = vnlkit.joint_stiffness(m, T, friction=0.1)
+    assert np.abs(np.triu(K, 1)).max() == 0 and np.abs(np.tril(K, -1)).max() > 0
+    base = vnlkit.solve(m, T, friction=0.1)
+    f = np.array([0.0, 1e-4, 0.0])
+    pushed = vnlkit.solve(m, T, friction=0.1, sliding=base.sliding, loads=vnlkit.Loads(tip_force=tuple(f)))
+    J = vnlkit.tip_jacobian(m, base.joint_angles)
+    np.testing.assert_allclose(pushed.joint_angles - base.joint_angles, np.linalg.solve(K, J[:3].T @ f),
+                               rtol=2e-3, atol=1e-9)
+    C = vnlkit.tip_compliance(m, T, friction=0.1)
+    np.testing.assert_allclose(C, J @ np.linalg.solve(K, J.T), rtol=1e-12)
+    np.testing.assert_array_equal(vnlkit.joint_stiffness(m, T, friction=0.0), vnlkit.joint_stiffness(m, T))
+
+
+def test_cli_solve_friction(capsys):
+    import json
+
+    from vnlkit.cli import main
+
+    assert main(["solve", "paper-1", "--tensions", "2,1", "--friction", "0.1", "--sliding", "-1,1", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    ref = vnlkit.solve("paper-1", [2.0, 1.0], friction=0.1, sliding=[-1, 1])
+    np.testing.assert_allclose(data["joint_angles_rad"], ref.joint_angles, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(data["span_tensions_N"], ref.span_tensions, rtol=1e-15)
+    assert data["sliding"] == [-1.0, 1.0] and data["method"] == "friction"
+    assert main(["solve", "paper-1", "--tensions", "2,1", "--friction", "0.1,0"]) == 0
+    ref = vnlkit.solve("paper-1", [2.0, 1.0], friction=[0.1, 0.0])
+    assert f"span tensions (N) joint 1 .. 9: {ref.span_tensions[0, 0]:.4g} " in capsys.readouterr().out
+    for bad, msg in ((["--friction", "0.1,0.2,0.3"], "one per tendon"), (["--friction", "-1"], ">= 0"),
+                     (["--friction", "0.1", "--sliding", "1,0"], "+1")):
+        assert main(["solve", "paper-1", "--tensions", "2,1", *bad]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: --") and msg in err and "Traceback" not in err
+
+
+def test_sweep_chunks_use_the_file_friction():
+    from vnlkit.sweep import SweepSpec, chunk_table
+
+    m = vnlkit.load("paper-6").replace(tendon_friction=np.full(8, 0.1))
+    spec = SweepSpec(n_rows=20, low=0.5, high=2.5, chunk=20, seed=3)
+    tab = chunk_table(m, spec, 0).to_pydict()
+    T = np.stack([tab[f"tension_{j}_N"] for j in range(8)], -1)
+    ref = vnlkit.solve(m, T)
+    assert ref.method == "friction"
+    np.testing.assert_array_equal(np.stack([tab[f"joint_angle_{k}_rad"] for k in range(1, 10)], -1), ref.joint_angles)

@@ -22,23 +22,32 @@ from ._loads import is_zero, stiffness_matrix
 __all__ = ["joint_stiffness", "tip_compliance", "compliance_directions", "ComplianceDirections"]
 
 
-def _equilibrium(manipulator, tensions, loads):
+def _equilibrium(manipulator, tensions, loads, friction=None, sliding=None):
     from ._io import load
     from ._statics import solve
 
     m = load(manipulator)
-    res = solve(m, tensions, loads=loads)
+    res = solve(m, tensions, loads=loads, friction=friction, sliding=sliding)
     use = res.loads if res.loads is not None and not is_zero(res.loads) else None
     return m, res, use
 
 
-def joint_stiffness(manipulator, tensions, loads=None) -> np.ndarray:
+def _stiffness(m, res, use):
+    """``dG/dphi`` at the equilibrium: with friction, on its sliding branch (non-symmetric)."""
+    if res._extra is not None and "stiffness" in res._extra:
+        return np.nan_to_num(res._extra["stiffness"])
+    return stiffness_matrix(m, np.nan_to_num(res.tensions), np.nan_to_num(res.joint_angles), use)
+
+
+def joint_stiffness(manipulator, tensions, loads=None, *, friction=None, sliding=None) -> np.ndarray:
     """Joint stiffness matrix at the equilibrium, ``(..., n_joints, n_joints)``, N m/rad.
 
     The Hessian of the total potential (tendon work plus the loads'
     potential) with respect to the joint angles, at the equilibrium that
     :func:`vnlkit.solve` finds for these tensions and loads.  Rows that are
-    not valid are NaN.
+    not valid are NaN.  With tendon friction (``friction``, ``sliding`` as in
+    :func:`vnlkit.solve`, or the manipulator's) it is the tangent stiffness
+    ``dG/dphi`` of the sliding branch, which is not symmetric.
 
     Examples
     --------
@@ -49,12 +58,12 @@ def joint_stiffness(manipulator, tensions, loads=None) -> np.ndarray:
     >>> bool(np.allclose(vnlkit.joint_stiffness("paper-1", [2.0, 2.0]), 2 * K))
     True
     """
-    m, res, use = _equilibrium(manipulator, tensions, loads)
-    K = stiffness_matrix(m, np.nan_to_num(res.tensions), np.nan_to_num(res.joint_angles), use)
+    m, res, use = _equilibrium(manipulator, tensions, loads, friction, sliding)
+    K = _stiffness(m, res, use)
     return np.where(res.valid[..., None, None], K, np.nan)
 
 
-def tip_compliance(manipulator, tensions, loads=None) -> np.ndarray:
+def tip_compliance(manipulator, tensions, loads=None, *, friction=None, sliding=None) -> np.ndarray:
     r"""Tip compliance at the equilibrium, ``(..., 6, 6)``.
 
     Maps a small tip wrench ``[force (N); moment (N m)]`` (world frame, at the
@@ -75,9 +84,9 @@ def tip_compliance(manipulator, tensions, loads=None) -> np.ndarray:
     >>> bool(np.allclose(C2, C1 / 2))
     True
     """
-    m, res, use = _equilibrium(manipulator, tensions, loads)
+    m, res, use = _equilibrium(manipulator, tensions, loads, friction, sliding)
     phi = np.nan_to_num(res.joint_angles)
-    K = stiffness_matrix(m, np.nan_to_num(res.tensions), phi, use)
+    K = _stiffness(m, res, use)
     J = kin.tip_jacobian(m, phi)
     ok = res.valid
     K = np.where(ok[..., None, None], K, np.eye(m.n_joints))

@@ -105,6 +105,9 @@ def _result_json(m, T, res) -> dict:
         "min_stiffness_eigenvalue_Nm_per_rad": float(res.min_eigenvalue),
         "method": res.method,
     }
+    if res.friction is not None:
+        out.update(friction=res.friction.tolist(), sliding=res.sliding.tolist(),
+                   span_tensions_N=res.span_tensions.tolist())
     if res.method == "loaded":
         out.update(converged=bool(res.converged), iterations=int(res.iterations),
                    residual_Nm=float(res.residual))
@@ -140,6 +143,13 @@ def _print_result(m, T, res, out=None):
         print(f"loads: gravity {list(L.gravity)} m/s^2, tip force {list(L.tip_force)} N, tip moment "
               f"{list(L.tip_moment)} N m; Newton: {int(res.iterations)} iterations, residual "
               f"{float(res.residual):.2e} N m", file=out)
+    if res.friction is not None:
+        print("friction: " + ", ".join(f"{x:g}" for x in res.friction) + "; sliding (+1 toward the actuator): "
+              + ", ".join(f"{int(x):+d}" for x in res.sliding), file=out)
+        for j in range(m.n_tendons):
+            e = int(m.tendon_end_disks[j])
+            print(f"  tendon {j}: span tensions (N) joint 1 .. {e}: "
+                  + " ".join(f"{t:.4g}" for t in res.span_tensions[j, :e]), file=out)
     rows = []
     for k in range(m.n_joints):
         rows.append([k + 1, f"{math.degrees(m.joint_orientations[k]):.1f}", _f(math.degrees(res.joint_angles[k]), 4),
@@ -170,8 +180,21 @@ def cmd_solve(args):
     m = load(args.source)
     T = _tensions(m, args.tensions)
     loads = _loads_from_args(m, args)
+    friction = sliding = None
+    if args.friction is not None:
+        friction = _floats(args.friction, "--friction")
+        if len(friction) not in (1, m.n_tendons):
+            raise _UsageError(f"--friction: give one coefficient or {m.n_tendons} (one per tendon), got "
+                              f"{len(friction)} ({args.friction!r})")
+        if any(v < 0 for v in friction):
+            raise _UsageError(f"--friction: coefficients must be >= 0, got {args.friction!r}")
+        friction = friction[0] if len(friction) == 1 else np.array(friction)
+    if args.sliding is not None:
+        sliding = _floats(args.sliding, "--sliding", m.n_tendons)
+        if any(v not in (1.0, -1.0) for v in sliding):
+            raise _UsageError(f"--sliding: each tendon +1 (toward its actuator) or -1 (away), got {args.sliding!r}")
     # one state: the numpy path (same numbers to 1e-12) starts in a fraction of numba's import time
-    res = solve(m, T, loads=loads, method=args.method, kernel="numpy")
+    res = solve(m, T, loads=loads, method=args.method, kernel="numpy", friction=friction, sliding=sliding)
     if args.json:
         print(json.dumps(_result_json(m, T, res), indent=2))
     else:
@@ -647,6 +670,10 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--tensions", required=True, help="comma-separated, N, in the file's tendon order")
     _load_flags(s)
     s.add_argument("--method", default="auto", choices=["auto", "closed_form", "recursion", "loaded"])
+    s.add_argument("--friction", metavar="MU", help="capstan coefficient at the hole edges: one, or one per tendon "
+                                                     "(comma-separated; overrides the file's)")
+    s.add_argument("--sliding", help="with friction: per tendon +1 (moving toward its actuator) or -1 (away); "
+                                     "default from each tendon's frictionless length change")
     s.add_argument("--json", action="store_true", help="one JSON object (SI, units in the keys)")
     s.set_defaults(func=cmd_solve)
     s = sub.add_parser("show", help="describe a manipulator: disks, joints, tendons, contact ranges")
@@ -823,7 +850,7 @@ def _describe(p, sub) -> None:
 _EXTRA_COMMANDS: list = []
 
 _NUMERIC_FLAGS = ("--tensions", "--gravity", "--tip-force", "--tip-moment", "--angles-deg", "--tip-mm",
-                  "--tension-range", "--rpy-deg")
+                  "--tension-range", "--rpy-deg", "--sliding")
 
 
 def _join_negative(argv):
