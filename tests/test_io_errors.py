@@ -56,7 +56,7 @@ CASES = [
      "joints[1].orientation_deg: expected a number, got 'x'"),
     ('tendon unknown',
      rep(E,"end_disk = 1","end_disk = 1\nspool = 2"),
-     'tendons[1].spool: unknown key (allowed: angle_deg, end_disk, offset_mm)'),
+     'tendons[1].spool: unknown key (allowed: angle_deg, end_disk, friction, offset_mm)'),
     ('tendon end+offset missing',
      rep(E,"offset_mm = 2.5\nend_disk = 1\n",""),
      'tendons[1]: missing key `end_disk`'),
