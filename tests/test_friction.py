@@ -447,6 +447,13 @@ def test_cycle_work_equals_dissipation_and_grows_with_friction():
     path = vnlkit.solve_path(m6, T6, friction=0.1, loads=g)
     np.testing.assert_allclose(path.actuator_work[-1], path.dissipation[-1], rtol=0.03)
     assert path.dissipation[-1] > 0
+    # without loads the two agree along any history (the balance: sum_j t_jk g'_jk = 0), on any faces
+    rng = np.random.default_rng(2)
+    m = general(rng, 4, 3)
+    T1 = rng.uniform(1.0, 3.0, 3)
+    path = vnlkit.solve_path(m, np.concatenate([ramp(np.ones(3), T1, 9), ramp(T1, np.ones(3), 9)[1:]]), friction=0.15)
+    assert path.actuator_work[0] == 0 and path.dissipation[-1] > 0
+    np.testing.assert_allclose(path.actuator_work, path.dissipation, rtol=0.02, atol=1e-3 * path.dissipation[-1])
 
 
 def test_path_input_errors():

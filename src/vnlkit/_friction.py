@@ -533,10 +533,12 @@ def solve_path(manipulator, tensions, *, loads=None, friction=None, stick_compli
         * ``.slip`` ``(n_steps, n_tendons, n_joints, 2)`` int8: the state of the lower ``[..., 0]`` and
           upper ``[..., 1]`` hole edge of every joint: +1 sliding toward the actuator, -1 away, 0 stuck
           (and 0 where the tendon does not cross; the hole of the knot's disk never slides);
-        * ``.actuator_work`` ``(n_steps,)`` J: the actuators' work from the start, cumulative
+        * ``.actuator_work`` ``(n_steps,)`` J: the actuators' work since step 0, cumulative
           (``-sum_j int T_j dl_j``, trapezoidal in the steps);
-        * ``.dissipation`` ``(n_steps,)`` J: the friction work at the holes, cumulative
-          (``sum (t_proximal - t_distal) x slide``); over a closed cycle the two are equal and >= 0.
+        * ``.dissipation`` ``(n_steps,)`` J: the friction work at the holes since step 0, cumulative
+          (``sum (t_proximal - t_distal) x slide``).  They differ by the loads' work ``int Q . dphi``
+          (zero without loads, and over a closed cycle of conservative loads): over a cycle the
+          actuators' net work is the friction dissipation, >= 0.
 
     Raises
     ------
@@ -626,8 +628,9 @@ def solve_path(manipulator, tensions, *, loads=None, friction=None, stick_compli
             Tfull_old = np.concatenate([Ta[:, None] if s else Tb[:, None], t_p], axis=-1)
             tm = 0.5 * (Tfull_new + Tfull_old)
             dD = q["D"] - D_p
-            W += float(-np.sum(0.5 * (Ta + Tb) * dD[:, 0])) if s else float(-np.sum(Tb * dD[:, 0]))
-            E += float(np.sum(np.where(m.crossing, (tm[:, :-1] - tm[:, 1:]) * -dD, 0.0)))
+            if s:  # counted from step 0 (reaching it from straight is not quasi-static unless it is straight)
+                W += float(-np.sum(0.5 * (Ta + Tb) * dD[:, 0]))
+                E += float(np.sum(np.where(m.crossing, (tm[:, :-1] - tm[:, 1:]) * -dD, 0.0)))
             phi, ell_p, D_p, t_p = x, q["ell"], q["D"], q["t"]
             state = q["state"]
             r_last = rr
