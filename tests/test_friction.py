@@ -531,3 +531,54 @@ def test_sweep_chunks_use_the_file_friction():
     ref = vnlkit.solve(m, T)
     assert ref.method == "friction"
     np.testing.assert_array_equal(np.stack([tab[f"joint_angle_{k}_rad"] for k in range(1, 10)], -1), ref.joint_angles)
+
+
+@pytest.mark.parametrize("faces", [False, True])
+def test_branch_jacobian_is_the_derivative_of_the_balance(faces):
+    """The analytic Jacobian of G on a branch (turn rates, capstan factors, loads) against central differences."""
+    rng = np.random.default_rng(40)
+    m = general(rng, 5, 4) if faces else random_manipulator(rng, 6, 4)
+    T = rng.uniform(0.5, 3.0, (1, m.n_tendons))
+    ms = rng.uniform(-0.3, 0.3, (1, m.n_tendons))
+    loads = vnlkit.Loads(gravity=(0.0, -9.81, 0.0), tip_force=(0.01, 0.0, 0.0))
+    phi = rng.uniform(0.05, 0.4, (1, m.n_joints)) * rng.choice([-1, 1], m.n_joints)
+    for L in (None, loads):
+        _, J, _ = _friction._branch_residual(m, T, ms, phi, L)
+        h = 1e-7
+        fd = np.stack([(_friction._branch_residual(m, T, ms, phi + h * e, L)[0]
+                        - _friction._branch_residual(m, T, ms, phi - h * e, L)[0])[0] / (2 * h)
+                       for e in np.eye(m.n_joints)], axis=-1)
+        np.testing.assert_allclose(J[0], fd, rtol=1e-6, atol=1e-9 * np.abs(J).max())
+
+
+def test_path_system_jacobian_is_the_derivative_away_from_kinks():
+    """The semismooth Newton system of a path step: its Jacobian against central differences where no capstan
+    is at a switch."""
+    m = vnlkit.load("paper-2")
+    mu = np.array([0.1, 0.2, 0.15, 0.05])
+    step = _friction._PathStep(m, mu, None, 1e-6)
+    rng = np.random.default_rng(3)
+    phi = rng.uniform(-0.3, 0.3, m.n_joints)
+    ell_p = rng.uniform(-0.01, 0.01, (4, m.n_joints)) * m.crossing
+    g, _, _ = vnlkit.span_terms(m, phi + 1e-4)
+    D_p = _friction._distal(m, g)
+    z = np.concatenate([phi, (ell_p + rng.uniform(-1e-3, 1e-3, ell_p.shape) * m.crossing).ravel()])
+    T = np.array([2.0, 1.0, 1.5, 1.0])
+    R, J = step.system(z, T, ell_p, D_p, 1.0)
+    h = 1e-8
+    fd = np.stack([(step.system(z + h * e, T, ell_p, D_p, 1.0)[0] - step.system(z - h * e, T, ell_p, D_p, 1.0)[0])
+                   / (2 * h) for e in np.eye(z.size)], axis=-1)
+    np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-7)
+
+
+def test_cli_show_lists_the_friction(capsys, tmp_path):
+    import json
+
+    from vnlkit.cli import main
+
+    p = tmp_path / "f.toml"
+    p.write_text("[[segments]]\njoints = 3\n[[segments.tendon_sets]]\ncount = 2\nfirst_angle_deg = 90\nfriction = 0.1\n")
+    assert main(["show", str(p), "--json"]) == 0
+    assert [t["friction"] for t in json.loads(capsys.readouterr().out)["tendons"]] == [0.1, 0.1]
+    assert main(["show", str(p)]) == 0
+    assert "friction" in capsys.readouterr().out

@@ -322,9 +322,12 @@ def solve_friction(m, tensions, friction, sliding=None, *, loads=None, method="a
                          f"{int(iters[0])} Newton iterations)")
     good = status2 == Status.OK
     phi[~good] = np.nan
-    with np.errstate(invalid="ignore"):
-        out = ~(np.abs(phi) <= m.contact_range).all(axis=-1)
-    status2[good & out] = Status.OUT_OF_CONTACT_RANGE
+    if use_loads is not None:
+        # (without loads the span tensions are positive weights like the tensions: the balance keeps the contact
+        # inside the cone of the crossing holes, as in the frictionless case, docs/conventions.md)
+        with np.errstate(invalid="ignore"):
+            out = ~(np.abs(phi) <= m.contact_range).all(axis=-1)
+        status2[good & out] = Status.OUT_OF_CONTACT_RANGE
     G, J, t = _branch_residual(m, Ts, ms, np.nan_to_num(phi), use_loads)
     t = np.where(good[:, None, None], t, np.nan)
     J = np.where(good[:, None, None], J, np.nan)

@@ -221,8 +221,9 @@ def cmd_show(args):
                        for t, r, b, js in zip(m.joint_orientations, m.curve_radii, m.contact_range,
                                               m.joint_shapes)],
             "tendons": [{"angle_deg": math.degrees(t), "offset_mm": d * 1e3, "end_disk": int(e),
-                         "joints_crossed": list(range(1, int(e) + 1))}
-                        for t, d, e in zip(m.tendon_angles, m.tendon_offsets, m.tendon_end_disks)],
+                         "joints_crossed": list(range(1, int(e) + 1)),
+                         **({} if m.tendon_friction is None else {"friction": float(m.tendon_friction[j])})}
+                        for j, (t, d, e) in enumerate(zip(m.tendon_angles, m.tendon_offsets, m.tendon_end_disks))],
         }, indent=2))
         return 0
     print(f"{m.name or args.source}: {m.n_disks} disks (base = disk 0, fixed), {m.n_joints} rolling joints, "
@@ -251,9 +252,12 @@ def cmd_show(args):
     else:
         print("contact range: where the rolling contact (equal arcs from the two apexes) reaches either disk's rim")
     print()
-    print(_table(["tendon", "angle (deg)", "offset (mm)", "knotted on disk", "crosses joints"],
+    mu = m.tendon_friction
+    print(_table(["tendon", "angle (deg)", "offset (mm)", "knotted on disk", "crosses joints"]
+                 + ([] if mu is None else ["friction"]),
                  [[j, f"{math.degrees(m.tendon_angles[j]):g}", f"{m.tendon_offsets[j] * 1e3:g}",
-                   int(m.tendon_end_disks[j]), f"1-{int(m.tendon_end_disks[j])}"] for j in range(m.n_tendons)]))
+                   int(m.tendon_end_disks[j]), f"1-{int(m.tendon_end_disks[j])}"]
+                  + ([] if mu is None else [f"{mu[j]:g}"]) for j in range(m.n_tendons)]))
     if m.loads is not None:
         L = m.loads
         print()
