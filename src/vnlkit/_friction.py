@@ -113,6 +113,13 @@ def edge_turns(manipulator, joint_angles):
     turns, rates : ndarray, shape (..., n_tendons, n_joints, 2)
         rad and rad/rad (``d turn / d phi_k``); ``[..., 0]`` the lower edge,
         ``[..., 1]`` the upper one; zero where a tendon does not cross.
+
+    Examples
+    --------
+    >>> import vnlkit
+    >>> A, _ = vnlkit.edge_turns(vnlkit.load("paper-1"), np.full(9, 0.2))
+    >>> A[0, :2].tolist()          # two equal circles: |phi|/2 at both edges
+    [[0.1, 0.1], [0.1, 0.1]]
     """
     m = manipulator
     phi = np.asarray(joint_angles, dtype=float)
@@ -549,6 +556,17 @@ def solve_path(manipulator, tensions, *, loads=None, friction=None, stick_compli
         A row of tensions is negative, non-finite or leaves a joint slack (the row is named).
     SolveError
         A step did not converge even after splitting.
+
+    Examples
+    --------
+    >>> import vnlkit
+    >>> up = np.linspace(1.0, 3.0, 11)
+    >>> T = np.stack([np.r_[up, up[::-1]], np.ones(22)], axis=-1)   # pull tendon 0 up to 3 N and back
+    >>> res = vnlkit.solve_path("paper-1", T, friction=0.1)
+    >>> res.joint_angles.shape, res.slip.shape
+    ((22, 9), (22, 2, 9, 2))
+    >>> bool(abs(res.joint_angles[-1]).max() < 1e-9), bool(res.dissipation[-1] > 0)   # straight again
+    (True, True)
     """
     from ._io import load
     from ._statics import Equilibrium
