@@ -41,6 +41,7 @@ from ._loads import Loads, PointForce
 from ._stiffness import ComplianceDirections, compliance_directions, joint_stiffness, tip_compliance
 from ._paper import TABLE_II, PaperCase, paper_cases
 from ._statics import Equilibrium, closed_form_angles, contact_loads, recursion, solve
+from ._friction import edge_turns, solve_path, span_turns
 from ._tensions import Status
 from ._kernels import num_threads, set_num_threads
 from ._actuation import (
@@ -96,6 +97,10 @@ __all__ = [
     "recursion",
     "contact_loads",
     "colliding_disks",
+    # tendon friction
+    "solve_path",
+    "edge_turns",
+    "span_turns",
     # kinematics
     "joint_transforms",
     "disk_poses",

@@ -198,6 +198,10 @@ class Manipulator:
     tendon_pretensions : array_like, shape (n_tendons,), optional
         ``T0_j``, N, >= 0: each tendon's tension with the manipulator straight and
         zero displacement (0 where not given).
+    tendon_friction : array_like, shape (n_tendons,), optional
+        The capstan coefficient ``mu`` of each tendon at its hole edges (>= 0;
+        ``None``: frictionless).  Used by :func:`vnlkit.solve` and
+        :func:`vnlkit.solve_path` (docs/model.md, section 8).
 
     Examples
     --------
@@ -222,6 +226,7 @@ class Manipulator:
     faces: tuple | None = None
     tendon_stiffnesses: np.ndarray | None = None
     tendon_pretensions: np.ndarray | None = None
+    tendon_friction: np.ndarray | None = None
 
     def __post_init__(self):
         set_ = object.__setattr__
@@ -266,6 +271,22 @@ class Manipulator:
                 set_(self, attr, _frozen(arr))
         set_(self, "name", str(self.name))
         self._validate()
+        self._init_friction()
+
+    def _init_friction(self) -> None:
+        """``tendon_friction``: None, or one capstan coefficient >= 0 per tendon (read-only)."""
+        if self.tendon_friction is None:
+            return
+        mu = np.asarray(self.tendon_friction, dtype=float)
+        if mu.ndim == 0:
+            mu = np.full(self.n_tendons, float(mu))
+        if mu.shape != (self.n_tendons,):
+            raise GeometryError(f"Expected `tendon_friction` to have shape ({self.n_tendons},) (one per tendon), "
+                                f"got {mu.shape}")
+        for j, v in enumerate(mu):
+            if not (math.isfinite(v) and v >= 0):
+                raise GeometryError(f"tendons[{j}]: friction must be non-negative and finite, got {v}")
+        object.__setattr__(self, "tendon_friction", _frozen(mu))
 
     def _init_faces(self) -> None:
         """``faces`` (per joint ``(lower, upper)``) and ``curve_radii`` made consistent: either determines the other."""
@@ -479,9 +500,9 @@ class Manipulator:
             and ``tendon_sets``: a list of dicts with either ``count`` and
             ``first_angle`` (rad, default 0) for evenly spaced holes, or
             ``angles`` (rad), and ``offset`` (m, default 0.0035), and optionally
-            ``stiffness`` (N/m) and ``pretension`` (N) for every tendon of the set
-            (see :class:`Manipulator`).  A set is knotted on the top of the
-            segment's last disk.
+            ``stiffness`` (N/m), ``pretension`` (N) and ``friction`` (the capstan
+            coefficient) for every tendon of the set (see :class:`Manipulator`).  A
+            set is knotted on the top of the segment's last disk.
         base_length, base_radius : float
             The base disk's ``L`` and ``c``, m.
         base_mass : float, optional
@@ -533,7 +554,8 @@ class Manipulator:
                 faces.append(pair)
             disk += nj
             for t, ts in enumerate(seg.get("tendon_sets", [])):
-                unknown = set(ts) - {"count", "first_angle", "angles", "offset", "stiffness", "pretension"}
+                unknown = set(ts) - {"count", "first_angle", "angles", "offset", "stiffness", "pretension",
+                                     "friction"}
                 if unknown:
                     raise GeometryError(f"segments[{s}].tendon_sets[{t}]: unknown field(s) {sorted(unknown)}")
                 if "angles" in ts:
@@ -554,7 +576,7 @@ class Manipulator:
                 for a in angles:
                     tendons.append((round(math.fmod(math.fmod(a, 2 * math.pi) + 2 * math.pi, 2 * math.pi), 12),
                                     disk, a, float(ts.get("offset", 0.0035)), ts.get("stiffness"),
-                                    ts.get("pretension")))
+                                    ts.get("pretension"), ts.get("friction")))
         tendons.sort(key=lambda x: (x[0], x[1]))
         has_mass = [mm is not None for mm in masses]
         if any(has_mass) and not all(has_mass):
@@ -564,13 +586,15 @@ class Manipulator:
                  if any(t[4] is not None for t in tendons) else None)
         pre = ([0.0 if t[5] is None else float(t[5]) for t in tendons]
                if any(t[5] is not None for t in tendons) else None)
+        has_mu = any(t[6] is not None for t in tendons)
+        friction = [float(t[6]) if t[6] is not None else 0.0 for t in tendons] if has_mu else None
         return cls(
             disk_lengths=lengths, disk_radii=radii, joint_orientations=thetas,
             curve_radii=None if general else rs, faces=faces if general else None,
             tendon_angles=[t[2] for t in tendons], tendon_offsets=[t[3] for t in tendons],
             tendon_end_disks=[t[1] for t in tendons],
             disk_masses=[float(x) for x in masses] if all(has_mass) else None, name=name,
-            tendon_stiffnesses=stiff, tendon_pretensions=pre)
+            tendon_stiffnesses=stiff, tendon_pretensions=pre, tendon_friction=friction)
 
     def replace(self, **changes) -> "Manipulator":
         """A copy with some fields changed (validated again)."""
@@ -579,7 +603,8 @@ class Manipulator:
                       tendon_angles=self.tendon_angles, tendon_offsets=self.tendon_offsets,
                       tendon_end_disks=self.tendon_end_disks, disk_masses=self.disk_masses, name=self.name,
                       mass_source=self.mass_source, loads=self.loads, faces=self.faces,
-                      tendon_stiffnesses=self.tendon_stiffnesses, tendon_pretensions=self.tendon_pretensions)
+                      tendon_stiffnesses=self.tendon_stiffnesses, tendon_pretensions=self.tendon_pretensions,
+                      tendon_friction=self.tendon_friction)
         if "curve_radii" in changes and "faces" not in changes:
             fields["faces"] = None
         if "faces" in changes and "curve_radii" not in changes:
@@ -722,6 +747,10 @@ class Manipulator:
             if (mine is None) != (theirs is None) or (
                     mine is not None and not np.array_equal(mine, theirs, equal_nan=True)):
                 return False
+        if (self.tendon_friction is None) != (other.tendon_friction is None):
+            return False
+        if self.tendon_friction is not None and not np.array_equal(self.tendon_friction, other.tendon_friction):
+            return False
         return same and self.name == other.name and self.loads == other.loads
 
     __hash__ = None  # mutable-looking arrays; compare with ==

@@ -125,12 +125,13 @@ class _Reader:
 
 _DISK_KEYS = {"length_mm", "radius_mm", "mass_g"}
 _JOINT_KEYS = {"orientation_deg", "curve_radius_mm", "lower_face", "upper_face"}
-_TENDON_KEYS = {"angle_deg", "offset_mm", "end_disk", "stiffness_N_per_mm", "pretension_N"}
+_TENDON_KEYS = {"angle_deg", "offset_mm", "end_disk", "stiffness_N_per_mm", "pretension_N", "friction"}
 _TENDON_REQUIRED = {"angle_deg", "offset_mm", "end_disk"}
 _TOP_KEYS = {"name", "disks", "joints", "tendons", "base", "segments", "density_kg_m3", "loads"}
 _SEGMENT_KEYS = {"joints", "disk_length_mm", "disk_radius_mm", "curve_radius_mm", "orientations_deg",
                  "disk_mass_g", "tendon_sets", "lower_face", "upper_face"}
-_SET_KEYS = {"count", "first_angle_deg", "angles_deg", "offset_mm", "stiffness_N_per_mm", "pretension_N"}
+_SET_KEYS = {"count", "first_angle_deg", "angles_deg", "offset_mm", "stiffness_N_per_mm", "pretension_N",
+             "friction"}
 _LOAD_KEYS = {"gravity_m_s2", "tip_force_N", "tip_moment_Nm", "point_forces"}
 _POINT_KEYS = {"disk", "force_N", "point_mm"}
 
@@ -166,13 +167,14 @@ def _explicit(doc: dict, rd: _Reader) -> dict:
             r.append(pair[0].radius)  # two equal circles: the same as curve_radius_mm
         faces.append(pair)
     general = any(not (isinstance(a, Circle) and isinstance(b, Circle) and a.radius == b.radius) for a, b in faces)
-    tau, d, ends, stiff, pre = [], [], [], [], []
+    tau, d, ends, stiff, pre, mu = [], [], [], [], [], []
     for j, t in enumerate(tendons):
         w = f"tendons[{j}]"
         rd.keys(t, w, _TENDON_KEYS, _TENDON_REQUIRED)
         k, t0 = _elastic(t, w, rd)
         stiff.append(k)
         pre.append(t0)
+        mu.append(rd.number(t, "friction", w, nonneg=True) if "friction" in t else None)
         tau.append(math.radians(rd.number(t, "angle_deg", w)))
         d.append(rd.number(t, "offset_mm", w, positive=True) * 1e-3)
         ends.append(rd.integer(t, "end_disk", w, 1))
@@ -184,7 +186,8 @@ def _explicit(doc: dict, rd: _Reader) -> dict:
                 tendon_stiffnesses=([math.nan if x is None else x for x in stiff]
                                     if any(x is not None for x in stiff) else None),
                 tendon_pretensions=([0.0 if x is None else x for x in pre]
-                                    if any(x is not None for x in pre) else None))
+                                    if any(x is not None for x in pre) else None),
+                tendon_friction=[x or 0.0 for x in mu] if any(x is not None for x in mu) else None)
 
 
 def _elastic(t: dict, where: str, rd: _Reader):
@@ -226,6 +229,8 @@ def _compact(doc: dict, rd: _Reader) -> dict:
                 item["stiffness"] = k
             if t0 is not None:
                 item["pretension"] = t0
+            if "friction" in ts:
+                item["friction"] = rd.number(ts, "friction", wt, nonneg=True)
             if "angles_deg" in ts:
                 if "count" in ts or "first_angle_deg" in ts:
                     rd.fail(wt, "give either `angles_deg` or `count` and `first_angle_deg`, not both")
@@ -246,7 +251,8 @@ def _compact(doc: dict, rd: _Reader) -> dict:
                 curve_radii=m.curve_radii if m.equal_circles else None, faces=None if m.equal_circles else m.faces,
                 tendon_angles=m.tendon_angles, tendon_offsets=m.tendon_offsets,
                 tendon_end_disks=m.tendon_end_disks, disk_masses=m.disk_masses,
-                tendon_stiffnesses=m.tendon_stiffnesses, tendon_pretensions=m.tendon_pretensions)
+                tendon_stiffnesses=m.tendon_stiffnesses, tendon_pretensions=m.tendon_pretensions,
+                tendon_friction=m.tendon_friction)
 
 
 def _loads_table(doc: dict, rd: _Reader):
@@ -445,6 +451,8 @@ def dumps_toml(manipulator: Manipulator) -> str:
             lines.append(f"stiffness_N_per_mm = {_num(k)}")
         if m.tendon_pretensions is not None:
             lines.append(f"pretension_N = {_num(m.tendon_pretensions[j])}")
+        if m.tendon_friction is not None:
+            lines.append(f"friction = {_num(m.tendon_friction[j])}")
         lines.append("")
     if m.loads is not None:
         lines.extend(m.loads.toml_lines())

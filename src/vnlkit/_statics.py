@@ -588,6 +588,7 @@ class Equilibrium:
     residual: np.ndarray | float = 0.0
     _contacts: object = field(default=None, repr=False)
     input_tensions: np.ndarray | None = field(default=None, repr=False)
+    _extra: dict | None = field(default=None, repr=False)  # friction: span tensions, coefficients, sliding
 
     def __repr__(self) -> str:
         m = self.manipulator
@@ -660,6 +661,48 @@ class Equilibrium:
     def tendon_length_changes(self) -> np.ndarray:
         """``(..., n_tendons)`` m, relative to straight; negative when pulled in."""
         return self._nan_flagged(kin.tendon_length_changes(self.manipulator, self.joint_angles))
+
+    @cached_property
+    def span_tensions(self) -> np.ndarray:
+        """``(..., n_tendons, n_joints)`` N: tendon j's tension in its span at joint k (0 where it does not cross).
+
+        Without friction every span carries the tendon's tension; with it, the
+        capstan losses from the actuator (docs/model.md, section 8).
+        """
+        if self._extra is not None and "span_tensions" in self._extra:
+            return self._extra["span_tensions"]
+        return np.where(self.manipulator.crossing, np.asarray(self.tensions, float)[..., None], 0.0)
+
+    @property
+    def friction(self):
+        """``(n_tendons,)`` capstan coefficients used, or None for a frictionless solve."""
+        return None if self._extra is None else self._extra.get("friction")
+
+    @property
+    def slip(self):
+        """:func:`vnlkit.solve_path` only: ``(n_steps, n_tendons, n_joints, 2)`` int8 state of every hole edge
+        (lower, upper) of every joint: +1 sliding toward the actuator, -1 away, 0 stuck."""
+        return self._path_info("slip")
+
+    @property
+    def actuator_work(self):
+        """:func:`vnlkit.solve_path` only: ``(n_steps,)`` J, the actuators' work from the start (cumulative)."""
+        return self._path_info("actuator_work")
+
+    @property
+    def dissipation(self):
+        """:func:`vnlkit.solve_path` only: ``(n_steps,)`` J, the friction work at the holes (cumulative)."""
+        return self._path_info("dissipation")
+
+    def _path_info(self, name):
+        if self._extra is None or "path" not in self._extra:
+            raise AttributeError(f"`{name}` belongs to vnlkit.solve_path results")
+        return getattr(self._extra["path"], name)
+
+    @property
+    def sliding(self):
+        """``(..., n_tendons)`` sliding direction of every tendon (+1 toward its actuator, -1 away), or None."""
+        return None if self._extra is None else self._extra.get("sliding")
 
     @cached_property
     def _stability(self):
@@ -787,7 +830,7 @@ class Equilibrium:
 
 
 def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: str = "auto",
-          **options) -> Equilibrium:
+          friction=None, sliding=None, **options) -> Equilibrium:
     """Static equilibrium of a manipulator under tendon tensions (and optional external loads).
 
     Parameters
@@ -809,6 +852,16 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
         when numba is installed) or the numpy paths, for the closed form and
         the loaded solver.  Both give the same numbers to 1e-12; numpy starts
         faster (no compilation or cache load), numba runs faster.
+    friction : float or array_like, shape (n_tendons,), optional
+        The capstan coefficient of every tendon at its hole edges; overrides the
+        manipulator's ``tendon_friction`` (a file's ``friction``).  Zero (or none
+        given anywhere) is the frictionless model, exactly.
+    sliding : array_like, shape (..., n_tendons), optional
+        With friction: the branch, per tendon +1 (sliding toward its actuator,
+        ``t_jk = T_j exp(-mu_j beta_jk)``) or -1 (away, ``exp(+mu_j beta_jk)``).
+        ``None``: each tendon's direction from the sign of its frictionless
+        length change (monotone loading from straight).  ``.span_tensions``
+        gives the tensions along every tendon (docs/model.md, section 8).
     **options
         Options of the loaded solver (``tol``, ``max_iter``, ``ramp_steps``).
 
@@ -838,6 +891,13 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
     ([0, 0, 2], (3, 4, 4))
     """
     m = manipulator if type(manipulator) is Manipulator else _io.load(manipulator)
+    if friction is not None or m.tendon_friction is not None:
+        from . import _friction
+
+        mu = _friction.friction_coefficients(m, friction)
+        if mu is not None:
+            return _friction.solve_friction(m, tensions, mu, sliding, loads=loads, method=method, kernel=kernel,
+                                            **options)
     if loads is None:
         loads = m.loads
     no_load = loads is None or _loads.is_zero(loads)

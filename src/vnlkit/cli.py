@@ -153,6 +153,9 @@ def _result_json(m, T, res) -> dict:
         "required_contact_friction": [num(v) for v in res.required_contact_friction],
         "feasible": bool(res.feasible),
     })
+    if res.friction is not None:
+        out.update(friction=res.friction.tolist(), sliding=res.sliding.tolist(),
+                   span_tensions_N=res.span_tensions.tolist())
     if res.method == "loaded":
         out.update(converged=bool(res.converged), iterations=int(res.iterations),
                    residual_Nm=float(res.residual))
@@ -225,6 +228,13 @@ def _print_result(m, T, res, out=None):
         print(f"loads: gravity {list(L.gravity)} m/s^2, tip force {list(L.tip_force)} N, tip moment "
               f"{list(L.tip_moment)} N m; Newton: {int(res.iterations)} iterations, residual "
               f"{float(res.residual):.2e} N m", file=out)
+    if res.friction is not None:
+        print("friction: " + ", ".join(f"{x:g}" for x in res.friction) + "; sliding (+1 toward the actuator): "
+              + ", ".join(f"{int(x):+d}" for x in res.sliding), file=out)
+        for j in range(m.n_tendons):
+            e = int(m.tendon_end_disks[j])
+            print(f"  tendon {j}: span tensions (N) joint 1 .. {e}: "
+                  + " ".join(f"{t:.4g}" for t in res.span_tensions[j, :e]), file=out)
     rows = []
     normal, mu = res.contact_normal_forces, res.required_contact_friction
     for k in range(m.n_joints):
@@ -275,8 +285,21 @@ def cmd_solve(args):
         raise _UsageError("--stiffness-N-per-mm and --pretension-N apply only with --displacements-mm")
     T = _tensions(m, args.tensions)
     loads = _loads_from_args(m, args)
+    friction = sliding = None
+    if args.friction is not None:
+        friction = _floats(args.friction, "--friction")
+        if len(friction) not in (1, m.n_tendons):
+            raise _UsageError(f"--friction: give one coefficient or {m.n_tendons} (one per tendon), got "
+                              f"{len(friction)} ({args.friction!r})")
+        if any(v < 0 for v in friction):
+            raise _UsageError(f"--friction: coefficients must be >= 0, got {args.friction!r}")
+        friction = friction[0] if len(friction) == 1 else np.array(friction)
+    if args.sliding is not None:
+        sliding = _floats(args.sliding, "--sliding", m.n_tendons)
+        if any(v not in (1.0, -1.0) for v in sliding):
+            raise _UsageError(f"--sliding: each tendon +1 (toward its actuator) or -1 (away), got {args.sliding!r}")
     # one state: the numpy path (same numbers to 1e-12) starts in a fraction of numba's import time
-    res = solve(m, T, loads=loads, method=args.method, kernel="numpy")
+    res = solve(m, T, loads=loads, method=args.method, kernel="numpy", friction=friction, sliding=sliding)
     if args.json:
         _print_json(args, _result_json(m, T, res))
     else:
@@ -362,8 +385,9 @@ def cmd_show(args):
                        for t, r, b, js in zip(m.joint_orientations, m.curve_radii, m.contact_range,
                                               m.joint_shapes)],
             "tendons": [{"angle_deg": math.degrees(t), "offset_mm": d * 1e3, "end_disk": int(e),
-                         "joints_crossed": list(range(1, int(e) + 1))}
-                        for t, d, e in zip(m.tendon_angles, m.tendon_offsets, m.tendon_end_disks)],
+                         "joints_crossed": list(range(1, int(e) + 1)),
+                         **({} if m.tendon_friction is None else {"friction": float(m.tendon_friction[j])})}
+                        for j, (t, d, e) in enumerate(zip(m.tendon_angles, m.tendon_offsets, m.tendon_end_disks))],
         })
         return 0
     print(f"{m.name or args.source}: {m.n_disks} disks (base = disk 0, fixed), {m.n_joints} rolling joints, "
@@ -392,9 +416,12 @@ def cmd_show(args):
     else:
         print("contact range: where the rolling contact (equal arcs from the two apexes) reaches either disk's rim")
     print()
-    print(_table(["tendon", "angle (deg)", "offset (mm)", "knotted on disk", "crosses joints"],
+    mu = m.tendon_friction
+    print(_table(["tendon", "angle (deg)", "offset (mm)", "knotted on disk", "crosses joints"]
+                 + ([] if mu is None else ["friction"]),
                  [[j, f"{math.degrees(m.tendon_angles[j]):g}", f"{m.tendon_offsets[j] * 1e3:g}",
-                   int(m.tendon_end_disks[j]), f"1-{int(m.tendon_end_disks[j])}"] for j in range(m.n_tendons)]))
+                   int(m.tendon_end_disks[j]), f"1-{int(m.tendon_end_disks[j])}"]
+                  + ([] if mu is None else [f"{mu[j]:g}"]) for j in range(m.n_tendons)]))
     if m.loads is not None:
         L = m.loads
         print()
@@ -824,6 +851,10 @@ def _build_parser() -> argparse.ArgumentParser:
                    "comma-separated (default: the file's pretension_N, else 0)")
     _load_flags(s)
     s.add_argument("--method", default="auto", choices=["auto", "closed_form", "recursion", "loaded"])
+    s.add_argument("--friction", metavar="MU", help="capstan coefficient at the hole edges: one, or one per tendon "
+                                                     "(comma-separated; overrides the file's)")
+    s.add_argument("--sliding", help="with friction: per tendon +1 (moving toward its actuator) or -1 (away); "
+                                     "default from each tendon's frictionless length change")
     s.add_argument("--json", action="store_true", help="one JSON object (SI, units in the keys)")
     s.set_defaults(func=cmd_solve)
     s = sub.add_parser("show", help="describe a manipulator: disks, joints, tendons, contact ranges")
@@ -1000,7 +1031,7 @@ def _describe(p, sub) -> None:
 _EXTRA_COMMANDS: list = []
 
 _NUMERIC_FLAGS = ("--tensions", "--gravity", "--tip-force", "--tip-moment", "--angles-deg", "--tip-mm",
-                  "--tension-range", "--rpy-deg")
+                  "--tension-range", "--rpy-deg", "--sliding")
 
 
 def _join_negative(argv):
