@@ -244,3 +244,105 @@ def test_a_disk_whose_faces_cross_at_the_rim_solves_but_is_not_printable(tmp_pat
     vnlkit.save(m, path)
     assert main(["show", str(path)]) == 0
     assert "disks[1]: its curved faces cross" in capsys.readouterr().out
+
+
+def _panels(fig):
+    return [a for a in fig.axes if a.get_visible()]
+
+
+def test_figure_layout_tendons_and_legend_outside(tmp_path):
+    """A 3D view and three orthographic projections (4 axes; 5 with the angle chart), every state's tendon
+    lines in every projection with the tendons' projected coordinates, and the legends outside every panel."""
+    pytest.importorskip("matplotlib")
+    from vnlkit import viz
+
+    m = vnlkit.load("paper-6")
+    T = [[2.5, 2, 1.5, 1, 1, 2.5, 2, 1.5], [1.5, 1.5, 1, 1, 1, 1, 1, 1]]
+    fig = viz.plot_shape(m, T)
+    assert len(_panels(fig)) == 4 and fig.axes[0].name == "3d"
+    assert [a.get_title() for a in fig.axes[1:]] == ["x-z projection", "y-z projection", "x-y projection"]
+    phi = vnlkit.solve(m, T).joint_angles
+    for a, (u, w) in zip(fig.axes[1:], [(0, 2), (1, 2), (0, 1)]):
+        assert a.get_aspect() == 1.0
+        lines = {ln.get_gid(): ln for ln in a.get_lines() if ln.get_gid()}
+        for s in range(2):
+            for j, path in enumerate(_mesh.tendon_paths(m, phi[s])):
+                ln = lines[f"tendon {j} state {s}"]
+                np.testing.assert_allclose(np.c_[ln.get_xdata(), ln.get_ydata()], path[:, [u, w]] * 1e3, atol=1e-9)
+                assert ln.get_zorder() > max(p.get_zorder() for p in a.patches)  # drawn over the disks
+        # tight limits: the data (disks, tendons, frame) reach each side to within the pad (3 % of the longest
+        # extent, 3.6 mm here) and nothing is clipped
+        data = np.concatenate([p.get_xy() for p in a.patches] + [ln.get_xydata() for ln in a.get_lines()])
+        pad = 0.0301 * np.ptp(np.concatenate([ln.get_xydata() for ln in fig.axes[1].get_lines()]
+                                             + [p.get_xy() for p in fig.axes[1].patches])[:, 1])  # z: the longest
+        for q, (lo, hi) in enumerate((a.get_xlim(), a.get_ylim())):
+            assert 0 <= data[:, q].min() - lo < pad and 0 <= hi - data[:, q].max() < pad
+    # tendon colours: distinct from each other, from the frame (black/grey dashes) and from the states
+    assert len(set(viz.TENDON_COLOURS)) == len(viz.TENDON_COLOURS)
+    assert not set(viz.TENDON_COLOURS) & ({c for c, _ in viz.FRAME_STYLE} | set(viz.STATE_COLOURS))
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    assert len(fig.legends) == 2
+    for leg in fig.legends:
+        box = leg.get_window_extent(r)
+        for a in _panels(fig):
+            assert not box.overlaps(a.get_window_extent(r)), a.get_title()
+    viz._plt().close(fig)
+    fig = viz.plot_shape(m, T[0], angles=True)
+    assert len(_panels(fig)) == 5
+    viz._plt().close(fig)
+
+
+def test_colliding_disks_are_marked():
+    pytest.importorskip("matplotlib")
+    from vnlkit import viz
+
+    m = vnlkit.load("paper-1")
+    res = vnlkit.solve(m, [3.0, 0.5])
+    hit = vnlkit.colliding_disks(res)
+    assert hit  # paper-1 curls into itself under 3 N
+    fig = viz.plot_shape(m, [3.0, 0.5])
+    xz = fig.axes[1]
+    red = [p for p in xz.patches if p.get_edgecolor()[:3] == pytest.approx((0xe4 / 255, 0x1a / 255, 0x1c / 255))]
+    assert len(red) == len(hit)
+    assert "collide" in fig.legends[0].get_title().get_text()
+    viz._plt().close(fig)
+    fig = viz.plot_shape("paper-6", [1.0] * 8)
+    assert not any(p.get_edgecolor()[:3] == pytest.approx((0xe4 / 255, 0x1a / 255, 0x1c / 255))
+                   for p in fig.axes[1].patches) and "collide" not in fig.legends[0].get_title().get_text()
+    viz._plt().close(fig)
+
+
+def test_reproduce_plots_show_every_case_and_the_papers_values(tmp_path, monkeypatch):
+    """``reproduce --plots``: one file per manipulator, every Table I case overlaid, Table II's angles as markers
+    where the paper printed them (paper-1..3), a note where it did not."""
+    pytest.importorskip("matplotlib")
+    from vnlkit import viz
+
+    figures = {}
+    real = viz.plot_shape
+
+    def spy(m, T, *args, **kwargs):
+        fig = real(m, T, *args, **kwargs)
+        figures[m] = (np.atleast_2d(T), fig)
+        return fig
+
+    monkeypatch.setattr(viz, "plot_shape", spy)
+    monkeypatch.setattr(viz._plt(), "close", lambda fig: None)
+    paths = viz.reproduce_plots(tmp_path / "figs")
+    assert [p.name for p in paths] == [f"paper-{i}.png" for i in range(1, 7)] and all(p.exists() for p in paths)
+    for name, (T, fig) in figures.items():
+        cases = vnlkit.paper_cases(name)
+        np.testing.assert_array_equal(T, [c.tensions for c in cases])
+        bars = fig.axes[4]
+        marks = [ln for ln in bars.get_lines() if (ln.get_gid() or "").startswith("reference")]
+        head = fig.legends[0].get_title().get_text()
+        if name in vnlkit.TABLE_II:
+            assert len(marks) == 1 and marks[0].get_gid() == f"reference {len(cases) - 1}"
+            np.testing.assert_array_equal(marks[0].get_ydata(), vnlkit.TABLE_II[name])
+            # vnlkit's bars of that case agree with the paper's markers to 0.05 deg (Table II is printed to 0.01)
+            n = vnlkit.load(name).n_joints
+            heights = np.array([b.get_height() for b in bars.patches])[(len(cases) - 1) * n:len(cases) * n]
+            np.testing.assert_allclose(heights, vnlkit.TABLE_II[name], atol=0.05)
+        else:
+            assert not marks and "printed no joint angles" in head
