@@ -190,7 +190,7 @@ def plot_shape(manipulator, tensions, loads=None, *, angles: bool = False, label
     from matplotlib.ticker import MaxNLocator
 
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
-        axis.set_major_locator(MaxNLocator(5))
+        axis.set_major_locator(MaxNLocator(4))
     for lab, setter in zip("xyz", (ax.set_xlabel, ax.set_ylabel, ax.set_zlabel)):
         setter(f"{lab} (mm)", fontsize=8, labelpad=2)
     ax.set_title("3D view", fontsize=9)
