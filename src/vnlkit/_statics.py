@@ -57,7 +57,7 @@ def closed_form_angles(manipulator, tensions, kernel: str = "auto") -> np.ndarra
     """
     T = np.asarray(tensions, dtype=float)
     if not manipulator.equal_circles:
-        return decoupled_angles(manipulator, T)[0]
+        return decoupled_angles(manipulator, T, kernel=kernel)[0]
     if kernel != "numpy" and _kernels.AVAILABLE and T.ndim >= 1 and T.shape[-1] == manipulator.n_tendons:
         phi = _kernels.closed_form_batch(manipulator, np.ascontiguousarray(T.reshape(-1, T.shape[-1])))[0]
         return phi.reshape(T.shape[:-1] + (manipulator.n_joints,))
@@ -135,7 +135,7 @@ def _lowest_minimum(js, y, T, span, scan, refine):
     return best_x
 
 
-def decoupled_angles(manipulator, tensions, *, tol: float = 1e-15, max_iter: int = 100):
+def decoupled_angles(manipulator, tensions, *, tol: float = 1e-15, max_iter: int = 100, kernel: str = "auto"):
     """Load-free joint angles for any faces: one 1-D root per joint, ``(..., n_joints)`` rad.
 
     Without loads each joint balances on its own: ``sum_j T_j dg_jk/dphi_k = 0``
@@ -151,11 +151,20 @@ def decoupled_angles(manipulator, tensions, *, tol: float = 1e-15, max_iter: int
         rad; NaN where a joint is slack or its equilibrium lies beyond the contact range.
     in_range : ndarray of bool, shape (...)
         False where some joint's equilibrium lies beyond its contact range.
+
+    ``kernel`` as in :func:`vnlkit.solve`: the compiled path
+    (:mod:`vnlkit._kernels_faces`, same numbers to 1e-10 rad, tested) serves the
+    default ``tol`` and ``max_iter``; ``"numpy"`` is the reference.
     """
     m = manipulator
     T = np.asarray(tensions, dtype=float)
     batch = T.shape[:-1]
     T2 = T.reshape(-1, m.n_tendons)
+    from . import _kernels_faces
+
+    if kernel != "numpy" and _kernels.AVAILABLE and tol == 1e-15 and max_iter == 100 and _kernels_faces.supported(m):
+        phi, _, in_range = _kernels_faces.faces_batch(m, np.ascontiguousarray(T2), want_pose=False)
+        return phi.reshape(batch + (m.n_joints,)), in_range.reshape(batch)
     B = T2.shape[0]
     phi = np.full((B, m.n_joints), np.nan)
     in_range = np.ones(B, dtype=bool)
@@ -747,6 +756,11 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
     if (method in ("auto", "closed_form") and no_load and not options and kernel != "numpy"
             and _kernels.AVAILABLE and m.equal_circles):
         return _solve_kernel(m, tensions, loads)
+    from . import _kernels_faces
+
+    if (method in ("auto", "closed_form") and no_load and not options and kernel != "numpy"
+            and _kernels.AVAILABLE and _kernels_faces.supported(m)):  # general faces, compiled
+        return _kernels_faces.solve(m, tensions, loads)
     raw = np.asarray(tensions, dtype=float)
     T, status = check_tensions(m, raw)
     raise_for_single(m, raw, T, status)
@@ -770,7 +784,7 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
         status[(status == 0) & ~solvable.all(axis=-1)] = Status.NOT_SOLVABLE
         result = Equilibrium(m, T, phi, status, method="recursion", loads=loads, _contacts=(f, M))
     elif not m.equal_circles:
-        phi, in_range = decoupled_angles(m, T)
+        phi, in_range = decoupled_angles(m, T, kernel=kernel)
         status = status.copy()
         status[(status == 0) & ~in_range] = Status.OUT_OF_CONTACT_RANGE
         result = Equilibrium(m, T, phi, status, method="decoupled", loads=loads)
