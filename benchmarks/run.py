@@ -13,6 +13,8 @@ Measured, single-threaded (numba's kernel runs on one core; the batch figure is 
 4. MuJoCo's static solve per configuration (``vnlkit.sim.mujoco_equilibrium``), where mujoco is installed;
 5. one loaded solve (gravity plus a tip force), the 1 kHz control-loop budget;
 6. peak memory of a 10^6-row batch (in a fresh subprocess);
+7. general faces (paper-6 with unequal circles, ellipses and a sampled profile, ``mixed_faces``): batch
+   throughput of ``vnlkit.solve`` (angles and tip pose), compiled kernel; the numpy reference on a few rows;
 and the ratios between them.
 """
 
@@ -87,6 +89,18 @@ print(base, hwm())
 """
 
 
+def mixed_faces():
+    """paper-6 (9 joints, 8 tendons) with three joints of unequal circles, three of an ellipse on a circle and
+    three of a sampled profile on an ellipse (as ``mixed()`` in tests/test_faces.py)."""
+    from vnlkit import Circle, Ellipse, Profile
+
+    y = np.linspace(0.0, 0.0052, 9)
+    profile = Profile(tuple(zip(y, 0.006 * (1 - np.sqrt(1 - (y / 0.007) ** 2)))))
+    faces = ([(Circle(0.006), Circle(0.009))] * 3 + [(Ellipse(0.0065, 0.005), Circle(0.007))] * 3
+             + [(profile, Ellipse(0.0066, 0.008))] * 3)
+    return vnlkit.load("paper-6").replace(faces=faces, disk_lengths=np.full(10, 0.014))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="small sizes: checks the script, not the machine")
@@ -146,6 +160,26 @@ def main(argv=None):
     out["memory_rows"] = mem_rows
     out["memory_peak_bytes"] = peak
     out["memory_solve_bytes"] = peak - base
+    mf = mixed_faces()
+    g_rows = 20_000 if quick else 100_000
+    Tg = T[:g_rows]
+
+    def general():
+        r = vnlkit.solve(mf, Tg)
+        return r.joint_angles, r.tip_pose
+
+    t = time.perf_counter()
+    vnlkit.solve(mf, Tg[:1])
+    out["faces_first_call_s"] = time.perf_counter() - t  # tables for the manipulator (+ loading or compiling)
+    out["faces_rows"] = g_rows
+    out["faces_batch_per_s"] = g_rows / _best(general, 2 if quick else 3, 1)
+    n_ref = 5 if quick else 40
+    t = time.perf_counter()
+    ref = vnlkit.solve(mf, Tg[:n_ref], kernel="numpy")
+    ref.tip_pose
+    out["faces_numpy_per_s"] = n_ref / (time.perf_counter() - t)
+    fast = vnlkit.solve(mf, Tg[:n_ref])
+    out["faces_max_angle_diff_rad"] = float(np.abs(fast.joint_angles - ref.joint_angles).max())
     per_config = 1.0 / out["batch_per_s"]
     out["ratio_vs_scipy_per_config"] = peer / per_config
     out["ratio_single_call_vs_scipy"] = peer / out["single_call_s"]
@@ -160,6 +194,9 @@ def main(argv=None):
     print(f"  batch, {rows} rows, one core   {out['batch_per_s'] / 1e6:8.2f} M configurations/s "
           f"(numpy path {out['batch_numpy_per_s'] / 1e6:.2f} M/s)")
     print(f"  single call (angles + tip)     {out['single_call_s'] * 1e6:8.2f} us")
+    print(f"  general faces, {out['faces_rows']} rows      {out['faces_batch_per_s'] / 1e3:8.1f} k configurations/s "
+          f"(numpy reference {out['faces_numpy_per_s']:.0f} /s, agrees to {out['faces_max_angle_diff_rad']:.1e} rad; "
+          f"first call {out['faces_first_call_s']:.1f} s)")
     print(f"  scipy root + analytic Jacobian {peer * 1e6:8.1f} us per configuration "
           f"(agrees to {worst:.1e} rad)")
     if out["mujoco_static_s"]:

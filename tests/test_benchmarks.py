@@ -15,6 +15,7 @@ def test_benchmark_script_quick_run():
                          timeout=600, check=True)
     data = json.loads(out.stdout)
     for key in ("batch_per_s", "single_call_s", "scipy_peer_s", "loaded_single_s", "memory_solve_bytes",
-                "ratio_vs_scipy_per_config"):
+                "ratio_vs_scipy_per_config", "faces_batch_per_s", "faces_numpy_per_s"):
         assert data[key] > 0
     assert data["scipy_peer_max_angle_diff_rad"] < 1e-10  # the peer solves the same equations
+    assert data["faces_max_angle_diff_rad"] < 1e-10  # general faces: the kernel against the numpy reference
