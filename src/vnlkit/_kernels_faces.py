@@ -567,7 +567,9 @@ def _faces_rows(T, JI, SEL, JY, JH, JF, KN, LIN, G, M2, CT, FK, FP, FO, FD, gx, 
                         if FC[q, i] <= 0 and FC[q + 1, i] > 0:
                             ncell += 1
                             qc = q
-                    fast = ncell == 1
+                    # (a single tendon: nearly neutral potentials, whose balances can lie closer than any table
+                    # resolves -- the reference's rules on the exact F)
+                    fast = ncell == 1 and mk > 1
                     if fast:
                         # one coarse cell holds a balance; where a lower bound of F' = sum T g'' over the cells
                         # the finer scan would cover is positive, F increases there and the finer scan can only
