@@ -176,7 +176,7 @@ def main(argv=None):
     n_ref = 5 if quick else 40
     t = time.perf_counter()
     ref = vnlkit.solve(mf, Tg[:n_ref], kernel="numpy")
-    ref.tip_pose
+    _ = ref.tip_pose  # computed lazily: part of the timed work
     out["faces_numpy_per_s"] = n_ref / (time.perf_counter() - t)
     fast = vnlkit.solve(mf, Tg[:n_ref])
     out["faces_max_angle_diff_rad"] = float(np.abs(fast.joint_angles - ref.joint_angles).max())

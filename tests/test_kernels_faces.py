@@ -23,8 +23,15 @@ POSE_TOL = 1e-12  # m (and for the rotation entries)
 
 
 def _random_faces(seed):
+    """Random faces; two tendons reach the distal disk, so every joint has two (a joint held by one tendon goes
+    to the numpy reference: see ``_kernels_faces.supported``)."""
     rng = np.random.default_rng(seed)
-    return with_random_faces(random_manipulator(rng), rng)
+    m = random_manipulator(rng)
+    if m.n_tendons < 2:
+        m = random_manipulator(rng, n_tendons=3)
+    ends = m.tendon_end_disks.copy()
+    ends[:2] = m.n_joints
+    return with_random_faces(m.replace(tendon_end_disks=ends), rng)
 
 
 MANIPULATORS = {"mixed": mixed, "random-0": lambda: _random_faces(0), "random-1": lambda: _random_faces(1)}
@@ -139,3 +146,15 @@ def test_stiff_profiles_stay_on_numpy():
     m = mixed()
     m2 = m.replace(faces=[(stiff, stiff)] + list(m.faces[1:]))
     assert _kernels_faces.supported(m) and not _kernels_faces.supported(m2)
+
+
+def test_a_joint_held_by_one_tendon_goes_to_the_reference():
+    """Where one tendon alone crosses a joint, its two near-tied balances are left to the numpy reference."""
+    m = mixed()
+    ends = m.tendon_end_disks.copy()
+    ends[:] = 6
+    ends[0] = 9  # joints 7-9: one tendon
+    one = m.replace(tendon_end_disks=ends)
+    assert _kernels_faces.supported(m) and not _kernels_faces.supported(one)
+    T = np.full(8, 1.0)
+    np.testing.assert_array_equal(vnlkit.solve(one, T).joint_angles, vnlkit.solve(one, T, kernel="numpy").joint_angles)

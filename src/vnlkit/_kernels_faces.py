@@ -64,9 +64,13 @@ MAX_TENSION = 3.0
 
 
 def supported(manipulator) -> bool:
-    """The kernel serves this manipulator (every profile's tension ``p * max dy <= MAX_TENSION``)."""
+    """The kernel serves this manipulator: every profile's tension ``p * max dy <= MAX_TENSION``, and every joint
+    crossed by at least two tendons (a joint held by one tendon can have two stable balances a round-off apart,
+    where its tendon pulls its span nearly shut; the numpy reference's choice between them is kept)."""
     from ._faces import Profile
 
+    if (manipulator.crossing.sum(axis=0) < 2).any():
+        return False
     return all(not isinstance(f, Profile) or f._p * float(np.diff(f._y).max()) <= MAX_TENSION
                for pair in manipulator.faces for f in pair)
 
@@ -462,15 +466,15 @@ def _interp(k, x, Tk, mk, G, KN, N, hinv, Fs, Ks, Vs, sF, sK, stamp):  # pragma:
 def _refine(k, lo, Flo, hi, Fhi, Tk, mk, G, KN, N, hinv, Fs, Ks, Vs, sF, sK, stamp):  # pragma: no cover
     """A balance in ``[lo, hi]`` (``F(lo) <= 0 < F(hi)``) on the interpolant and its ``V``: ``(x, V)``."""
     i = _locate(KN, k, N, hinv, lo)
-    a, Fa, b, Fb = lo, Flo, hi, Fhi
+    a, b = lo, hi
     piece = i
     q = i + 1
     while q < N and KN[k, q] < hi:  # the first table angle inside the cell where F turns positive
         _ensure(k, q, False, Tk, mk, G, Fs, Ks, Vs, sF, sK, stamp)
         if Fs[q] > 0:
-            b, Fb = KN[k, q], Fs[q]
+            b = KN[k, q]
             break
-        a, Fa = KN[k, q], Fs[q]
+        a = KN[k, q]
         piece = q
         q += 1
     _ensure(k, piece, True, Tk, mk, G, Fs, Ks, Vs, sF, sK, stamp)
@@ -752,6 +756,7 @@ def solve(manipulator, tensions, loads):
     status[(status == 0) & ~in_range.reshape(batch)] = Status.OUT_OF_CONTACT_RANGE
     res = Equilibrium(m, T, phi.reshape(batch + (m.n_joints,)), status, method="decoupled", loads=loads)
     res.__dict__["tip_pose"] = pose.reshape(batch + (4, 4))
+    res._flag_rows()  # the flagged-row rule (docs/conventions.md), as on every other path
     if np.any(status != 0):
         object.__setattr__(res, "input_tensions", raw)
     return res

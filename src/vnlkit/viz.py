@@ -148,7 +148,7 @@ def plot_shape(manipulator, tensions, loads=None, *, angles: bool = False, label
             face = WARNING_COLOUR if i in hit else ("#d0d0d0" if i == 0 else colour)
             ax.add_collection3d(Poly3DCollection(w[f], facecolor=face, edgecolor="none",
                                                  alpha=0.25 if n_states > 1 else 0.35, zorder=1))
-            for a, (name, (p, q)) in zip(proj, _PLANES):
+            for a, (_name, (p, q)) in zip(proj, _PLANES):
                 h = _hull(w[:, [p, q]])
                 a.fill(h[:, 0], h[:, 1], facecolor=face, alpha=0.3 if n_states > 1 else 0.45,
                        edgecolor=WARNING_COLOUR if i in hit else "#9a9a9a", lw=0.8 if i in hit else 0.4,
@@ -157,7 +157,7 @@ def plot_shape(manipulator, tensions, loads=None, *, angles: bool = False, label
             p = path * 1e3
             c = TENDON_COLOURS[j % len(TENDON_COLOURS)]
             ax.plot(p[:, 0], p[:, 1], p[:, 2], color=c, lw=1.6, ls=dash, zorder=3)
-            for a, (name, (u, w2)) in zip(proj, _PLANES):
+            for a, (_name, (u, w2)) in zip(proj, _PLANES):
                 a.plot(p[:, u], p[:, w2], color=c, lw=1.3, ls=dash, zorder=3, gid=f"tendon {j} state {s}")
         tip = res.tip_pose[s]
         o = tip[:3, 3] * 1e3
@@ -165,10 +165,10 @@ def plot_shape(manipulator, tensions, loads=None, *, angles: bool = False, label
             e = o + tip[:3, k] * frame_size
             pts.append(np.array([e]))
             ax.plot([o[0], e[0]], [o[1], e[1]], [o[2], e[2]], color=c, ls=ls, lw=1.5, zorder=4)
-            for a, (name, (u, w2)) in zip(proj, _PLANES):
+            for a, (_name, (u, w2)) in zip(proj, _PLANES):
                 a.plot([o[u], e[u]], [o[w2], e[w2]], color=c, ls=ls, lw=1.2, zorder=4)
         ax.plot([o[0]], [o[1]], [o[2]], "o", color=colour, mec="k", mew=0.6, ms=5, zorder=5)
-        for a, (name, (u, w2)) in zip(proj, _PLANES):
+        for a, (_name, (u, w2)) in zip(proj, _PLANES):
             a.plot([o[u]], [o[w2]], "o", color=colour, mec="k", mew=0.6, ms=4, zorder=5)
         disk = Patch(facecolor=colour, edgecolor="#9a9a9a", alpha=0.8)
         handles.append(((disk, Line2D([], [], color="#333333", ls=dash, lw=1.2)) if n_states > 1 else disk,
