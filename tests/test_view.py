@@ -68,6 +68,73 @@ def test_viewer_draws_the_real_faces():
         v.stop()
 
 
+def test_viewer_inverse_mode_solves_tensions_for_tip():
+    """The inverse handler's tensions are vnlkit.tensions_for_tip's for the same target and bounds; the sliders
+    and the drawn shape follow them; a target out of reach is said to be."""
+    import vnlkit
+    from vnlkit.view import Viewer
+
+    v = Viewer("paper-6", port=_free_port())
+    try:
+        v.inverse_mode.value = True  # the checkbox's callback adds the draggable target at the tip
+        assert v.target is not None
+        np.testing.assert_allclose(np.asarray(v.target.position, float), [0, 0, 0.12], rtol=0, atol=1e-12)
+        target = np.array([0.02, -0.01, 0.113])
+        v._drag(target)  # what the target's on_update calls with its position
+        ref = vnlkit.tensions_for_tip("paper-6", target, min_tension=v.min_tension, max_tension=v.max_tension,
+                                      starts=v.inverse_starts)
+        assert ref.reachable
+        np.testing.assert_allclose(v.state["inverse"]["tensions"], ref.tensions, rtol=1e-12, atol=0)
+        np.testing.assert_allclose(v.tensions(), ref.tensions, rtol=1e-12, atol=0)  # the sliders show them
+        assert v.state["inverse"]["reachable"] is True and "reached" in v.inverse_readout.content
+        np.testing.assert_allclose(v.state["joint_angles_rad"], ref.joint_angles, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(np.array(v.state["tip_position_mm"]) * 1e-3, target, rtol=0, atol=1e-9)
+        far = np.array([0.2, 0.0, 0.1])  # 0.2 m off axis: beyond a 0.12 m arm
+        v._drag(far)
+        assert v.state["inverse"]["reachable"] is False and "not reachable" in v.inverse_readout.content
+        assert v.state["inverse"]["position_error_m"] > 0.08
+        v.inverse_mode.value = False
+        assert v.target is None
+    finally:
+        v.stop()
+
+
+def test_viewer_stiffness_ellipsoid_is_the_compliance_eigendecomposition():
+    """The drawn ellipsoid: centre the tip, axes the eigenvectors of tip_compliance's 3x3 force block, semi-axes
+    F times its eigenvalues (1e-9 relative); doubling every tension halves them (C is proportional to 1/T)."""
+    from scipy.spatial.transform import Rotation
+
+    import vnlkit
+    from vnlkit.view import Viewer
+
+    T = np.array([1.5, 1, 1, 1, 1, 1, 1, 1.2])
+    v = Viewer("paper-6", T, port=_free_port())
+    try:
+        F = v.ellipsoid_force.value
+        C = vnlkit.tip_compliance("paper-6", T)[:3, :3]
+        w, V = np.linalg.eigh(C)
+        # the default F: a 1-2-5 number at or below the force whose softest displacement is 0.2 * 0.12 m
+        assert F in (0.01, 0.02, 0.05) and F <= 0.2 * 0.12 / w[2] < 2.5 * F
+        ell = v.state["ellipsoid"]
+        semi, axes = np.array(ell["semi_axes_m"]), np.array(ell["axes"])
+        assert w[0] > 1e-3 * w[2]  # bent: three compliant directions (straight, the axial one is rigid)
+        np.testing.assert_allclose(semi, F * w, rtol=1e-9, atol=1e-9 * F * w[2])
+        np.testing.assert_allclose(np.abs(V.T @ axes), np.eye(3), rtol=0, atol=1e-9)  # same axes up to sign
+        pose = vnlkit.solve("paper-6", T).tip_pose
+        h = v._ellipsoid
+        np.testing.assert_allclose(np.asarray(h.position, float), pose[:3, 3], rtol=0, atol=1e-12)
+        R = Rotation.from_quat(np.roll(np.asarray(h.wxyz, float), -1)).as_matrix()
+        np.testing.assert_allclose(R, axes, rtol=0, atol=1e-9)
+        drawn = np.array(h._impl.props.scale)  # viser keeps the icosphere's scale in its props
+        np.testing.assert_allclose(drawn, np.maximum(semi, 0.01 * semi.max()), rtol=1e-6)  # float32 in viser
+        for s in v.sliders:
+            s.value = 2 * s.value
+        np.testing.assert_allclose(v.state["ellipsoid"]["semi_axes_m"], semi / 2, rtol=1e-9, atol=1e-12)
+        assert f"ellipsoid (F = {F:.4g} N)" in v.readout.content
+    finally:
+        v.stop()
+
+
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 

@@ -4,11 +4,20 @@
 tension, gravity and tip-force controls, and live readouts of the joint
 angles, the tip pose and the tip stiffness.  Every change re-solves the
 equilibrium (the coupled solver when loads are on) and moves the disks.
+
+An *inverse mode* adds a draggable tip target: every move solves
+:func:`vnlkit.tensions_for_tip` for it, sets the sliders to the tensions
+found and says whether the target was reached.  The *stiffness ellipsoid*
+at the tip is the set of tip displacements ``C f`` under every tip force
+``f`` of a chosen magnitude ``F`` (``C`` the translational 3x3 block of
+:func:`vnlkit.tip_compliance`): principal axes the eigenvectors of ``C``,
+semi-axes ``F`` times its eigenvalues.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 
@@ -37,14 +46,20 @@ class Viewer:
     port, host : int, str
         Where the server listens.
     max_tension : float
-        N, the sliders' upper end.
+        N, the sliders' upper end (also the inverse mode's upper bound).
+    min_tension : float
+        N, the inverse mode's lower bound on every tension.
+    inverse_starts : int
+        Starting points :func:`vnlkit.tensions_for_tip` tries per target (few, to follow a drag).
     """
 
     def __init__(self, manipulator, tensions=None, *, port: int = 8080, host: str = "127.0.0.1",
-                 max_tension: float = 5.0):
+                 max_tension: float = 5.0, min_tension: float = 0.1, inverse_starts: int = 4):
         import viser
 
         self.m = m = load(manipulator)
+        self.max_tension, self.min_tension, self.inverse_starts = float(max_tension), float(min_tension), \
+            int(inverse_starts)
         T0 = np.ones(m.n_tendons) if tensions is None else np.asarray(tensions, float)
         self.server = server = viser.ViserServer(host=host, port=port, verbose=False)
         self.url = f"http://{host}:{server.get_port()}"
@@ -74,28 +89,130 @@ class Viewer:
                                            step=0.01)
             self.tip_force = gui.add_vector3("tip force (N)", tuple(base.tip_force) if base else (0.0, 0.0, 0.0),
                                              step=0.001)
+        with gui.add_folder("Inverse"):
+            self.inverse_mode = gui.add_checkbox("drag a tip target", False)
+            self.inverse_readout = gui.add_markdown("off: the sliders set the tensions")
+        with gui.add_folder("Stiffness ellipsoid"):
+            self.show_ellipsoid = gui.add_checkbox("show at the tip", True)
+            self.ellipsoid_force = gui.add_number("force F (N)", _nice_force(m, T0), min=1e-6, step=1e-3)
+            gui.add_markdown("tip displacement under every tip force of magnitude F (linear): "
+                             "axes the eigenvectors of the compliance C[:3, :3], semi-axes F times its "
+                             "eigenvalues; a zero axis is drawn 1% of the longest")
         self.readout = gui.add_markdown("")
         self.state = {}
-        for h in self.sliders + [self.gravity, self.tip_force]:
-            h.on_update(lambda _event: self.update())
+        self.target = None
+        self._ellipsoid = None
+        self._quiet = False  # set while the inverse mode writes the sliders
+        self._pending = None
+        self._busy = threading.Lock()
+        for h in self.sliders + [self.gravity, self.tip_force, self.show_ellipsoid, self.ellipsoid_force]:
+            h.on_update(lambda _event: None if self._quiet else self.update())
+        self.inverse_mode.on_update(lambda _event: self._toggle_inverse())
         self.update()
 
     def tensions(self) -> np.ndarray:
         return np.array([s.value for s in self.sliders], float)
 
+    def loads(self):
+        """The GUI's loads, or None when gravity and tip force are both zero."""
+        from ._loads import Loads
+
+        g, f = tuple(self.gravity.value), tuple(self.tip_force.value)
+        return Loads(gravity=g, tip_force=f) if any(g) or any(f) else None
+
+    def _toggle_inverse(self):
+        if self.inverse_mode.value and self.target is None:
+            tip = self.state.get("tip_position_mm")
+            start = np.asarray(tip, float) * 1e-3 if tip is not None else np.array([0, 0, self.m.straight_length])
+            self.target = self.server.scene.add_transform_controls(
+                "/target", scale=0.25 * self.m.straight_length, disable_rotations=True, position=start)
+            self.target.on_update(lambda _event: self._drag(np.array(self.target.position, float)))
+            self.inverse_readout.content = "drag the target: the tensions follow"
+        elif not self.inverse_mode.value and self.target is not None:
+            self.target.remove()
+            self.target = None
+            self.inverse_readout.content = "off: the sliders set the tensions"
+
+    def _drag(self, position):
+        """Coalesce drag events: solve the latest target, drop the ones passed while busy."""
+        self._pending = position
+        if not self._busy.acquire(blocking=False):
+            return
+        try:
+            while self._pending is not None:
+                p, self._pending = self._pending, None
+                self.inverse(p)
+        finally:
+            self._busy.release()
+
+    def inverse(self, position):
+        """Tensions for a tip target (the inverse mode's handler): solve, set the sliders, move the scene.
+
+        Parameters
+        ----------
+        position : array_like, shape (3,)
+            m, world frame.
+
+        Returns
+        -------
+        TipSolution or None
+            :func:`vnlkit.tensions_for_tip` with this viewer's bounds and loads (None if it raised).
+        """
+        from ._inverse import tensions_for_tip
+
+        p = np.asarray(position, float)
+        try:
+            sol = tensions_for_tip(self.m, p, min_tension=self.min_tension, max_tension=self.max_tension,
+                                   loads=self.loads(), starts=self.inverse_starts)
+        except ValueError as e:
+            self.inverse_readout.content = f"**cannot solve:** {e}"
+            self.state["inverse"] = {"target_m": p.tolist(), "error": str(e)}
+            return None
+        self._quiet = True
+        try:
+            for s, t in zip(self.sliders, sol.tensions):
+                s.value = float(t)
+        finally:
+            self._quiet = False
+        self.update()
+        q = p * 1e3
+        verdict = "reached" if sol.reachable else f"**not reachable**: nearest {sol.position_error * 1e3:.3f} mm away"
+        self.inverse_readout.content = (f"**target (mm):** x {q[0]:.3f}, y {q[1]:.3f}, z {q[2]:.3f}: {verdict}\n\n"
+                                        f"**tensions (N):** " + ", ".join(f"{t:.3f}" for t in sol.tensions))
+        self.state["inverse"] = {"target_m": p.tolist(), "tensions": sol.tensions.tolist(),
+                                 "reachable": sol.reachable, "position_error_m": sol.position_error}
+        return sol
+
+    def _draw_ellipsoid(self, C, centre):
+        from ._stiffness import compliance_directions
+
+        d = compliance_directions(C)
+        F = float(self.ellipsoid_force.value)
+        semi = F * d.compliances  # m, ascending
+        V = d.directions.copy()
+        if np.linalg.det(V) < 0:
+            V[:, 0] = -V[:, 0]
+        self.state["ellipsoid"] = {"force_N": F, "semi_axes_m": semi.tolist(), "axes": V.tolist(),
+                                   "centre_m": np.asarray(centre).tolist()}
+        visible = bool(self.show_ellipsoid.value) and semi.max() > 0
+        drawn = np.maximum(semi, 0.01 * semi.max()) if semi.max() > 0 else np.ones(3)
+        self._ellipsoid = self.server.scene.add_icosphere(
+            "/tip_ellipsoid", radius=1.0, color=(250, 170, 40), subdivisions=3, scale=tuple(float(x) for x in drawn),
+            opacity=0.35, wxyz=_wxyz(V), position=np.asarray(centre, float), visible=visible, cast_shadow=False,
+            receive_shadow=False)
+
     def update(self):
         """Solve for the GUI's current tensions and loads and move the scene."""
-        from ._loads import Loads
         from ._stiffness import compliance_directions, tip_compliance
 
         m = self.m
         T = self.tensions()
-        loads = Loads(gravity=tuple(self.gravity.value), tip_force=tuple(self.tip_force.value))
+        loads = self.loads()
         try:
             res = solve(m, T, loads=loads)
         except ValueError as e:  # a slack joint, a failed loaded solve: say so, keep the last shape
             self.readout.content = f"**cannot solve:** {e}"
-            self.state = {"error": str(e), "tensions": T.tolist()}
+            self.state = {**self.state, "error": str(e), "tensions": T.tolist()}
             return
         poses = _mesh.disk_apex_poses(m, res.joint_angles)
         with self.server.atomic():
@@ -108,7 +225,8 @@ class Viewer:
                 self._tendons[j] = self.server.scene.add_line_segments(f"/tendon{j}", seg, colour, thickness=0.0004)
             self._tip.position = res.tip_pose[:3, 3]
             self._tip.wxyz = _wxyz(res.tip_pose[:3, :3])
-        C = tip_compliance(m, T, loads=loads)
+            C = tip_compliance(m, T, loads=loads)
+            self._draw_ellipsoid(C, res.tip_pose[:3, 3])
         d = compliance_directions(C)
         nonzero = d.compliances[d.compliances > 0]
         stiff = (f"{1 / nonzero[0]:.4g} N/m (stiffest) .. {1 / nonzero[-1]:.4g} N/m (softest)"
@@ -117,16 +235,35 @@ class Viewer:
         bend = math.degrees(math.acos(max(-1.0, min(1.0, res.tip_pose[2, 2]))))
         angles = ", ".join(f"{math.degrees(a) + 0.0:.3f}".replace("-0.000", "0.000") for a in res.joint_angles)
         extra = ""
+        ell = self.state.get("ellipsoid", {})
+        ell_text = (f"\n\n**ellipsoid (F = {ell['force_N']:.4g} N):** semi-axes "
+                    + ", ".join(f"{1e3 * a:.3g}" for a in ell["semi_axes_m"]) + " mm") if ell else ""
         if res.method == "loaded":
             extra = (f"\n\nNewton: {int(res.iterations)} iterations, residual {float(res.residual):.1e} N m, "
                      f"{'stable' if bool(res.stable) else '**unstable**'}")
         self.readout.content = (f"**joint angles (deg):** {angles}\n\n**tip (mm):** x {p[0]:.3f}, y {p[1]:.3f}, "
-                                f"z {p[2]:.3f}; axis {bend:.2f} deg from z\n\n**tip stiffness:** {stiff}{extra}")
-        self.state = {"tensions": T.tolist(), "joint_angles_rad": res.joint_angles.tolist(),
+                                f"z {p[2]:.3f}; axis {bend:.2f} deg from z\n\n**tip stiffness:** {stiff}{ell_text}{extra}")
+        self.state.pop("error", None)
+        self.state = {**self.state, "tensions": T.tolist(), "joint_angles_rad": res.joint_angles.tolist(),
                       "tip_position_mm": p.tolist()}
 
     def stop(self):
         self.server.stop()
+
+
+def _nice_force(m, T):
+    """N: a 1-2-5 force whose softest tip displacement is about a fifth of the straight length."""
+    from ._stiffness import tip_compliance
+
+    try:
+        c = float(np.linalg.eigvalsh(tip_compliance(m, T, None)[:3, :3]).max())
+    except ValueError:
+        c = float("nan")
+    if not np.isfinite(c) or c <= 0:
+        return 0.01
+    f = 0.2 * m.straight_length / c
+    e = 10.0 ** math.floor(math.log10(f))
+    return float(max(k for k in (1, 2, 5) if k * e <= f) * e)
 
 
 def serve(manipulator, tensions=None, *, port: int = 8080, host: str = "127.0.0.1", max_tension: float = 5.0):
