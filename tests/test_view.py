@@ -113,8 +113,9 @@ def test_viewer_stiffness_ellipsoid_is_the_compliance_eigendecomposition():
         F = v.ellipsoid_force.value
         C = vnlkit.tip_compliance("paper-6", T)[:3, :3]
         w, V = np.linalg.eigh(C)
-        # the default F: a 1-2-5 number at or below the force whose softest displacement is 0.2 * 0.12 m
-        assert F in (0.01, 0.02, 0.05) and F <= 0.2 * 0.12 / w[2] < 2.5 * F
+        # the default F: the 1-2-5 number nearest the force whose softest displacement is 0.5 * 0.12 m
+        f = 0.5 * 0.12 / w[2]
+        assert F in (0.02, 0.05, 0.1) and f / 1.6 < F < 1.6 * f
         ell = v.state["ellipsoid"]
         semi, axes = np.array(ell["semi_axes_m"]), np.array(ell["axes"])
         assert w[0] > 1e-3 * w[2]  # bent: three compliant directions (straight, the axial one is rigid)
@@ -136,6 +137,10 @@ def test_viewer_stiffness_ellipsoid_is_the_compliance_eigendecomposition():
 
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+HIDE_RENDERER_NAME = """(() => { for (const C of [WebGLRenderingContext, WebGL2RenderingContext]) {
+  const get = C.prototype.getExtension;
+  C.prototype.getExtension = function (name) { return name === "WEBGL_debug_renderer_info" ? null : get.call(this, name); };
+} })();"""
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="no chromium on this machine (scripts/test installs it as root)")
@@ -156,28 +161,43 @@ def test_viewer_end_to_end_in_headless_chromium():
             browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=[
                 "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
                 "--disable-component-update", "--disable-sync"])
-            page = browser.new_page(viewport={"width": 1280, "height": 800})
+            page = browser.new_page(viewport={"width": 1280, "height": 900})
+            # Without a GPU every Chromium WebGL backend is SwiftShader (--use-angle=swiftshader, --use-gl=angle and
+            # --enable-unsafe-swiftshader all report "ANGLE (Google, Vulkan 1.3.0 (SwiftShader Device ...))"), and
+            # viser's client puts up a "Software WebGL rendering detected" notice when the renderer name says so.
+            # The page is not told the renderer name (the WEBGL_debug_renderer_info extension is withheld, which
+            # browsers may do anyway), so the client skips that check; the rendering itself is unchanged.
+            page.add_init_script(HIDE_RENDERER_NAME)
+            console = []
+            page.on("console", lambda msg: console.append(msg.text))
             page.goto(url)
             readout = page.locator("text=joint angles").first.locator("xpath=..")
             readout.wait_for(timeout=30_000)
+            assert any("WebGL support: true" in c for c in console)  # WebGL works, in software
             before = readout.inner_text()
             sliders = page.get_by_role("slider")
             assert sliders.count() == 8
             thumb = sliders.first
             assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(1.0)
             thumb.focus()
-            for _ in range(50):
+            for _ in range(20):
                 page.keyboard.press("ArrowRight")
             page.wait_for_function("(before) => !document.body.innerText.includes(before)", arg=before,
                                    timeout=15_000)
-            assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(1.5)
+            assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(1.2)
             after = readout.inner_text()
             angles = [float(x) for x in re.search(r"joint angles \(deg\):\s*([-\d.,\s]+)", after).group(1)
                       .replace("\n", " ").split(",") if x.strip()]
             import vnlkit
 
-            ref = np.degrees(vnlkit.solve("paper-6", [1.5, 1, 1, 1, 1, 1, 1, 1]).joint_angles)
+            ref = np.degrees(vnlkit.solve("paper-6", [1.2, 1, 1, 1, 1, 1, 1, 1]).joint_angles)
             np.testing.assert_allclose(angles, ref, atol=1e-3)
+            # inverse mode through the page: ticking it puts the draggable target at the tip (dragging it is
+            # test_viewer_inverse_mode_solves_tensions_for_tip's, through the handler the target calls)
+            page.get_by_label("drag a tip target").check()
+            page.get_by_text("drag the target").wait_for(timeout=15_000)
+            assert page.get_by_text("Software WebGL").count() == 0
+            page.wait_for_timeout(500)  # let the last frame render
             if os.environ.get("VNLKIT_SCREENSHOT"):
                 page.screenshot(path=os.environ["VNLKIT_SCREENSHOT"])
             browser.close()

@@ -54,7 +54,7 @@ class Viewer:
     """
 
     def __init__(self, manipulator, tensions=None, *, port: int = 8080, host: str = "127.0.0.1",
-                 max_tension: float = 5.0, min_tension: float = 0.1, inverse_starts: int = 4):
+                 max_tension: float = 5.0, min_tension: float = 0.5, inverse_starts: int = 4):
         import viser
 
         self.m = m = load(manipulator)
@@ -66,7 +66,7 @@ class Viewer:
         length = m.straight_length
         cam = server.initial_camera
         cam.up = (0.0, 0.0, 1.0)
-        cam.position = (1.1 * length, -1.1 * length, 0.9 * length)
+        cam.position = (1.2 * length, -1.2 * length, 1.6 * length)  # above the tip: its ellipsoid shows
         cam.look_at = (0.0, 0.0, 0.45 * length)
         cam.near = 0.001 * length
         scale = 1.0  # metres in the scene
@@ -95,9 +95,8 @@ class Viewer:
         with gui.add_folder("Stiffness ellipsoid"):
             self.show_ellipsoid = gui.add_checkbox("show at the tip", True)
             self.ellipsoid_force = gui.add_number("force F (N)", _nice_force(m, T0), min=1e-6, step=1e-3)
-            gui.add_markdown("tip displacement under every tip force of magnitude F (linear): "
-                             "axes the eigenvectors of the compliance C[:3, :3], semi-axes F times its "
-                             "eigenvalues; a zero axis is drawn 1% of the longest")
+            gui.add_markdown("tip displacements under all tip forces of size F: semi-axes F x eigenvalues "
+                             "of C[:3, :3] (a zero one drawn at 1%)")
         self.readout = gui.add_markdown("")
         self.state = {}
         self.target = None
@@ -136,14 +135,15 @@ class Viewer:
     def _drag(self, position):
         """Coalesce drag events: solve the latest target, drop the ones passed while busy."""
         self._pending = position
-        if not self._busy.acquire(blocking=False):
-            return
-        try:
-            while self._pending is not None:
+        while self._pending is not None:
+            if not self._busy.acquire(blocking=False):
+                return  # the running solve picks the new target up when it is done
+            try:
                 p, self._pending = self._pending, None
-                self.inverse(p)
-        finally:
-            self._busy.release()
+                if p is not None:
+                    self.inverse(p)
+            finally:
+                self._busy.release()
 
     def inverse(self, position):
         """Tensions for a tip target (the inverse mode's handler): solve, set the sliders, move the scene.
@@ -198,7 +198,7 @@ class Viewer:
         drawn = np.maximum(semi, 0.01 * semi.max()) if semi.max() > 0 else np.ones(3)
         self._ellipsoid = self.server.scene.add_icosphere(
             "/tip_ellipsoid", radius=1.0, color=(250, 170, 40), subdivisions=3, scale=tuple(float(x) for x in drawn),
-            opacity=0.35, wxyz=_wxyz(V), position=np.asarray(centre, float), visible=visible, cast_shadow=False,
+            opacity=0.5, wxyz=_wxyz(V), position=np.asarray(centre, float), visible=visible, cast_shadow=False,
             receive_shadow=False)
 
     def update(self):
@@ -252,7 +252,7 @@ class Viewer:
 
 
 def _nice_force(m, T):
-    """N: a 1-2-5 force whose softest tip displacement is about a fifth of the straight length."""
+    """N: the 1-2-5 force nearest (in ratio) the one whose softest tip displacement is half the straight length."""
     from ._stiffness import tip_compliance
 
     try:
@@ -261,9 +261,9 @@ def _nice_force(m, T):
         c = float("nan")
     if not np.isfinite(c) or c <= 0:
         return 0.01
-    f = 0.2 * m.straight_length / c
+    f = 0.5 * m.straight_length / c
     e = 10.0 ** math.floor(math.log10(f))
-    return float(max(k for k in (1, 2, 5) if k * e <= f) * e)
+    return float(min((k * e for k in (1, 2, 5, 10)), key=lambda x: abs(math.log(x / f))))
 
 
 def serve(manipulator, tensions=None, *, port: int = 8080, host: str = "127.0.0.1", max_tension: float = 5.0):
