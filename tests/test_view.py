@@ -68,7 +68,79 @@ def test_viewer_draws_the_real_faces():
         v.stop()
 
 
+def test_viewer_inverse_mode_solves_tensions_for_tip():
+    """The inverse handler's tensions are vnlkit.tensions_for_tip's for the same target and bounds; the sliders
+    and the drawn shape follow them; a target out of reach is said to be."""
+    import vnlkit
+    from vnlkit.view import Viewer
+
+    v = Viewer("paper-6", port=_free_port())
+    try:
+        v.inverse_mode.value = True  # the checkbox's callback adds the draggable target at the tip
+        assert v.target is not None
+        np.testing.assert_allclose(np.asarray(v.target.position, float), [0, 0, 0.12], rtol=0, atol=1e-12)
+        target = np.array([0.02, -0.01, 0.113])
+        v._drag(target)  # what the target's on_update calls with its position
+        ref = vnlkit.tensions_for_tip("paper-6", target, min_tension=v.min_tension, max_tension=v.max_tension,
+                                      starts=v.inverse_starts)
+        assert ref.reachable
+        np.testing.assert_allclose(v.state["inverse"]["tensions"], ref.tensions, rtol=1e-12, atol=0)
+        np.testing.assert_allclose(v.tensions(), ref.tensions, rtol=1e-12, atol=0)  # the sliders show them
+        assert v.state["inverse"]["reachable"] is True and "reached" in v.inverse_readout.content
+        np.testing.assert_allclose(v.state["joint_angles_rad"], ref.joint_angles, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(np.array(v.state["tip_position_mm"]) * 1e-3, target, rtol=0, atol=1e-9)
+        far = np.array([0.2, 0.0, 0.1])  # 0.2 m off axis: beyond a 0.12 m arm
+        v._drag(far)
+        assert v.state["inverse"]["reachable"] is False and "not reachable" in v.inverse_readout.content
+        assert v.state["inverse"]["position_error_m"] > 0.08
+        v.inverse_mode.value = False
+        assert v.target is None
+    finally:
+        v.stop()
+
+
+def test_viewer_stiffness_ellipsoid_is_the_compliance_eigendecomposition():
+    """The drawn ellipsoid: centre the tip, axes the eigenvectors of tip_compliance's 3x3 force block, semi-axes
+    F times its eigenvalues (1e-9 relative); doubling every tension halves them (C is proportional to 1/T)."""
+    from scipy.spatial.transform import Rotation
+
+    import vnlkit
+    from vnlkit.view import Viewer
+
+    T = np.array([1.5, 1, 1, 1, 1, 1, 1, 1.2])
+    v = Viewer("paper-6", T, port=_free_port())
+    try:
+        F = v.ellipsoid_force.value
+        C = vnlkit.tip_compliance("paper-6", T)[:3, :3]
+        w, V = np.linalg.eigh(C)
+        # the default F: the 1-2-5 number nearest the force whose softest displacement is 0.5 * 0.12 m
+        f = 0.5 * 0.12 / w[2]
+        assert F in (0.02, 0.05, 0.1) and f / 1.6 < F < 1.6 * f
+        ell = v.state["ellipsoid"]
+        semi, axes = np.array(ell["semi_axes_m"]), np.array(ell["axes"])
+        assert w[0] > 1e-3 * w[2]  # bent: three compliant directions (straight, the axial one is rigid)
+        np.testing.assert_allclose(semi, F * w, rtol=1e-9, atol=1e-9 * F * w[2])
+        np.testing.assert_allclose(np.abs(V.T @ axes), np.eye(3), rtol=0, atol=1e-9)  # same axes up to sign
+        pose = vnlkit.solve("paper-6", T).tip_pose
+        h = v._ellipsoid
+        np.testing.assert_allclose(np.asarray(h.position, float), pose[:3, 3], rtol=0, atol=1e-12)
+        R = Rotation.from_quat(np.roll(np.asarray(h.wxyz, float), -1)).as_matrix()
+        np.testing.assert_allclose(R, axes, rtol=0, atol=1e-9)
+        drawn = np.array(h._impl.props.scale)  # viser keeps the icosphere's scale in its props
+        np.testing.assert_allclose(drawn, np.maximum(semi, 0.01 * semi.max()), rtol=1e-6)  # float32 in viser
+        for s in v.sliders:
+            s.value = 2 * s.value
+        np.testing.assert_allclose(v.state["ellipsoid"]["semi_axes_m"], semi / 2, rtol=1e-9, atol=1e-12)
+        assert f"ellipsoid (F = {F:.4g} N)" in v.readout.content
+    finally:
+        v.stop()
+
+
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+HIDE_RENDERER_NAME = """(() => { for (const C of [WebGLRenderingContext, WebGL2RenderingContext]) {
+  const get = C.prototype.getExtension;
+  C.prototype.getExtension = function (name) { return name === "WEBGL_debug_renderer_info" ? null : get.call(this, name); };
+} })();"""
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="no chromium on this machine (scripts/test installs it as root)")
@@ -89,28 +161,43 @@ def test_viewer_end_to_end_in_headless_chromium():
             browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=[
                 "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
                 "--disable-component-update", "--disable-sync"])
-            page = browser.new_page(viewport={"width": 1280, "height": 800})
+            page = browser.new_page(viewport={"width": 1280, "height": 900})
+            # Without a GPU every Chromium WebGL backend is SwiftShader (--use-angle=swiftshader, --use-gl=angle and
+            # --enable-unsafe-swiftshader all report "ANGLE (Google, Vulkan 1.3.0 (SwiftShader Device ...))"), and
+            # viser's client puts up a "Software WebGL rendering detected" notice when the renderer name says so.
+            # The page is not told the renderer name (the WEBGL_debug_renderer_info extension is withheld, which
+            # browsers may do anyway), so the client skips that check; the rendering itself is unchanged.
+            page.add_init_script(HIDE_RENDERER_NAME)
+            console = []
+            page.on("console", lambda msg: console.append(msg.text))
             page.goto(url)
             readout = page.locator("text=joint angles").first.locator("xpath=..")
             readout.wait_for(timeout=30_000)
+            assert any("WebGL support: true" in c for c in console)  # WebGL works, in software
             before = readout.inner_text()
             sliders = page.get_by_role("slider")
             assert sliders.count() == 8
             thumb = sliders.first
             assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(1.0)
             thumb.focus()
-            for _ in range(50):
+            for _ in range(20):
                 page.keyboard.press("ArrowRight")
             page.wait_for_function("(before) => !document.body.innerText.includes(before)", arg=before,
                                    timeout=15_000)
-            assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(1.5)
+            assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(1.2)
             after = readout.inner_text()
             angles = [float(x) for x in re.search(r"joint angles \(deg\):\s*([-\d.,\s]+)", after).group(1)
                       .replace("\n", " ").split(",") if x.strip()]
             import vnlkit
 
-            ref = np.degrees(vnlkit.solve("paper-6", [1.5, 1, 1, 1, 1, 1, 1, 1]).joint_angles)
+            ref = np.degrees(vnlkit.solve("paper-6", [1.2, 1, 1, 1, 1, 1, 1, 1]).joint_angles)
             np.testing.assert_allclose(angles, ref, atol=1e-3)
+            # inverse mode through the page: ticking it puts the draggable target at the tip (dragging it is
+            # test_viewer_inverse_mode_solves_tensions_for_tip's, through the handler the target calls)
+            page.get_by_label("drag a tip target").check()
+            page.get_by_text("drag the target").wait_for(timeout=15_000)
+            assert page.get_by_text("Software WebGL").count() == 0
+            page.wait_for_timeout(500)  # let the last frame render
             if os.environ.get("VNLKIT_SCREENSHOT"):
                 page.screenshot(path=os.environ["VNLKIT_SCREENSHOT"])
             browser.close()
