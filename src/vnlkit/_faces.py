@@ -510,6 +510,23 @@ class JointShape:
         g2 = np.where(tiny, np.hypot(w0 + Jc0, w1 + Jc1), N1 / gs - N * N / gs ** 3)
         return g, g1, g2
 
+    def span_vectors(self, y, h_lower, h_upper, phi):
+        """Span vectors of tendons at lateral offsets ``y`` ``(m,)`` (face depths ``h_lower``, ``h_upper`` there) at
+        angles ``phi`` ``(...)``, in the joint plane, lower apex frame: ``v = (v0, v1)`` from the lower hole to the
+        upper one and ``w = (w0, w1)`` from the contact to the upper hole, each ``(..., m)``; and the contact
+        ``c``, its rate ``dc`` and ``p`` of :meth:`plane`.  Where a span is shut (the holes meet at the contact)
+        ``v`` is its limit direction ``-(w + J dc)``, the direction its tension pulls along."""
+        phi = np.asarray(phi, float)
+        c, dc, p, _ = self.plane(phi)
+        cp, sp = np.cos(phi)[..., None], np.sin(phi)[..., None]
+        q0, q1 = y - p[..., 0:1], h_upper - p[..., 1:2]
+        w0, w1 = cp * q0 - sp * q1, sp * q0 + cp * q1
+        v0, v1 = c[..., 0:1] + w0 - y, c[..., 1:2] + w1 + h_lower
+        tiny = np.hypot(v0, v1) <= 1e-14 * (1e-3 + np.abs(y))
+        v0 = np.where(tiny, -(w0 - dc[..., 1:2]), v0)
+        v1 = np.where(tiny, -(w1 + dc[..., 0:1]), v1)
+        return (v0, v1), (w0, w1), c, dc, p
+
     def range(self, c_lower, c_upper) -> float:
         """Largest ``|phi|`` that keeps the contact on both faces within disks of radii ``c_lower``, ``c_upper``."""
         A, B = self.lower, self.upper

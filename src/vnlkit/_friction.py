@@ -75,17 +75,8 @@ def _plane_spans(manipulator, phi):
     for k, js in enumerate(m.joint_shapes):
         sel = np.flatnonzero(m.crossing[:, k])
         pk = phi[..., k]
-        c, dc, p, _ = js.plane(pk)
-        yk = y[sel, k]
-        cp, sp = np.cos(pk)[..., None], np.sin(pk)[..., None]
-        q0, q1 = yk - p[..., 0:1], depth[sel, k, 1] - p[..., 1:2]
-        w0, w1 = cp * q0 - sp * q1, sp * q0 + cp * q1
-        v0, v1 = c[..., 0:1] + w0 - yk, c[..., 1:2] + w1 + depth[sel, k, 0]
-        g = np.hypot(v0, v1)
-        tiny = g <= 1e-14 * (1e-3 + np.abs(yk))
-        # a zero-length span (the holes meet at the contact) lies along the limit direction -(w + J dc)
-        v0 = np.where(tiny, -(w0 - dc[..., 1:2]), v0)
-        v1 = np.where(tiny, -(w1 + dc[..., 0:1]), v1)
+        # (a zero-length span, the holes meeting at the contact, lies along its limit direction -(w + J dc))
+        (v0, v1), (w0, w1), *_ = js.span_vectors(y[sel, k], depth[sel, k, 0], depth[sel, k, 1], pk)
         v[..., sel, k, 0], v[..., sel, k, 1] = v0, v1
         w[..., sel, k, 0], w[..., sel, k, 1] = w0, w1
     return v, w

@@ -54,18 +54,7 @@ def _rolling(theta, r, phi):
     c, s = np.cos(theta), np.sin(theta)
     cp, sp = np.cos(phi), np.sin(phi)
     ch, sh = np.cos(phi / 2), np.sin(phi / 2)
-    one = 1.0 - cp
-    # Rodrigues: R = cp I + sp [u]x + (1 - cp) u u^T with u = (c, s, 0)
-    R = np.empty(np.broadcast(theta, phi).shape + (3, 3))
-    R[..., 0, 0] = cp + one * c * c
-    R[..., 0, 1] = one * c * s
-    R[..., 0, 2] = sp * s
-    R[..., 1, 0] = one * c * s
-    R[..., 1, 1] = cp + one * s * s
-    R[..., 1, 2] = -sp * c
-    R[..., 2, 0] = -sp * s
-    R[..., 2, 1] = sp * c
-    R[..., 2, 2] = cp
+    R = _faces._rot_axis(theta, phi)  # Rodrigues: R = cp I + sp [u]x + (1 - cp) u u^T with u = (c, s, 0)
     # Q e_z = (s sh, -c sh, ch); Q^2 e_z = (s sp, -c sp, cp)
     t = np.empty(R.shape[:-1])
     t[..., 0] = r * s * (2 * sh - sp)

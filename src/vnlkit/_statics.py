@@ -275,17 +275,8 @@ def span_forces(manipulator, joint_angles):
     for k, js in enumerate(m.joint_shapes):
         sel = np.flatnonzero(m.crossing[:, k])
         pk = phi[..., k]
-        c, dc, p, t = js.plane(pk)
-        yk = hy[sel, k]
+        (v0, v1), _, c, dc, p = js.span_vectors(hy[sel, k], depth[sel, k, 0], depth[sel, k, 1], pk)
         cp, sp = np.cos(pk)[..., None], np.sin(pk)[..., None]
-        q0, q1 = yk - p[..., 0:1], depth[sel, k, 1] - p[..., 1:2]
-        w0, w1 = cp * q0 - sp * q1, sp * q0 + cp * q1
-        v0, v1 = c[..., 0:1] + w0 - yk, c[..., 1:2] + w1 + depth[sel, k, 0]
-        g = np.hypot(v0, v1)
-        tiny = g <= 1e-14 * (1e-3 + np.abs(yk))
-        # a zero-length span (the holes meet at the contact) pulls along the limit direction -(w + J dc)
-        v0 = np.where(tiny, -(w0 - dc[..., 1:2]), v0)
-        v1 = np.where(tiny, -(w1 + dc[..., 0:1]), v1)
         g = np.hypot(v0, v1)
         # toward the lower hole, rotated into the upper (disk k's) frame by R(-phi)
         a0, a1 = -v0 / g, -v1 / g
@@ -348,16 +339,9 @@ def general_recursion(manipulator, tensions, *, tol: float = 1e-15, max_iter: in
         B = rows.size
         js = m.joint_shapes[col]
         sel = np.flatnonzero(X[:, col])
-        c, dc, p, t = js.plane(x)
-        cp, sp = np.cos(x)[:, None], np.sin(x)[:, None]
         yk = hy[sel, col]
-        q0, q1 = yk - p[:, 0:1], depth[sel, col, 1] - p[:, 1:2]
-        w0, w1 = cp * q0 - sp * q1, sp * q0 + cp * q1
-        v0, v1 = c[:, 0:1] + w0 - yk, c[:, 1:2] + w1 + depth[sel, col, 0]
-        g = np.hypot(v0, v1)
-        tiny = g <= 1e-14 * (1e-3 + np.abs(yk))
-        v0 = np.where(tiny, -(w0 - dc[:, 1:2]), v0)
-        v1 = np.where(tiny, -(w1 + dc[:, 0:1]), v1)
+        (v0, v1), _, c, dc, p = js.span_vectors(yk, depth[sel, col, 0], depth[sel, col, 1], x)
+        cp, sp = np.cos(x)[:, None], np.sin(x)[:, None]
         g = np.hypot(v0, v1)
         a0, a1 = -v0 / g, -v1 / g  # toward the lower hole, lower frame
         fy, fz = cp * a0 + sp * a1, -sp * a0 + cp * a1  # in disk i's frame
@@ -378,16 +362,7 @@ def general_recursion(manipulator, tensions, *, tol: float = 1e-15, max_iter: in
             p1 = phi[:, i]
             js = m.joint_shapes[i]
             sel = np.flatnonzero(X[:, i])
-            c, dc, p, t = js.plane(p1)
-            cp, sp = np.cos(p1)[:, None], np.sin(p1)[:, None]
-            yk = m.lateral_offsets[sel, i]
-            q0, q1 = yk - p[:, 0:1], depth[sel, i, 1] - p[:, 1:2]
-            w0, w1 = cp * q0 - sp * q1, sp * q0 + cp * q1
-            v0, v1 = c[:, 0:1] + w0 - yk, c[:, 1:2] + w1 + depth[sel, i, 0]
-            g = np.hypot(v0, v1)
-            tiny = g <= 1e-14 * (1e-3 + np.abs(yk))
-            v0 = np.where(tiny, -(w0 - dc[:, 1:2]), v0)
-            v1 = np.where(tiny, -(w1 + dc[:, 0:1]), v1)
+            (v0, v1), _, c, dc, p = js.span_vectors(m.lateral_offsets[sel, i], depth[sel, i, 0], depth[sel, i, 1], p1)
             g = np.hypot(v0, v1)
             u = _to_paper(dth, np.stack([v0 / g, v1 / g], axis=-1))  # (B, m_sel, 3) toward the upper hole
             Ts = T[:, sel]
