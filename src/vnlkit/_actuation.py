@@ -75,15 +75,10 @@ def _elastic(m, stiffnesses=None, pretensions=None):
 
 
 def _setup(manipulator, loads):
-    from ._io import load
-    from ._loads import is_zero
+    """The manipulator and its loads (the file's by default; None when they apply nothing), as the inverse does."""
+    from ._inverse import _setup as setup
 
-    m = load(manipulator)
-    if loads is None:
-        loads = m.loads
-    if loads is not None and is_zero(loads):
-        loads = None
-    return m, loads
+    return setup(manipulator, loads)
 
 
 def _straight_spans(m):
