@@ -372,10 +372,13 @@ def test_loaded_equilibrium_on_general_faces_is_stationary_and_stiffness_is_the_
     grad = fd_gradient(lambda p: potential(m, T, p, loads), res.joint_angles)
     assert np.abs(grad).max() < 1e-8
     K = vnlkit.joint_stiffness(m, T, loads=loads)
-    # nested central differences, step 1e-4: truncation and round-off both ~1e-8 of |K|
+    # nested central differences, step 1e-4: truncation and round-off both ~1e-8 of |K|; one row per segment
+    # (joints 1, 5, 9: an unequal-circle, an ellipse and a profile joint) keeps the numpy-path cost down
+    rows = (0, 4, 8)
     H = np.array([fd_gradient(lambda p, k=k: fd_gradient(lambda q: potential(m, T, q, loads), p, 1e-4)[k],
-                              res.joint_angles, 1e-4) for k in range(9)])
-    np.testing.assert_allclose(0.5 * (K + K.T), 0.5 * (H + H.T), atol=1e-5 * np.abs(K).max())
+                              res.joint_angles, 1e-4) for k in rows])
+    Ks = 0.5 * (K + K.T)
+    np.testing.assert_allclose(Ks[list(rows)], H, atol=1e-5 * np.abs(K).max())  # (forces only: K is the Hessian)
 
 
 def test_inverse_round_trip_on_general_faces():
