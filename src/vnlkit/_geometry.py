@@ -49,6 +49,14 @@ def _frozen(values, dtype=float) -> np.ndarray:
     return arr
 
 
+def _real(value, name: str) -> np.ndarray:
+    """A geometry array as floats; anything not real numbers is a :class:`GeometryError` naming the field."""
+    try:
+        return as_real_array(value, name)
+    except ShapeError as e:
+        raise GeometryError(str(e)) from None
+
+
 def _mm(x: float) -> str:
     return f"{x * 1e3:.6g} mm"
 
@@ -233,17 +241,11 @@ class Manipulator:
         self._init_faces()
         for attr in ("disk_lengths", "disk_radii", "joint_orientations", "curve_radii",
                      "tendon_angles", "tendon_offsets"):
-            try:
-                arr = as_real_array(getattr(self, attr), attr)
-            except ShapeError as e:
-                raise GeometryError(str(e)) from None
+            arr = _real(getattr(self, attr), attr)
             if arr.ndim != 1:
                 raise GeometryError(f"Expected `{attr}` to be one-dimensional, got shape {arr.shape}")
             set_(self, attr, _frozen(arr))
-        try:
-            ends = as_real_array(self.tendon_end_disks, "tendon_end_disks")
-        except ShapeError as e:
-            raise GeometryError(str(e)) from None
+        ends = _real(self.tendon_end_disks, "tendon_end_disks")
         if ends.ndim != 1:
             raise GeometryError(f"Expected `tendon_end_disks` to be one-dimensional, got shape {ends.shape}")
         endsf = ends.astype(float)
@@ -251,10 +253,7 @@ class Manipulator:
             raise GeometryError(f"`tendon_end_disks` must be whole disk numbers, got {ends.tolist()}")
         set_(self, "tendon_end_disks", _frozen(ends, dtype=np.int64))
         if self.disk_masses is not None:
-            try:
-                masses = as_real_array(self.disk_masses, "disk_masses")
-            except ShapeError as e:
-                raise GeometryError(str(e)) from None
+            masses = _real(self.disk_masses, "disk_masses")
             if masses.shape != self.disk_lengths.shape:
                 raise GeometryError(
                     f"Expected `disk_masses` to have shape {self.disk_lengths.shape} (one per disk), got {masses.shape}")
@@ -294,10 +293,7 @@ class Manipulator:
         if self.faces is None:
             if self.curve_radii is None:
                 raise GeometryError("give `curve_radii` (circular faces) or `faces` (per joint, (lower, upper))")
-            try:
-                r = as_real_array(self.curve_radii, "curve_radii")
-            except ShapeError as e:
-                raise GeometryError(str(e)) from None
+            r = _real(self.curve_radii, "curve_radii")
             if r.ndim != 1:
                 raise GeometryError(f"Expected `curve_radii` to be one-dimensional, got shape {r.shape}")
             for i, v in enumerate(r):
