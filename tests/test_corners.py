@@ -111,10 +111,11 @@ def test_a_nearly_slack_joint_is_still_solved():
     assert (K[6:] < 1e-10).all() and (K[:6] > 1e-3).all()  # the distal joints are nearly free
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: tensions_for_angles' least-norm answer can be longer than a "
-                   "feasible tension vector when the holes sit near the axis (moment arms 1e-8..1e-4 m): by 2e-7 "
-                   "(relative) with 0.05-5 N tensions, 1.6e-6 over six decades (SLSQP's stopping rule); found by "
-                   "the corner strategies")
+@pytest.mark.xfail(strict=False, reason="known gap with scipy < 1.17: tensions_for_angles' least-norm answer can be "
+                   "longer than a feasible tension vector when the holes sit near the axis (moment arms "
+                   "1e-8..1e-4 m): by 2e-7 (relative) with 0.05-5 N tensions, 1.6e-6 over six decades (SLSQP's "
+                   "stopping rule); found by the corner strategies.  scipy 1.17.1's SLSQP passes it (8.6e-6 "
+                   "shorter than the feasible vector), so the mark is not strict: the outcome depends on scipy")
 def test_least_norm_with_tiny_moment_arms_and_six_decades_of_tension():
     m = vnlkit.Manipulator(
         disk_lengths=[0.01561289, 0.00822527, 0.01144459, 0.00902165, 0.01521712, 0.01320242, 0.01517448],

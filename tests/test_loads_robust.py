@@ -17,7 +17,7 @@ import pytest
 
 import vnlkit
 from vnlkit import Loads, Status
-from vnlkit import _loads
+from vnlkit import _loaded, _loads
 
 _spec = importlib.util.spec_from_file_location(
     "loaded_robustness", pathlib.Path(__file__).parent.parent / "benchmarks" / "loaded_robustness.py")
@@ -70,17 +70,17 @@ def _case(c):
 
 def _continuation_only(m, T, loads):
     """The continuation without the fallback (no snap-through, no last-resort descent): did it give up?"""
-    saved = _loads._descend
+    saved = _loaded._descend
 
     def never(manipulator, T, phi0, loads, scale, tol, **kw):
         rows = phi0.shape[0]
         return phi0, np.zeros(rows, bool), np.zeros(rows, np.int64), np.full(rows, np.inf), np.zeros(rows, bool)
 
-    _loads._descend = never
+    _loaded._descend = never
     try:
         return vnlkit.solve(m, T[None], loads=loads)
     finally:
-        _loads._descend = saved
+        _loaded._descend = saved
 
 
 @pytest.mark.parametrize("kernel", ["auto", "numpy"])
@@ -189,7 +189,7 @@ def test_descent_finds_the_minimum_from_far_away_and_leaves_a_saddle():
     """_descend alone: from straight under the fold's full load, and from paper-1's straight, buckled state."""
     m, T, loads = _case(FOLD)
     ref = vnlkit.solve(m, T, loads=loads).joint_angles
-    x, conv, _, res, left = _loads._descend(m, T[None], np.zeros((1, m.n_joints)), loads, np.ones(1), 1e-12)
+    x, conv, _, res, left = _loaded._descend(m, T[None], np.zeros((1, m.n_joints)), loads, np.ones(1), 1e-12)
     assert conv[0] and res[0] < 1e-12 and not left[0]
     assert np.abs(lr.oracle_gradient(m, T, x[0], loads)).max() < 1e-9
     found = lr.oracle(m, T, loads, starts=2, first_only=False)
@@ -198,7 +198,7 @@ def test_descent_finds_the_minimum_from_far_away_and_leaves_a_saddle():
     # stable, buckled one
     p1 = vnlkit.load("paper-1")
     push = Loads(tip_force=(0.0, 0.0, -50.0))
-    x, conv, _, res, _ = _loads._descend(p1, np.array([[1.0, 1.0]]), np.zeros((1, 9)), push, np.ones(1), 1e-12)
+    x, conv, _, res, _ = _loaded._descend(p1, np.array([[1.0, 1.0]]), np.zeros((1, 9)), push, np.ones(1), 1e-12)
     assert conv[0] and np.abs(x).max() > 0.1
     st, ev = _loads.stability(p1, np.array([1.0, 1.0]), x[0], push)
     assert bool(st) and ev > 0

@@ -40,7 +40,9 @@ from ._inverse import (
 from ._loads import Loads, PointForce
 from ._stiffness import ComplianceDirections, compliance_directions, joint_stiffness, tip_compliance
 from ._paper import TABLE_II, PaperCase, paper_cases
-from ._statics import Equilibrium, closed_form_angles, contact_loads, recursion, solve
+from ._equilibrium import Equilibrium
+from ._solve import solve
+from ._statics import closed_form_angles, contact_loads, recursion
 from ._friction import edge_turns, solve_path, span_turns
 from ._tensions import Status
 from ._kernels import num_threads, set_num_threads

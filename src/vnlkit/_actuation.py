@@ -34,7 +34,8 @@ import numpy as np
 from . import _faces
 from . import _kinematics as kin
 from ._errors import ShapeError, SolveError, VnlkitError
-from ._statics import Equilibrium, contact_loads
+from ._equilibrium import Equilibrium
+from ._statics import contact_loads
 from ._tensions import STATUS_MESSAGES, Status
 
 __all__ = ["ActuationError", "DisplacementEquilibrium", "ActuatorSolution", "solve_displacements",

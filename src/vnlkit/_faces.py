@@ -37,6 +37,9 @@ import numpy as np
 from ._errors import GeometryError, ShapeError, as_real_array
 
 _SIZE = (1e-9, 10.0)  # m, as vnlkit._geometry.LENGTH_RANGE
+#: points of a joint's contact range scanned for the minima of its potential (general faces; the statics'
+#: numpy reference and the compiled kernel scan the same grid)
+SCAN_POINTS = 33
 
 
 def _size_ok(v, what):

@@ -30,7 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _faces, _loads
+from ._equilibrium import Equilibrium
 from ._errors import ShapeError, SolveError
+from ._frictionless import solve_frictionless
+from ._statics import span_forces
 from ._tensions import Status, check_tensions, raise_for_single
 
 __all__ = ["edge_turns", "span_turns", "branch_span_tensions", "solve_friction", "solve_path",
@@ -252,8 +255,6 @@ def _tol(T, m):
 def solve_friction(m, tensions, friction, sliding=None, *, loads=None, method="auto", kernel="auto", tol=None,
                    max_iter: int = 60, **options):
     """The equilibrium on a sliding branch (see :func:`vnlkit.solve`'s ``friction`` and ``sliding``)."""
-    from ._statics import Equilibrium, solve
-
     if method not in ("auto", "loaded"):
         raise ValueError(f"method={method!r} is frictionless; with friction use method='auto'")
     mu = friction_coefficients(m, friction)
@@ -264,8 +265,8 @@ def solve_friction(m, tensions, friction, sliding=None, *, loads=None, method="a
         loads = m.loads
     use_loads = None if loads is None or _loads.is_zero(loads) else loads
     # the frictionless equilibrium: the starting point, and (sliding=None) the directions of monotone loading
-    base = solve(m, raw, loads=use_loads if use_loads is not None else _loads.Loads(), kernel=kernel,
-                 friction=0.0, **options)
+    base = solve_frictionless(m, raw, loads=use_loads if use_loads is not None else _loads.Loads(), kernel=kernel,
+                              **options)
     batch = T.shape[:-1]
     n, nt = m.n_joints, m.n_tendons
     T2 = T.reshape(-1, nt)
@@ -361,8 +362,6 @@ def span_contact_loads(m, span_tensions, joint_angles, loads=None):
     with its own tension ``t_jk`` along its own direction, the loads above, and
     the contact.  Returns ``forces, moments`` ``(..., n_joints, 3)``.
     """
-    from ._statics import span_forces
-
     phi = np.asarray(joint_angles, dtype=float)
     t = np.asarray(span_tensions, dtype=float)
     f, r_tb, r_cb = span_forces(m, np.nan_to_num(phi))
@@ -560,7 +559,6 @@ def solve_path(manipulator, tensions, *, loads=None, friction=None, stick_compli
     (True, True)
     """
     from ._io import load
-    from ._statics import Equilibrium
     from ._tensions import describe_row
     from ._errors import TensionError
 
@@ -666,6 +664,4 @@ def solve_path(manipulator, tensions, *, loads=None, friction=None, stick_compli
 
 
 def _frictionless(m, T, loads):
-    from ._statics import solve
-
-    return solve(m, T, loads=loads if loads is not None else _loads.Loads(), friction=0.0).joint_angles
+    return solve_frictionless(m, T, loads=loads if loads is not None else _loads.Loads()).joint_angles

@@ -141,7 +141,7 @@ def tensions_for_angles(manipulator, joint_angles, min_tension: float = 0.1, sti
     resid = np.abs(A_s @ T - rhs_s).max() * scale if T is not None else np.inf
     if T is None or resid > tol:
         # nearest reachable: the bounded least-squares balance, then the forward model with those tensions
-        from ._statics import solve
+        from ._solve import solve
 
         fit = optimize.lsq_linear(a.T / scale, Q / scale, bounds=(lo, np.inf), lsmr_tol="auto")
         if T is None:
@@ -251,7 +251,7 @@ def tensions_for_tip(manipulator, position, orientation=None, min_tension: float
     from scipy import optimize
     from scipy.spatial.transform import Rotation
 
-    from ._statics import solve
+    from ._solve import solve
 
     m, loads = _setup(manipulator, loads)
     p_target = as_real_array(position, "position")

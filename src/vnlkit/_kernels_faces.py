@@ -52,9 +52,9 @@ _GL = 4  # Gauss-Legendre nodes of the arc-length remainder
 
 
 def _scan_points():
-    from ._statics import _SCAN
+    from ._faces import SCAN_POINTS
 
-    return _SCAN
+    return SCAN_POINTS
 
 
 #: profiles whose tension spline is stiffer than this (``p * max dy``) are left to numpy: nearly polygonal faces,
@@ -739,24 +739,3 @@ def faces_batch(manipulator, T2, want_pose=True):
     _compiled()(T2, *C, want_pose, phi, pose, in_range, *scratch)
     return phi, (pose if want_pose else None), in_range
 
-
-def solve(manipulator, tensions, loads):
-    """:func:`vnlkit.solve` without loads for general faces, through the kernel: an ``Equilibrium`` as the numpy
-    path makes it (``method="decoupled"``, the same status codes), its tip pose already filled in."""
-    from ._statics import Equilibrium
-    from ._tensions import Status, check_tensions, raise_for_single
-
-    m = manipulator
-    raw = np.asarray(tensions, dtype=float)
-    T, status = check_tensions(m, raw)
-    raise_for_single(m, raw, T, status)
-    batch = T.shape[:-1]
-    phi, pose, in_range = faces_batch(m, np.ascontiguousarray(T.reshape(-1, m.n_tendons)))
-    status = status.copy()
-    status[(status == 0) & ~in_range.reshape(batch)] = Status.OUT_OF_CONTACT_RANGE
-    res = Equilibrium(m, T, phi.reshape(batch + (m.n_joints,)), status, method="decoupled", loads=loads)
-    res.__dict__["tip_pose"] = pose.reshape(batch + (4, 4))
-    res._flag_rows()  # the flagged-row rule (docs/conventions.md), as on every other path
-    if np.any(status != 0):
-        object.__setattr__(res, "input_tensions", raw)
-    return res

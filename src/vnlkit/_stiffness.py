@@ -24,7 +24,7 @@ __all__ = ["joint_stiffness", "tip_compliance", "compliance_directions", "Compli
 
 def _equilibrium(manipulator, tensions, loads, friction=None, sliding=None):
     from ._io import load
-    from ._statics import solve
+    from ._solve import solve
 
     m = load(manipulator)
     res = solve(m, tensions, loads=loads, friction=friction, sliding=sliding)

@@ -276,7 +276,7 @@ def _print_result(m, T, res, out=None):
 
 def cmd_solve(args):
     from ._io import load
-    from ._statics import solve
+    from ._solve import solve
 
     m = load(args.source)
     if args.displacements_mm is not None:
@@ -433,7 +433,7 @@ def cmd_show(args):
 def cmd_reproduce(args):
     from ._io import load
     from ._paper import TABLE_II, paper_cases
-    from ._statics import solve
+    from ._solve import solve
 
     report = {"manipulators": [], "checks": []}
     failures = 0
@@ -546,7 +546,7 @@ def cmd_stiffness(args):
 def cmd_inverse(args):
     from ._inverse import tensions_for_angles, tensions_for_tip
     from ._io import load
-    from ._statics import solve
+    from ._solve import solve
 
     m = load(args.source)
     loads = _loads_from_args(m, args)

@@ -444,7 +444,7 @@ def validate_against_mujoco(manipulator, tensions, loads=None, *, method: str = 
     ``options`` go to :func:`mujoco_equilibrium` (``sim_time``, ``mjcf_options``, ...);
     ``theirs.settled`` says whether MuJoCo came to rest.
     """
-    from ._statics import solve
+    from ._solve import solve
 
     m = load(manipulator)
     ours = solve(m, tensions, loads=loads)

@@ -119,7 +119,7 @@ def chunk_table(manipulator, spec: SweepSpec, index: int):
     """The pyarrow Table of chunk ``index`` (solved with :func:`vnlkit.solve`)."""
     import pyarrow as pa
 
-    from ._statics import solve
+    from ._solve import solve
 
     m = load(manipulator)
     T = chunk_tensions(spec, m.n_tendons, index)

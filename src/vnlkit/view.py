@@ -23,7 +23,7 @@ import numpy as np
 
 from . import _mesh
 from ._io import load
-from ._statics import solve
+from ._solve import solve
 
 __all__ = ["Viewer", "serve"]
 

@@ -25,7 +25,7 @@ import numpy as np
 from . import _mesh
 from ._io import load
 from ._feasibility import colliding_disks
-from ._statics import solve
+from ._solve import solve
 
 __all__ = ["plot_shape", "save_shape", "reproduce_plots", "style", "TENDON_COLOURS", "STATE_COLOURS",
            "WARNING_COLOUR"]

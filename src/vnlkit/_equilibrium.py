@@ -1,0 +1,301 @@
+"""The result of every solve: :class:`Equilibrium`, batch-first, its heavy outputs computed when read.
+
+Every solver (closed form, decoupled general faces, recursions, the loaded
+Newton, friction branches and paths, displacement actuation) returns this one
+type; the flagged-row rule (``docs/conventions.md``) is applied here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from . import _kinematics as kin
+from ._statics import contact_loads
+from ._tensions import STATUS_MESSAGES, Status, describe_row
+
+__all__ = ["Equilibrium"]
+
+
+@dataclass(frozen=True, eq=False)
+class Equilibrium:
+    """The static equilibrium of a manipulator under tensions (and loads), batch-first.
+
+    Attributes
+    ----------
+    manipulator : Manipulator
+    tensions : ndarray, shape (..., n_tendons)
+        N, as given (NaN in flagged rows; the given ones are in ``input_tensions``).
+    joint_angles : ndarray, shape (..., n_joints)
+        rad, right-handed about each joint's rolling axis (NaN in flagged rows).
+    status : ndarray of int8, shape (...)
+        0 where the row is valid; otherwise a :class:`vnlkit.Status` code.
+    method : str
+        ``"closed_form"``, ``"recursion"`` or ``"loaded"``.
+    converged, iterations, residual :
+        Solver information: all True / 0 / 0.0 for the load-free direct
+        methods; for loaded solves see :func:`vnlkit.solve`.
+
+    The heavy outputs (:attr:`disk_poses`, :attr:`contact_forces`, ...) are
+    computed when first read; so are the trust checks (:attr:`clearance`,
+    :attr:`collides`, :attr:`contact_normal_forces`, :attr:`contact_separates`,
+    :attr:`required_contact_friction`, :attr:`feasible`).
+
+    A flagged row (``status != 0``) holds NaN in every float output and
+    False in every bool output; ``converged``, ``iterations`` and
+    ``residual`` describe the solver's attempt and keep their values
+    (``docs/conventions.md``).
+    """
+
+    manipulator: object
+    tensions: np.ndarray
+    joint_angles: np.ndarray
+    status: np.ndarray
+    method: str = "closed_form"
+    loads: object = None
+    converged: np.ndarray | bool = True
+    iterations: np.ndarray | int = 0
+    residual: np.ndarray | float = 0.0
+    _contacts: object = field(default=None, repr=False)
+    input_tensions: np.ndarray | None = field(default=None, repr=False)
+    _extra: dict | None = field(default=None, repr=False)  # friction: span tensions, coefficients, sliding
+
+    def __repr__(self) -> str:
+        m = self.manipulator
+        shape = self.status.shape
+        if shape:
+            head = f"batch {shape}, {int(np.count_nonzero(self.status == 0))} of {self.status.size} rows valid"
+        else:
+            head = "valid" if self.valid else f"invalid ({STATUS_MESSAGES.get(int(self.status), self.status)})"
+            if self.valid:
+                head += ", joint angles (deg) " + np.array2string(np.degrees(self.joint_angles), precision=3)
+        extra = ""
+        if self.method == "loaded":
+            extra = f", converged {np.all(self.converged)}, residual <= {np.nanmax(self.residual):.1e} N m"
+        return f"Equilibrium({m.name or 'manipulator'}, {self.method}, {head}{extra})"
+
+    @property
+    def valid(self) -> np.ndarray:
+        """``(...)`` bool: the row's inputs were good and its answer is trustworthy."""
+        return self.status == Status.OK
+
+    @property
+    def shape(self) -> tuple:
+        """The batch shape."""
+        return self.status.shape
+
+    @cached_property
+    def in_contact_range(self) -> np.ndarray:
+        """``(..., n_joints)`` bool: ``|phi_k| <=`` the joint's contact-range bound."""
+        with np.errstate(invalid="ignore"):
+            return np.abs(self.joint_angles) <= self.manipulator.contact_range
+
+    @cached_property
+    def tip_pose(self) -> np.ndarray:
+        """``world_T_tip``, ``(..., 4, 4)``, m."""
+        return self._nan_flagged(kin.tip_pose(self.manipulator, self.joint_angles))
+
+    @cached_property
+    def disk_poses(self) -> np.ndarray:
+        """``world_T_disk`` for every disk, ``(..., n_disks, 4, 4)``, m."""
+        return self._nan_flagged(kin.disk_poses(self.manipulator, self.joint_angles))
+
+    def _contact(self):
+        if self._contacts is None:
+            return contact_loads(self.manipulator, self.tensions, self.joint_angles)
+        if callable(self._contacts):
+            return self._contacts()
+        return self._contacts
+
+    @cached_property
+    def contact_forces(self) -> np.ndarray:
+        """``(..., n_joints, 3)`` N: force on disk k from disk k-1, in disk k's paper frame."""
+        return self._nan_flagged(self._contact()[0])
+
+    @cached_property
+    def contact_moments(self) -> np.ndarray:
+        """``(..., n_joints, 3)`` N m: pure contact moment on disk k, about the contact line's centre."""
+        return self._nan_flagged(self._contact()[1])
+
+    @cached_property
+    def hole_positions(self) -> np.ndarray:
+        """World positions of the hole exits, ``(..., n_tendons, n_joints, 2, 3)``; see :func:`vnlkit.hole_positions`."""
+        return self._nan_flagged(kin.hole_positions(self.manipulator, self.joint_angles))
+
+    @cached_property
+    def tendon_lengths(self) -> np.ndarray:
+        """``(..., n_tendons)`` m, base bottom face to knot."""
+        return self._nan_flagged(kin.tendon_lengths(self.manipulator, self.joint_angles))
+
+    @cached_property
+    def tendon_length_changes(self) -> np.ndarray:
+        """``(..., n_tendons)`` m, relative to straight; negative when pulled in."""
+        return self._nan_flagged(kin.tendon_length_changes(self.manipulator, self.joint_angles))
+
+    @cached_property
+    def span_tensions(self) -> np.ndarray:
+        """``(..., n_tendons, n_joints)`` N: tendon j's tension in its span at joint k (0 where it does not cross).
+
+        Without friction every span carries the tendon's tension; with it, the
+        capstan losses from the actuator (docs/model.md, section 8).
+        """
+        if self._extra is not None and "span_tensions" in self._extra:
+            return self._extra["span_tensions"]
+        return np.where(self.manipulator.crossing, np.asarray(self.tensions, float)[..., None], 0.0)
+
+    @property
+    def friction(self):
+        """``(n_tendons,)`` capstan coefficients used, or None for a frictionless solve."""
+        return None if self._extra is None else self._extra.get("friction")
+
+    @property
+    def slip(self):
+        """:func:`vnlkit.solve_path` only: ``(n_steps, n_tendons, n_joints, 2)`` int8 state of every hole edge
+        (lower, upper) of every joint: +1 sliding toward the actuator, -1 away, 0 stuck."""
+        return self._path_info("slip")
+
+    @property
+    def actuator_work(self):
+        """:func:`vnlkit.solve_path` only: ``(n_steps,)`` J, the actuators' work from the start (cumulative)."""
+        return self._path_info("actuator_work")
+
+    @property
+    def dissipation(self):
+        """:func:`vnlkit.solve_path` only: ``(n_steps,)`` J, the friction work at the holes (cumulative)."""
+        return self._path_info("dissipation")
+
+    def _path_info(self, name):
+        if self._extra is None or "path" not in self._extra:
+            raise AttributeError(f"`{name}` belongs to vnlkit.solve_path results")
+        return getattr(self._extra["path"], name)
+
+    @property
+    def sliding(self):
+        """``(..., n_tendons)`` sliding direction of every tendon (+1 toward its actuator, -1 away), or None."""
+        return None if self._extra is None else self._extra.get("sliding")
+
+    @cached_property
+    def _stability(self):
+        from ._loads import is_zero, stability
+
+        loads = None if self.loads is None or is_zero(self.loads) else self.loads
+        return stability(self.manipulator, np.nan_to_num(self.tensions), self.joint_angles, loads)
+
+    @property
+    def stable(self) -> np.ndarray:
+        """``(...)`` bool: the Hessian of the total potential is positive definite (a stable equilibrium)."""
+        return self._stability[0]
+
+    @property
+    def min_eigenvalue(self) -> np.ndarray:
+        """``(...)`` N m/rad: the Hessian's smallest eigenvalue (symmetric part, see :mod:`vnlkit.loads`)."""
+        return self._stability[1]
+
+    # -------------------------------------------------------------- trust: collision and contact feasibility
+    @cached_property
+    def _collision(self):
+        from ._feasibility import collision
+
+        return collision(self.manipulator, np.where(self.valid[..., None], self.joint_angles, np.nan))
+
+    @property
+    def clearance(self) -> np.ndarray:
+        """``(...)`` m: smallest distance between the solids of non-adjacent disks (``<= 0``: minus the depth of the
+        deepest overlap; ``inf`` without such pairs; NaN in flagged rows).  See :mod:`vnlkit._feasibility`."""
+        return self._collision[0]
+
+    @property
+    def collides(self) -> np.ndarray:
+        """``(...)`` bool: two non-adjacent disks overlap or touch (``clearance <= 0``)."""
+        return self._collision[1]
+
+    @cached_property
+    def _contact_split(self):
+        from ._feasibility import contact_feasibility
+
+        return contact_feasibility(self.manipulator, self.contact_forces, self.joint_angles)
+
+    @property
+    def contact_normal_forces(self) -> np.ndarray:
+        """``(..., n_joints)`` N: contact force on disk k along the faces' common normal (positive: compression)."""
+        return self._contact_split[0]
+
+    @property
+    def contact_tangential_forces(self) -> np.ndarray:
+        """``(..., n_joints)`` N: in-plane tangential contact force, along ``x cross n`` of disk k's paper frame."""
+        return self._contact_split[1]
+
+    @property
+    def contact_separates(self) -> np.ndarray:
+        """``(..., n_joints)`` bool: the contact would have to pull (negative normal force): the disks lift off."""
+        with np.errstate(invalid="ignore"):
+            return self._contact_split[0] < 0
+
+    @property
+    def required_contact_friction(self) -> np.ndarray:
+        """``(..., n_joints)``: ``|tangential| / normal``, the friction coefficient needed to roll without slip
+        (``inf`` where the contact separates, NaN in flagged rows)."""
+        return self._contact_split[2]
+
+    @property
+    def feasible(self) -> np.ndarray:
+        """``(...)`` bool: valid, every joint in its contact range, no self-collision, no contact separating."""
+        return (self.valid & self.in_contact_range.all(axis=-1) & ~self.collides
+                & ~self.contact_separates.any(axis=-1))
+
+    def _nan_flagged(self, arr):
+        """``arr`` (batch axes first) with NaN in the flagged rows (the rule of docs/conventions.md)."""
+        bad = self.status != Status.OK
+        if np.any(bad):
+            arr = np.array(arr, dtype=float)
+            arr[bad] = np.nan
+        return arr
+
+    def _flag_rows(self) -> None:
+        """The flagged-row rule (docs/conventions.md): a row whose status is not OK holds NaN in every float
+        output; its given tensions stay in ``input_tensions``."""
+        bad = self.status != Status.OK
+        if not np.any(bad):
+            return
+        phi = self.joint_angles
+        if phi.flags.writeable:
+            phi[bad] = np.nan  # in place: a lazy output's closure (the loaded contacts) shares the array
+        else:
+            phi = np.array(phi, dtype=float)
+            phi[bad] = np.nan
+            object.__setattr__(self, "joint_angles", phi)
+        T = np.array(self.tensions, dtype=float)  # a copy: it may be the caller's array
+        T[bad] = np.nan
+        object.__setattr__(self, "tensions", T)
+        for key in ("tip_pose",):
+            if key in self.__dict__:
+                arr = np.array(self.__dict__[key], dtype=float)
+                arr[bad] = np.nan
+                self.__dict__[key] = arr
+        if isinstance(self._contacts, tuple):
+            f, M = (np.array(a, dtype=float) for a in self._contacts)
+            f[bad] = np.nan
+            M[bad] = np.nan
+            object.__setattr__(self, "_contacts", (f, M))
+
+    def errors(self) -> list[tuple[tuple, str]]:
+        """``[(index, message), ...]`` for every rejected row of the batch."""
+        out = []
+        for idx in zip(*np.nonzero(self.status)) if self.status.ndim else ([()] if self.status else []):
+            code = int(self.status[idx])
+            if code in (Status.NONFINITE_TENSION, Status.NEGATIVE_TENSION, Status.SLACK_JOINT,
+                        Status.TENSION_OUT_OF_RANGE):
+                raw = self.tensions if self.input_tensions is None else self.input_tensions
+                msg = describe_row(self.manipulator, raw[idx], code)
+            else:
+                msg = STATUS_MESSAGES.get(code, f"status {code}")
+            out.append((tuple(int(i) for i in idx), msg))
+        return out
+
+    def _repr_html_(self) -> str:
+        """Notebook display: status, joint angles and tip position per row (see :mod:`vnlkit._display`)."""
+        from ._display import result_html
+
+        return result_html(self)
