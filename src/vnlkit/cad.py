@@ -88,6 +88,17 @@ def _face_cut(face, theta, top, L, reach, big, points):
     return prism.transform([[-s, 0.0, c, 0.0], [c, 0.0, s, 0.0], [0.0, 1.0, 0.0, 0.0]])
 
 
+def _cylinder(height, radius, segments):
+    """``Manifold.cylinder`` with ``segments`` around: manifold3d >= 4 names the count ``quality``, earlier
+    versions ``circular_segments``."""
+    from manifold3d import Manifold
+
+    try:
+        return Manifold.cylinder(height, radius, quality=segments)
+    except TypeError:
+        return Manifold.cylinder(height, radius, circular_segments=segments)
+
+
 def distinct_disks(manipulator) -> list[list[int]]:
     """Groups of disk indices that are the same part (same shape in their own frames)."""
     m = load(manipulator)
@@ -99,8 +110,6 @@ def distinct_disks(manipulator) -> list[list[int]]:
 
 def disk_solid(manipulator, i: int, hole_diameter: float, segments: int = 128):
     """Disk ``i`` as a ``manifold3d.Manifold`` in metres, in its own frame (see the module notes)."""
-    from manifold3d import Manifold
-
     m = load(manipulator)
     L, c = float(m.disk_lengths[i]), float(m.disk_radii[i])
     t, where = m.rim_clearance(i)
@@ -112,7 +121,7 @@ def disk_solid(manipulator, i: int, hole_diameter: float, segments: int = 128):
     deepest = max([float(m.faces[k - 1][side].depth(reach)) for k, side in ((i, 1), (i + 1, 0))
                    if 1 <= k <= m.n_joints] + [0.0])
     big = 4 * (c + L + deepest)
-    body = Manifold.cylinder(L, c, circular_segments=segments)
+    body = _cylinder(L, c, segments)
     for k, side in ((i + 1, 0), (i, 1)):  # top face: joint i+1's lower face; bottom face: joint i's upper
         if not 1 <= k <= m.n_joints:
             continue
@@ -123,7 +132,7 @@ def disk_solid(manipulator, i: int, hole_diameter: float, segments: int = 128):
         if d + hr >= c:
             raise GeometryError(f"disks[{i}]: a {hole_diameter * 1e3:g} mm hole at offset {d * 1e3:g} mm breaks "
                                 f"through the rim (radius {c * 1e3:g} mm)")
-        hole = Manifold.cylinder(L + 2 * big, hr, circular_segments=48).translate(
+        hole = _cylinder(L + 2 * big, hr, 48).translate(
             (d * math.cos(a), d * math.sin(a), -big))
         body = body - hole
     holes = _holes(m, i)
