@@ -17,12 +17,14 @@ from . import _io, _kernels, _kernels_faces
 from ._equilibrium import Equilibrium
 from ._errors import TensionError, as_real_array
 from ._geometry import Manipulator
-from ._loaded import solve_loaded
+from ._loaded import solve_loaded, solve_loaded_compiled
 from ._loads import is_zero
 from ._statics import closed_form_angles, decoupled_angles, general_recursion, recursion
 from ._tensions import Status, check_tensions, describe_row, raise_for_single
 
 __all__ = ["solve_frictionless"]
+
+_LOADED_OPTIONS = {"tol", "max_iter", "ramp_steps", "max_jump", "min_step", "max_snaps"}
 
 
 def solve_frictionless(manipulator, tensions, *, loads=None, method: str = "auto", kernel: str = "auto",
@@ -42,6 +44,11 @@ def solve_frictionless(manipulator, tensions, *, loads=None, method: str = "auto
     if (method in ("auto", "closed_form") and no_load and not options and kernel != "numpy"
             and _kernels.AVAILABLE and _kernels_faces.supported(m)):  # general faces, compiled
         return _solve_faces_kernel(m, tensions, loads)
+    if (method in ("auto", "loaded") and not no_load and kernel != "numpy" and _kernels.AVAILABLE
+            and m.equal_circles and set(options) <= _LOADED_OPTIONS):  # loaded, compiled: the common case
+        result = solve_loaded_compiled(m, tensions, loads, **options)
+        if result is not None:
+            return result
     raw = as_real_array(tensions, "tensions")
     T, status = check_tensions(m, raw)
     raise_for_single(m, raw, T, status)

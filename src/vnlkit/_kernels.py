@@ -403,8 +403,8 @@ def _loaded_rows(T, phi, scale, psi, Xf, r, ct, st, L, bodies, local, forces, mo
 
 
 
-def loaded_terms(manipulator, T, phi, point_loads, scale):
-    """``(G (B, n), K (B, n, n))`` for ``T (B, m)``, ``phi (B, n)``, ``scale (B,)`` (C-contiguous float64)."""
+def loaded_constants(manipulator):
+    """The manipulator's arrays :func:`_loaded_rows` reads (cached on the manipulator)."""
     cache = manipulator.__dict__.setdefault("_kernel_cache", {})
     if "loaded" not in cache:
         m = manipulator
@@ -413,7 +413,12 @@ def loaded_terms(manipulator, T, phi, point_loads, scale):
                            np.ascontiguousarray(m.crossing.astype(np.float64)), np.ascontiguousarray(r),
                            np.ascontiguousarray(np.cos(m.joint_orientations)),
                            np.ascontiguousarray(np.sin(m.joint_orientations)), np.ascontiguousarray(m.disk_lengths))
-    psi, Xf, r, ct, st, L = cache["loaded"]
+    return cache["loaded"]
+
+
+def loaded_terms(manipulator, T, phi, point_loads, scale):
+    """``(G (B, n), K (B, n, n))`` for ``T (B, m)``, ``phi (B, n)``, ``scale (B,)`` (C-contiguous float64)."""
+    psi, Xf, r, ct, st, L = loaded_constants(manipulator)
     bodies, local, forces, moments = point_loads
     B, n = phi.shape
     G = np.empty((B, n))

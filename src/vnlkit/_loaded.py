@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _kernels, _kernels_loaded
 from ._equilibrium import Equilibrium
-from ._errors import SolveError
-from ._loads import _residual, generalized_forces, loaded_contacts, tendon_capacity
+from ._errors import SolveError, as_real_array
+from ._loads import _point_loads_cached, _residual, generalized_forces, loaded_contacts, tendon_capacity
 from ._statics import closed_form_angles
 from ._tensions import Status
 
-__all__ = ["solve_loaded"]
+__all__ = ["solve_loaded", "solve_loaded_compiled"]
 
 
 def _newton(manipulator, T, phi0, loads, scale, active, tol, max_iter, max_step, kernel="auto"):
@@ -174,6 +175,7 @@ def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter:
     batch = T.shape[:-1]
     status = np.asarray(status).reshape(-1).copy()
     active = status == Status.OK
+    use_kernel = kernel != "numpy" and _kernels_loaded.AVAILABLE and manipulator.equal_circles
     phi = np.where(active[..., None],
                    closed_form_angles(manipulator, np.where(active[..., None], T, 1.0), kernel=kernel), np.nan)
     phi_free = phi.copy()
@@ -184,6 +186,32 @@ def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter:
     failed = np.zeros(batch, dtype=bool)
     snaps = np.zeros(batch, dtype=np.int64)
     stable = np.ones(batch, dtype=bool)  # tensions alone: every joint has positive stiffness
+    residual = None
+
+    def snap(stuck, target):
+        # the branch ends here: snap through to the stable equilibrium the potential descends to, and go on
+        S = np.flatnonzero(stuck & (snaps < max_snaps))
+        if S.size:
+            xs, cs, its, _, _ = _descend(manipulator, Tsafe[S], phi[S], loads, target[S], tol, kernel=kernel)
+            total_iters[S] += its
+            snaps[S] += 1
+            got = S[cs]
+            phi[got], lam[got], stable[got], step[got] = xs[cs], target[got], True, 4 * min_step
+            stuck[got] = False
+        failed[stuck] = True
+
+    A = np.flatnonzero(active)
+    if use_kernel and A.size:
+        # the continuation compiled, row by row (same algorithm); rows whose branch ends come back here
+        x, lam[A], step[A], stable[A], total_iters[A], state, res_k, _ = _kernels_loaded.continuation(
+            manipulator, Tsafe[A], phi[A], _point_loads_cached(manipulator, loads), tol=tol, max_iter=max_iter,
+            ramp_steps=ramp_steps, max_jump=max_jump, min_step=min_step)
+        phi[A] = x
+        residual = np.full(batch, np.nan)
+        residual[A] = res_k
+        ended = np.zeros(batch, dtype=bool)
+        ended[A[state == 1]] = True
+        snap(ended, np.minimum(1.0, lam + 2 * step))  # the load step that failed (its step was halved since)
     while True:
         todo = active & ~failed & (lam < 1.0)
         if not todo.any():
@@ -203,16 +231,7 @@ def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter:
         step[bad] /= 2
         stuck = bad & (step < min_step)
         step[ok] = np.minimum(2 * step[ok], 1.0)
-        # the branch ends here: snap through to the stable equilibrium the potential descends to, and go on
-        S = np.flatnonzero(stuck & (snaps < max_snaps))
-        if S.size:
-            xs, cs, its, _, _ = _descend(manipulator, Tsafe[S], phi[S], loads, target[S], tol, kernel=kernel)
-            total_iters[S] += its
-            snaps[S] += 1
-            got = S[cs]
-            phi[got], lam[got], stable[got], step[got] = xs[cs], target[got], True, 4 * min_step
-            stuck[got] = False
-        failed |= stuck
+        snap(stuck, target)
     reason = np.full(batch, "", dtype=object)
     F = np.flatnonzero(active & failed)
     if F.size:
@@ -234,8 +253,12 @@ def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter:
             reason[F[lost]] = _no_equilibrium_reasons(
                 manipulator, Tsafe[F[lost]], loads, lam[F[lost]], best[lost],
                 np.minimum(tries[0][3], tries[1][3])[lost], tries[0][4][lost] | tries[1][4][lost], tol, kernel)
-    G, _ = _residual(manipulator, Tsafe, np.where(active[..., None], phi, 0.0), loads, np.ones(batch), kernel=kernel)
-    residual = np.where(active, np.max(np.abs(G), axis=-1), np.nan)
+    redo = active if residual is None else active & ~np.isfinite(residual)  # the kernel's rows have theirs
+    if residual is None:
+        residual = np.full(batch, np.nan)
+    if redo.any():
+        G, _ = _residual(manipulator, Tsafe[redo], phi[redo], loads, np.ones(int(redo.sum())), kernel=kernel)
+        residual[redo] = np.max(np.abs(G), axis=-1)
     converged = active & ~failed
     status[active & failed] = Status.NOT_CONVERGED
     phi[~converged] = np.nan
@@ -254,6 +277,42 @@ def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter:
                          residual=residual.reshape(shape), _contacts=contacts)
     object.__setattr__(result, "reason", reason.reshape(shape) if shape else str(reason[0]))
     return result
+
+
+def solve_loaded_compiled(manipulator, tensions, loads, *, tol: float = 1e-12, max_iter: int = 30,
+                          ramp_steps: int = 1, max_jump: float = 0.35, min_step: float = 1.0 / 1024,
+                          max_snaps: int = 8):
+    """The common case of :func:`solve_loaded` in one compiled pass, or None where it does not apply.
+
+    It applies (equal circles, numba) when every row's tensions are valid and every row's continuation
+    finishes in the kernel within the contact range: then the answer is :func:`solve_loaded`'s (the same
+    algorithm, tests/test_kernels_loaded.py) with its tip pose filled in.  Otherwise None, and the caller
+    runs the general path, which checks and flags the rows and finishes the snap-throughs.
+    """
+    m = manipulator
+    raw = as_real_array(tensions, "tensions")
+    nt = m.n_tendons
+    if raw.ndim == 0 or raw.shape[-1] != nt:
+        return None  # the general path raises the ShapeError
+    shape = raw.shape[:-1]
+    T = np.ascontiguousarray(raw.reshape(-1, nt))
+    phi0, _, _, bad = _kernels.closed_form_batch(m, T)  # (its status is check_tensions': codes 1-4 and 7)
+    if bad:
+        return None
+    phi, _, _, _, iters, state, resid, pose = _kernels_loaded.continuation(
+        m, T, phi0, _point_loads_cached(m, loads), tol=tol, max_iter=max_iter, ramp_steps=ramp_steps,
+        max_jump=max_jump, min_step=min_step)
+    if state.any() or not (np.abs(phi) <= m.contact_range).all():
+        return None
+    phi = phi.reshape(shape + (m.n_joints,))
+    out = object.__new__(Equilibrium)  # the hot path of single calls, as vnlkit._frictionless._solve_kernel
+    out.__dict__.update(manipulator=m, tensions=raw, joint_angles=phi, status=np.zeros(shape, dtype=np.int8),
+                        method="loaded", loads=loads, converged=np.ones(shape, dtype=bool),
+                        iterations=iters.reshape(shape), residual=resid.reshape(shape),
+                        _contacts=lambda: loaded_contacts(m, raw, phi, loads), input_tensions=None,
+                        tip_pose=pose.reshape(shape + (4, 4)),
+                        reason=np.full(shape, "", dtype=object) if shape else "")
+    return out
 
 
 def _no_equilibrium_reasons(manipulator, T, loads, lam, phi, res, left, tol, kernel="auto"):
