@@ -42,6 +42,7 @@ from ._stiffness import ComplianceDirections, compliance_directions, joint_stiff
 from ._paper import TABLE_II, PaperCase, paper_cases
 from ._statics import Equilibrium, closed_form_angles, contact_loads, recursion, solve
 from ._friction import edge_turns, solve_path, span_turns
+from ._hysteresis import HysteresisCycle, hysteresis_cycle
 from ._tensions import Status
 from ._kernels import num_threads, set_num_threads
 from ._actuation import (
@@ -101,6 +102,8 @@ __all__ = [
     "solve_path",
     "edge_turns",
     "span_turns",
+    "hysteresis_cycle",
+    "HysteresisCycle",
     # kinematics
     "joint_transforms",
     "disk_poses",

@@ -18,6 +18,7 @@ with a note. Legends sit outside the data, below the panels.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -27,8 +28,8 @@ from ._io import load
 from ._feasibility import colliding_disks
 from ._statics import solve
 
-__all__ = ["plot_shape", "save_shape", "reproduce_plots", "style", "TENDON_COLOURS", "STATE_COLOURS",
-           "WARNING_COLOUR"]
+__all__ = ["plot_shape", "save_shape", "reproduce_plots", "plot_hysteresis", "save_hysteresis", "style",
+           "TENDON_COLOURS", "STATE_COLOURS", "WARNING_COLOUR", "BRANCH_COLOURS"]
 
 #: Tendon colours (ColorBrewer Dark2: saturated, no pure red/green/blue, distinct from the states' disks).
 TENDON_COLOURS = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a6761d", "#17becf"]
@@ -39,6 +40,8 @@ WARNING_COLOUR = "#e41a1c"
 #: Tip-frame axes x, y, z: (colour, line style).
 FRAME_STYLE = [("#000000", "-"), ("#444444", "--"), ("#888888", ":")]
 _STATE_LINES = ["-", "--", ":", "-."]
+#: Hysteresis branches: loading (tension rising), unloading (falling), the frictionless reference.
+BRANCH_COLOURS = {"loading": "#d95f02", "unloading": "#1f78b4", "frictionless": "#555555"}
 
 
 def _plt():
@@ -273,3 +276,115 @@ def reproduce_plots(directory) -> list[Path]:
                        labels=[f"case {c.case}: T = ({', '.join(f'{t:g}' for t in c.tensions)}) N" for c in cases],
                        title=f"{name}: every Table I case; {note}")
     return [Path(directory) / f"{name}.png" for name in names]
+
+
+# ------------------------------------------------------------------------------------------- hysteresis
+def plot_hysteresis(cycle, *, title=None):
+    """Draw a load-unload cycle (:func:`vnlkit.hysteresis_cycle`); returns the matplotlib Figure.
+
+    Left, the tip position (mm; one panel per coordinate that moves) against
+    the cycled tendon's actuator tension; right, every joint's angle (deg),
+    one small panel per joint.  Every panel has the loading branch (tension
+    rising, solid, arrows pointing up the tension), the unloading branch
+    (falling, dashed, arrows pointing down), the band between them shaded and
+    the frictionless curve at the same tensions (dotted) for reference.
+
+    Parameters
+    ----------
+    cycle : HysteresisCycle
+    title : str, optional
+        Default: the manipulator, the tendon, the range, the friction and the dissipation.
+    """
+    plt = _plt()
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    c = cycle
+    m = c.manipulator
+    n = int(np.count_nonzero(c.loading))
+    x = c.tension
+    up, down = slice(0, n), slice(n - 1, None)  # the top step belongs to both, so the branches meet
+    tip = c.path.tip_pose[:, :3, 3] * 1e3
+    tip0 = c.frictionless.tip_pose[:, :3, 3] * 1e3
+    phi = np.degrees(c.path.joint_angles)
+    phi0 = np.degrees(c.frictionless.joint_angles)
+    scale = max(np.ptp(tip), 1e-9)
+    moving = [q for q in range(3) if max(np.ptp(tip[:, q]), np.ptp(tip0[:, q])) > 1e-4 * scale] or [2]
+    still = [q for q in range(3) if q not in moving]
+    nj = m.n_joints
+    ncol = int(math.ceil(math.sqrt(nj)))
+    nrow = int(math.ceil(nj / ncol))
+    fig = plt.figure(figsize=(4.2 + 2.5 * ncol, max(5.4, 1.95 * max(nrow, len(moving)) + 1.4)), layout="constrained")
+    outer = fig.add_gridspec(1, 2, width_ratios=(1.5, ncol * 1.05))
+    left = outer[0].subgridspec(len(moving), 1)
+    right = outer[1].subgridspec(nrow, ncol)
+    col = BRANCH_COLOURS
+
+    def draw(a, y, y0, floor=0.0):
+        a.fill_between(x[up], y[up], y[down][::-1], color=col["loading"], alpha=0.12, lw=0, zorder=1)
+        a.plot(x[up], y0[up], color=col["frictionless"], ls=":", lw=1.3, zorder=2)
+        a.plot(x[up], y[up], color=col["loading"], lw=1.7, zorder=3, gid="loading")
+        a.plot(x[down], y[down], color=col["unloading"], lw=1.7, ls="--", zorder=3, gid="unloading")
+        for sl, colour in ((up, col["loading"]), (down, col["unloading"])):  # the direction of travel
+            xs, ys = x[sl], y[sl]
+            i = len(xs) // 2
+            if len(xs) > 2 and np.ptp(y) > floor:  # (no arrows on a flat line: a joint that does not move)
+                a.annotate("", xy=(xs[i + 1], ys[i + 1]), xytext=(xs[i], ys[i]), zorder=4,
+                           arrowprops=dict(arrowstyle="-|>,head_length=0.6,head_width=0.3", color=colour, lw=0,
+                                           shrinkA=0, shrinkB=0))
+        a.margins(x=0.02)
+
+    T_label = f"tendon {c.tendon} tension (N)"
+    for row, q in enumerate(moving):
+        a = fig.add_subplot(left[row])
+        draw(a, tip[:, q], tip0[:, q])
+        still_text = "" if not still else " (" + ", ".join(f"{'xyz'[q]} = {_f0(tip[0, q])} mm" for q in still) \
+            + " throughout)"
+        style(a, ylabel=f"tip {'xyz'[q]} (mm)", xlabel=T_label if row == len(moving) - 1 else None,
+              title="tip position" + still_text if row == 0 else None)
+    first = None
+    for k in range(nj):
+        a = fig.add_subplot(right[k // ncol, k % ncol], sharey=first)  # one angle scale: joints compare
+        first = first or a
+        draw(a, phi[:, k], phi0[:, k], floor=0.02 * max(np.abs(phi).max(), 1e-12))
+        style(a, xlabel=T_label if k // ncol == nrow - 1 or k + ncol >= nj else None,
+              ylabel="angle (deg)" if k % ncol == 0 else None, title=f"joint {k + 1}")
+        a.title.set_fontsize(8)
+    mu = np.unique(c.friction)
+    mu_text = f"\u03bc = {mu[0]:g}" if mu.size == 1 else "\u03bc = " + ", ".join(f"{v:g}" for v in c.friction)
+    others = np.delete(c.tensions[0], c.tendon)
+    fixed = (f"others at {others[0]:g} N" if others.size and np.all(others == others[0]) else
+             "others at " + ", ".join(f"{v:g}" for v in others) + " N") if others.size else ""
+    band = c.tip_band() * 1e3
+    head = title or (f"{m.name or 'manipulator'}: tendon {c.tendon} cycled {x[0]:g} \u2192 {x.max():g} \u2192 {x[-1]:g} N"
+                     + (f" ({fixed})" if fixed else "") + f", {mu_text}\n"
+                     f"dissipated per cycle {c.dissipation * 1e3:.4g} mJ (actuator net work "
+                     f"{c.actuator_work * 1e3:.4g} mJ); widest tip band {band:.3g} mm")
+    handles = [Line2D([], [], color=col["loading"], lw=1.7), Line2D([], [], color=col["unloading"], lw=1.7, ls="--"),
+               Patch(facecolor=col["loading"], alpha=0.2), Line2D([], [], color=col["frictionless"], ls=":", lw=1.3)]
+    labels = ["loading (tension rising)", "unloading (tension falling)", "friction band",
+              "frictionless (same tensions)"]
+    fig.legend(handles, labels, loc="outside upper center", ncol=4, fontsize=8, frameon=False, title=head,
+               title_fontsize=10)
+    return fig
+
+
+def _f0(v):
+    return f"{v:.3g}" if abs(v) >= 5e-4 else "0"
+
+
+def save_hysteresis(cycle, path, **options) -> Path:
+    """:func:`plot_hysteresis` written to ``path`` (PNG, SVG or PDF by suffix), atomically."""
+    path = Path(path)
+    if path.suffix.lower() not in (".png", ".svg", ".pdf"):
+        raise ValueError(f"{path}: the figure's suffix must be .png, .svg or .pdf")
+    from ._atomic import atomic_path, check_parent
+
+    check_parent(path)
+    fig = plot_hysteresis(cycle, **options)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=150)
+    finally:
+        _plt().close(fig)
+    return path
