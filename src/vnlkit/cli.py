@@ -1048,6 +1048,150 @@ def _join_negative(argv):
     return out
 
 
+# ------------------------------------------------------------------------------------------- hysteresis
+def _hysteresis_parser(sub):
+    s = sub.add_parser("hysteresis", help="a load-unload cycle of one tendon's tension with tendon friction: "
+                       "tip and joint angles on both branches (needs the viz extra for -o)")
+    s.add_argument("source", metavar="SOURCE")
+    s.add_argument("--tendon", required=True, metavar="J", help="the tendon to cycle (0 .. n_tendons-1, the file's "
+                   "order)")
+    s.add_argument("--range", required=True, metavar="LO,HI", dest="tension_range_N",
+                   help="tendon J's actuator tension goes LO -> HI -> LO, N (0 <= LO < HI)")
+    s.add_argument("--tensions", metavar="T", help="the other tendons' tensions, N: one value for all of them, or "
+                   "n_tendons-1 comma-separated in the file's order skipping J (default: LO each, so the cycle "
+                   "starts from equal tensions)")
+    s.add_argument("--friction", metavar="MU", help="capstan coefficient at the hole edges: one, or one per tendon "
+                   "(default: the file's; none is frictionless)")
+    s.add_argument("--steps", default="21", metavar="N", help="tensions per branch, LO to HI inclusive (default 21)")
+    s.add_argument("-o", "--output", metavar="FILE", help="write the figure (PNG, SVG or PDF)")
+    _load_flags(s)
+    s.add_argument("--json", action="store_true", help="one JSON object (units in the keys, docs/json.md)")
+    s.set_defaults(func=cmd_hysteresis)
+
+
+def _hysteresis_args(m, args):
+    """The checked inputs of ``vnlkit hysteresis``: ``(J, lo, hi, others (n_tendons,), friction, steps)``."""
+    nt = m.n_tendons
+    name = m.name or "the manipulator"
+    try:
+        J = int(args.tendon)
+    except ValueError:
+        raise _UsageError(f"--tendon: expected a tendon number 0..{nt - 1}, got {args.tendon!r}") from None
+    if not 0 <= J < nt:
+        raise _UsageError(f"--tendon: {name} has tendons 0..{nt - 1}, got {J}")
+    lo, hi = _floats(args.tension_range_N, "--range", 2)
+    if lo < 0 or hi < 0:
+        raise _UsageError(f"--range: tensions must be >= 0 N, got {args.tension_range_N!r}")
+    if not lo < hi:
+        raise _UsageError(f"--range: LO must be below HI, got {args.tension_range_N!r}")
+    try:
+        steps = int(args.steps)
+    except ValueError:
+        raise _UsageError(f"--steps: expected an integer >= 2, got {args.steps!r}") from None
+    if steps < 2:
+        raise _UsageError(f"--steps: tensions per branch must be >= 2, got {steps}")
+    if steps > 2000:
+        raise _UsageError(f"--steps: at most 2000 tensions per branch, got {steps}")
+    others = np.full(nt, lo)
+    if args.tensions is not None:
+        vals = _floats(args.tensions, "--tensions")
+        if len(vals) not in (1, nt - 1):
+            raise _UsageError(f"--tensions: give the other tendons' tensions, one value or {nt - 1} (tendon {J}'s "
+                              f"is the cycle), got {len(vals)} ({args.tensions!r})")
+        if any(v < 0 for v in vals):
+            raise _UsageError(f"--tensions: tensions must be >= 0 N, got {args.tensions!r}")
+        rest = np.full(nt - 1, vals[0]) if len(vals) == 1 else np.array(vals)
+        others = np.insert(rest, J, lo)
+    friction = None
+    if args.friction is not None:
+        mu = _floats(args.friction, "--friction")
+        if len(mu) not in (1, nt):
+            raise _UsageError(f"--friction: give one coefficient or {nt} (one per tendon), got {len(mu)} "
+                              f"({args.friction!r})")
+        if any(v < 0 for v in mu):
+            raise _UsageError(f"--friction: coefficients must be >= 0, got {args.friction!r}")
+        friction = mu[0] if len(mu) == 1 else np.array(mu)
+    return J, lo, hi, others, friction, steps
+
+
+def cmd_hysteresis(args):
+    from ._hysteresis import hysteresis_cycle
+    from ._io import load
+
+    m = load(args.source)
+    J, lo, hi, others, friction, steps = _hysteresis_args(m, args)
+    if args.output is not None:
+        from pathlib import Path
+
+        from ._atomic import check_parent
+
+        if Path(args.output).suffix.lower() not in (".png", ".svg", ".pdf"):
+            raise _UsageError(f"-o: the figure's suffix must be .png, .svg or .pdf, got {args.output!r}")
+        check_parent(args.output)
+        from . import viz  # noqa: F401  (the viz extra: say so before the solve)
+    loads = _loads_from_args(m, args)
+    c = hysteresis_cycle(m, J, (lo, hi), tensions=others, friction=friction, steps=steps, loads=loads)
+    path, free = c.path, c.frictionless
+    tip = path.tip_pose[:, :3, 3] * 1e3
+    tip0 = free.tip_pose[:, :3, 3] * 1e3
+    if args.output is not None:
+        from .viz import save_hysteresis
+
+        save_hysteresis(c, args.output)
+    fixed = others.tolist()
+    fixed[J] = None
+    if args.json:
+        doc = {"manipulator": m.name, "tendon": J, "tension_range_N": [lo, hi], "fixed_tensions_N": fixed,
+               "friction": c.friction.tolist(), "steps_per_branch": steps, "n_steps": int(c.tension.size),
+               "tension_N": c.tension.tolist(), "branch": c.branch,
+               "joint_angles_deg": np.degrees(path.joint_angles).tolist(), "tip_position_mm": tip.tolist(),
+               "status": np.asarray(path.status).tolist(),
+               "actuator_work_J": path.actuator_work.tolist(), "dissipation_J": path.dissipation.tolist(),
+               "cycle_actuator_work_J": c.actuator_work, "cycle_dissipation_J": c.dissipation,
+               "tip_band_mm": c.tip_band() * 1e3,
+               "frictionless": {"joint_angles_deg": np.degrees(free.joint_angles).tolist(),
+                                "tip_position_mm": tip0.tolist()}}
+        L = path.loads
+        if L is not None:
+            doc["loads"] = {"gravity_m_s2": list(L.gravity), "tip_force_N": list(L.tip_force),
+                            "tip_moment_Nm": list(L.tip_moment)}
+        if args.output is not None:
+            doc["figure"] = str(args.output)
+        _print_json(args, doc)
+        return 0
+    mu = np.unique(c.friction)
+    mu_text = f"{mu[0]:g}" if mu.size == 1 else ", ".join(f"{v:g}" for v in c.friction)
+    rest = ", ".join(f"T{j} {t:g}" for j, t in enumerate(others) if j != J)
+    print(f"{m.name or args.source}: tendon {J} cycled {lo:g} -> {hi:g} -> {lo:g} N in {steps} steps per branch"
+          + (f" ({rest} N)" if rest else "") + f"; friction {mu_text}")
+    rows = []
+    for s in range(c.tension.size):
+        d = np.linalg.norm(tip[s] - tip0[s])
+        rows.append([s, c.branch[s], f"{c.tension[s]:.4g}", _f(tip[s, 0], 3), _f(tip[s, 1], 3), _f(tip[s, 2], 3),
+                     f"{d:.3f}", f"{path.dissipation[s] * 1e3:.4g}"])
+    print(_table(["step", "branch", f"T{J} (N)", "tip x (mm)", "tip y (mm)", "tip z (mm)",
+                  "from frictionless (mm)", "dissipated (mJ)"], rows))
+    print(f"over the cycle: dissipated {c.dissipation * 1e3:.6g} mJ, actuators' net work {c.actuator_work * 1e3:.6g} mJ "
+          f"(equal without loads and, with conservative loads, over a closed cycle); widest tip band "
+          f"{c.tip_band() * 1e3:.4g} mm")
+    end = np.degrees(np.abs(path.joint_angles[-1] - path.joint_angles[0])).max()
+    if end > 1e-6:
+        print(f"note: the cycle ends {end:.3g} deg (largest joint) away from where it started: friction holds the "
+              f"shape (docs/model.md, section 8)")
+    if args.output is not None:
+        print(f"wrote {args.output}")
+    return 0
+
+
+_EXTRA_COMMANDS.append(_hysteresis_parser)
+_HELP["hysteresis"] = ("viz", "A load-unload cycle of tendon J's actuator tension (LO -> HI -> LO, the other "
+                       "tendons fixed) followed with friction by solve_path: tip position and joint angles on the "
+                       "loading and unloading branches, the frictionless curve beside them, and the energy "
+                       "dissipated. The viz extra is needed for -o only.",
+                       "vnlkit hysteresis paper-1 --tendon 0 --range 1,2 --friction 0.1 -o loop.png")
+_NUMERIC_FLAGS = _NUMERIC_FLAGS + ("--range",)
+
+
 def main(argv=None) -> int:
     """Run the command line; returns the exit code (0 ok, 1 a check failed, 2 bad input)."""
     argv = _join_negative(list(sys.argv[1:] if argv is None else argv))
