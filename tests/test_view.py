@@ -176,7 +176,7 @@ def test_viewer_end_to_end_in_headless_chromium():
             assert any("WebGL support: true" in c for c in console)  # WebGL works, in software
             before = readout.inner_text()
             sliders = page.get_by_role("slider")
-            assert sliders.count() == 8
+            assert sliders.count() == 8 + 1  # a tension slider per tendon, then the friction coefficient
             thumb = sliders.first
             assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(1.0)
             thumb.focus()

@@ -12,6 +12,14 @@ at the tip is the set of tip displacements ``C f`` under every tip force
 ``f`` of a chosen magnitude ``F`` (``C`` the translational 3x3 block of
 :func:`vnlkit.tip_compliance`): principal axes the eigenvectors of ``C``,
 semi-axes ``F`` times its eigenvalues.
+
+A *friction* control sets one capstan coefficient ``mu`` for every tendon
+(default: the file's largest); while it is above zero the two sliding branches
+at the sliders' tensions are drawn faintly around the frictionless shape: the
+*pulling* branch (every tendon sliding the way its frictionless length change
+says, ``vnlkit.solve(..., friction=mu)``) and the *releasing* one (every
+direction reversed), the band a shape can be held in by friction at those
+tensions (docs/model.md, section 8).
 """
 
 from __future__ import annotations
@@ -58,6 +66,10 @@ class Viewer:
         import viser
 
         self.m = m = load(manipulator)
+        # the main shape is the frictionless one; the file's friction is the friction control's default
+        self._file_friction = None if m.tendon_friction is None else float(np.max(m.tendon_friction))
+        if m.tendon_friction is not None:
+            self.m = m = m.replace(tendon_friction=None)
         self.max_tension, self.min_tension, self.inverse_starts = float(max_tension), float(min_tension), \
             int(inverse_starts)
         T0 = np.ones(m.n_tendons) if tensions is None else np.asarray(tensions, float)
@@ -97,6 +109,7 @@ class Viewer:
             self.ellipsoid_force = gui.add_number("force F (N)", _nice_force(m, T0), min=1e-6, step=1e-3)
             gui.add_markdown("tip displacements under all tip forces of size F: semi-axes F x eigenvalues "
                              "of C[:3, :3] (a zero one drawn at 1%)")
+        self._add_friction_gui()
         self.readout = gui.add_markdown("")
         self.state = {}
         self.target = None
@@ -107,6 +120,7 @@ class Viewer:
         for h in self.sliders + [self.gravity, self.tip_force, self.show_ellipsoid, self.ellipsoid_force]:
             h.on_update(lambda _event: None if self._quiet else self.update())
         self.inverse_mode.on_update(lambda _event: self._toggle_inverse())
+        self.friction.on_update(lambda _event: None if self._quiet else self.update())
         self.update()
 
     def tensions(self) -> np.ndarray:
@@ -246,6 +260,80 @@ class Viewer:
         self.state.pop("error", None)
         self.state = {**self.state, "tensions": T.tolist(), "joint_angles_rad": res.joint_angles.tolist(),
                       "tip_position_mm": p.tolist()}
+        self._update_band(T, loads, res)
+
+    # ------------------------------------------------------------------------------------ friction band
+    BAND_COLOURS = {"pulling": (235, 120, 30), "releasing": (110, 80, 210)}
+
+    def _add_friction_gui(self):
+        """The friction folder: a coefficient slider and the band's readout; the band's meshes are made lazily."""
+        gui = self.server.gui
+        mu0 = self._file_friction or 0.0
+        with gui.add_folder("Friction"):
+            self.friction = gui.add_slider("mu (every tendon)", 0.0, max(1.0, mu0), 0.01, mu0)
+            gui.add_markdown("above 0: the **pulling** (orange) and **releasing** (purple) sliding branches at these "
+                             "tensions, drawn faintly around the frictionless shape")
+            self.band_readout = gui.add_markdown("off (mu = 0)")
+        self._band = {}
+
+    def _band_meshes(self, name):
+        if name not in self._band:
+            colour = self.BAND_COLOURS[name]
+            handles = []
+            for i in range(1, self.m.n_disks):  # the base does not move
+                v, f = _mesh.disk_mesh(self.m, i, around=32, rings=3)
+                handles.append(self.server.scene.add_mesh_simple(f"/band/{name}/disk{i}", v, f, color=colour,
+                                                                 opacity=0.22, side="double", cast_shadow=False,
+                                                                 receive_shadow=False))
+            tip = self.server.scene.add_icosphere(f"/band/{name}/tip", radius=0.012 * self.m.straight_length,
+                                                  color=colour, opacity=0.8, cast_shadow=False, receive_shadow=False)
+            self._band[name] = (handles, tip)
+        return self._band[name]
+
+    def _show_band(self, visible: bool):
+        for handles, tip in self._band.values():
+            for h in handles + [tip]:
+                h.visible = visible
+
+    def _update_band(self, T, loads, res):
+        """Solve and draw the two sliding branches at ``T`` (``res``: the frictionless equilibrium)."""
+        mu = float(self.friction.value)
+        if mu <= 0:
+            self._show_band(False)
+            self.state["band"] = None
+            self.band_readout.content = "off (mu = 0)"
+            return
+        m = self.m
+        try:
+            pull = solve(m, T, loads=loads, friction=mu)
+            rel = solve(m, T, loads=loads, friction=mu, sliding=-pull.sliding)
+        except ValueError as e:
+            self._show_band(False)
+            self.state["band"] = {"friction": mu, "error": str(e)}
+            self.band_readout.content = f"**band: cannot solve:** {e}"
+            return
+        band = {"friction": mu, "sliding": pull.sliding.tolist()}
+        with self.server.atomic():
+            for name, r in (("pulling", pull), ("releasing", rel)):
+                handles, tip = self._band_meshes(name)
+                poses = _mesh.disk_apex_poses(m, r.joint_angles)
+                for i, h in enumerate(handles, start=1):
+                    h.position = poses[i, :3, 3]
+                    h.wxyz = _wxyz(poses[i, :3, :3])
+                    h.visible = True
+                tip.position = r.tip_pose[:3, 3]
+                tip.visible = True
+                band[name] = {"joint_angles_rad": r.joint_angles.tolist(),
+                              "tip_position_mm": (r.tip_pose[:3, 3] * 1e3).tolist()}
+        p0, p1 = list((np.asarray(band[k]["tip_position_mm"]) for k in ("pulling", "releasing")))
+        here = res.tip_pose[:3, 3] * 1e3
+        band["tip_band_mm"] = float(np.linalg.norm(p0 - p1))
+        self.state["band"] = band
+        fmt = ", ".join
+        self.band_readout.content = (
+            f"**mu = {mu:g}**: tip band {band['tip_band_mm']:.3f} mm wide\n\n"
+            f"pulling tip (mm): {fmt(f'{v:.3f}' for v in p0)} ({np.linalg.norm(p0 - here):.3f} from frictionless)\n\n"
+            f"releasing tip (mm): {fmt(f'{v:.3f}' for v in p1)} ({np.linalg.norm(p1 - here):.3f} from frictionless)")
 
     def stop(self):
         self.server.stop()
