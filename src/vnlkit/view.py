@@ -275,6 +275,7 @@ class Viewer:
                              "tensions, drawn faintly around the frictionless shape")
             self.band_readout = gui.add_markdown("off (mu = 0)")
         self._band = {}
+        self._band_lines = {}
 
     def _band_meshes(self, name):
         if name not in self._band:
@@ -283,7 +284,7 @@ class Viewer:
             for i in range(1, self.m.n_disks):  # the base does not move
                 v, f = _mesh.disk_mesh(self.m, i, around=32, rings=3)
                 handles.append(self.server.scene.add_mesh_simple(f"/band/{name}/disk{i}", v, f, color=colour,
-                                                                 opacity=0.22, side="double", cast_shadow=False,
+                                                                 opacity=0.3, side="double", cast_shadow=False,
                                                                  receive_shadow=False))
             tip = self.server.scene.add_icosphere(f"/band/{name}/tip", radius=0.012 * self.m.straight_length,
                                                   color=colour, opacity=0.8, cast_shadow=False, receive_shadow=False)
@@ -294,6 +295,8 @@ class Viewer:
         for handles, tip in self._band.values():
             for h in handles + [tip]:
                 h.visible = visible
+        for h in self._band_lines.values():
+            h.visible = visible
 
     def _update_band(self, T, loads, res):
         """Solve and draw the two sliding branches at ``T`` (``res``: the frictionless equilibrium)."""
@@ -323,6 +326,11 @@ class Viewer:
                     h.visible = True
                 tip.position = r.tip_pose[:3, 3]
                 tip.visible = True
+                # the branch's backbone (disk apexes to the tip): a line stays visible through the disks
+                pts = np.concatenate([poses[:, :3, 3], r.tip_pose[None, :3, 3]])
+                self._band_lines[name] = self.server.scene.add_line_segments(
+                    f"/band/{name}/backbone", np.stack([pts[:-1], pts[1:]], axis=1), self.BAND_COLOURS[name],
+                    thickness=3.0, thickness_units="screen")
                 band[name] = {"joint_angles_rad": r.joint_angles.tolist(),
                               "tip_position_mm": (r.tip_pose[:3, 3] * 1e3).tolist()}
         p0, p1 = list((np.asarray(band[k]["tip_position_mm"]) for k in ("pulling", "releasing")))
