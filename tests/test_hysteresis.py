@@ -190,6 +190,11 @@ def test_cycle_energy_balance_and_zero_without_friction():
         c = cycle(mu)
         assert c.dissipation > 1e-4 and c.actuator_work > 0
         assert abs(c.actuator_work - c.dissipation) <= 0.03 * c.dissipation
+        # the actuators' work from the tendon lengths of the path's shapes (vnlkit.tendon_length_changes), every
+        # tendon, trapezoidal like the path's: the loop's area in the (tension, length) plane
+        dl = np.diff(vnlkit.tendon_length_changes(c.manipulator, c.path.joint_angles), axis=0)
+        W = -np.sum(0.5 * (c.tensions[1:] + c.tensions[:-1]) * dl)
+        assert W == pytest.approx(c.actuator_work, rel=1e-9)
         # friction work never comes back (a step where stuck holes only creep, stick_compliance, may store ~1e-9 J)
         assert np.all(np.diff(c.path.dissipation) >= -1e-5 * c.dissipation)
         np.testing.assert_allclose(c.path.joint_angles[-1], 0.0, atol=1e-9)  # closed: straight again

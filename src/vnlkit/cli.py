@@ -1151,8 +1151,10 @@ def cmd_hysteresis(args):
                "tip_band_mm": c.tip_band() * 1e3,
                "frictionless": {"joint_angles_deg": np.degrees(free.joint_angles).tolist(),
                                 "tip_position_mm": tip0.tolist()}}
+        from ._loads import is_zero
+
         L = path.loads
-        if L is not None:
+        if L is not None and not is_zero(L):
             doc["loads"] = {"gravity_m_s2": list(L.gravity), "tip_force_N": list(L.tip_force),
                             "tip_moment_Nm": list(L.tip_moment)}
         if args.output is not None:
