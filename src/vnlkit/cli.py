@@ -1050,8 +1050,8 @@ def _join_negative(argv):
 
 # ------------------------------------------------------------------------------------------- hysteresis
 def _hysteresis_parser(sub):
-    s = sub.add_parser("hysteresis", help="a load-unload cycle of one tendon's tension with tendon friction: "
-                       "tip and joint angles on both branches (needs the viz extra for -o)")
+    s = sub.add_parser("hysteresis", help="a load-unload cycle of one tendon's tension with friction: tip and "
+                       "joint angles on both branches (-o needs the viz extra)")
     s.add_argument("source", metavar="SOURCE")
     s.add_argument("--tendon", required=True, metavar="J", help="the tendon to cycle (0 .. n_tendons-1, the file's "
                    "order)")
@@ -1128,7 +1128,10 @@ def cmd_hysteresis(args):
         if Path(args.output).suffix.lower() not in (".png", ".svg", ".pdf"):
             raise _UsageError(f"-o: the figure's suffix must be .png, .svg or .pdf, got {args.output!r}")
         check_parent(args.output)
-        from . import viz  # noqa: F401  (the viz extra: say so before the solve)
+        import importlib.util
+
+        if importlib.util.find_spec("matplotlib") is None:  # the viz extra: say so before the solve
+            raise ImportError("No module named 'matplotlib' (vnlkit hysteresis -o draws with it)", name="matplotlib")
     loads = _loads_from_args(m, args)
     c = hysteresis_cycle(m, J, (lo, hi), tensions=others, friction=friction, steps=steps, loads=loads)
     path, free = c.path, c.frictionless
@@ -1186,10 +1189,10 @@ def cmd_hysteresis(args):
 
 
 _EXTRA_COMMANDS.append(_hysteresis_parser)
-_HELP["hysteresis"] = ("viz", "A load-unload cycle of tendon J's actuator tension (LO -> HI -> LO, the other "
+_HELP["hysteresis"] = ("", "A load-unload cycle of tendon J's actuator tension (LO -> HI -> LO, the other "
                        "tendons fixed) followed with friction by solve_path: tip position and joint angles on the "
                        "loading and unloading branches, the frictionless curve beside them, and the energy "
-                       "dissipated. The viz extra is needed for -o only.",
+                       "dissipated. The figure (-o) needs the viz extra: pip install 'vnlkit[viz]'.",
                        "vnlkit hysteresis paper-1 --tendon 0 --range 1,2 --friction 0.1 -o loop.png")
 _NUMERIC_FLAGS = _NUMERIC_FLAGS + ("--range",)
 
