@@ -314,7 +314,7 @@ def plot_hysteresis(cycle, *, title=None):
     nj = m.n_joints
     ncol = int(math.ceil(math.sqrt(nj)))
     nrow = int(math.ceil(nj / ncol))
-    fig = plt.figure(figsize=(4.2 + 2.5 * ncol, max(5.4, 1.95 * max(nrow, len(moving)) + 1.4)), layout="constrained")
+    fig = plt.figure(figsize=(max(10.0, 4.2 + 2.5 * ncol), max(5.4, 1.95 * max(nrow, len(moving)) + 1.4)), layout="constrained")
     outer = fig.add_gridspec(1, 2, width_ratios=(1.5, ncol * 1.05))
     left = outer[0].subgridspec(len(moving), 1)
     right = outer[1].subgridspec(nrow, ncol)
