@@ -119,8 +119,7 @@ def test_cli_writes_the_figure_atomically(tmp_path):
     assert code == 0, err
     assert json.loads(out)["figure"] == str(target)
     assert target.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert [p.name for p in tmp_path.iterdir()] == sorted(["small.toml", "loop.png"]) or \
-        sorted(p.name for p in tmp_path.iterdir()) == ["loop.png", "small.toml"]  # no temporary left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["loop.png", "small.toml"]  # no temporary left
 
 
 def test_figure_draws_both_branches_and_the_reference():
