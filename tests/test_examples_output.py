@@ -134,3 +134,40 @@ def test_mujoco_and_dataset_prints_the_model():
     assert _line(out, "wrote") == "wrote ['paper6.urdf', 'paper6.xml']"
     # 20000 rows in chunks of 5000; tensions in [0.2, 3] N are never slack, negative or non-finite
     assert _line(out, "dataset:") == "dataset: 20000 rows in 4 chunks, 0 flagged invalid"
+
+
+def test_antagonistic_drive_prints_the_model():
+    """The symmetric drive by hand: every joint of paper-1 bends by beta = bend / 9; the pair's length change is
+    Kim et al.'s 9 x 4 r cos(psi) (1 - cos(beta/2)); the tensions' sum is 2 T0 + k P (the law) and their
+    difference is fixed by the balance, (Ta - Tb) / (Ta + Tb) = (h / y) tan(beta/2); the displacement follows
+    from the law with the tendon's length change from the kinematics.  The least pretension keeping the paid-out
+    tendon >= T_MIN is max over the range of T_MIN / (1 - t) - k P / 2 (Tb = (2 T0 + k P)(1 - t) / 2)."""
+    code, out, _ = _run("antagonistic_drive.py")
+    assert code == 0
+    m = vnlkit.load("paper-1")
+    r, y, n = m.curve_radii[0], m.tendon_offsets[0], m.n_joints
+    h = np.sqrt(r * r - y * y)
+    cos_psi = h / r
+
+    def state(beta):  # per-joint bend (rad) -> pair length change P (m), tension split t
+        return n * 4 * r * cos_psi * (1 - np.cos(beta / 2)), (h / y) * np.tan(beta / 2)
+
+    beta = np.radians(180.0) / n
+    P, t = state(beta)
+    np.testing.assert_allclose(_after(out, "pair length change at 180 deg"), P * 1e3, rtol=0, atol=5e-7 + 1e-9)
+    dla = vnlkit.tendon_length_changes(m, np.full(n, -beta))[0]
+    stiff = {"spring tensioner": 0.2e3, "polymer line": 2e3, "steel cable": 10e3}
+    for name, k in stiff.items():
+        T0 = 1.0
+        line = _line(out, f"{name} (k")
+        d, Ta, Tb, extra = _nums(line.split("d (mm)", 1)[1])[[0, 1, 2, -1]]
+        S = 2 * T0 + k * P
+        np.testing.assert_allclose([Ta, Tb, extra], [S * (1 + t) / 2, S * (1 - t) / 2, k * P], rtol=0,
+                                   atol=5e-7 + 1e-9)
+        assert d == pytest.approx(((S * (1 + t) / 2 - T0) / k - dla) * 1e3, abs=5e-7 + 1e-9)
+        grid = np.linspace(0.0, beta, 200_001)
+        Pg, tg = state(grid)
+        need = float(np.max(0.2 / (1 - tg) - k * Pg / 2))
+        got, peak = _nums(_line(out, f"pretension for >= 0.2 N over 0..180 deg, {name}").split("(N):", 1)[1])[[0, -1]]
+        assert got == pytest.approx(need, abs=5e-7 + 1e-8)
+        assert peak == pytest.approx((2 * need + k * P) * (1 + t) / 2, abs=5e-7 + 1e-8)
