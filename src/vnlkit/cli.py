@@ -552,6 +552,8 @@ def cmd_inverse(args):
     loads = _loads_from_args(m, args)
     if (args.angles_deg is None) == (args.tip_mm is None):
         raise _UsageError("give exactly one of --angles-deg and --tip-mm")
+    if args.displacements or args.stiffness_N_per_mm is not None or args.pretension_N is not None:
+        return _inverse_displacements(m, args, loads)
     if args.min_tension < 0:
         raise _UsageError(f"--min-tension: must be >= 0, got {args.min_tension:g}")
     out = {}
@@ -628,6 +630,8 @@ def cmd_export_mjcf(args):
     from .sim import export_mjcf
 
     m = load(args.source)
+    if args.actuation == "displacement" or args.stiffness_N_per_mm is not None or args.pretension_N is not None:
+        return _export_mjcf_displacements(m, args)
     export_mjcf(m, args.output, _loads_from_args(m, args), meshes=args.meshes, contacts=args.contacts)
     print(f"wrote {args.output}: {m.n_disks} bodies, {2 * m.n_joints} hinges coupled in {m.n_joints} pairs, "
           f"{m.n_tendons} tendons with motors T0..T{m.n_tendons - 1} (ctrl = tension, N), site 'tip', "
@@ -668,6 +672,8 @@ def cmd_validate(args):
     from ._paper import paper_cases
     from .sim import SETTLE_SPEED, SETTLE_WINDOW, validate_against_mujoco
 
+    if args.displacements_mm is not None or args.stiffness_N_per_mm is not None or args.pretension_N is not None:
+        return _validate_displacements(args)
     jobs = []
     if args.source is None:
         for name in builtin_names():
@@ -728,6 +734,8 @@ def cmd_sweep(args):
     from .sweep import grid_spec, random_spec, sweep
 
     m = load(args.source)
+    if args.displacement_range is not None or args.tension_range is None:
+        return _sweep_displacements(m, args)
     lo, hi = _floats(args.tension_range, "--tension-range", 2)
     if (args.random is None) == (args.grid is None):
         raise _UsageError("give exactly one of --random N and --grid K")
@@ -788,6 +796,8 @@ def cmd_view(args):
     from .view import serve
 
     m = load(args.source)
+    if args.displacements_mm is not None or args.stiffness_N_per_mm is not None or args.pretension_N is not None:
+        return _view_displacements(m, args)
     T = None if args.tensions is None else _tensions(m, args.tensions)
     if not 0 < args.port < 65536:
         raise _UsageError(f"--port: must be in 1..65535, got {args.port}")
@@ -843,8 +853,7 @@ def _build_parser() -> argparse.ArgumentParser:
     given = s.add_mutually_exclusive_group(required=True)
     given.add_argument("--tensions", help="comma-separated, N, in the file's tendon order")
     given.add_argument("--displacements-mm", metavar="D", help="comma-separated actuator displacements, mm (+ = "
-                       "pulled in; a leading minus needs --displacements-mm=-1,...): elastic tendons, see "
-                       "docs/model.md section 7")
+                       "pulled in): elastic tendons, see docs/model.md section 7")
     s.add_argument("--stiffness-N-per-mm", metavar="K", help="with --displacements-mm: every tendon's stiffness, "
                    "comma-separated (default: the file's stiffness_N_per_mm)")
     s.add_argument("--pretension-N", metavar="T0", help="with --displacements-mm: every tendon's pretension, "
@@ -932,7 +941,7 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("source", metavar="SOURCE")
     s.add_argument("--random", type=int, metavar="N", help="N rows of uniform random tensions")
     s.add_argument("--grid", type=int, metavar="K", help="a full grid, K levels per tendon (K^n_tendons rows)")
-    s.add_argument("--tension-range", required=True, metavar="LO,HI", help="N")
+    s.add_argument("--tension-range", metavar="LO,HI", help="N (or --displacement-range)")
     s.add_argument("-o", "--output", required=True, metavar="PATH",
                    help="a .parquet file; with --dask/--workers a directory of partitions")
     s.add_argument("--chunk", type=int, default=100_000, help="rows per chunk (default 100000)")
@@ -1030,8 +1039,299 @@ def _describe(p, sub) -> None:
 
 _EXTRA_COMMANDS: list = []
 
+
+# ---------------------------------------------------------------------------------------------- displacement actuation
+# (issue 10: elastic tendons driven by actuator displacements; docs/model.md section 7).  Kept together here: the
+# flags are added to the existing sub-commands by _displacement_flags (through _EXTRA_COMMANDS), and each command
+# hands over to its _..._displacements function when they are given.
+def _displacement_flags(sub) -> None:
+    elastic = [("--stiffness-N-per-mm", "K", "every tendon's stiffness, comma-separated (default: the file's "
+                "stiffness_N_per_mm)"),
+               ("--pretension-N", "T0", "every tendon's pretension, comma-separated (default: the file's "
+                "pretension_N, else 0)")]
+
+    def add_elastic(s, when):
+        for flag, metavar, text in elastic:
+            s.add_argument(flag, metavar=metavar, help=f"{when}: {text}")
+
+    s = sub.choices["inverse"]
+    s.add_argument("--displacements", action="store_true",
+                   help="also the actuator displacements (mm) that hold the shape: elastic tendons")
+    add_elastic(s, "with --displacements")
+    s = sub.choices["validate"]
+    s.add_argument("--displacements-mm", metavar="D", help="with SOURCE: actuator displacements, mm (+ = pulled in): "
+                   "vnlkit.solve_displacements against the MJCF's elastic tension-only actuators")
+    add_elastic(s, "with --displacements-mm")
+    s = sub.choices["sweep"]
+    s.add_argument("--displacement-range", metavar="LO,HI", help="mm: a motor-space dataset of actuator "
+                   "displacements (elastic tendons; instead of --tension-range)")
+    add_elastic(s, "with --displacement-range")
+    s = sub.choices["export-mjcf"]
+    s.add_argument("--actuation", choices=["tension", "displacement"], default="tension",
+                   help="tension: a motor per tendon, ctrl = tension (N); displacement: elastic tension-only "
+                        "actuators, ctrl = displacement (m)")
+    add_elastic(s, "with --actuation displacement")
+    s = sub.choices["view"]
+    s.add_argument("--displacements-mm", metavar="D", help="start in displacement mode at these actuator "
+                   "displacements, mm (elastic tendons)")
+    s.add_argument("--max-displacement-mm", type=float, default=2.0,
+                   help="mm, the displacement sliders' range +/- (default 2)")
+    add_elastic(s, "displacement mode")
+
+
+_EXTRA_COMMANDS.append(_displacement_flags)
+
+
+def _per_tendon(m, text, flag, what) -> np.ndarray:
+    vals = _floats(text, flag)
+    if len(vals) != m.n_tendons:
+        raise _UsageError(f"{flag}: {m.name or 'the manipulator'} has {m.n_tendons} tendons, got {len(vals)} "
+                          f"{what} ({text!r})")
+    return np.array(vals)
+
+
+def _elastic_args(m, args):
+    """``(stiffnesses N/m or None, pretensions N or None)`` from ``--stiffness-N-per-mm`` / ``--pretension-N``."""
+    k = None if args.stiffness_N_per_mm is None else _per_tendon(
+        m, args.stiffness_N_per_mm, "--stiffness-N-per-mm", "stiffnesses") * 1e3
+    T0 = None if args.pretension_N is None else _per_tendon(m, args.pretension_N, "--pretension-N", "pretensions")
+    if k is not None and not np.all(k > 0):
+        raise _UsageError(f"--stiffness-N-per-mm: every stiffness must be positive, got {args.stiffness_N_per_mm!r}")
+    if T0 is not None and not np.all(T0 >= 0):
+        raise _UsageError(f"--pretension-N: every pretension must be >= 0, got {args.pretension_N!r}")
+    return k, T0
+
+
+def _elastic_manipulator(m, args):
+    """The manipulator with the command line's stiffnesses and pretensions (checked: every tendon has a k)."""
+    from ._actuation import _elastic
+
+    k, T0 = _elastic_args(m, args)
+    if k is not None:
+        m = m.replace(tendon_stiffnesses=k)
+    if T0 is not None:
+        m = m.replace(tendon_pretensions=T0)
+    _elastic(m)
+    return m
+
+
+def _inverse_displacements(m, args, loads):
+    """``inverse --displacements``: the actuator displacements (and tensions) that hold the wanted shape."""
+    from ._actuation import displacements_for_angles, displacements_for_tip, solve_displacements
+
+    if not args.displacements:
+        raise _UsageError("--stiffness-N-per-mm and --pretension-N apply only with --displacements")
+    if args.min_tension < 0:
+        raise _UsageError(f"--min-tension: must be >= 0, got {args.min_tension:g}")
+    if args.stiffness is not None:
+        raise _UsageError("--stiffness (a wanted joint stiffness) does not apply with --displacements")
+    k, T0 = _elastic_args(m, args)
+    if args.angles_deg is not None:
+        phi = np.radians(_floats(args.angles_deg, "--angles-deg", m.n_joints))
+        sol = displacements_for_angles(m, phi, min_tension=args.min_tension, loads=loads, stiffnesses=k,
+                                       pretensions=T0)
+    else:
+        p = np.array(_floats(args.tip_mm, "--tip-mm", 3)) * 1e-3
+        R = None
+        if args.rpy_deg is not None:
+            from scipy.spatial.transform import Rotation
+
+            R = Rotation.from_euler("xyz", _floats(args.rpy_deg, "--rpy-deg", 3), degrees=True).as_matrix()
+        sol = displacements_for_tip(m, p, R, min_tension=args.min_tension, loads=loads, stiffnesses=k,
+                                    pretensions=T0)
+        if not sol.reachable:
+            raise _UsageError(
+                f"the tip target ({', '.join(f'{v:g}' for v in p * 1e3)}) mm is not reachable with this tendon layout "
+                f"and every tension >= {args.min_tension:g} N; nearest reachable tip position (mm): "
+                f"[{', '.join(f'{v:.4f}' for v in sol.tip_pose[:3, 3] * 1e3)}] (error {sol.position_error * 1e3:.4g} mm)")
+    back = solve_displacements(m, sol.displacements, loads=loads, stiffnesses=k, pretensions=T0)
+    out = {"displacements_mm": (sol.displacements * 1e3).tolist(), "tensions_N": sol.tensions.tolist(),
+           "joint_angles_deg": np.degrees(sol.joint_angles).tolist(),
+           "tip_position_mm": (sol.tip_pose[:3, 3] * 1e3).tolist(),
+           "tendon_stiffnesses_N_per_mm": (back.stiffnesses * 1e-3).tolist(), "pretensions_N": back.pretensions.tolist(),
+           "forward_max_angle_error_rad": float(np.abs(back.joint_angles - sol.joint_angles).max())}
+    if args.tip_mm is not None:
+        out.update(tip_pose=sol.tip_pose.tolist(), position_error_mm=sol.position_error * 1e3,
+                   orientation_error_deg=float(np.degrees(sol.orientation_error)), reachable=bool(sol.reachable))
+    if args.json:
+        _print_json(args, out)
+        return 0
+    print(f"{m.name or args.source}: displacements (mm) " + ", ".join(f"{v:.6g}" for v in out["displacements_mm"])
+          + " (+ = pulled in)")
+    print("tensions (N): " + ", ".join(f"{t:.6g}" for t in out["tensions_N"]))
+    print("joint angles (deg): " + ", ".join(_f(v, 4) for v in out["joint_angles_deg"]))
+    print("tip position (mm): " + ", ".join(_f(v, 4) for v in out["tip_position_mm"]))
+    if args.tip_mm is not None:
+        print(f"position error {out['position_error_mm']:.3e} mm, orientation error "
+              f"{out['orientation_error_deg']:.3e} deg, reachable: {out['reachable']}")
+    print(f"forward check (solve_displacements): max joint-angle error {out['forward_max_angle_error_rad']:.2e} rad")
+    return 0
+
+
+def _sweep_displacements(m, args):
+    """``sweep --displacement-range LO,HI`` (mm): a motor-space dataset."""
+    from .sweep import grid_spec, random_spec, sweep
+
+    if args.tension_range is not None:
+        raise _UsageError("give --tension-range or --displacement-range, not both")
+    if args.displacement_range is None:
+        raise _UsageError("give --tension-range LO,HI (N) or --displacement-range LO,HI (mm)")
+    lo, hi = _floats(args.displacement_range, "--displacement-range", 2)
+    if not lo <= hi:
+        raise _UsageError(f"--displacement-range: expected LO <= HI, got {args.displacement_range!r}")
+    m = _elastic_manipulator(m, args)
+    if (args.random is None) == (args.grid is None):
+        raise _UsageError("give exactly one of --random N and --grid K")
+    if args.chunk < 1:
+        raise _UsageError(f"--chunk: must be >= 1, got {args.chunk}")
+    if args.dask is not None and args.workers is not None:
+        raise _UsageError("give --dask ADDRESS or --workers N, not both")
+    if args.workers is not None and args.workers < 1:
+        raise _UsageError(f"--workers: must be >= 1, got {args.workers}")
+    if args.random is not None:
+        if args.random < 1:
+            raise _UsageError(f"--random: must be >= 1, got {args.random}")
+        spec = random_spec(args.random, lo * 1e-3, hi * 1e-3, chunk=args.chunk, seed=args.seed,
+                           quantity="displacement")
+    else:
+        if args.grid < 1:
+            raise _UsageError(f"--grid: must be >= 1, got {args.grid}")
+        spec = grid_spec(m.n_tendons, args.grid, lo * 1e-3, hi * 1e-3, chunk=args.chunk, quantity="displacement")
+    if args.overwrite and args.resume:
+        raise _UsageError("give --overwrite or --resume, not both")
+    import shlex
+
+    what = ["--random", str(args.random)] if args.random is not None else ["--grid", str(args.grid)]
+    words = ["vnlkit", "sweep", args.source, *what, "--displacement-range", args.displacement_range]
+    words += [w for flag, v in (("--stiffness-N-per-mm", args.stiffness_N_per_mm), ("--pretension-N", args.pretension_N))
+              if v is not None for w in (flag, v)]
+    words += ["--chunk", str(args.chunk)] + (["--seed", str(args.seed)] if args.random is not None else [])
+    words += ["-o", args.output] + (["--dask", args.dask] if args.dask else []) + \
+        (["--workers", str(args.workers)] if args.workers else [])
+    info = sweep(m, spec, args.output, dask_address=args.dask, workers=args.workers,
+                 progress=not args.no_progress and sys.stderr.isatty(), overwrite=args.overwrite,
+                 resume=args.resume, command=shlex.join(words))
+    if info.get("already_complete"):
+        print(f"{info['path']}: already complete ({info['rows']} rows); nothing to resume")
+        return 0
+    resumed = f" ({info['resumed_chunks']} resumed)" if info["resumed_chunks"] else ""
+    print(f"wrote {info['rows']} rows of actuator displacements ({info['invalid_rows']} flagged invalid) in "
+          f"{info['chunks']} chunks{resumed} to {info['path']}"
+          + (f" ({len(info['files'])} partition files)" if len(info["files"]) > 1 or args.dask or args.workers else ""))
+    return 0
+
+
+def _export_mjcf_displacements(m, args):
+    """``export-mjcf --actuation displacement``: elastic tension-only actuators, ctrl = displacement (m)."""
+    from .sim import export_mjcf
+
+    if args.actuation != "displacement":
+        raise _UsageError("--stiffness-N-per-mm and --pretension-N apply only with --actuation displacement")
+    k, T0 = _elastic_args(m, args)
+    export_mjcf(m, args.output, _loads_from_args(m, args), meshes=args.meshes, contacts=args.contacts,
+                actuation="displacement", stiffnesses=k, pretensions=T0)
+    print(f"wrote {args.output}: {m.n_disks} bodies, {2 * m.n_joints} hinges coupled in {m.n_joints} pairs, "
+          f"{m.n_tendons} elastic tension-only tendons with actuators D0..D{m.n_tendons - 1} (ctrl = displacement, "
+          f"m, + = pulled in), site 'tip', sensors t*_length, T*_tension, tip_pos, tip_quat, keyframe 'straight'"
+          + ("; mesh geoms, contacts between non-adjacent disks" if args.contacts
+             else "; mesh geoms" if args.meshes else ""))
+    return 0
+
+
+def _validate_displacements(args):
+    """``validate SOURCE --displacements-mm ...``: vnlkit.solve_displacements against MuJoCo, slack included."""
+    from ._io import load
+    from ._loads import is_zero
+    from .sim import SETTLE_SPEED, SETTLE_WINDOW, validate_against_mujoco
+
+    if args.source is None:
+        raise _UsageError("--displacements-mm needs SOURCE (a manipulator with tendon stiffnesses)")
+    if args.displacements_mm is None:
+        raise _UsageError("--stiffness-N-per-mm and --pretension-N apply only with --displacements-mm")
+    if args.tensions is not None:
+        raise _UsageError("give --tensions or --displacements-mm, not both")
+    if not args.sim_time > 0:
+        raise _UsageError(f"--sim-time must be > 0 s, got {args.sim_time:g}")
+    m = load(args.source)
+    D = _per_tendon(m, args.displacements_mm, "--displacements-mm", "displacements") * 1e-3
+    k, T0 = _elastic_args(m, args)
+    loads = _loads_from_args(m, args)
+    loaded = not is_zero(loads)
+    dphi, dtip, ours, theirs = validate_against_mujoco(m, None, loads, method=args.method, sim_time=args.sim_time,
+                                                       displacements=D, stiffnesses=k, pretensions=T0)
+    T_ours, T_mj = np.asarray(ours.tensions, float), np.asarray(theirs.tensions, float)
+    dT = float(np.nanmax(np.abs(T_ours - T_mj))) if np.isfinite(T_ours).any() else math.nan
+    scale = max(1.0, float(np.nanmax(np.abs(T_mj))))
+    slack_mj = (T_mj <= 0).tolist()
+    defined = np.isfinite(ours.joint_angles)
+    target_a = 0.01 if loaded else 0.001
+    ok = (math.isfinite(dphi) and dphi <= math.radians(target_a) and math.isfinite(dT) and dT <= 1e-6 * scale
+          and ours.slack.tolist() == slack_mj and theirs.settled
+          and (not defined.all() or (loaded or dtip * 1e3 <= 0.001)))
+    if args.method == "simulate":
+        rest = (f"max |qvel| <= {SETTLE_SPEED:g} rad/s over the last {min(SETTLE_WINDOW, args.sim_time):g} s "
+                f"of {args.sim_time:g} s")
+    else:
+        rest = "MuJoCo's generalised-force residual <= 1e-9 N m"
+    doc = {"method": args.method, "manipulator": m.name, "displacements_mm": (D * 1e3).tolist(),
+           "tendon_stiffnesses_N_per_mm": (ours.stiffnesses * 1e-3).tolist(), "pretensions_N": ours.pretensions.tolist(),
+           "status": int(ours.status), "defined_joints": defined.tolist(),
+           "joint_angles_deg": np.degrees(ours.joint_angles).tolist(),
+           "mujoco_joint_angles_deg": np.degrees(theirs.joint_angles).tolist(),
+           "tensions_N": T_ours.tolist(), "mujoco_tensions_N": T_mj.tolist(),
+           "slack": ours.slack.tolist(), "mujoco_slack": slack_mj,
+           "max_angle_deviation_deg": math.degrees(dphi), "tip_deviation_mm": dtip * 1e3,
+           "max_tension_deviation_N": dT, "mujoco_residual": theirs.residual, "settled": bool(theirs.settled),
+           "settled_criterion": rest, "pass": ok}
+    if args.json:
+        _print_json(args, doc)
+        return 0 if ok else 1
+
+    def num(v, fmt):
+        return "undefined" if not math.isfinite(v) else format(v, fmt)
+
+    print(f"vnlkit.solve_displacements vs MuJoCo (elastic tension-only actuators; "
+          f"{'static solve on generalised forces' if args.method == 'static' else 'damped simulation to rest'})"
+          + (" with loads" if loaded else ""))
+    print(f"{m.name or args.source}: displacements (mm) " + ", ".join(f"{v:g}" for v in D * 1e3) + "; stiffness (N/mm) "
+          + ", ".join(f"{v:g}" for v in ours.stiffnesses * 1e-3) + "; pretension (N) "
+          + ", ".join(f"{v:g}" for v in ours.pretensions))
+    rows = [[j, num(T_ours[j], ".9g"), num(T_mj[j], ".9g"), "yes" if ours.slack[j] else "no",
+             "yes" if slack_mj[j] else "no"] for j in range(m.n_tendons)]
+    print(_table(["tendon", "vnlkit tension (N)", "MuJoCo tension (N)", "vnlkit slack", "MuJoCo slack"], rows))
+    if not defined.all():
+        print("joints " + ", ".join(str(i + 1) for i in np.flatnonzero(~defined)) + " undefined in vnlkit (every "
+              "crossing tendon slack): not compared")
+    print(f"max angle dev. {num(math.degrees(dphi), '.2e')} deg, tip dev. {num(dtip * 1e3, '.2e')} mm, max tension "
+          f"dev. {num(dT, '.2e')} N, MuJoCo residual {theirs.residual:.1e}" + ("" if theirs.settled else " (not settled)"))
+    print(f"target <= {target_a} deg" + ("" if loaded else " and <= 0.001 mm") + ", tensions to 1e-6 relative, the "
+          f"same slack tendons: {'PASS' if ok else 'FAIL'}")
+    return 0 if ok else 1
+
+
+def _view_displacements(m, args):
+    """``view --displacements-mm ...``: start the viewer in displacement mode."""
+    from .view import serve
+
+    m = _elastic_manipulator(m, args)
+    D = None if args.displacements_mm is None else _per_tendon(m, args.displacements_mm, "--displacements-mm",
+                                                               "displacements") * 1e-3
+    if not (math.isfinite(args.max_displacement_mm) and args.max_displacement_mm > 0):
+        raise _UsageError(f"--max-displacement-mm: must be positive, got {args.max_displacement_mm:g}")
+    if D is not None and np.abs(D).max() * 1e3 > args.max_displacement_mm:
+        raise _UsageError(f"--displacements-mm: every value must be within +/- --max-displacement-mm "
+                          f"({args.max_displacement_mm:g}), got {args.displacements_mm!r}")
+    if not 0 < args.port < 65536:
+        raise _UsageError(f"--port: must be in 1..65535, got {args.port}")
+    if not (math.isfinite(args.max_tension) and args.max_tension > 0):
+        raise _UsageError(f"--max-tension: must be positive, got {args.max_tension:g}")
+    T = None if args.tensions is None else _tensions(m, args.tensions)
+    serve(m, T, port=args.port, host=args.host, max_tension=args.max_tension, displacements=D,
+          max_displacement=args.max_displacement_mm * 1e-3)
+    return 0
+
 _NUMERIC_FLAGS = ("--tensions", "--gravity", "--tip-force", "--tip-moment", "--angles-deg", "--tip-mm",
-                  "--tension-range", "--rpy-deg", "--sliding")
+                  "--tension-range", "--rpy-deg", "--sliding", "--displacements-mm", "--displacement-range")
 
 
 def _join_negative(argv):

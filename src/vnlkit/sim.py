@@ -39,7 +39,8 @@ Names and frames in the MJCF (SI units; the same in every export)
   ``slip{k} = (2 R_L q(j{k}a) - 2 R_U q(j{k}b)) / (R_L + R_U)`` (the difference
   of the arcs rolled on the two faces over their mean radius, ``q(j{k}a) - q(j{k}b)``
   for equal circles: zero on the rolling motion; a damper).
-* Motors ``T{j}`` on ``t{j}``: ``ctrl`` = tension, N, range ``[0, tension_limit]``.
+* Motors ``T{j}`` on ``t{j}``: ``ctrl`` = tension, N, range ``[0, tension_limit]``.  With
+  ``actuation="displacement"`` instead: elastic actuators ``D{j}`` (below), ``ctrl`` = displacement, m.
 * Sensors: ``t{j}_length`` (``tendonpos``, m), ``T{j}_tension``
   (``actuatorfrc``, N), ``tip_pos`` (``framepos`` of ``tip``, m, world) and
   ``tip_quat`` (``framequat``, ``(w, x, y, z)``, world).
@@ -48,6 +49,22 @@ Names and frames in the MJCF (SI units; the same in every export)
   ``disk{i}_mesh`` of the curved disk; with ``contacts`` the pairs
   ``disk{k-1}``/``disk{k}`` are excluded (``<exclude>``), so only non-adjacent
   disks collide.
+
+Displacement actuation (``actuation="displacement"``)
+-----------------------------------------------------
+Tendon j becomes a tension-only spring of stiffness ``k_j`` whose rest length
+moves with the actuator (docs/model.md, section 7): actuator ``D{j}`` on
+``t{j}`` is a ``general`` actuator with ``gear -1`` (its length is ``-L_j``),
+``gainprm = k_j`` and an affine bias ``biasprm = (-k_j r_j, -k_j, 0)``, so its
+force is ``k_j (ctrl + L_j - r_j)`` with the rest length at zero displacement
+``r_j = l_j(0) - T0_j / k_j`` (``l_j(0)`` the straight path length, exactly
+vnlkit's), i.e. ``T0_j + k_j (delta_j + Delta l_j)``, and ``forcerange``
+``[0, 1e9]`` N (``forcelimited``) clamps it at 0: a slack tendon pulls nothing.
+This is the constitutive law exactly, with ``ctrl = delta_j`` (m, + = pulled
+in).  (MuJoCo's tendon spring with a dead band, ``springlength="0 r"``, is the
+same tension-only spring, but its rest length is a model constant, not a
+control: the actuator form makes the displacement the control.)  Sensors
+``T{j}_tension`` (``actuatorfrc`` of ``D{j}``) read the tensions.
 
 Straight joints and coincident sites
 ------------------------------------
@@ -103,7 +120,8 @@ def _disk_inertia(mass, L, c):
 
 def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: float | None = None,
             slip_damping: float | None = None, timestep: float = 5e-4, tension_limit: float = 100.0,
-            meshes: bool = False, contacts: bool = False) -> str:
+            meshes: bool = False, contacts: bool = False, actuation: str = "tension", stiffnesses=None,
+            pretensions=None) -> str:
     """The manipulator as an MJCF model (a string).
 
     Bodies ``disk0`` (fixed) .. ``diskN``, each with its frame at its bottom
@@ -143,8 +161,22 @@ def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: 
         contact line, are excluded with ``<exclude>``); frictionless
         (``condim="1"``).  vnlkit's statics has no such contacts: use it to
         see where a commanded shape would make disks collide.
+    actuation : str
+        ``"tension"`` (motors ``T{j}``, ``ctrl`` = tension, N) or
+        ``"displacement"`` (elastic tension-only actuators ``D{j}``, ``ctrl`` =
+        displacement, m, + = pulled in; see the module docstring).  The latter
+        needs every tendon's stiffness.
+    stiffnesses, pretensions : array_like, shape (n_tendons,), optional
+        N/m and N for ``actuation="displacement"``, instead of the manipulator's.
     """
     m = load(manipulator)
+    if actuation not in ("tension", "displacement"):
+        raise ValueError(f"Expected `actuation` 'tension' or 'displacement', got {actuation!r}")
+    elastic = None
+    if actuation == "displacement":
+        from ._actuation import _elastic
+
+        elastic = _elastic(m, stiffnesses, pretensions)
     RL, RU = circle_radii(m, "MJCF export")
     if loads is None:
         loads = m.loads
@@ -167,8 +199,10 @@ def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: 
         damping = max(3e-5, 0.3 * k_unit)
     if slip_damping is None:
         slip_damping = 3e4 * damping
+    ctrl = ("ctrl = tension in N" if elastic is None else
+            "elastic tension-only tendons, ctrl = actuator displacement in m (+ = pulled in)")
     out = ['<mujoco model=' + quoteattr(m.name or "vnlkit") + '>',
-           '  <!-- written by vnlkit: SI units; rolling joints as coupled hinge pairs; ctrl = tension in N -->',
+           f'  <!-- written by vnlkit: SI units; rolling joints as coupled hinge pairs; {ctrl} -->',
            '  <compiler angle="radian" autolimits="true"/>',
            f'  <option timestep="{_f(timestep)}" gravity="{_v(*g)}" integrator="implicitfast">',
            '    <flag contact="disable"/>' if not contacts else '    <!-- contacts between non-adjacent disks -->',
@@ -256,14 +290,26 @@ def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: 
                    f'<joint joint="j{k}b" coef="{_f(-2 * ru / (rl + ru))}"/></fixed>')
     out.append("  </tendon>")
     out.append("  <actuator>")
-    for j in range(m.n_tendons):
-        out.append(f'    <motor name="T{j}" tendon="t{j}" gear="-1" ctrlrange="0 {_f(tension_limit)}"/>')
+    names = _actuator_names(m, actuation)
+    if elastic is None:
+        for j in range(m.n_tendons):
+            out.append(f'    <motor name="T{j}" tendon="t{j}" gear="-1" ctrlrange="0 {_f(tension_limit)}"/>')
+    else:
+        from ._kinematics import tendon_lengths
+
+        k, T0 = elastic
+        rest = tendon_lengths(m, np.zeros(m.n_joints)) - T0 / k  # m, the rest length at zero displacement
+        for j in range(m.n_tendons):
+            # force k (ctrl + L - rest) = T0 + k (delta + dl), clamped at 0: a tension-only spring
+            out.append(f'    <general name="D{j}" tendon="t{j}" gear="-1" gaintype="fixed" gainprm="{_f(k[j])}" '
+                       f'biastype="affine" biasprm="{_v(-k[j] * rest[j], -k[j], 0.0)}" forcelimited="true" '
+                       f'forcerange="0 {_f(SPRING_FORCE_LIMIT)}"/>')
     out.append("  </actuator>")
     out.append("  <sensor>")
     for j in range(m.n_tendons):
         out.append(f'    <tendonpos name="t{j}_length" tendon="t{j}"/>')
     for j in range(m.n_tendons):
-        out.append(f'    <actuatorfrc name="T{j}_tension" actuator="T{j}"/>')
+        out.append(f'    <actuatorfrc name="T{j}_tension" actuator="{names[j]}"/>')
     out.append('    <framepos name="tip_pos" objtype="site" objname="tip"/>')
     out.append('    <framequat name="tip_quat" objtype="site" objname="tip"/>')
     out.append("  </sensor>")
@@ -272,6 +318,14 @@ def to_mjcf(manipulator, loads=None, *, damping: float | None = None, armature: 
     out.append("  </keyframe>")
     out.append("</mujoco>")
     return "\n".join(out) + "\n"
+
+
+#: N, the upper end of the displacement actuators' ``forcerange`` (its lower end, 0, makes them tension-only).
+SPRING_FORCE_LIMIT = 1e9
+
+
+def _actuator_names(m, actuation):
+    return [("T" if actuation == "tension" else "D") + str(j) for j in range(m.n_tendons)]
 
 
 def export_mjcf(manipulator, path, loads=None, **options) -> None:
@@ -310,6 +364,9 @@ class MujocoEquilibrium:
         Simulated: ``residual <= settle_speed`` -- the model came to rest.
         (Whether the rest pose is vnlkit's equilibrium is
         :func:`validate_against_mujoco`'s question.)
+    tensions : ndarray, shape (n_tendons,)
+        N, the actuators' forces at the end (``actuator_force``): the
+        tensions, 0 for a slack elastic tendon.
     """
 
     joint_angles: np.ndarray
@@ -317,6 +374,7 @@ class MujocoEquilibrium:
     residual: float
     method: str
     settled: bool = True
+    tensions: np.ndarray | None = None
 
 
 def _model(m, loads, options=None):
@@ -342,10 +400,10 @@ def _tip(mujoco, model, data):
     return T
 
 
-def mujoco_equilibrium(manipulator, tensions, loads=None, *, method: str = "static", start=None,
+def mujoco_equilibrium(manipulator, tensions=None, loads=None, *, method: str = "static", start=None,
                        sim_time: float = 10.0, tol: float = 1e-12, settle_speed: float = SETTLE_SPEED,
                        settle_window: float = SETTLE_WINDOW, mjcf_options: dict | None = None,
-                       ) -> MujocoEquilibrium:
+                       displacements=None) -> MujocoEquilibrium:
     """Solve the equilibrium with MuJoCo's own kinematics, tendons, actuators and gravity.
 
     ``method="static"``: Newton (``scipy.optimize.root``, finite-difference
@@ -358,18 +416,30 @@ def mujoco_equilibrium(manipulator, tensions, loads=None, *, method: str = "stat
     ``max |qvel|`` over the last ``settle_window`` seconds is at most
     ``settle_speed`` (rad/s).  ``mjcf_options`` go to :func:`to_mjcf`
     (``damping``, ``timestep``, ...).
+
+    ``displacements`` (m, ``(n_tendons,)``) instead of ``tensions``: the model
+    with ``actuation="displacement"`` (elastic tension-only tendons, the
+    manipulator's stiffnesses and pretensions, or ``mjcf_options``'
+    ``stiffnesses``/``pretensions``), ``ctrl`` = the displacements.
     """
     from scipy import optimize
 
     m = load(manipulator)
     if loads is None:
         loads = m.loads
+    if (tensions is None) == (displacements is None):
+        raise ValueError("give `tensions` or `displacements` (one of them)")
+    if displacements is not None:
+        mjcf_options = {**(mjcf_options or {}), "actuation": "displacement"}
+        ctrl = np.asarray(displacements, float)
+    else:
+        ctrl = np.asarray(tensions, float)
     mujoco, model, data = _model(m, loads, mjcf_options)
     n = m.n_joints
     wa, wb = hinge_shares(m, "MJCF export")  # q(j{k}a) = wa phi_k, q(j{k}b) = wb phi_k
     da, db = _hinge_addresses(mujoco, model, n, model.jnt_dofadr)
     qa, qb = _hinge_addresses(mujoco, model, n, model.jnt_qposadr)
-    data.ctrl[:] = np.asarray(tensions, float)
+    data.ctrl[:] = ctrl
     tip_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"disk{n}")
     F = np.zeros(3) if loads is None else np.asarray(loads.tip_force, float)
     M = np.zeros(3) if loads is None else np.asarray(loads.tip_moment, float)
@@ -390,8 +460,9 @@ def mujoco_equilibrium(manipulator, tensions, loads=None, *, method: str = "stat
             mujoco.mj_applyFT(model, data, scale * np.asarray(p.force), np.zeros(3), point, bid, qfrc)
 
     if method == "static":
-        def residual(half, scale):  # half = phi / 2; the generalised force on it, (dq/d half) . f
+        def residual(half, scale, drive=1.0):  # half = phi / 2; the generalised force on it, (dq/d half) . f
             model.opt.gravity[:] = scale * gravity
+            data.ctrl[:] = drive * ctrl
             data.qpos[:] = 0
             data.qpos[qa] = 2 * wa * half
             data.qpos[qb] = 2 * wb * half
@@ -410,8 +481,18 @@ def mujoco_equilibrium(manipulator, tensions, loads=None, *, method: str = "stat
         for scale in ((0.0, 0.125, 0.25, 0.5, 0.75, 1.0) if loaded else (1.0,)):
             sol = optimize.root(residual, half, args=(scale,), method="hybr", tol=tol, options={"xtol": 1e-14})
             half = sol.x
+        if displacements is not None:
+            # elastic tendons: from the pretension state (zero displacement), the displacements and the loads
+            # ramped together in small steps (a tendon going slack on the way kinks the forces), each step's
+            # root the next one's start -- the branch followed from straight, as vnlkit's continuation does
+            half = np.zeros(n) if start is None else np.asarray(start, float) / 2
+            for lam in np.linspace(0.0, 1.0, 17):
+                sol = optimize.root(residual, half, args=(lam if loaded else 1.0, lam), method="hybr", tol=tol,
+                                    options={"xtol": 1e-14})
+                half = sol.x
         res = float(np.abs(residual(half, 1.0)).max())
-        return MujocoEquilibrium(2 * half, _tip(mujoco, model, data), res, "static", res <= 1e-9)
+        return MujocoEquilibrium(2 * half, _tip(mujoco, model, data), res, "static", res <= 1e-9,
+                                 data.actuator_force.copy())
     if method == "simulate":
         if not sim_time > 0 or not settle_window > 0:
             raise ValueError(f"Expected `sim_time` and `settle_window` > 0 s, got {sim_time!r}, {settle_window!r}")
@@ -434,19 +515,40 @@ def mujoco_equilibrium(manipulator, tensions, loads=None, *, method: str = "stat
                 speed = max(speed, float(np.abs(data.qvel).max()))
         mujoco.mj_forward(model, data)
         phi = data.qpos[qa] + data.qpos[qb]
-        return MujocoEquilibrium(phi, _tip(mujoco, model, data), speed, "simulate", speed <= settle_speed)
+        return MujocoEquilibrium(phi, _tip(mujoco, model, data), speed, "simulate", speed <= settle_speed,
+                                 data.actuator_force.copy())
     raise ValueError(f"Expected `method` 'static' or 'simulate', got {method!r}")
 
 
-def validate_against_mujoco(manipulator, tensions, loads=None, *, method: str = "static", **options):
+def validate_against_mujoco(manipulator, tensions=None, loads=None, *, method: str = "static", displacements=None,
+                            stiffnesses=None, pretensions=None, **options):
     """``(max |joint-angle difference| rad, tip-position difference m, vnlkit result, MuJoCo result)``.
 
     ``options`` go to :func:`mujoco_equilibrium` (``sim_time``, ``mjcf_options``, ...);
-    ``theirs.settled`` says whether MuJoCo came to rest.
+    ``theirs.settled`` says whether MuJoCo came to rest.  With ``displacements``
+    (m) instead of ``tensions``: :func:`vnlkit.solve_displacements` against the
+    MJCF's elastic tension-only actuators (``stiffnesses`` N/m, ``pretensions``
+    N instead of the manipulator's); ``ours.tensions`` and ``theirs.tensions``
+    are both solved, and a slack tendon is 0 N in both.  A joint vnlkit leaves
+    undefined (every crossing tendon slack) is not compared: such a row is
+    ``ours.status == SLACK_JOINT`` and the differences are taken over the joints
+    that are defined (NaN if none, and for the tip).
     """
     from ._statics import solve
 
     m = load(manipulator)
+    if displacements is not None:
+        from ._actuation import solve_displacements
+
+        ours = solve_displacements(m, displacements, loads=loads, stiffnesses=stiffnesses, pretensions=pretensions)
+        mjcf = {**(options.pop("mjcf_options", None) or {}), "stiffnesses": ours.stiffnesses,
+                "pretensions": ours.pretensions}
+        theirs = mujoco_equilibrium(m, None, loads if loads is not None else m.loads, method=method,
+                                    displacements=displacements, mjcf_options=mjcf, **options)
+        defined = np.isfinite(ours.joint_angles)
+        dphi = float(np.abs(ours.joint_angles - theirs.joint_angles)[defined].max()) if defined.any() else math.nan
+        dtip = float(np.linalg.norm(ours.tip_pose[:3, 3] - theirs.tip_pose[:3, 3]))
+        return dphi, dtip, ours, theirs
     ours = solve(m, tensions, loads=loads)
     theirs = mujoco_equilibrium(m, tensions, loads if loads is not None else m.loads, method=method, **options)
     dphi = float(np.abs(ours.joint_angles - theirs.joint_angles).max())

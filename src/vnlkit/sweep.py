@@ -7,7 +7,12 @@ in the grid -- so a dataset is the same however it is split across workers.
 
 Columns: ``tension_{j}_N``, ``joint_angle_{k}_rad``, ``tip_{x,y,z}_m``,
 ``tip_R{ij}`` (the tip rotation, row-major), ``status`` (0 = valid, see
-:class:`vnlkit.Status`) and ``valid``.
+:class:`vnlkit.Status`) and ``valid``.  A *motor-space* sweep
+(``quantity="displacement"``: actuator displacements of elastic tendons,
+:func:`vnlkit.solve_displacements`) has ``displacement_{j}_m`` first, then the
+solved ``tension_{j}_N`` and ``slack_{j}`` (bool), then the same columns; a row
+with a slack joint has status ``SLACK_JOINT`` and NaN at its undefined angles
+and tip.
 
 A dataset describes itself: its Parquet key-value metadata (keys ``vnlkit.*``)
 holds the manipulator (name and explicit TOML), the vnlkit version, the mode,
@@ -53,7 +58,7 @@ class SweepSpec:
     n_rows : int
         Rows in all.
     low, high : float
-        N, the tension range of every tendon.
+        The range of every tendon's input: N for tensions, m for displacements.
     mode : str
         ``"random"`` (uniform, independent per tendon) or ``"grid"``.
     grid : int
@@ -62,6 +67,11 @@ class SweepSpec:
         Rows per chunk (and per Parquet row group / partition).
     seed : int
         Random seed.
+    quantity : str
+        ``"tension"`` (the rows are tensions, :func:`vnlkit.solve`) or
+        ``"displacement"`` (actuator displacements of elastic tendons,
+        :func:`vnlkit.solve_displacements`, with the manipulator's stiffnesses
+        and pretensions).
     """
 
     n_rows: int
@@ -71,33 +81,42 @@ class SweepSpec:
     grid: int = 0
     chunk: int = 100_000
     seed: int = 0
+    quantity: str = "tension"
 
     @property
     def n_chunks(self) -> int:
         return max(1, math.ceil(self.n_rows / self.chunk))
 
 
-def random_spec(n_rows, low, high, chunk=100_000, seed=0) -> SweepSpec:
-    _check_range(low, high)
+def random_spec(n_rows, low, high, chunk=100_000, seed=0, quantity="tension") -> SweepSpec:
+    """``n_rows`` uniform random rows in ``[low, high]`` per tendon (N, or m for ``quantity="displacement"``)."""
+    _check_range(low, high, quantity)
     if n_rows < 1:
         raise ValueError(f"Expected at least 1 row, got {n_rows}")
-    return SweepSpec(int(n_rows), float(low), float(high), "random", 0, int(chunk), int(seed))
+    return SweepSpec(int(n_rows), float(low), float(high), "random", 0, int(chunk), int(seed), quantity)
 
 
-def grid_spec(n_tendons, points, low, high, chunk=100_000) -> SweepSpec:
-    _check_range(low, high)
+def grid_spec(n_tendons, points, low, high, chunk=100_000, quantity="tension") -> SweepSpec:
+    """A full grid, ``points`` levels per tendon in ``[low, high]`` (N, or m for ``quantity="displacement"``)."""
+    _check_range(low, high, quantity)
     if points < 1:
         raise ValueError(f"Expected at least 1 grid point per tendon, got {points}")
-    return SweepSpec(int(points) ** n_tendons, float(low), float(high), "grid", int(points), int(chunk), 0)
+    return SweepSpec(int(points) ** n_tendons, float(low), float(high), "grid", int(points), int(chunk), 0, quantity)
 
 
-def _check_range(low, high):
+def _check_range(low, high, quantity="tension"):
+    if quantity == "displacement":
+        if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+            raise ValueError(f"Expected a displacement range LO <= HI, both finite (m), got {low:g},{high:g}")
+        return
+    if quantity != "tension":
+        raise ValueError(f"Expected `quantity` 'tension' or 'displacement', got {quantity!r}")
     if not (math.isfinite(low) and math.isfinite(high) and 0 <= low <= high):
         raise ValueError(f"Expected a tension range 0 <= LO <= HI (N), got {low:g},{high:g}")
 
 
 def chunk_tensions(spec: SweepSpec, n_tendons: int, index: int) -> np.ndarray:
-    """The tensions of chunk ``index``, ``(rows, n_tendons)`` N."""
+    """The inputs of chunk ``index``, ``(rows, n_tendons)``: tensions N (displacements m for a motor-space sweep)."""
     start = index * spec.chunk
     stop = min(spec.n_rows, start + spec.chunk)
     if spec.mode == "random":
@@ -108,9 +127,12 @@ def chunk_tensions(spec: SweepSpec, n_tendons: int, index: int) -> np.ndarray:
     return np.stack([levels[i] for i in idx], axis=-1)
 
 
-def columns(manipulator) -> list[str]:
+def columns(manipulator, quantity: str = "tension") -> list[str]:
     m = manipulator
-    return ([f"tension_{j}_N" for j in range(m.n_tendons)] + [f"joint_angle_{k}_rad" for k in range(1, m.n_joints + 1)]
+    head = [f"tension_{j}_N" for j in range(m.n_tendons)]
+    if quantity == "displacement":
+        head = [f"displacement_{j}_m" for j in range(m.n_tendons)] + head + [f"slack_{j}" for j in range(m.n_tendons)]
+    return (head + [f"joint_angle_{k}_rad" for k in range(1, m.n_joints + 1)]
             + ["tip_x_m", "tip_y_m", "tip_z_m"] + [f"tip_R{i}{j}" for i in range(3) for j in range(3)]
             + ["status", "valid"])
 
@@ -122,13 +144,22 @@ def chunk_table(manipulator, spec: SweepSpec, index: int):
     from ._statics import solve
 
     m = load(manipulator)
-    T = chunk_tensions(spec, m.n_tendons, index)
-    res = solve(m, T)
+    X = chunk_tensions(spec, m.n_tendons, index)
+    nt = m.n_tendons
+    if spec.quantity == "displacement":
+        from ._actuation import solve_displacements
+
+        res = solve_displacements(m, X)
+        arrays = [X[:, j] for j in range(nt)] + [res.tensions[:, j] for j in range(nt)] + \
+            [res.slack[:, j] for j in range(nt)]
+    else:
+        res = solve(m, X)
+        arrays = [X[:, j] for j in range(nt)]
     pose = res.tip_pose
-    arrays = [T[:, j] for j in range(m.n_tendons)] + [res.joint_angles[:, k] for k in range(m.n_joints)]
+    arrays += [res.joint_angles[:, k] for k in range(m.n_joints)]
     arrays += [pose[:, 0, 3], pose[:, 1, 3], pose[:, 2, 3]] + [pose[:, i, j] for i in range(3) for j in range(3)]
     arrays += [res.status.astype(np.int8), res.valid]
-    return pa.table([pa.array(np.ascontiguousarray(a)) for a in arrays], names=columns(m))
+    return pa.table([pa.array(np.ascontiguousarray(a)) for a in arrays], names=columns(m, spec.quantity))
 
 
 STAGE_SUFFIX = ".partial"
@@ -150,12 +181,23 @@ def _params(m, spec: SweepSpec) -> dict:
     """What fixes a sweep's rows: an interrupted sweep resumes only with the same."""
     from ._io import dumps_toml
 
+    if spec.quantity == "displacement":
+        return {"manipulator_toml": dumps_toml(m), "quantity": "displacement", "mode": spec.mode,
+                "rows": spec.n_rows, "low_m": spec.low, "high_m": spec.high, "grid": spec.grid, "chunk": spec.chunk,
+                "seed": spec.seed}
     return {"manipulator_toml": dumps_toml(m), "mode": spec.mode, "rows": spec.n_rows, "low_N": spec.low,
             "high_N": spec.high, "grid": spec.grid, "chunk": spec.chunk, "seed": spec.seed}
 
 
-def _column_meanings(m) -> dict:
-    out = {f"tension_{j}_N": f"N, tendon {j} (the file's tendon order)" for j in range(m.n_tendons)}
+def _column_meanings(m, quantity="tension") -> dict:
+    out = {}
+    if quantity == "displacement":
+        out.update({f"displacement_{j}_m": f"m, actuator displacement of tendon {j} (+ = pulled in)"
+                    for j in range(m.n_tendons)})
+        out.update({f"tension_{j}_N": f"N, tendon {j}'s solved tension (0 when slack)" for j in range(m.n_tendons)})
+        out.update({f"slack_{j}": f"bool, tendon {j} is slack (carries 0 N)" for j in range(m.n_tendons)})
+    else:
+        out.update({f"tension_{j}_N": f"N, tendon {j} (the file's tendon order)" for j in range(m.n_tendons)})
     out.update({f"joint_angle_{k}_rad": f"rad, joint {k} (between disks {k - 1} and {k})"
                 for k in range(1, m.n_joints + 1)})
     out.update({f"tip_{a}_m": f"m, tip position {a}, world frame" for a in "xyz"})
@@ -179,12 +221,19 @@ def sweep_metadata(m, spec: SweepSpec, command: str | None = None, complete: boo
         "vnlkit.chunk_rows": json.dumps(spec.chunk),
         "vnlkit.chunks": json.dumps(spec.n_chunks),
         "vnlkit.seed": json.dumps(spec.seed if spec.mode == "random" else None),
-        "vnlkit.tension_range_N": json.dumps([spec.low, spec.high]),
+        "vnlkit.tension_range_N": json.dumps([spec.low, spec.high] if spec.quantity == "tension" else None),
         "vnlkit.grid_points": json.dumps(spec.grid if spec.mode == "grid" else None),
         "vnlkit.command": command or "vnlkit.sweep() (Python API)",
         "vnlkit.status_codes": json.dumps({str(k): v for k, v in STATUS_MESSAGES.items()}),
-        "vnlkit.columns": json.dumps(_column_meanings(m)),
+        "vnlkit.columns": json.dumps(_column_meanings(m, spec.quantity)),
     }
+    meta["vnlkit.quantity"] = spec.quantity
+    if spec.quantity == "displacement":
+        meta["vnlkit.displacement_range_m"] = json.dumps([spec.low, spec.high])
+        k = m.tendon_stiffnesses
+        meta["vnlkit.tendon_stiffnesses_N_per_m"] = json.dumps(None if k is None else k.tolist())
+        T0 = m.tendon_pretensions
+        meta["vnlkit.tendon_pretensions_N"] = json.dumps(None if T0 is None else T0.tolist())
     if complete:
         meta["vnlkit.complete"] = "true"
     return meta
@@ -325,6 +374,10 @@ def sweep(manipulator, spec: SweepSpec, output, *, dask_address: str | None = No
     m = load(manipulator)
     if overwrite and resume:
         raise ValueError("give overwrite or resume, not both")
+    if spec.quantity == "displacement":  # every tendon's stiffness, before anything is written
+        from ._actuation import _elastic
+
+        _elastic(m)
     out = check_parent(output)
     if out.name in ("", ".", ".."):
         raise ValueError(f"{output}: give the dataset a name (a file, or a directory of its own)")
@@ -430,6 +483,13 @@ def sweep(manipulator, spec: SweepSpec, output, *, dask_address: str | None = No
 
 
 def _params_of_meta(meta: dict, spec: SweepSpec) -> dict:
+    if meta.get("quantity") == "displacement":
+        lo, hi = meta["displacement_range_m"]
+        return {"manipulator_toml": meta["manipulator_toml"], "quantity": "displacement", "mode": meta["mode"],
+                "rows": meta["rows"], "low_m": lo, "high_m": hi, "grid": meta["grid_points"] or 0,
+                "chunk": meta["chunk_rows"], "seed": meta["seed"] if meta["seed"] is not None else 0}
+    if meta.get("tension_range_N") is None:
+        return {}
     lo, hi = meta["tension_range_N"]
     return {"manipulator_toml": meta["manipulator_toml"], "mode": meta["mode"], "rows": meta["rows"], "low_N": lo,
             "high_N": hi, "grid": meta["grid_points"] or 0, "chunk": meta["chunk_rows"],
@@ -498,7 +558,7 @@ class SweepData(NamedTuple):
         return decode_metadata(self.table.schema.metadata)
 
 
-_TEXT_KEYS = ("version", "manipulator", "manipulator_toml", "mode", "command")
+_TEXT_KEYS = ("version", "manipulator", "manipulator_toml", "mode", "command", "quantity")
 
 
 def decode_metadata(raw) -> dict:
