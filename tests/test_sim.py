@@ -384,3 +384,78 @@ def test_cli_validate_simulate_fails_when_not_settled(capsys):
     assert not data["pass"] and not data["settled"] and not data["cases"][0]["settled"]
     assert main(["validate", "paper-4", "--tensions", T, "--method", "simulate", "--sim-time", "0"]) == 2
     assert capsys.readouterr().err.startswith("error: --sim-time")
+
+
+# ---------------------------------------------------------------------------------------------- displacement actuation
+def _elastic_paper2():
+    return vnlkit.load("paper-2").replace(tendon_stiffnesses=[2e3, 2.5e3, 1.5e3, 2e3], tendon_pretensions=[1.0, 0.8, 1.2, 1.0])
+
+
+def test_displacement_actuators_are_the_constitutive_law_exactly():
+    """At random poses and displacements (slack and taut), the MJCF's actuator forces are vnlkit.elastic_tensions:
+    T0 + k (delta + dl), clamped at 0 -- and their generalised forces pull the tendons as a tension would."""
+    m = _elastic_paper2()
+    model = mujoco.MjModel.from_xml_string(sim.to_mjcf(m, actuation="displacement"))
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        phi = rng.uniform(-0.2, 0.2, m.n_joints)
+        D = rng.uniform(-1.5e-3, 1.5e-3, m.n_tendons)
+        _set_angles(model, data, phi)
+        data.ctrl[:] = D
+        mujoco.mj_forward(model, data)
+        T = vnlkit.elastic_tensions(m, D, phi)
+        assert (T == 0).any() and (T > 0).any()  # both kinds at every draw
+        np.testing.assert_allclose(data.actuator_force, T, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(data.sensordata[m.n_tendons:2 * m.n_tendons], T, rtol=1e-12, atol=1e-12)
+    with pytest.raises(vnlkit.ActuationError, match=r"tendons\[0\] has no stiffness"):
+        sim.to_mjcf("paper-2", actuation="displacement")
+
+
+def test_displacement_equilibrium_matches_mujoco_with_slack_tendons():
+    """vnlkit.solve_displacements against MuJoCo's settled equilibrium: paper-2 with two tendons slack (static),
+    and paper-4 with its distal segment slack (SLACK_JOINT: its joints undefined, the others compared)."""
+    m = _elastic_paper2()
+    D = [1e-3, -1e-3, -0.8e-3, -1e-3]
+    dphi, dtip, ours, theirs = sim.validate_against_mujoco(m, displacements=D)
+    assert ours.slack.tolist() == [False, True, False, True] and theirs.settled
+    np.testing.assert_array_equal(theirs.tensions == 0, ours.slack)
+    np.testing.assert_allclose(theirs.tensions, ours.tensions, rtol=1e-10, atol=1e-12)
+    # 1.9e-5 deg measured, at the theta = 0 joints: with tendons 1 and 3 slack they are held only by tendons 0
+    # and 2, which lie on their contact lines, whose sites coincide when straight (MuJoCo's tendon length there
+    # has a round-off floor; see the module docstring of vnlkit.sim).  The theta = 90 deg joints agree to 1e-12.
+    assert np.degrees(dphi) < 1e-4 and dtip < 1e-6
+    assert np.abs(ours.joint_angles - theirs.joint_angles)[1::2].max() < 1e-12
+    m4 = vnlkit.load("paper-4").replace(tendon_stiffnesses=[2e3] * 8, tendon_pretensions=[0.5] * 8)
+    dphi, dtip, ours, theirs = sim.validate_against_mujoco(m4, displacements=np.array([0.3, -3, 0, -3, 0, -3, 0, -3]) * 1e-3)
+    assert int(ours.status) == vnlkit.Status.SLACK_JOINT and np.isnan(ours.joint_angles[4:]).all()
+    assert np.degrees(dphi) < 1e-9 and np.isnan(dtip)
+    np.testing.assert_allclose(theirs.tensions, ours.tensions, rtol=1e-10, atol=1e-12)
+
+
+def test_cli_validate_displacements(tmp_path, capsys):
+    m = _elastic_paper2()
+    path = tmp_path / "e.toml"
+    vnlkit.save(m, path)
+    assert main(["validate", str(path), "--displacements-mm", "1,-1,-0.8,-1"]) == 0
+    out = capsys.readouterr().out
+    assert "PASS" in out and re.search(r"^\s+1\s+0\s+0\s+yes\s+yes$", out, re.M)
+    assert main(["validate", str(path), "--displacements-mm", "1,-1,-0.8,-1", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    api = vnlkit.solve_displacements(m, [1e-3, -1e-3, -0.8e-3, -1e-3])
+    np.testing.assert_allclose(doc["tensions_N"], api.tensions, rtol=1e-12, atol=1e-15)
+    assert doc["pass"] and doc["slack"] == doc["mujoco_slack"] == [False, True, False, True]
+    assert doc["max_tension_deviation_N"] < 1e-10 and doc["max_angle_deviation_deg"] < 1e-4
+    for argv, msg in [(["validate", "paper-2", "--displacements-mm", "1,0,0,0"], "error: tendons[0] has no stiffness"),
+                      (["validate", "--displacements-mm", "1,0"], "error: --displacements-mm needs SOURCE"),
+                      (["validate", str(path), "--displacements-mm", "1,0"],
+                       "error: --displacements-mm: paper-2 has 4 tendons, got 2"),
+                      (["validate", str(path), "--pretension-N", "1,1,1,1", "--tensions", "1,1,1,1"],
+                       "error: --stiffness-N-per-mm and --pretension-N apply only with --displacements-mm")]:
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(msg) and len(err.strip().splitlines()) == 1
+    out = tmp_path / "d.xml"
+    assert main(["export-mjcf", str(path), "-o", str(out), "--actuation", "displacement"]) == 0
+    assert "actuators D0..D3 (ctrl = displacement" in capsys.readouterr().out
+    assert ET.parse(out).getroot().find("actuator/general").get("name") == "D0"

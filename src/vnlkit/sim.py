@@ -478,18 +478,25 @@ def mujoco_equilibrium(manipulator, tensions=None, loads=None, *, method: str = 
         # first, then ramping them up: the branch the manipulator follows as the loads grow
         half = np.zeros(n) if start is None else np.asarray(start, float) / 2
         loaded = bool(np.any(gravity) or np.any(F) or np.any(M) or points)
-        for scale in ((0.0, 0.125, 0.25, 0.5, 0.75, 1.0) if loaded else (1.0,)):
-            sol = optimize.root(residual, half, args=(scale,), method="hybr", tol=tol, options={"xtol": 1e-14})
-            half = sol.x
-        if displacements is not None:
-            # elastic tendons: from the pretension state (zero displacement), the displacements and the loads
-            # ramped together in small steps (a tendon going slack on the way kinks the forces), each step's
-            # root the next one's start -- the branch followed from straight, as vnlkit's continuation does
-            half = np.zeros(n) if start is None else np.asarray(start, float) / 2
-            for lam in np.linspace(0.0, 1.0, 17):
-                sol = optimize.root(residual, half, args=(lam if loaded else 1.0, lam), method="hybr", tol=tol,
-                                    options={"xtol": 1e-14})
+        if displacements is None:
+            for scale in ((0.0, 0.125, 0.25, 0.5, 0.75, 1.0) if loaded else (1.0,)):
+                sol = optimize.root(residual, half, args=(scale,), method="hybr", tol=tol, options={"xtol": 1e-14})
                 half = sol.x
+        else:
+            # elastic tendons: from the pretension state (zero displacement), the displacements and the loads
+            # ramped together, each step's root the next one's start -- the branch followed from straight, as
+            # vnlkit's continuation does, in 16 steps.  A tendon going slack kinks the forces (hybr's
+            # finite-difference Jacobian can stall across it): if the end is not converged, Levenberg-Marquardt
+            # polishes it.
+            def settle(x, lam, how="hybr"):
+                sol = optimize.root(residual, x, args=(lam if loaded else 1.0, lam), method=how, tol=tol,
+                                    options={"xtol": 1e-14})
+                return sol.x, np.abs(sol.fun).max() <= 1e-12
+
+            for lam in np.linspace(0.0, 1.0, 17):
+                half = settle(half, lam)[0]
+            if not settle(half, 1.0)[1]:
+                half = settle(half, 1.0, "lm")[0]
         res = float(np.abs(residual(half, 1.0)).max())
         return MujocoEquilibrium(2 * half, _tip(mujoco, model, data), res, "static", res <= 1e-9,
                                  data.actuator_force.copy())

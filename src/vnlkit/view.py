@@ -5,6 +5,13 @@ tension, gravity and tip-force controls, and live readouts of the joint
 angles, the tip pose and the tip stiffness.  Every change re-solves the
 equilibrium (the coupled solver when loads are on) and moves the disks.
 
+A *displacement mode* (when every tendon has a stiffness: elastic tendons,
+docs/model.md section 7) adds a slider per actuator in mm; with it on, every
+change solves :func:`vnlkit.solve_displacements`, the tension sliders show the
+solved tensions, slack tendons are named, and the stiffness ellipsoid is the
+one with the motors held still (``J H^-1 J^T``, ``H`` the elastic potential's
+Hessian).
+
 An *inverse mode* adds a draggable tip target: every move solves
 :func:`vnlkit.tensions_for_tip` for it, sets the sliders to the tensions
 found and says whether the target was reached.  The *stiffness ellipsoid*
@@ -21,6 +28,7 @@ import threading
 
 import numpy as np
 
+from . import _kinematics as kin
 from . import _mesh
 from ._io import load
 from ._statics import solve
@@ -51,10 +59,15 @@ class Viewer:
         N, the inverse mode's lower bound on every tension.
     inverse_starts : int
         Starting points :func:`vnlkit.tensions_for_tip` tries per target (few, to follow a drag).
+    displacements : array_like, optional
+        m, start in displacement mode at these actuator displacements (needs every tendon's stiffness).
+    max_displacement : float
+        m, the displacement sliders' range ``+/-``.
     """
 
     def __init__(self, manipulator, tensions=None, *, port: int = 8080, host: str = "127.0.0.1",
-                 max_tension: float = 5.0, min_tension: float = 0.5, inverse_starts: int = 4):
+                 max_tension: float = 5.0, min_tension: float = 0.5, inverse_starts: int = 4,
+                 displacements=None, max_displacement: float = 2e-3):
         import viser
 
         self.m = m = load(manipulator)
@@ -97,6 +110,7 @@ class Viewer:
             self.ellipsoid_force = gui.add_number("force F (N)", _nice_force(m, T0), min=1e-6, step=1e-3)
             gui.add_markdown("tip displacements under all tip forces of size F: semi-axes F x eigenvalues "
                              "of C[:3, :3] (a zero one drawn at 1%)")
+        self._add_displacement_controls(displacements, max_displacement)
         self.readout = gui.add_markdown("")
         self.state = {}
         self.target = None
@@ -205,6 +219,8 @@ class Viewer:
         """Solve for the GUI's current tensions and loads and move the scene."""
         from ._stiffness import compliance_directions, tip_compliance
 
+        if self.displacement_mode is not None and self.displacement_mode.value:
+            return self._update_displacements()
         m = self.m
         T = self.tensions()
         loads = self.loads()
@@ -250,6 +266,92 @@ class Viewer:
     def stop(self):
         self.server.stop()
 
+    # ------------------------------------------------------------------------------------------ displacement mode
+    def _add_displacement_controls(self, displacements, max_displacement):
+        """A folder with the mode's checkbox and a slider per actuator (mm), when every tendon has a stiffness."""
+        from ._actuation import _elastic
+
+        m, gui = self.m, self.server.gui
+        self.displacement_mode, self.displacement_sliders = None, []
+        try:
+            _elastic(m)
+        except ValueError:
+            if displacements is not None:
+                raise
+            return  # no stiffnesses: no displacement mode
+        lim = float(max_displacement) * 1e3
+        D = np.zeros(m.n_tendons) if displacements is None else np.asarray(displacements, float) * 1e3
+        with gui.add_folder("Displacements (mm)"):
+            self.displacement_mode = gui.add_checkbox("displacement mode (motors)", displacements is not None)
+            self.displacement_sliders = [gui.add_slider(f"d{j} (+ = pulled in)", -lim, lim, 0.001, float(D[j]))
+                                         for j in range(m.n_tendons)]
+            self.displacement_readout = gui.add_markdown("off: the tension sliders set the tensions")
+        for h in self.displacement_sliders + [self.displacement_mode]:
+            h.on_update(lambda _event: None if self._quiet else self.update())
+
+    def displacements(self) -> np.ndarray:
+        """m, the displacement sliders' values."""
+        return np.array([s.value for s in self.displacement_sliders], float) * 1e-3
+
+    def _update_displacements(self):
+        """Displacement mode: solve :func:`vnlkit.solve_displacements`, set the tension sliders, move the scene."""
+        from ._actuation import solve_displacements
+        from ._stiffness import compliance_directions
+
+        m = self.m
+        D = self.displacements()
+        loads = self.loads()
+        try:
+            res = solve_displacements(m, D, loads=loads)
+        except ValueError as e:
+            res, why = None, str(e)
+        else:
+            why = "; ".join(msg for _, msg in res.errors()) if not bool(res.valid) else None
+        if why is not None:  # a slack joint, a failed solve: say so, keep the last shape
+            self.readout.content = f"**cannot solve:** {why}"
+            self.displacement_readout.content = "displacements (mm): " + ", ".join(f"{v:.3f}" for v in D * 1e3)
+            self.state = {**self.state, "error": why, "displacements": D.tolist()}
+            return
+        phi, T = res.joint_angles, res.tensions
+        self._quiet = True
+        try:
+            for s, t in zip(self.sliders, T):
+                s.value = float(min(t, s.max))
+        finally:
+            self._quiet = False
+        poses = _mesh.disk_apex_poses(m, phi)
+        H = res.tendon_stiffness_matrix  # the motors held still: the elastic potential's Hessian
+        J = kin.tip_jacobian(m, phi)
+        C = J @ np.linalg.solve(H, J.T)
+        with self.server.atomic():
+            for i, h in enumerate(self._disks):
+                h.position = poses[i, :3, 3]
+                h.wxyz = _wxyz(poses[i, :3, :3])
+            for j, path in enumerate(_mesh.tendon_paths(m, phi)):
+                seg = np.stack([path[:-1], path[1:]], axis=1)
+                colour = (np.array([160, 160, 160]) if res.slack[j] else
+                          np.array([220, 40, 40]) if j % 2 == 0 else np.array([40, 90, 220]))
+                self._tendons[j] = self.server.scene.add_line_segments(f"/tendon{j}", seg, colour, thickness=0.0004)
+            self._tip.position = res.tip_pose[:3, 3]
+            self._tip.wxyz = _wxyz(res.tip_pose[:3, :3])
+            self._draw_ellipsoid(C, res.tip_pose[:3, 3])
+        d = compliance_directions(C)
+        nonzero = d.compliances[d.compliances > 0]
+        stiff = (f"{1 / nonzero[0]:.4g} N/m (stiffest) .. {1 / nonzero[-1]:.4g} N/m (softest)"
+                 if nonzero.size else "rigid")
+        p = res.tip_pose[:3, 3] * 1e3
+        angles = ", ".join(f"{math.degrees(a) + 0.0:.3f}".replace("-0.000", "0.000") for a in phi)
+        slack = ", ".join(str(j) for j in np.flatnonzero(res.slack)) or "none"
+        self.displacement_readout.content = (f"**tensions (N):** " + ", ".join(f"{t:.3f}" for t in T)
+                                             + f"\n\n**slack tendons:** {slack}")
+        self.readout.content = (f"**joint angles (deg):** {angles}\n\n**tip (mm):** x {p[0]:.3f}, y {p[1]:.3f}, "
+                                f"z {p[2]:.3f}\n\n**tip stiffness, motors held:** {stiff}\n\nNewton: "
+                                f"{int(res.iterations)} iterations, residual {float(res.residual):.1e} N m, "
+                                f"{'stable' if bool(res.stable) else '**unstable**'}")
+        self.state.pop("error", None)
+        self.state = {**self.state, "displacements": D.tolist(), "tensions": T.tolist(),
+                      "slack": res.slack.tolist(), "joint_angles_rad": phi.tolist(), "tip_position_mm": p.tolist()}
+
 
 def _nice_force(m, T):
     """N: the 1-2-5 force nearest (in ratio) the one whose softest tip displacement is half the straight length."""
@@ -266,11 +368,13 @@ def _nice_force(m, T):
     return float(min((k * e for k in (1, 2, 5, 10)), key=lambda x: abs(math.log(x / f))))
 
 
-def serve(manipulator, tensions=None, *, port: int = 8080, host: str = "127.0.0.1", max_tension: float = 5.0):
-    """Start a :class:`Viewer`, print its URL and serve until interrupted."""
+def serve(manipulator, tensions=None, *, port: int = 8080, host: str = "127.0.0.1", max_tension: float = 5.0,
+          **displacement_mode):
+    """Start a :class:`Viewer`, print its URL and serve until interrupted (``displacements``, ``max_displacement``:
+    the displacement mode's, m)."""
     import time
 
-    v = Viewer(manipulator, tensions, port=port, host=host, max_tension=max_tension)
+    v = Viewer(manipulator, tensions, port=port, host=host, max_tension=max_tension, **displacement_mode)
     print(f"vnlkit viewer for {v.m.name or 'manipulator'}: {v.url}  (Ctrl-C to stop)", flush=True)
     try:
         while True:
