@@ -165,3 +165,73 @@ def test_estimate_table_prints_the_api_values(capsys):
     est = vnlkit.estimate_tip_force(m, T6, phi, moment=False)
     np.testing.assert_allclose(_numbers(out.splitlines()[0].split(":")[1]), est.force, rtol=5e-6, atol=1e-12)
     assert "residual" in out.splitlines()[-1]
+
+
+# ---------------------------------------------------------------- displacement actuation (motor space)
+def _elastic_file(tmp_path):
+    path = tmp_path / "e.toml"
+    path.write_text("[[segments]]\njoints = 4\norientations_deg = [0.0, 90.0]\n[[segments.tendon_sets]]\n"
+                    "count = 4\nstiffness_N_per_mm = 2.0\npretension_N = 1.0\n")
+    return path
+
+
+def test_inverse_displacements_json_and_table(tmp_path, capsys):
+    path = _elastic_file(tmp_path)
+    m = vnlkit.load(path)
+    phi = vnlkit.solve_displacements(m, [0.5e-3, -0.2e-3, -0.3e-3, 0.1e-3]).joint_angles  # a shape it can hold
+    argv = ["inverse", str(path), "--angles-deg", _csv(np.degrees(phi)), "--min-tension", "0.3", "--displacements"]
+    d = json.loads(run(capsys, *argv, "--json"))
+    sol = vnlkit.displacements_for_angles(m, phi, min_tension=0.3)
+    np.testing.assert_allclose(d["displacements_mm"], sol.displacements * 1e3, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(d["tensions_N"], sol.tensions, rtol=1e-12)
+    np.testing.assert_allclose(d["tip_position_mm"], sol.tip_pose[:3, 3] * 1e3, rtol=1e-12, atol=1e-12)
+    assert d["forward_max_angle_error_rad"] < 1e-9  # the round trip through solve_displacements
+    assert d["tendon_stiffnesses_N_per_mm"] == [2.0] * 4 and d["pretensions_N"] == [1.0] * 4
+    out = run(capsys, *argv)
+    np.testing.assert_allclose(_numbers(out.splitlines()[0].split("(mm)")[1]), sol.displacements * 1e3,
+                               rtol=5e-6, atol=1e-12)  # %.6g
+    # a tip target (paper-1: planar, fast), with the stiffness and pretension from the command line
+    k, T0 = [3.0, 2.0], [0.5, 1.5]
+    target = (vnlkit.solve("paper-1", [1.0, 0.5]).tip_pose[:3, 3] * 1e3).tolist()  # reachable, tensions >= 0.2 N
+    d = json.loads(run(capsys, "inverse", "paper-1", "--tip-mm", _csv(target), "--displacements", "--json",
+                       "--stiffness-N-per-mm", _csv(k), "--pretension-N", _csv(T0), "--min-tension", "0.2"))
+    sol = vnlkit.displacements_for_tip("paper-1", np.array(target) * 1e-3, min_tension=0.2,
+                                       stiffnesses=np.array(k) * 1e3, pretensions=T0)
+    np.testing.assert_allclose(d["displacements_mm"], sol.displacements * 1e3, rtol=1e-12, atol=1e-15)
+    assert d["reachable"] and d["position_error_mm"] < 1e-3
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["inverse", "paper-1", "--angles-deg=-5,-5,-5,-5,-5,-5,-5,-5,-5", "--displacements"],
+     "error: tendons[0] has no stiffness"),
+    (["inverse", "paper-1", "--angles-deg=-5,-5,-5,-5,-5,-5,-5,-5,-5", "--pretension-N", "1,1"],
+     "error: --stiffness-N-per-mm and --pretension-N apply only with --displacements"),
+    (["inverse", "paper-1", "--angles-deg=-5,-5,-5,-5,-5,-5,-5,-5,-5", "--displacements", "--stiffness-N-per-mm",
+      "2"], "error: --stiffness-N-per-mm: paper-1 has 2 tendons, got 1 stiffnesses ('2')"),
+    (["inverse", "paper-1", "--angles-deg=-5,-5,-5,-5,-5,-5,-5,-5,-5", "--displacements", "--stiffness-N-per-mm",
+      "2,-1"], "error: --stiffness-N-per-mm: every stiffness must be positive"),
+    (["inverse", "paper-1", "--angles-deg=-5,-5,-5,-5,-5,-5,-5,-5,-5", "--displacements", "--stiffness-N-per-mm",
+      "2,2", "--stiffness", "0.1"], "error: --stiffness (a wanted joint stiffness) does not apply"),
+    (["sweep", "paper-1", "--random", "10", "--displacement-range", "-1,1", "-o", "x.parquet"],
+     "error: tendons[0] has no stiffness"),
+    (["sweep", "paper-1", "--random", "10", "--displacement-range", "1,-1", "-o", "x.parquet"],
+     "error: --displacement-range: expected LO <= HI, got '1,-1'"),
+    (["sweep", "paper-1", "--random", "10", "--displacement-range", "-1,nan", "-o", "x.parquet"],
+     "error: --displacement-range: every value must be finite"),
+    (["sweep", "paper-1", "--random", "10", "--displacement-range", "-1,1", "--tension-range", "0,1", "-o", "x.parquet"],
+     "error: give --tension-range or --displacement-range, not both"),
+    (["sweep", "paper-1", "--random", "10", "-o", "x.parquet"],
+     "error: give --tension-range LO,HI (N) or --displacement-range LO,HI (mm)"),
+    (["export-mjcf", "paper-1", "-o", "x.xml", "--actuation", "displacement"], "error: tendons[0] has no stiffness"),
+    (["export-mjcf", "paper-1", "-o", "x.xml", "--pretension-N", "1,1"],
+     "error: --stiffness-N-per-mm and --pretension-N apply only with --actuation displacement"),
+    (["view", "paper-1", "--displacements-mm", "1,0"], "error: tendons[0] has no stiffness"),
+    (["view", "paper-1", "--displacements-mm", "3,0", "--stiffness-N-per-mm", "2,2"],
+     "error: --displacements-mm: every value must be within +/- --max-displacement-mm (2)"),
+])
+def test_bad_motor_space_input_one_error_line(tmp_path, capsys, monkeypatch, argv, message):
+    monkeypatch.chdir(tmp_path)
+    code = main(argv)
+    _, err = capsys.readouterr()
+    assert code == 2 and err.startswith(message) and len(err.strip().splitlines()) == 1, err
+    assert not list(tmp_path.iterdir())  # nothing written

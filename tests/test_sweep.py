@@ -327,3 +327,54 @@ def test_chunk_rows_depend_only_on_seed_and_index():
     assert sw.chunk_tensions(a, 8, 3).shape == (100, 8)  # the last chunk is short
     assert sw._part_name(b, 3333) == "part-03333.parquet" and sw._part_name(sw.random_spec(10**6, 0, 1, chunk=1),
                                                                           7) == "part-000007.parquet"
+
+
+def test_motor_space_sweep_and_its_conventions(tmp_path, capsys):
+    """`sweep --displacement-range` (mm): every row is vnlkit.solve_displacements' (slack rows flagged, not dropped),
+    the metadata says what it is, and an existing dataset is refused, resumed or overwritten as a tension sweep is."""
+    from vnlkit import Status
+
+    m = vnlkit.load("paper-2").replace(tendon_stiffnesses=[2e3, 2.5e3, 1.5e3, 2e3], tendon_pretensions=[1.0] * 4)
+    path = tmp_path / "e.toml"
+    vnlkit.save(m, path)
+    out = tmp_path / "d.parquet"
+    argv = ["sweep", str(path), "--random", "300", "--displacement-range", "-1.5,1", "--chunk", "120", "--seed", "4",
+            "-o", str(out), "--no-progress"]
+    assert main(argv) == 0
+    assert "wrote 300 rows of actuator displacements" in capsys.readouterr().out
+    data = vnlkit.read_sweep(out)
+    table, m2 = data
+    assert m2 == m and table.schema.names == sw.columns(m, "displacement")
+    D = np.stack([table.column(f"displacement_{j}_m").to_numpy() for j in range(4)], axis=-1)
+    np.testing.assert_array_equal(D, np.concatenate([sw.chunk_tensions(sw.random_spec(
+        300, -1.5e-3, 1e-3, chunk=120, seed=4, quantity="displacement"), 4, i) for i in range(3)]))
+    assert D.min() >= -1.5e-3 and D.max() <= 1e-3
+    ref = vnlkit.solve_displacements(m, D)
+    T = np.stack([table.column(f"tension_{j}_N").to_numpy() for j in range(4)], axis=-1)
+    np.testing.assert_allclose(T, ref.tensions, rtol=1e-12, atol=1e-15, equal_nan=True)
+    slack = np.stack([table.column(f"slack_{j}").to_numpy(zero_copy_only=False) for j in range(4)], axis=-1)
+    np.testing.assert_array_equal(slack, ref.slack)
+    phi = np.stack([table.column(f"joint_angle_{k}_rad").to_numpy() for k in range(1, 10)], axis=-1)
+    np.testing.assert_allclose(phi, ref.joint_angles, rtol=0, atol=1e-12, equal_nan=True)
+    tip = np.stack([table.column(c).to_numpy() for c in ("tip_x_m", "tip_y_m", "tip_z_m")], axis=-1)
+    np.testing.assert_allclose(tip, ref.tip_pose[:, :3, 3], rtol=0, atol=1e-12, equal_nan=True)
+    status = table.column("status").to_numpy()
+    np.testing.assert_array_equal(status, ref.status)
+    assert slack.any() and (status == Status.SLACK_JOINT).any() and (status == 0).any()  # both kinds present
+    assert np.isnan(phi[status == Status.SLACK_JOINT]).any() and not np.isnan(phi[status == 0]).any()
+    meta = data.metadata
+    assert meta["quantity"] == "displacement" and meta["displacement_range_m"] == [-1.5e-3, 1e-3]
+    assert meta["tension_range_N"] is None and meta["tendon_stiffnesses_N_per_m"] == [2e3, 2.5e3, 1.5e3, 2e3]
+    assert "--displacement-range -1.5,1" in meta["command"] and meta["complete"]
+    assert "actuator displacement" in meta["columns"]["displacement_0_m"]
+    # the conventions of a tension sweep: refused, resumed (nothing to do), overwritten
+    assert main(argv) == 2 and "exists: --overwrite replaces it" in capsys.readouterr().err
+    assert main(argv + ["--resume"]) == 0 and "nothing to resume" in capsys.readouterr().out
+    assert main(argv[:5] + ["-1,1"] + argv[6:] + ["--resume"]) == 2
+    assert "is not an interrupted sweep with these parameters" in capsys.readouterr().err
+    assert main(argv + ["--overwrite"]) == 0
+    capsys.readouterr()
+    again = vnlkit.read_sweep(out).table
+    for name in table.schema.names:  # the same rows, bit for bit (NaN where a joint is undefined)
+        np.testing.assert_array_equal(again.column(name).to_numpy(zero_copy_only=False),
+                                      table.column(name).to_numpy(zero_copy_only=False))

@@ -204,3 +204,35 @@ def test_viewer_end_to_end_in_headless_chromium():
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+
+
+def test_viewer_displacement_mode():
+    """A slider per actuator (mm): the mode solves vnlkit.solve_displacements, sets the tension sliders to the solved
+    tensions and names the slack tendons; a slack joint is said, not drawn; without stiffnesses there is no mode."""
+    import vnlkit
+    from vnlkit.view import Viewer
+
+    m = vnlkit.load("paper-2").replace(tendon_stiffnesses=[2e3] * 4, tendon_pretensions=[1.0] * 4)
+    D = np.array([1.0, -1.0, -1.0, -1.0]) * 1e-3
+    v = Viewer(m, port=_free_port(), displacements=D)
+    try:
+        ref = vnlkit.solve_displacements(m, D)
+        np.testing.assert_allclose(v.state["joint_angles_rad"], ref.joint_angles, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(v.state["tensions"], ref.tensions, rtol=1e-15)
+        assert v.state["slack"] == [False, True, False, True] and "slack tendons:** 1, 3" in v.displacement_readout.content
+        assert "motors held" in v.readout.content
+        v.displacement_sliders[1].value = 0.25  # mm
+        ref = vnlkit.solve_displacements(m, [1e-3, 0.25e-3, -1e-3, -1e-3])
+        np.testing.assert_allclose(v.state["joint_angles_rad"], ref.joint_angles, rtol=0, atol=1e-15)
+        for s in v.displacement_sliders:
+            s.value = -2.0
+        assert "cannot solve" in v.readout.content and "slack" in v.readout.content
+        v.displacement_mode.value = False  # back to tensions: the tension sliders drive it again
+        assert v.state["tensions"] == [s.value for s in v.sliders]
+    finally:
+        v.stop()
+    v = Viewer("paper-2", port=_free_port())
+    try:
+        assert v.displacement_mode is None and v.displacement_sliders == []
+    finally:
+        v.stop()
