@@ -937,7 +937,7 @@ def _build_parser() -> argparse.ArgumentParser:
                    help="simulated seconds for --method simulate (default 10)")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_validate)
-    s = sub.add_parser("sweep", help="a dataset of tensions, joint angles and tip poses (Parquet)")
+    s = sub.add_parser("sweep", help="a dataset of tensions (or displacements), joint angles and tip poses (Parquet)")
     s.add_argument("source", metavar="SOURCE")
     s.add_argument("--random", type=int, metavar="N", help="N rows of uniform random tensions")
     s.add_argument("--grid", type=int, metavar="K", help="a full grid, K levels per tendon (K^n_tendons rows)")
@@ -994,26 +994,31 @@ _HELP = {
     "stiffness": ("", "Joint stiffness (the potential's Hessian), tip compliance and its principal directions at "
                   "the equilibrium.", "vnlkit stiffness paper-6 --tensions 2.5,2,1.5,1,1,2.5,2,1.5"),
     "inverse": ("", "Tensions that hold wanted joint angles or put the tip at a position (and orientation), "
-                "every tension >= --min-tension.", "vnlkit inverse paper-6 --tip-mm 30,-30,100"),
+                "every tension >= --min-tension; with --displacements also the actuator displacements (elastic "
+                "tendons).", "vnlkit inverse paper-6 --tip-mm 30,-30,100"),
     "estimate": ("", "Tip force (and moment) from a measured shape and the known tensions, with its "
                  "covariance and the directions it cannot see.",
                  "vnlkit estimate paper-1 --tensions 1,1 --angles-deg=-5,-5,-5,-5,-5,-5,-5,-5,-5"),
     "export-mjcf": ("", "A MuJoCo MJCF model: exact rolling joints, spatial tendons, a motor per tendon "
-                    "(ctrl = tension, N), sensors, a keyframe. Running it needs the sim extra.",
+                    "(ctrl = tension, N; --actuation displacement: elastic tension-only actuators, ctrl = "
+                    "displacement, m), sensors, a keyframe. Running it needs the sim extra.",
                     "vnlkit export-mjcf paper-6 -o paper6.xml"),
     "export-urdf": ("", "A URDF robot for ROS tools: revolute + mimic pairs (q = phi/2 per hinge), inertials.",
                     "vnlkit export-urdf paper-6 -o paper6.urdf"),
     "export-ros": ("ros", "A ROS 2 description package: package.xml, CMakeLists.txt, urdf/, meshes/, launch/, rviz/.",
                    "vnlkit export-ros paper-6 -o paper6_description"),
-    "validate": ("sim", "vnlkit against MuJoCo on every Table I case (or SOURCE and tensions): a static solve on "
+    "validate": ("sim", "vnlkit against MuJoCo on every Table I case (or SOURCE and tensions, or SOURCE and "
+                 "--displacements-mm with elastic tendons, slack included): a static solve on "
                  "MuJoCo's generalised forces, or a damped simulation to rest.",
                  "vnlkit validate --gravity 0,0,-9.81 --method simulate"),
-    "sweep": ("data", "A Parquet dataset of tensions, joint angles and tip poses (random or grid), in chunks; "
+    "sweep": ("data", "A Parquet dataset of tensions (or, with --displacement-range, actuator displacements, "
+              "solved tensions and slack), joint angles and tip poses (random or grid), in chunks; "
               "--workers/--dask need the dist extra.",
               "vnlkit sweep paper-6 --random 100000 --tension-range 0.2,3 -o data.parquet"),
     "plot": ("viz", "A 3D figure of equilibrium shapes (PNG, SVG or PDF), optionally with joint-angle bars.",
              "vnlkit plot paper-6 --tensions 2.5,2,1.5,1,1,2.5,2,1.5 --angles -o shape.png"),
-    "view": ("viz", "An interactive 3D viewer in the browser: a slider per tension, load controls, live readouts.",
+    "view": ("viz", "An interactive 3D viewer in the browser: a slider per tension (and per actuator displacement "
+             "when the tendons have stiffnesses), load controls, live readouts.",
              "vnlkit view paper-6 --port 8080"),
     "cad": ("cad", "One watertight STL per distinct disk (mm), with tendon holes, and disks.json.",
             "vnlkit cad paper-6 -o disks/ --hole-mm 0.8"),
