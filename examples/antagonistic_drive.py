@@ -50,25 +50,25 @@ def bend(res):
     return -np.sum(res.joint_angles, axis=-1)
 
 
-def d_for_bend(m, target):
+def d_for_bend(m, target, xtol=1e-12):
     """The displacement that bends the tip by ``target`` (rad): bracketed on a batch, then a root of the bend."""
     hi = 4e-3
     while bend(drive(m, hi)) < target:
         hi *= 2
     d = np.linspace(0.0, hi, 17)
     i = int(np.searchsorted(bend(drive(m, d)), target))  # the bend grows with d
-    return brentq(lambda x: bend(drive(m, x)) - target, d[i - 1], d[i], xtol=1e-12, rtol=1e-12)
+    return brentq(lambda x: bend(drive(m, x)) - target, d[i - 1], d[i], xtol=xtol, rtol=1e-12)
 
 
 def lowest_antagonist(m, grid=121):
     """The paid-out tendon's lowest tension over bends 0..RANGE, N: a grid, then refined around its minimum."""
-    d_end = d_for_bend(m, RANGE)
+    d_end = d_for_bend(m, RANGE, xtol=1e-9)  # the end of the range to 1 nm (its minimum lies inside)
     d = np.linspace(0.0, d_end, grid)
     Tb = drive(m, d).tensions[:, 1]
     i = int(np.argmin(Tb))  # at a grid end too: the dip of a stiff pair can lie inside the first step
     lo, hi = d[max(i - 1, 0)], d[min(i + 1, grid - 1)]
     fit = minimize_scalar(lambda x: drive(m, x).tensions[1], bounds=(lo, hi), method="bounded",
-                          options={"xatol": 1e-10})
+                          options={"xatol": 1e-8})
     return float(min(fit.fun, Tb[i]))
 
 

@@ -86,6 +86,8 @@ def test_closed_form_rotations_match_scipy():
     ["show", "paper-6", "--json"],
     ["stiffness", "paper-1", "--tensions", "1,1", "--json"],
     ["inverse", "paper-1", "--angles-deg=-20,-20,-20,-20,-20,-20,-20,-20,-20", "--json"],
+    ["inverse", "paper-1", "--angles-deg=-20,-20,-20,-20,-20,-20,-20,-20,-20", "--displacements",
+     "--stiffness-N-per-mm", "2,2", "--pretension-N", "1,1", "--json"],
     ["estimate", "paper-1", "--tensions", "1,1", "--angles-deg=-1,-1,-1,-1,-1,-1,-1,-1,-1", "--json"],
     ["reproduce", "--json"],
 ])
