@@ -220,7 +220,7 @@ def test_loaded_equilibrium_matches_mujoco(name):
                   Loads(gravity=(9.81, 0, 0), point_forces=[vnlkit.PointForce(disk=2, force=(0, 0.05, 0),
                                                                                point=(0.003, 0, 0))])):
         dphi, dtip, ours, theirs = sim.validate_against_mujoco(name, T, loads)
-        # achieved over these 12 cases: 3.0e-9 deg, 1.1e-11 m (MuJoCo 4.0.1); it was checked to 0.01 deg
+        # achieved over these 12 cases: 3.0e-9 deg, 1.1e-11 m (MuJoCo 4.0.1 and 4.1.0); it was checked to 0.01 deg
         assert np.degrees(dphi) <= 1e-7 and dtip <= 1e-9 and bool(ours.stable), (loads, np.degrees(dphi), dtip)
 
 

@@ -479,9 +479,23 @@ def mujoco_equilibrium(manipulator, tensions=None, loads=None, *, method: str = 
         half = np.zeros(n) if start is None else np.asarray(start, float) / 2
         loaded = bool(np.any(gravity) or np.any(F) or np.any(M) or points)
         if displacements is None:
-            for scale in ((0.0, 0.125, 0.25, 0.5, 0.75, 1.0) if loaded else (1.0,)):
-                sol = optimize.root(residual, half, args=(scale,), method="hybr", tol=tol, options={"xtol": 1e-14})
-                half = sol.x
+            # the loads ramped 0 -> 1, a step that hybr does not converge halved (from where the last one
+            # ended), so the root never jumps to another branch; scipy's hybr alone from 0.125-wide steps
+            # lost paper-3's branch under a lateral point force (scipy 1.17)
+            lam, step = (0.0, 0.125) if loaded else (1.0, 1.0)
+            # difference steps of 1e-6 rad (eps 1e-12), not hybr's default sqrt(eps): MuJoCo 4.1's tendon
+            # length through coincident sites at a straight joint is not smooth at the 1e-8 scale, and the
+            # default step's Jacobian there stalled hybr at the first loaded step
+            hybr = {"xtol": 1e-14, "eps": 1e-12}
+            sol = optimize.root(residual, half, args=(lam,), method="hybr", tol=tol, options=hybr)
+            half = sol.x
+            while lam < 1.0 and step >= 1.0 / 4096:
+                nxt = min(1.0, lam + step)
+                sol = optimize.root(residual, half, args=(nxt,), method="hybr", tol=tol, options=hybr)
+                if np.abs(sol.fun).max() <= 1e-12 and np.abs(sol.x - half).max() <= 0.1:
+                    half, lam, step = sol.x, nxt, min(2 * step, 0.25)
+                else:
+                    step /= 2
         else:
             # elastic tendons: from the pretension state (zero displacement), the displacements and the loads
             # ramped together, each step's root the next one's start -- the branch followed from straight, as
