@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _faces, _loads
+from . import _faces, _kernels_friction, _loads
 from ._errors import ShapeError, SolveError
 from ._tensions import Status, check_tensions, raise_for_single
 
@@ -44,6 +44,8 @@ def friction_coefficients(manipulator, friction=None):
     ``tendon_friction``; zero everywhere counts as no friction.
     """
     m = manipulator
+    if type(friction) is float and friction >= 0.0 and friction < np.inf:  # the common case, quickly
+        return np.full(m.n_tendons, friction) if friction > 0 else None
     if friction is None:
         mu = m.tendon_friction
         if mu is None:
@@ -256,13 +258,19 @@ def solve_friction(m, tensions, friction, sliding=None, *, loads=None, method="a
 
     if method not in ("auto", "loaded"):
         raise ValueError(f"method={method!r} is frictionless; with friction use method='auto'")
-    mu = friction_coefficients(m, friction)
-    raw = np.asarray(tensions, dtype=float)
-    T, status = check_tensions(m, raw)
-    raise_for_single(m, raw, T, status)
+    if not (type(friction) is np.ndarray and friction.shape == (m.n_tendons,) and friction.dtype == float):
+        friction = friction_coefficients(m, friction)  # (vnlkit.solve passes them checked)
+    mu = friction
+    if kernel not in ("auto", "numba", "numpy"):
+        raise ValueError(f"Expected `kernel` to be one of 'auto', 'numba', 'numpy', got {kernel!r}")
     if loads is None:
         loads = m.loads
     use_loads = None if loads is None or _loads.is_zero(loads) else loads
+    if use_loads is None and kernel != "numpy" and tol is None and not options and _kernels_friction.supported(m):
+        return _solve_branch_kernel(m, tensions, mu, sliding, loads)
+    raw = np.asarray(tensions, dtype=float)
+    T, status = check_tensions(m, raw)
+    raise_for_single(m, raw, T, status)
     # the frictionless equilibrium: the starting point, and (sliding=None) the directions of monotone loading
     base = solve(m, raw, loads=use_loads if use_loads is not None else _loads.Loads(), kernel=kernel,
                  friction=0.0, **options)
@@ -275,15 +283,7 @@ def solve_friction(m, tensions, friction, sliding=None, *, loads=None, method="a
         dl = np.nan_to_num(base.tendon_length_changes).reshape(-1, nt)
         s = np.where(dl <= 0, 1.0, -1.0)
     else:
-        s_in = np.asarray(sliding, dtype=float)
-        try:
-            s = np.broadcast_to(s_in, T.shape).reshape(-1, nt).copy()
-        except ValueError:
-            raise ShapeError(f"Expected `sliding` to broadcast to the tensions' shape {T.shape}, "
-                             f"got {s_in.shape}") from None
-        if not np.all(np.isin(s, (-1.0, 1.0))):
-            raise SolveError(f"`sliding` must be +1 (toward the actuator) or -1 (away) per tendon, "
-                             f"got {np.unique(s_in).tolist()}")
+        s = _sliding_array(sliding, T.shape)
     phi0 = np.nan_to_num(np.asarray(base.joint_angles).reshape(-1, n))
     Ts = np.where(ok[:, None], T2, 0.0)
     ms = s * mu
@@ -352,6 +352,92 @@ def solve_friction(m, tensions, friction, sliding=None, *, loads=None, method="a
     if np.any(np.asarray(status2) != 0):
         object.__setattr__(result, "input_tensions", raw)
     return result
+
+
+def _sliding_array(sliding, shape):
+    """Validate ``sliding`` (+1 / -1, broadcast to the tensions' shape) and return it ``(B, n_tendons)``."""
+    s_in = np.asarray(sliding, dtype=float)
+    if s_in.shape == shape:
+        s = s_in.reshape(-1, shape[-1])
+    else:
+        try:
+            s = np.broadcast_to(s_in, shape).reshape(-1, shape[-1])
+        except ValueError:
+            raise ShapeError(f"Expected `sliding` to broadcast to the tensions' shape {shape}, "
+                             f"got {s_in.shape}") from None
+    if not (np.abs(s) == 1.0).all():
+        raise SolveError(f"`sliding` must be +1 (toward the actuator) or -1 (away) per tendon, "
+                         f"got {np.unique(s_in).tolist()}")
+    return np.array(s)
+
+
+_CLASSES = {}
+
+
+def _branch_class():
+    """:class:`~vnlkit.Equilibrium` whose stability comes from the branch's own Jacobian (computed when read)."""
+    if "branch" not in _CLASSES:
+        from functools import cached_property
+
+        from ._statics import Equilibrium
+
+        class BranchEquilibrium(Equilibrium):
+            """An equilibrium on a sliding branch of tendon friction (``vnlkit.solve(..., friction=...)``)."""
+
+            @cached_property
+            def _stability(self):
+                K = np.asarray(self._extra["stiffness"])
+                ok = np.isfinite(K).all(axis=(-1, -2))
+                Kn = np.nan_to_num(K)
+                ev = np.linalg.eigvalsh(0.5 * (Kn + np.swapaxes(Kn, -1, -2)))[..., 0]
+                ev = np.where(ok, ev, np.nan)
+                with np.errstate(invalid="ignore"):
+                    return ev > 0, ev
+
+        BranchEquilibrium.__name__ = BranchEquilibrium.__qualname__ = "Equilibrium"
+        _CLASSES["branch"] = BranchEquilibrium
+    return _CLASSES["branch"]
+
+
+def _solve_branch_kernel(m, tensions, mu, sliding, loads):
+    """A sliding branch without loads through the compiled kernel (the joints base to tip, 1-D each; the tension
+    checks of :func:`~vnlkit._tensions.check_tensions` in the kernel too)."""
+    from ._errors import TensionError, as_real_array
+    from ._tensions import describe_row
+
+    raw = as_real_array(tensions, "tensions")
+    n, nt = m.n_joints, m.n_tendons
+    if raw.ndim == 0 or raw.shape[-1] != nt:
+        check_tensions(m, raw)  # raises the ShapeError
+    batch = raw.shape[:-1]
+    ms = None if sliding is None else _sliding_array(sliding, raw.shape) * mu
+    phi, pose, t, J, s, st = _kernels_friction.branch_batch(m, raw.reshape(-1, nt), mu, ms)
+    bad = st != 0
+    T = raw
+    if bad.any():
+        if not batch:
+            raise TensionError(describe_row(m, raw, int(st[0])))
+        T = raw.copy()
+        T[bad.reshape(batch)] = np.nan
+    status = st.reshape(batch)
+    t_out = t.reshape(batch + (nt, n))
+    phi_out = phi.reshape(batch + (n,))
+    extra = dict(span_tensions=t_out, friction=mu, sliding=s.reshape(batch + (nt,)),
+                 stiffness=J.reshape(batch + (n, n)))
+    cls = _branch_class()
+
+    def contacts():
+        return span_contact_loads(m, t_out, phi_out, None)
+
+    res = object.__new__(cls)
+    # a plain instance dict (fields not set take the dataclass defaults), as the frictionless kernel does
+    res.__dict__.update(manipulator=m, tensions=T, joint_angles=phi_out, status=status, method="friction",
+                        loads=loads, converged=~bad.reshape(batch) if batch else not bad[0],
+                        iterations=np.zeros(batch, dtype=np.int64) if batch else 0,
+                        residual=np.where(bad, np.nan, 0.0).reshape(batch) if batch else 0.0,
+                        _contacts=contacts, _extra=extra, input_tensions=raw if bad.any() else None,
+                        tip_pose=pose.reshape(batch + (4, 4)))
+    return res
 
 
 def span_contact_loads(m, span_tensions, joint_angles, loads=None):

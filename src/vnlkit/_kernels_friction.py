@@ -1,0 +1,725 @@
+"""Compiled kernels (numba) for tendon friction and displacement actuation on equal-circle joints, no loads.
+
+The numpy code paths (:mod:`vnlkit._friction`, :mod:`vnlkit._actuation`) are the reference; these give the
+same numbers to 1e-12 rad (tests/test_friction.py, tests/test_actuation.py).
+
+* :func:`branch_batch` -- a sliding branch (``vnlkit.solve(m, T, friction=mu, sliding=s)``).  Without loads
+  the span tensions at joint k, ``t_jk = T_j exp(-s_j mu_j beta_jk)`` with
+  ``beta_jk = sum_{i<k} |phi_i| + |phi_k|/2``, depend only on joints ``1..k``, so the balance
+  ``sum_j t_jk g'_jk(phi_k) = 0`` is solved joint by joint from the base: a 1-D root per joint (its side from
+  the sign of the balance at ``phi_k = 0``, bracketed Newton), then the tip pose.
+* :func:`displacement_batch` -- elastic tendons under displacements (``vnlkit.solve_displacements``): Newton
+  with the analytic Hessian and an Armijo search on the convex elastic potential, from straight.
+* :func:`path_step` -- one step of ``vnlkit.solve_path``: Newton on the joints' balance with every capstan's
+  log ratio from its return mapping (rigid or elastic tendons).
+
+Equal circles: with ``y`` the hole's lateral offset and ``h = sqrt(r^2 - y^2)``, the span is
+``g = 2 (h (1 - cos(phi/2)) + y sin(phi/2)) + g(0)``, ``g' = y cos(phi/2) + h sin(phi/2)`` and
+``g'' = (h cos(phi/2) - y sin(phi/2)) / 2`` (docs/model.md, section 2).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import _kernels
+
+AVAILABLE = _kernels.AVAILABLE
+
+__all__ = ["AVAILABLE", "supported", "branch_batch", "displacement_batch", "path_step"]
+
+
+def supported(m) -> bool:
+    """The kernels handle this manipulator (numba installed, every joint two equal circles)."""
+    return AVAILABLE and bool(m.equal_circles)
+
+
+def _constants(m):
+    """``Y, H (m, n)`` offsets and ``sqrt(r^2 - y^2)`` (0 off the tendon), ``X (m, n)`` crossing as float,
+    ``ct, st, r (n,)``, ``L (n + 1,)``: cached on the manipulator."""
+    cache = m.__dict__.setdefault("_kernel_cache", {})
+    if "friction" not in cache:
+        X = m.crossing.astype(np.float64)
+        Y = np.ascontiguousarray(m.crossing_offsets, dtype=np.float64) * X
+        H = np.ascontiguousarray(m.crossing_heights, dtype=np.float64) * X
+        th = m.joint_orientations
+        cache["friction"] = (np.ascontiguousarray(Y), np.ascontiguousarray(H), np.ascontiguousarray(X),
+                             np.ascontiguousarray(np.cos(th)), np.ascontiguousarray(np.sin(th)),
+                             np.ascontiguousarray(m.curve_radii, dtype=np.float64),
+                             np.ascontiguousarray(m.disk_lengths, dtype=np.float64))
+    return cache["friction"]
+
+
+# ------------------------------------------------------------------------------------------- helpers
+def _tip(phi, ct, st, r, L, pose):  # pragma: no cover - compiled
+    """``world_T_tip`` of one row (the chain of ``_kernels._closed_form_rows``) into ``pose (4, 4)``."""
+    n = phi.shape[0]
+    R00, R01, R02, R10, R11, R12, R20, R21, R22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+    P0, P1, P2 = 0.0, 0.0, L[0]
+    for k in range(n):
+        h = 0.5 * phi[k]
+        ch, sh = math.cos(h), math.sin(h)
+        a00, a01, a02, a11, a12, cp, tx, ty, tz = _joint(ch, sh, 2.0 * sh * ch, ch * ch - sh * sh, ct[k], st[k],
+                                                        r[k])
+        Lk = L[k + 1]
+        n02 = R00 * a02 + R01 * a12 + R02 * cp
+        n12 = R10 * a02 + R11 * a12 + R12 * cp
+        n22 = R20 * a02 + R21 * a12 + R22 * cp
+        P0 += R00 * tx + R01 * ty + R02 * tz + n02 * Lk
+        P1 += R10 * tx + R11 * ty + R12 * tz + n12 * Lk
+        P2 += R20 * tx + R21 * ty + R22 * tz + n22 * Lk
+        R00, R01, R02 = R00 * a00 + R01 * a01 - R02 * a02, R00 * a01 + R01 * a11 - R02 * a12, n02
+        R10, R11, R12 = R10 * a00 + R11 * a01 - R12 * a02, R10 * a01 + R11 * a11 - R12 * a12, n12
+        R20, R21, R22 = R20 * a00 + R21 * a01 - R22 * a02, R20 * a01 + R21 * a11 - R22 * a12, n22
+    pose[0, 0], pose[0, 1], pose[0, 2], pose[0, 3] = R00, R01, R02, P0
+    pose[1, 0], pose[1, 1], pose[1, 2], pose[1, 3] = R10, R11, R12, P1
+    pose[2, 0], pose[2, 1], pose[2, 2], pose[2, 3] = R20, R21, R22, P2
+    pose[3, 0], pose[3, 1], pose[3, 2], pose[3, 3] = 0.0, 0.0, 0.0, 1.0
+
+
+def _solve_small(A, b, x):  # pragma: no cover - compiled
+    """``x = A^-1 b`` by Gaussian elimination with partial pivoting (A and b are overwritten); False if singular."""
+    n = b.shape[0]
+    for c in range(n):
+        p = c
+        big = abs(A[c, c])
+        for i in range(c + 1, n):
+            if abs(A[i, c]) > big:
+                big = abs(A[i, c])
+                p = i
+        if not (big > 0.0) or not (big < math.inf):
+            return False
+        if p != c:
+            for e in range(n):
+                A[c, e], A[p, e] = A[p, e], A[c, e]
+            b[c], b[p] = b[p], b[c]
+        for i in range(c + 1, n):
+            f = A[i, c] / A[c, c]
+            if f != 0.0:
+                for e in range(c, n):
+                    A[i, e] -= f * A[c, e]
+                b[i] -= f * b[c]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for e in range(i + 1, n):
+            s -= A[i, e] * x[e]
+        x[i] = s / A[i, i]
+    return True
+
+
+def _cholesky_solve(A, b, x, Lw):  # pragma: no cover - compiled
+    """``x = A^-1 b`` for symmetric A by Cholesky into ``Lw``; False if A is not positive definite."""
+    n = b.shape[0]
+    for i in range(n):
+        for e in range(i + 1):
+            s = A[i, e]
+            for q in range(e):
+                s -= Lw[i, q] * Lw[e, q]
+            if i == e:
+                if not (s > 0.0):
+                    return False
+                Lw[i, i] = math.sqrt(s)
+            else:
+                Lw[i, e] = s / Lw[e, e]
+    for i in range(n):
+        s = b[i]
+        for q in range(i):
+            s -= Lw[i, q] * x[q]
+        x[i] = s / Lw[i, i]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for q in range(i + 1, n):
+            s -= Lw[q, i] * x[q]
+        x[i] = s / Lw[i, i]
+    return True
+
+
+# ------------------------------------------------------------------------------------ sliding branch
+def _branch_rows(T, ms_in, mu, mode, K3, jt, L, out):  # pragma: no cover - compiled
+    """Rows of a sliding branch without loads.  ``mode`` 0: ``ms = ms_in`` (``s mu``) given per row; 1: each
+    tendon's direction from the sign of its frictionless length change (``s = +1`` where it does not grow).
+    ``K3 = (Y, H, X)``, ``jt = (cos theta, sin theta, r)``; ``out`` row: status, phi (n), pose (16), span
+    tensions (m n), Jacobian (n n), sliding (m)."""
+    B, mt = T.shape
+    Y, H, X = K3[0], K3[1], K3[2]
+    ct, st, r = jt[0], jt[1], jt[2]
+    n = Y.shape[1]
+    w = np.empty(mt)
+    ms = np.empty(mt)
+    o_phi, o_pose, o_t, o_J, o_s = 1, 1 + n, 17 + n, 17 + n + mt * n, 17 + n + mt * n + n * n
+    for b in range(B):
+        code = 0
+        for j in range(mt):
+            tj = T[b, j]
+            if not (abs(tj) < math.inf):  # NaN or infinite
+                code = 1
+                break
+            if tj < 0.0 and (code == 0 or code == 7):
+                code = 2
+            if code == 0 and ((0.0 < tj < 1e-12) or tj > 1e12):
+                code = 7  # Status.TENSION_OUT_OF_RANGE (as _tensions.check_tensions)
+        if code == 0:
+            for k in range(n):
+                tot = 0.0
+                for j in range(mt):
+                    if X[j, k] != 0.0:
+                        tot += T[b, j]
+                if not (tot > 0.0):
+                    code = 3  # Status.SLACK_JOINT
+                    break
+        out[b, 0] = code
+        if code != 0:
+            for q in range(1, out.shape[1]):
+                out[b, q] = math.nan
+            continue
+        phi = out[b, o_phi:o_phi + n]
+        pose = out[b, o_pose:o_pose + 16].reshape((4, 4))
+        t = out[b, o_t:o_t + mt * n].reshape((mt, n))
+        J = out[b, o_J:o_J + n * n].reshape((n, n))
+        s_out = out[b, o_s:o_s + mt]
+        if mode == 1:
+            for j in range(mt):
+                w[j] = 0.0  # the frictionless length change of every tendon
+            for k in range(n):
+                num = 0.0
+                den = 0.0
+                for j in range(mt):
+                    num += T[b, j] * Y[j, k]
+                    den += T[b, j] * H[j, k]
+                q = math.atan(-num / den)  # phi/2
+                cq, sq = math.cos(q), math.sin(q)
+                for j in range(mt):
+                    if X[j, k] != 0.0:
+                        w[j] += 2.0 * (H[j, k] * (1.0 - cq) + Y[j, k] * sq)
+            for j in range(mt):
+                s = 1.0 if w[j] <= 0.0 else -1.0
+                s_out[j] = s
+                ms[j] = s * mu[j]
+        else:
+            for j in range(mt):
+                ms[j] = ms_in[b, j]
+                s_out[j] = 1.0 if ms[j] >= 0.0 else -1.0
+        prefix = 0.0  # sum_{i<k} |phi_i|
+        for k in range(n):
+            f0 = 0.0
+            num = 0.0
+            den = 0.0
+            for j in range(mt):
+                if X[j, k] != 0.0:
+                    w[j] = T[b, j] * math.exp(-ms[j] * prefix)
+                    f0 += w[j] * Y[j, k]
+                    den += w[j] * H[j, k]
+                else:
+                    w[j] = 0.0
+            x = 0.0
+            if f0 != 0.0:
+                side = -1.0 if f0 > 0.0 else 1.0
+                lo, hi = 0.0, side * math.pi  # f(lo) has the sign of f0, f(hi) the other
+                x = 2.0 * math.atan(-f0 / den)  # the frictionless root with these weights: on the same side
+                for it in range(100):
+                    f = 0.0
+                    d = 0.0
+                    ch, sh = math.cos(0.5 * x), math.sin(0.5 * x)
+                    for j in range(mt):
+                        if w[j] != 0.0:
+                            e = w[j] * math.exp(-0.5 * ms[j] * side * x)
+                            g1 = Y[j, k] * ch + H[j, k] * sh
+                            f += e * g1
+                            d += e * (0.5 * (H[j, k] * ch - Y[j, k] * sh) - 0.5 * ms[j] * side * g1)
+                    if f == 0.0:
+                        break
+                    if (f > 0.0) == (f0 > 0.0):
+                        lo = x
+                    else:
+                        hi = x
+                    xn = x - f / d if d != 0.0 else 0.5 * (lo + hi)
+                    if not ((xn - lo) * (xn - hi) < 0.0):  # outside the bracket: bisect
+                        xn = 0.5 * (lo + hi)
+                    step = abs(xn - x)
+                    x = xn
+                    if step <= 1e-16 * (1.0 + abs(x)) or lo == hi:
+                        break
+            phi[k] = x
+            beta = prefix + 0.5 * abs(x)
+            ch, sh = math.cos(0.5 * x), math.sin(0.5 * x)
+            sg = 0.0 if x == 0.0 else (1.0 if x > 0.0 else -1.0)
+            diag = 0.0
+            for l in range(n):
+                J[k, l] = 0.0
+            for j in range(mt):
+                if X[j, k] != 0.0:
+                    tj = T[b, j] * math.exp(-ms[j] * beta)
+                    t[j, k] = tj
+                    g1 = Y[j, k] * ch + H[j, k] * sh
+                    c = -ms[j] * tj * g1
+                    diag += tj * 0.5 * (H[j, k] * ch - Y[j, k] * sh) + 0.5 * sg * c
+                    for l in range(k):  # d beta_jk / d phi_l = sign(phi_l)
+                        pl = phi[l]
+                        if pl > 0.0:
+                            J[k, l] += c
+                        elif pl < 0.0:
+                            J[k, l] -= c
+                else:
+                    t[j, k] = 0.0
+            J[k, k] = diag
+            prefix += abs(x)
+        _tip(phi, ct, st, r, L, pose)
+
+
+def branch_batch(m, T2, mu, ms=None):
+    """``(phi (B, n), pose (B, 4, 4), span tensions (B, m, n), Jacobian (B, n, n), sliding (B, m), status (B,))``.
+
+    ``T2 (B, m)`` tensions (checked in the kernel: flagged rows are NaN), ``mu (m,)``; ``ms (B, m)`` = sliding x
+    mu, or None for the directions of monotone loading.
+    """
+    K3, jt, L = _packed(m)
+    T2 = np.ascontiguousarray(T2, dtype=np.float64)
+    B, mt = T2.shape
+    n = m.n_joints
+    out = np.empty((B, 17 + n + mt * n + n * n + mt))
+    mode = 1 if ms is None else 0
+    ms_in = np.zeros((1, mt)) if ms is None else np.ascontiguousarray(ms, dtype=np.float64)
+    _compiled("_branch_rows")(T2, ms_in, np.ascontiguousarray(mu, dtype=np.float64), mode, K3, jt, L, out)
+    a = 1 + n
+    phi = out[:, 1:a]
+    pose = out[:, a:a + 16].reshape(B, 4, 4)
+    t = out[:, a + 16:a + 16 + mt * n].reshape(B, mt, n)
+    J = out[:, a + 16 + mt * n:a + 16 + mt * n + n * n].reshape(B, n, n)
+    s = out[:, a + 16 + mt * n + n * n:]
+    return phi, pose, t, J, s, out[:, 0].astype(np.int8)
+
+
+def _packed(m):
+    cache = m.__dict__.setdefault("_kernel_cache", {})
+    if "friction_packed" not in cache:
+        Y, H, X, ct, st, r, L = _constants(m)
+        cache["friction_packed"] = (np.ascontiguousarray(np.stack([Y, H, X])), np.ascontiguousarray(
+            np.stack([ct, st, r])), L)
+    return cache["friction_packed"]
+
+
+# ------------------------------------------------------------------------------- displacement actuation
+def _elastic_eval(x, c, k, Y, H, X, g1, e, taut):  # pragma: no cover - compiled
+    """Spans' ``g'`` into ``g1 (m, n)``, stretches ``e (m,)`` and ``taut``; returns the potential ``U``."""
+    mt, n = Y.shape
+    for j in range(mt):
+        e[j] = c[j]
+    for k in range(n):
+        ch, sh = math.cos(0.5 * x[k]), math.sin(0.5 * x[k])
+        one = 1.0 - ch
+        for j in range(mt):
+            if X[j, k] != 0.0:
+                e[j] += 2.0 * (H[j, k] * one + Y[j, k] * sh)
+                g1[j, k] = Y[j, k] * ch + H[j, k] * sh
+            else:
+                g1[j, k] = 0.0
+    U = 0.0
+    for j in range(mt):
+        taut[j] = e[j] > 0.0
+        if taut[j]:
+            U += 0.5 * k[j] * e[j] * e[j]
+    return U
+
+
+def _elastic_grad(x, c, k, Y, H, X, g1, e, taut, G, Hm, hessian):  # pragma: no cover - compiled
+    """Gradient ``G (n,)`` (and Hessian ``Hm (n, n)``) of the elastic potential; returns ``(U, round-off floor)``."""
+    mt, n = Y.shape
+    U = _elastic_eval(x, c, k, Y, H, X, g1, e, taut)
+    eps8 = 8.0 * 2.220446049250313e-16
+    floor = 0.0
+    for kk in range(n):
+        s = 0.0
+        for j in range(mt):
+            if taut[j]:
+                s += k[j] * e[j] * g1[j, kk]
+        G[kk] = s
+    for j in range(mt):
+        if taut[j]:
+            gs = 0.0
+            g0s = 0.0
+            for kk in range(n):
+                if X[j, kk] != 0.0:
+                    g0s += 2.0 * (math.sqrt(H[j, kk] ** 2 + Y[j, kk] ** 2) - H[j, kk])  # g(0) = 2 r (1 - cos psi)
+                    gs += abs(g1[j, kk])
+            # |c| + sum (g + g0) bounds the terms of the stretch (as _actuation._Model.evaluate)
+            ulp = eps8 * (k[j] * (abs(c[j]) + abs(e[j] - c[j]) + 2.0 * g0s) + k[j] * e[j])
+            floor += ulp * gs
+    if hessian:
+        for a in range(n):
+            for q in range(n):
+                Hm[a, q] = 0.0
+        for j in range(mt):
+            if taut[j]:
+                kj = k[j]
+                for a in range(n):
+                    if X[j, a] != 0.0:
+                        ga = kj * g1[j, a]
+                        for q in range(n):
+                            Hm[a, q] += ga * g1[j, q]
+        for a in range(n):
+            ch, sh = math.cos(0.5 * x[a]), math.sin(0.5 * x[a])
+            s = 0.0
+            for j in range(mt):
+                if taut[j] and X[j, a] != 0.0:
+                    s += k[j] * e[j] * 0.5 * (H[j, a] * ch - Y[j, a] * sh)
+            Hm[a, a] += s
+    return U, floor
+
+
+def _displacement_rows(C, k, tol, max_iter, Y, H, X, ct, st, r, L, status, phi, pose, T, iters,
+                       resid):  # pragma: no cover - compiled
+    """Rows of ``c = T0/k + delta``: the minimum of the (convex, load-free) elastic potential from straight."""
+    B, mt = C.shape
+    n = Y.shape[1]
+    g1 = np.empty((mt, n))
+    e = np.empty(mt)
+    taut = np.empty(mt, dtype=np.bool_)
+    G = np.empty(n)
+    Hm = np.empty((n, n))
+    A = np.empty((n, n))
+    Lw = np.empty((n, n))
+    rhs = np.empty(n)
+    dx = np.empty(n)
+    x = np.empty(n)
+    xt = np.empty(n)
+    Gt = np.empty(n)
+    for b in range(B):
+        c = C[b]
+        if status[b] != 0:
+            for kk in range(n):
+                phi[b, kk] = math.nan
+            for j in range(mt):
+                T[b, j] = math.nan
+            iters[b] = 0
+            resid[b] = math.nan
+            continue
+        for kk in range(n):
+            x[kk] = 0.0
+        conv = False
+        it = 0
+        res = math.inf
+        while True:
+            U, floor = _elastic_grad(x, c, k, Y, H, X, g1, e, taut, G, Hm, True)
+            res = 0.0
+            for kk in range(n):
+                res = max(res, abs(G[kk]))
+            if res < max(tol, floor):
+                conv = True
+                break
+            if it >= max_iter:
+                break
+            size = 0.0
+            for kk in range(n):
+                size += abs(Hm[kk, kk])
+            size = max(size / n, 1e-300)
+            shift = 0.0
+            ok = False
+            for _ in range(40):  # Newton, shifted until the matrix is positive definite (flat, slack directions)
+                for a in range(n):
+                    rhs[a] = -G[a]
+                    for q in range(n):
+                        A[a, q] = Hm[a, q]
+                    A[a, a] += shift
+                if _cholesky_solve(A, rhs, dx, Lw):
+                    ok = True
+                    break
+                shift = 1e-3 * size if shift == 0.0 else 10.0 * shift
+            if not ok:
+                break
+            big = 0.0
+            for kk in range(n):
+                big = max(big, abs(dx[kk]))
+            scl = min(1.0, 0.25 / max(big, 1e-300))
+            slope = 0.0
+            for kk in range(n):
+                dx[kk] *= scl
+                slope += G[kk] * dx[kk]
+            lam = 1.0
+            for _ in range(30):  # Armijo on U
+                for kk in range(n):
+                    xt[kk] = x[kk] + lam * dx[kk]
+                Ut = _elastic_eval(xt, c, k, Y, H, X, g1, e, taut)
+                if Ut <= U + 1e-4 * lam * slope + 1e-13 * abs(U) + 1e-300:
+                    break
+                lam *= 0.5
+            for kk in range(n):
+                x[kk] += lam * dx[kk]
+            it += 1
+        if conv:  # one more Newton step where the Hessian is definite: from tol to the round-off floor
+            U, floor = _elastic_grad(x, c, k, Y, H, X, g1, e, taut, G, Hm, True)
+            for a in range(n):
+                rhs[a] = -G[a]
+                for q in range(n):
+                    A[a, q] = Hm[a, q]
+            r0 = 0.0
+            for kk in range(n):
+                r0 = max(r0, abs(G[kk]))
+            if _cholesky_solve(A, rhs, dx, Lw):
+                for kk in range(n):
+                    xt[kk] = x[kk] + dx[kk]
+                _elastic_grad(xt, c, k, Y, H, X, g1, e, taut, Gt, Hm, False)
+                r1 = 0.0
+                for kk in range(n):
+                    r1 = max(r1, abs(Gt[kk]))
+                if r1 < r0:
+                    for kk in range(n):
+                        x[kk] = xt[kk]
+        _elastic_grad(x, c, k, Y, H, X, g1, e, taut, G, Hm, False)
+        res = 0.0
+        for kk in range(n):
+            res = max(res, abs(G[kk]))
+        resid[b] = res
+        iters[b] = it
+        for j in range(mt):
+            T[b, j] = k[j] * e[j] if taut[j] else 0.0
+        slack_joint = -1
+        for kk in range(n):
+            any_taut = False
+            for j in range(mt):
+                if X[j, kk] != 0.0 and taut[j]:
+                    any_taut = True
+            if not any_taut:
+                slack_joint = kk
+                break
+        if not conv:
+            status[b] = 4  # Status.NOT_CONVERGED
+        elif slack_joint >= 0:
+            status[b] = 3  # Status.SLACK_JOINT
+        for kk in range(n):
+            phi[b, kk] = x[kk] if (conv and (slack_joint < 0 or kk < slack_joint)) else math.nan
+        if status[b] == 0:
+            _tip(x, ct, st, r, L, pose[b])
+        else:
+            for q in range(4):
+                for e2 in range(4):
+                    pose[b, q, e2] = math.nan
+
+
+def displacement_batch(m, c2, k, tol=1e-13, max_iter=100):
+    """``(phi (B, n), pose (B, 4, 4), T (B, m), status (B,), iterations (B,), residual (B,))`` for rows of
+    ``c = T0/k + delta`` (``(B, m)``; non-finite rows skipped, status 1)."""
+    Y, H, X, ct, st, r, L = _constants(m)
+    c2 = np.ascontiguousarray(c2, dtype=np.float64)
+    B, mt = c2.shape
+    n = m.n_joints
+    status = np.where(np.isfinite(c2).all(axis=-1), 0, 1).astype(np.int8)
+    phi = np.empty((B, n))
+    pose = np.empty((B, 4, 4))
+    T = np.empty((B, mt))
+    iters = np.empty(B, dtype=np.int64)
+    resid = np.empty(B)
+    _compiled("_displacement_rows")(c2, np.ascontiguousarray(k, dtype=np.float64), float(tol), int(max_iter),
+                                    Y, H, X, ct, st, r, L, status, phi, pose, T, iters, resid)
+    return phi, pose, T, status, iters, resid
+
+
+# ------------------------------------------------------------------------------------------ path step
+def _path_terms(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, Y, H, X, tcur, ell, state, D, Tact, G, Jm,
+                jac):  # pragma: no cover - compiled
+    """The balance of one path step at angles ``x`` (docs/model.md, section 8): return mapping of every capstan,
+    span tensions ``tcur``, ``G`` and (``jac``) its Jacobian ``Jm``.  Elastic tendons (``elastic``): the actuator
+    tension ``max(0, k (c + dl(phi)))``; else ``Tin``."""
+    mt, n = Y.shape
+    eta_inv = 1.0 / eta
+    for kk in range(n):
+        G[kk] = 0.0
+        if jac:
+            for l in range(n):
+                Jm[kk, l] = 0.0
+    for j in range(mt):
+        # spans, lengths beyond every disk, actuator tension
+        ext = cel[j] if elastic else 0.0
+        for kk in range(n):
+            D[j, kk] = 0.0
+        acc = 0.0
+        for kk in range(n - 1, -1, -1):
+            if X[j, kk] != 0.0:
+                ch, sh = math.cos(0.5 * x[kk]), math.sin(0.5 * x[kk])
+                g0 = 2.0 * (math.sqrt(H[j, kk] ** 2 + Y[j, kk] ** 2) - H[j, kk])
+                dg = 2.0 * (H[j, kk] * (1.0 - ch) + Y[j, kk] * sh)
+                acc += g0 + dg
+                ext += dg
+            D[j, kk] = acc
+        if elastic:
+            Tj = kel[j] * ext if ext > 0.0 else 0.0
+            taut = ext > 0.0
+        else:
+            Tj = Tin[j]
+            taut = False
+        Tact[j] = Tj
+        logt = 0.0
+        # d log t_jk / d phi_l, accumulated over the capstans i <= k (row of this tendon)
+        for kk in range(n):
+            if X[j, kk] == 0.0:
+                ell[j, kk] = 0.0
+                state[j, kk] = 0
+                tcur[j, kk] = 0.0
+                continue
+            b = 0.5 * abs(x[kk]) + (0.5 * abs(x[kk - 1]) if kk > 0 else 0.0)
+            lo, hi = -mu[j] * b, mu[j] * b
+            u = ell_p[j, kk] + (D[j, kk] - D_p[j, kk]) * eta_inv
+            li = min(max(u, lo), hi)
+            ell[j, kk] = li
+            st = 1 if u < lo - 1e-9 else (-1 if u > hi + 1e-9 else 0)
+            state[j, kk] = st
+            logt += li
+            tcur[j, kk] = Tj * math.exp(logt)
+    for kk in range(n):
+        ch, sh = math.cos(0.5 * x[kk]), math.sin(0.5 * x[kk])
+        s = 0.0
+        for j in range(mt):
+            if X[j, kk] != 0.0:
+                s += tcur[j, kk] * (Y[j, kk] * ch + H[j, kk] * sh)
+        G[kk] = s
+    if jac:
+        dL = np.zeros(n)
+        g1 = np.empty(n)
+        for j in range(mt):
+            for kk in range(n):
+                g1[kk] = 0.0
+                if X[j, kk] != 0.0:
+                    ch, sh = math.cos(0.5 * x[kk]), math.sin(0.5 * x[kk])
+                    g1[kk] = Y[j, kk] * ch + H[j, kk] * sh
+            for l in range(n):
+                dL[l] = 0.0
+            for kk in range(n):
+                if X[j, kk] == 0.0:
+                    break
+                # capstan of disk kk: d ell / d phi_l
+                st = state[j, kk]
+                b = 0.5 * abs(x[kk]) + (0.5 * abs(x[kk - 1]) if kk > 0 else 0.0)
+                if st == 0 and b > 0.0 and mu[j] > 0.0:  # stuck: (1/eta) dD_jk/dphi_l = g'_jl / eta, l >= kk
+                    for l in range(kk, n):
+                        dL[l] += g1[l] * eta_inv
+                elif st != 0:
+                    sgn = -mu[j] if st == 1 else mu[j]
+                    dt = 0.0 if x[kk] == 0.0 else (0.5 if x[kk] > 0.0 else -0.5)
+                    dL[kk] += sgn * dt
+                    if kk > 0:
+                        db = 0.0 if x[kk - 1] == 0.0 else (0.5 if x[kk - 1] > 0.0 else -0.5)
+                        dL[kk - 1] += sgn * db
+                tg = tcur[j, kk] * g1[kk]
+                for l in range(n):
+                    Jm[kk, l] += tg * dL[l]
+                ch, sh = math.cos(0.5 * x[kk]), math.sin(0.5 * x[kk])
+                Jm[kk, kk] += tcur[j, kk] * 0.5 * (H[j, kk] * ch - Y[j, kk] * sh)
+                if elastic and Tact[j] > 0.0:  # d T_j / d phi_l = k_j g'_jl
+                    f = tcur[j, kk] / Tact[j] * g1[kk] * kel[j]
+                    for l in range(n):
+                        Jm[kk, l] += f * g1[l]
+
+
+def _path_newton(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, tol, max_iter, Y, H, X, tcur, ell, state, D,
+                 Tact):  # pragma: no cover - compiled
+    """Damped Newton on the step's balance (backtracking on ``max |G|``, the rules of ``_friction._newton``);
+    ``x`` is updated in place.  Returns ``(converged, iterations, residual)``."""
+    mt, n = Y.shape
+    G = np.empty(n)
+    Jm = np.empty((n, n))
+    Gn = np.empty(n)
+    Jn = np.empty((n, n))
+    dx = np.empty(n)
+    rhs = np.empty(n)
+    xt = np.empty(n)
+    best = x.copy()
+    _path_terms(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, Y, H, X, tcur, ell, state, D, Tact, G, Jm, True)
+    res = 0.0
+    for kk in range(n):
+        res = max(res, abs(G[kk]))
+    best_res = res
+    stuck = False
+    it = 0
+    while it < max_iter and res > tol and res < math.inf:
+        for kk in range(n):
+            rhs[kk] = -G[kk]
+            for l in range(n):
+                Jn[kk, l] = Jm[kk, l]
+        if not _solve_small(Jn, rhs, dx):
+            stuck = True
+            break
+        big = 0.0
+        for kk in range(n):
+            big = max(big, abs(dx[kk]))
+        scl = min(1.0, 0.2 / max(big, 1e-300))
+        lam = 1.0
+        acc = False
+        slack = 10.0 if it < max_iter // 2 else 1.0
+        for _ in range(12):
+            for kk in range(n):
+                xt[kk] = x[kk] + lam * scl * dx[kk]
+            _path_terms(xt, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, Y, H, X, tcur, ell, state, D, Tact, Gn, Jn,
+                        True)
+            rn = 0.0
+            for kk in range(n):
+                rn = max(rn, abs(Gn[kk]))
+            if rn < math.inf and (rn < res or (lam == 1.0 and rn < slack * res)):
+                acc = True
+                break
+            lam /= 4.0
+        it += 1
+        if not acc:
+            stuck = True
+            break
+        for kk in range(n):
+            x[kk] = xt[kk]
+            G[kk] = Gn[kk]
+            for l in range(n):
+                Jm[kk, l] = Jn[kk, l]
+        res = rn
+        if res < best_res:
+            best_res = res
+            for kk in range(n):
+                best[kk] = x[kk]
+    for kk in range(n):
+        x[kk] = best[kk]
+    _path_terms(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, Y, H, X, tcur, ell, state, D, Tact, G, Jm, False)
+    conv = best_res <= tol or (best_res <= 1e3 * tol and (stuck or it >= max_iter))
+    return conv, it, best_res
+
+
+def path_step(m, x0, T, mu, eta, ell_p, D_p, tol, max_iter, k=None, c=None):
+    """One step: ``(phi, converged, iterations, residual (N m), span tensions (m, n), log ratios (m, n),
+    states (m, n) int8, D (m, n), actuator tensions (m,))``.  ``T`` the actuator tensions (rigid tendons) or, with
+    ``k`` and ``c`` (``T0/k + delta``), elastic tendons."""
+    Y, H, X, _, _, _, _ = _constants(m)
+    mt, n = Y.shape
+    x = np.array(x0, dtype=np.float64)
+    tcur = np.empty((mt, n))
+    ell = np.empty((mt, n))
+    state = np.empty((mt, n), dtype=np.int8)
+    D = np.empty((mt, n))
+    Tact = np.empty(mt)
+    elastic = k is not None
+    Tin = np.zeros(mt) if T is None else np.asarray(T, dtype=np.float64)
+    kel = np.zeros(mt) if k is None else np.asarray(k, dtype=np.float64)
+    cel = np.zeros(mt) if c is None else np.asarray(c, dtype=np.float64)
+    conv, it, res = _compiled("_path_newton")(x, Tin, elastic, kel, cel, np.asarray(mu, dtype=np.float64),
+                                              float(eta), ell_p, D_p, float(tol), int(max_iter), Y, H, X, tcur,
+                                              ell, state, D, Tact)
+    return x, bool(conv), int(it), float(res), tcur, ell, state, D, Tact
+
+
+# ------------------------------------------------------------------------------------------- compile
+_JIT = {}
+_HELPERS = ("_tip", "_solve_small", "_cholesky_solve", "_elastic_eval", "_elastic_grad", "_path_terms")
+
+
+def _compiled(name):
+    """The numba-compiled kernel ``name`` (compiled, or loaded from numba's cache, on first use)."""
+    if name not in _JIT:
+        import numba
+
+        g = globals()
+        if not _JIT:
+            j = _kernels._joint
+            g["_joint"] = numba.njit(inline="always")(getattr(j, "py_func", j))
+            for h in _HELPERS:
+                g[h] = numba.njit(cache=True)(g[h])
+        _JIT[name] = numba.njit(cache=True, nogil=True)(g[name])
+    return _JIT[name]
+
+
+def _joint(ch, sh, sp, cp, c, s, r):  # pragma: no cover - replaced by the compiled _kernels._joint
+    return _kernels._joint(ch, sh, sp, cp, c, s, r)
