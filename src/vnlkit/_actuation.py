@@ -31,7 +31,7 @@ from functools import cached_property
 
 import numpy as np
 
-from . import _faces
+from . import _faces, _kernels_friction
 from . import _kinematics as kin
 from ._errors import ShapeError, SolveError, VnlkitError
 from ._statics import Equilibrium, contact_loads
@@ -48,6 +48,15 @@ class ActuationError(VnlkitError):
 # ---------------------------------------------------------------------------------------------- parameters
 def _elastic(m, stiffnesses=None, pretensions=None):
     """``(k (n_tendons,) N/m, T0 (n_tendons,) N)``: the manipulator's, or the given ones; every tendon needs a k."""
+    if stiffnesses is None and pretensions is None:  # the manipulator's own: checked once
+        cache = m.__dict__.setdefault("_kernel_cache", {})
+        if "elastic" not in cache:
+            cache["elastic"] = _check_elastic(m, None, None)
+        return cache["elastic"]
+    return _check_elastic(m, stiffnesses, pretensions)
+
+
+def _check_elastic(m, stiffnesses, pretensions):
     nt = m.n_tendons
     given = stiffnesses is not None
     k = np.asarray(stiffnesses, float) if given else m.tendon_stiffnesses
@@ -342,9 +351,45 @@ def _slack_message(m, slack_joints, slack):
             f"so its angle is undefined (NaN)")
 
 
+def _solve_kernel(m, raw, D, finite, k, T0, shape, given):
+    """Without loads on equal circles: the convex potential's minimum through the compiled kernel.
+
+    (The load-free balance is the tension model's at the solved tensions, so the angles stay in the contact
+    range, section 2 of docs/model.md: no range check.)
+    """
+    from ._kernels_friction import displacement_batch
+
+    nt, n = m.n_tendons, m.n_joints
+    phi, pose, T, st, iters, residual = displacement_batch(m, T0 / k + D, k)
+    if not finite.all():
+        st[~finite] = Status.NONFINITE_DISPLACEMENT
+    redo = np.flatnonzero(st == Status.NOT_CONVERGED)
+    if redo.size:  # (a tendon on the verge of slack at the minimum can leave Newton hopping): the reference path
+        ref = solve_displacements(m, D[redo], kernel="numpy", stiffnesses=k, pretensions=T0)
+        phi[redo], T[redo], st[redo] = ref.joint_angles, ref.tensions, ref.status
+        iters[redo], residual[redo] = ref.iterations, ref.residual
+        pose[redo] = ref.tip_pose
+    conv = (st == Status.OK) | (st == Status.SLACK_JOINT)
+    slack = T <= 0  # (False where NaN)
+    # the kernel leaves NaN exactly at the joints every crossing tendon leaves slack (and those above)
+    slack_j = np.isnan(phi) & (st == Status.SLACK_JOINT)[:, None]
+    phi_o = phi.reshape(shape + (n,))
+    T_o = T.reshape(shape + (nt,))
+    res = object.__new__(DisplacementEquilibrium)
+    # a plain instance dict (fields not set take the dataclass defaults), as the tension kernel does
+    res.__dict__.update(
+        manipulator=m, tensions=T_o, joint_angles=phi_o, status=st.reshape(shape), method="displacement",
+        loads=given, converged=conv.reshape(shape) if shape else bool(conv[0]),
+        iterations=iters.reshape(shape) if shape else int(iters[0]),
+        residual=residual.reshape(shape) if shape else float(residual[0]),
+        _contacts=lambda: contact_loads(m, T_o, phi_o), displacements=raw, slack=slack.reshape(shape + (nt,)),
+        stiffnesses=k, pretensions=T0, _slack_joints=slack_j.reshape(shape + (n,)), tip_pose=pose.reshape(shape + (4, 4)))
+    return res
+
+
 def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=None, pretensions=None,
                         tol: float = 1e-13, max_iter: int = 40, ramp_steps: int = 1, max_jump: float = 0.35,
-                        min_step: float = 1.0 / 1024) -> DisplacementEquilibrium:
+                        min_step: float = 1.0 / 1024, kernel: str = "auto") -> DisplacementEquilibrium:
     """Static equilibrium under actuator displacements of elastic tendons (and optional loads).
 
     Parameters
@@ -366,6 +411,10 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
     max_iter, ramp_steps, max_jump, min_step :
         Newton iterations per continuation step, initial steps of the ramp,
         largest accepted change of a joint angle per step (rad), smallest step.
+    kernel : {"auto", "numpy"}
+        Without loads on equal circles ``"auto"`` runs the compiled kernel (the
+        potential is convex there: Newton from straight, no continuation);
+        ``"numpy"`` the reference path (the same numbers to 1e-12).
 
     Returns
     -------
@@ -400,7 +449,11 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
     """
     from ._loads import loaded_contacts
 
+    if kernel not in ("auto", "numpy"):
+        raise ValueError(f"Expected `kernel` to be 'auto' or 'numpy', got {kernel!r}")
+    given = loads
     m, loads = _setup(manipulator, loads)
+    given = given if given is not None else m.loads  # what the result reports (the file's unless given)
     k, T0 = _elastic(m, stiffnesses, pretensions)
     raw = np.asarray(displacements, dtype=float)
     nt, n = m.n_tendons, m.n_joints
@@ -414,6 +467,8 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
     if not shape and not finite[0]:
         j = int(np.flatnonzero(~np.isfinite(D[0]))[0])
         raise ActuationError(f"displacements[{j}] is {D[0, j]}; displacements must be finite (m)")
+    if (kernel != "numpy" and loads is None and tol == 1e-13 and max_iter == 40 and _kernels_friction.supported(m)):
+        return _solve_kernel(m, raw, D, finite, k, T0, shape, given)
     status = np.where(finite, Status.OK, Status.NONFINITE_DISPLACEMENT).astype(np.int8)
     model = _Model(m, k, loads)
     Ds = np.where(finite[:, None], D, 0.0)
@@ -472,7 +527,7 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
         return loaded_contacts(m, T_o, phi_o, loads)
 
     return DisplacementEquilibrium(
-        m, T_o, phi_o, status.reshape(shape), method="displacement", loads=loads if loads is not None else m.loads,
+        m, T_o, phi_o, status.reshape(shape), method="displacement", loads=given,
         converged=conv_o, iterations=iters.reshape(shape), residual=residual.reshape(shape), _contacts=contacts,
         displacements=raw, slack=slack.reshape(shape + (nt,)), stiffnesses=k, pretensions=T0,
         _slack_joints=slack_j.reshape(shape + (n,)))

@@ -109,8 +109,9 @@ def _solve_small(A, b, x):  # pragma: no cover - compiled
     return True
 
 
-def _cholesky_solve(A, b, x, Lw):  # pragma: no cover - compiled
-    """``x = A^-1 b`` for symmetric A by Cholesky into ``Lw``; False if A is not positive definite."""
+def _cholesky_solve(A, b, x, Lw, minpiv):  # pragma: no cover - compiled
+    """``x = A^-1 b`` for symmetric A by Cholesky into ``Lw``; False if a pivot is ``<= minpiv`` (A not positive
+    definite, or nearly singular: its smallest eigenvalue is below every squared pivot)."""
     n = b.shape[0]
     for i in range(n):
         for e in range(i + 1):
@@ -118,7 +119,7 @@ def _cholesky_solve(A, b, x, Lw):  # pragma: no cover - compiled
             for q in range(e):
                 s -= Lw[i, q] * Lw[e, q]
             if i == e:
-                if not (s > 0.0):
+                if not (s > minpiv):
                     return False
                 Lw[i, i] = math.sqrt(s)
             else:
@@ -306,15 +307,15 @@ def _elastic_eval(x, c, k, Y, H, X, g1, e, taut):  # pragma: no cover - compiled
     mt, n = Y.shape
     for j in range(mt):
         e[j] = c[j]
-    for k in range(n):
-        ch, sh = math.cos(0.5 * x[k]), math.sin(0.5 * x[k])
+    for kk in range(n):
+        ch, sh = math.cos(0.5 * x[kk]), math.sin(0.5 * x[kk])
         one = 1.0 - ch
         for j in range(mt):
-            if X[j, k] != 0.0:
-                e[j] += 2.0 * (H[j, k] * one + Y[j, k] * sh)
-                g1[j, k] = Y[j, k] * ch + H[j, k] * sh
+            if X[j, kk] != 0.0:
+                e[j] += 2.0 * (H[j, kk] * one + Y[j, kk] * sh)
+                g1[j, kk] = Y[j, kk] * ch + H[j, kk] * sh
             else:
-                g1[j, k] = 0.0
+                g1[j, kk] = 0.0
     U = 0.0
     for j in range(mt):
         taut[j] = e[j] > 0.0
@@ -368,10 +369,12 @@ def _elastic_grad(x, c, k, Y, H, X, g1, e, taut, G, Hm, hessian):  # pragma: no 
     return U, floor
 
 
-def _displacement_rows(C, k, tol, max_iter, Y, H, X, ct, st, r, L, status, phi, pose, T, iters,
-                       resid):  # pragma: no cover - compiled
-    """Rows of ``c = T0/k + delta``: the minimum of the (convex, load-free) elastic potential from straight."""
+def _displacement_rows(C, k, tol, max_iter, K3, jt, L, out):  # pragma: no cover - compiled
+    """Rows of ``c = T0/k + delta``: the minimum of the (convex, load-free) elastic potential from straight.
+    ``out`` row: status, iterations, residual, phi (n), pose (16), T (m); status 1 on entry skips the row."""
     B, mt = C.shape
+    Y, H, X = K3[0], K3[1], K3[2]
+    ct, st, r = jt[0], jt[1], jt[2]
     n = Y.shape[1]
     g1 = np.empty((mt, n))
     e = np.empty(mt)
@@ -387,13 +390,14 @@ def _displacement_rows(C, k, tol, max_iter, Y, H, X, ct, st, r, L, status, phi, 
     Gt = np.empty(n)
     for b in range(B):
         c = C[b]
-        if status[b] != 0:
-            for kk in range(n):
-                phi[b, kk] = math.nan
-            for j in range(mt):
-                T[b, j] = math.nan
-            iters[b] = 0
-            resid[b] = math.nan
+        status = out[b, 0:1]
+        phi = out[b, 3:3 + n]
+        pose = out[b, 3 + n:19 + n].reshape((4, 4))
+        T = out[b, 19 + n:19 + n + mt]
+        if status[0] != 0:
+            for q in range(1, out.shape[1]):
+                out[b, q] = math.nan
+            out[b, 1] = 0.0
             continue
         for kk in range(n):
             x[kk] = 0.0
@@ -422,7 +426,7 @@ def _displacement_rows(C, k, tol, max_iter, Y, H, X, ct, st, r, L, status, phi, 
                     for q in range(n):
                         A[a, q] = Hm[a, q]
                     A[a, a] += shift
-                if _cholesky_solve(A, rhs, dx, Lw):
+                if _cholesky_solve(A, rhs, dx, Lw, 1e-9 * size if shift == 0.0 else 0.0):
                     ok = True
                     break
                 shift = 1e-3 * size if shift == 0.0 else 10.0 * shift
@@ -437,10 +441,18 @@ def _displacement_rows(C, k, tol, max_iter, Y, H, X, ct, st, r, L, status, phi, 
                 dx[kk] *= scl
                 slope += G[kk] * dx[kk]
             lam = 1.0
-            for _ in range(30):  # Armijo on U
+            for q in range(30):  # Armijo on U (or, for the full step, the residual halved: U's round-off)
                 for kk in range(n):
                     xt[kk] = x[kk] + lam * dx[kk]
-                Ut = _elastic_eval(xt, c, k, Y, H, X, g1, e, taut)
+                if q == 0:
+                    Ut, _ = _elastic_grad(xt, c, k, Y, H, X, g1, e, taut, Gt, Hm, False)
+                    rt = 0.0
+                    for kk in range(n):
+                        rt = max(rt, abs(Gt[kk]))
+                    if rt <= 0.5 * res:
+                        break
+                else:
+                    Ut = _elastic_eval(xt, c, k, Y, H, X, g1, e, taut)
                 if Ut <= U + 1e-4 * lam * slope + 1e-13 * abs(U) + 1e-300:
                     break
                 lam *= 0.5
@@ -456,7 +468,7 @@ def _displacement_rows(C, k, tol, max_iter, Y, H, X, ct, st, r, L, status, phi, 
             r0 = 0.0
             for kk in range(n):
                 r0 = max(r0, abs(G[kk]))
-            if _cholesky_solve(A, rhs, dx, Lw):
+            if _cholesky_solve(A, rhs, dx, Lw, 0.0):
                 for kk in range(n):
                     xt[kk] = x[kk] + dx[kk]
                 _elastic_grad(xt, c, k, Y, H, X, g1, e, taut, Gt, Hm, False)
@@ -470,10 +482,10 @@ def _displacement_rows(C, k, tol, max_iter, Y, H, X, ct, st, r, L, status, phi, 
         res = 0.0
         for kk in range(n):
             res = max(res, abs(G[kk]))
-        resid[b] = res
-        iters[b] = it
+        out[b, 2] = res
+        out[b, 1] = it
         for j in range(mt):
-            T[b, j] = k[j] * e[j] if taut[j] else 0.0
+            T[j] = k[j] * e[j] if taut[j] else 0.0
         slack_joint = -1
         for kk in range(n):
             any_taut = False
@@ -484,35 +496,32 @@ def _displacement_rows(C, k, tol, max_iter, Y, H, X, ct, st, r, L, status, phi, 
                 slack_joint = kk
                 break
         if not conv:
-            status[b] = 4  # Status.NOT_CONVERGED
+            status[0] = 6  # Status.NOT_CONVERGED
         elif slack_joint >= 0:
-            status[b] = 3  # Status.SLACK_JOINT
+            status[0] = 3  # Status.SLACK_JOINT
         for kk in range(n):
-            phi[b, kk] = x[kk] if (conv and (slack_joint < 0 or kk < slack_joint)) else math.nan
-        if status[b] == 0:
-            _tip(x, ct, st, r, L, pose[b])
+            phi[kk] = x[kk] if (conv and (slack_joint < 0 or kk < slack_joint)) else math.nan
+        if status[0] == 0:
+            _tip(x, ct, st, r, L, pose)
         else:
             for q in range(4):
                 for e2 in range(4):
-                    pose[b, q, e2] = math.nan
+                    pose[q, e2] = math.nan
 
 
 def displacement_batch(m, c2, k, tol=1e-13, max_iter=100):
     """``(phi (B, n), pose (B, 4, 4), T (B, m), status (B,), iterations (B,), residual (B,))`` for rows of
     ``c = T0/k + delta`` (``(B, m)``; non-finite rows skipped, status 1)."""
-    Y, H, X, ct, st, r, L = _constants(m)
+    K3, jt, L = _packed(m)
     c2 = np.ascontiguousarray(c2, dtype=np.float64)
     B, mt = c2.shape
     n = m.n_joints
-    status = np.where(np.isfinite(c2).all(axis=-1), 0, 1).astype(np.int8)
-    phi = np.empty((B, n))
-    pose = np.empty((B, 4, 4))
-    T = np.empty((B, mt))
-    iters = np.empty(B, dtype=np.int64)
-    resid = np.empty(B)
+    out = np.empty((B, 19 + n + mt))
+    out[:, 0] = np.where(np.isfinite(c2).all(axis=-1), 0.0, 1.0)
     _compiled("_displacement_rows")(c2, np.ascontiguousarray(k, dtype=np.float64), float(tol), int(max_iter),
-                                    Y, H, X, ct, st, r, L, status, phi, pose, T, iters, resid)
-    return phi, pose, T, status, iters, resid
+                                    K3, jt, L, out)
+    return (out[:, 3:3 + n], out[:, 3 + n:19 + n].reshape(B, 4, 4), out[:, 19 + n:], out[:, 0].astype(np.int8),
+            out[:, 1].astype(np.int64), out[:, 2])
 
 
 # ------------------------------------------------------------------------------------------ path step
