@@ -481,10 +481,22 @@ class _PathStep:
     the actuator).  Clipped low: sliding toward the actuator; high: away; between: stuck.
     """
 
-    def __init__(self, m, mu, loads, eta):
+    def __init__(self, m, mu, loads, eta, stiffnesses=None):
         self.m, self.mu, self.loads, self.eta = m, mu, loads, eta
         n = m.n_joints
         self.upper = np.triu(np.ones((n, n)))  # [i, l]: l >= i
+        # elastic tendons: the step's input ``T`` is then ``c = T0/k + delta`` and the actuator tension
+        # ``max(0, k (c + dl(phi)))`` (docs/model.md, section 8, "Displacement paths")
+        self.k = None if stiffnesses is None else np.asarray(stiffnesses, float)
+        self.g0 = _faces.span_terms(m, np.zeros(n))[0]
+
+    def actuator(self, T, g):
+        """Actuator tensions ``(m,)`` and, for elastic tendons, ``k`` where taut (else None)."""
+        if self.k is None:
+            return T, None
+        e = T + (g - self.g0).sum(axis=-1)
+        taut = e > 0
+        return np.where(taut, self.k * e, 0.0), np.where(taut, self.k, 0.0)
 
     def terms(self, phi, T, ell_p, D_p):
         m, mu = self.m, self.mu
@@ -498,9 +510,11 @@ class _PathStep:
         ell = np.where(X, np.clip(u, lo, hi), 0.0)
         # sliding where the trial ratio passes a bound by more than round-off (a slide of ~1e-15 eta / 1e-6 m)
         state = np.where(X, np.where(u < lo - 1e-9, 1, np.where(u > hi + 1e-9, -1, 0)), 0).astype(np.int8)
-        t = np.where(X, T[:, None] * np.exp(np.cumsum(ell, axis=-1)), 0.0)
+        Ta, kt = self.actuator(T, g)
+        ratio = np.where(X, np.exp(np.cumsum(ell, axis=-1)), 0.0)
+        t = Ta[:, None] * ratio
         return dict(A=A, dA=dA, b=b, d_bot=d_bot, d_top=d_top, g=g, g1=g1, g2=g2, D=D, u=u, ell=ell,
-                    state=state, t=t)
+                    state=state, t=t, Tact=Ta, kt=kt, ratio=ratio)
 
     def residual(self, phi, T, ell_p, D_p):
         m, n = self.m, self.m.n_joints
@@ -517,6 +531,8 @@ class _PathStep:
         G = np.einsum("jk,jk->k", t, g1)
         J = np.einsum("jk,jkl->kl", t * g1, dL)
         J[idx, idx] += np.einsum("jk,jk->k", t, g2)
+        if q["kt"] is not None:  # elastic: d T_j / d phi_l = k_j g'_jl where taut
+            J += np.einsum("jk,jl->kl", q["ratio"] * g1 * q["kt"][:, None], g1)
         if self.loads is not None:
             Q, DQ, _, _ = _loads.generalized_forces(m, self.loads, phi)
             G = G - Q
@@ -546,12 +562,16 @@ class _PathStep:
         at_lo, at_hi = X & (trial <= lo), X & (trial >= hi) & ~(trial <= lo)
         inner = X & ~at_lo & ~at_hi
         R = np.where(inner, c * F, np.where(at_lo, ell - lo, np.where(at_hi, ell - hi, ell)))
-        t = np.where(X, T[:, None] * np.exp(np.cumsum(np.where(X, ell, 0.0), axis=-1)), 0.0)
+        Ta, kt = self.actuator(T, g)
+        ratio = np.where(X, np.exp(np.cumsum(np.where(X, ell, 0.0), axis=-1)), 0.0)
+        t = Ta[:, None] * ratio
         G = np.einsum("jk,jk->k", t, g1)
         Jz = np.zeros((n + nt * n, n + nt * n))
         idx = np.arange(n)
         # balance rows
         Jz[idx, idx] = np.einsum("jk,jk->k", t, g2)
+        if kt is not None:
+            Jz[:n, :n] += np.einsum("jk,jl->kl", ratio * g1 * kt[:, None], g1)
         tg = t * g1  # d G_k / d l_ji = t_jk g'_jk for i <= k
         Jz[:n, n:] = (tg.T[:, :, None] * self.upper.T[:, None, :]).reshape(n, nt * n)
         if self.loads is not None:
@@ -580,59 +600,81 @@ class _PathInfo:
     actuator_work: np.ndarray
     dissipation: np.ndarray
     log_ratios: np.ndarray
+    elastic_energy: np.ndarray | None = None
 
 
-def solve_path(manipulator, tensions, *, loads=None, friction=None, stick_compliance: float = 1e-6,
-               tol=None, max_iter: int = 60, max_split: int = 8):
+def solve_path(manipulator, tensions=None, displacements=None, *, loads=None, friction=None,
+               stick_compliance: float = 1e-6, tol=None, max_iter: int = 60, max_split: int = 8,
+               stiffnesses=None, pretensions=None, kernel: str = "auto"):
     """A quasi-static history from straight, with every hole edge sticking or sliding as the motion says.
 
     The manipulator starts straight (every tension ratio 1); row s of
-    ``tensions`` is the actuators' tensions at step s.  Each step solves the
-    joints' balance ``sum_j t_jk dg_jk/dphi_k = Q_k`` together with the
-    capstan complementarity at every disk's hole (docs/model.md, section 8):
-    where the tendon slides through the hole toward its actuator the tension
-    ratio sits at ``exp(-mu b)``, away from it at ``exp(+mu b)``, and where it
-    does not slide the ratio lies between.  Stick is regularised by a return
-    mapping: a stuck hole's log tension ratio changes by one per
-    ``stick_compliance`` (m) of slide, so a stuck shape creeps by about
-    ``stick_compliance x`` the ratio change (a micrometre per unit by default).
-    A step that Newton's method cannot finish is split (tensions interpolated
-    linearly) up to ``max_split`` times.
+    ``tensions`` (or of ``displacements``) is the actuators' input at step s.
+    Each step solves the joints' balance ``sum_j t_jk dg_jk/dphi_k = Q_k``
+    together with the capstan complementarity at every disk's hole
+    (docs/model.md, section 8): where the tendon slides through the hole
+    toward its actuator the tension ratio sits at ``exp(-mu b)``, away from it
+    at ``exp(+mu b)``, and where it does not slide the ratio lies between.
+    Stick is regularised by a return mapping: a stuck hole's log tension
+    ratio changes by one per ``stick_compliance`` (m) of slide, so a stuck
+    shape creeps by about ``stick_compliance x`` the ratio change (a
+    micrometre per unit by default).  A step that Newton's method cannot
+    finish is split (inputs interpolated linearly) up to ``max_split`` times.
+
+    With ``displacements`` the tendons are elastic (section 7): the actuator
+    tension is ``max(0, T0_j + k_j (delta_j + dl_j(phi)))``, the cable's
+    compliance lumped between the actuator and the base; a tendon can go
+    slack (0 N, its capstans then carry nothing).
 
     Parameters
     ----------
     manipulator : Manipulator or str
-    tensions : array_like, shape (n_steps, n_tendons)
+    tensions : array_like, shape (n_steps, n_tendons), optional
         N, every row valid.
+    displacements : array_like, shape (n_steps, n_tendons), optional
+        m, + = pulled in (instead of ``tensions``); needs every tendon's stiffness.
     loads : Loads, optional
         Constant external loads (default: the manipulator's).
     friction : float or array_like, shape (n_tendons,), optional
         Capstan coefficients (default: the manipulator's ``tendon_friction``; none is frictionless).
     stick_compliance : float
         m, > 0.
+    stiffnesses, pretensions : array_like, shape (n_tendons,), optional
+        N/m and N, with ``displacements``, instead of the manipulator's.
+    kernel : {"auto", "numpy"}
+        Without loads on equal circles ``"auto"`` solves each step with the compiled kernel (Newton on the
+        angles, every capstan's ratio from its return mapping), falling back to the numpy reference (semismooth
+        Newton on angles and ratios) on a step it does not finish.
 
     Returns
     -------
     Equilibrium
-        Batch shape ``(n_steps,)``: ``.joint_angles`` ``(n_steps, n_joints)``, ``.span_tensions``
-        ``(n_steps, n_tendons, n_joints)``, contact loads, poses, ..., and
+        Batch shape ``(n_steps,)``: ``.joint_angles`` ``(n_steps, n_joints)``, ``.tensions`` (the actuator
+        tensions, solved with ``displacements``), ``.span_tensions`` ``(n_steps, n_tendons, n_joints)``,
+        contact loads, poses, ..., and
 
         * ``.slip`` ``(n_steps, n_tendons, n_joints, 2)`` int8: the state of the lower ``[..., 0]`` and
           upper ``[..., 1]`` hole edge of every joint: +1 sliding toward the actuator, -1 away, 0 stuck
           (and 0 where the tendon does not cross; the hole of the knot's disk never slides);
         * ``.actuator_work`` ``(n_steps,)`` J: the actuators' work since step 0, cumulative
-          (``-sum_j int T_j dl_j``, trapezoidal in the steps);
+          (``-sum_j int T_j dl_j`` for tensions, ``sum_j int T_j d delta_j`` for displacements, trapezoidal
+          in the steps);
         * ``.dissipation`` ``(n_steps,)`` J: the friction work at the holes since step 0, cumulative
           (``sum (t_proximal - t_distal) x slide``).  They differ by the loads' work ``int Q . dphi``
-          (zero without loads, and over a closed cycle of conservative loads): over a cycle the
-          actuators' net work is the friction dissipation, >= 0.
+          and, with displacements, the change of the elastic energy (``.path.elastic_energy``): over a
+          cycle the actuators' net work is the friction dissipation, >= 0.
+
+        With ``displacements`` a :class:`~vnlkit.DisplacementEquilibrium` (``.slack``, ``.displacements``).
 
     Raises
     ------
     TensionError
         A row of tensions is negative, non-finite or leaves a joint slack (the row is named).
+    ActuationError
+        Displacements without every tendon's stiffness, or not finite.
     SolveError
-        A step did not converge even after splitting.
+        A step did not converge even after splitting, or (displacements) leaves a joint slack: every tendon
+        crossing it carries 0 N and its angle is undefined.
 
     Examples
     --------
@@ -644,6 +686,11 @@ def solve_path(manipulator, tensions, *, loads=None, friction=None, stick_compli
     ((22, 9), (22, 2, 9, 2))
     >>> bool(abs(res.joint_angles[-1]).max() < 1e-9), bool(res.dissipation[-1] > 0)   # straight again
     (True, True)
+    >>> m = vnlkit.load("paper-1").replace(tendon_stiffnesses=[5e3, 5e3], tendon_pretensions=[1.0, 1.0])
+    >>> d = np.linspace(0, 4e-4, 9)
+    >>> res = vnlkit.solve_path(m, displacements=np.stack([np.r_[d, d[::-1]], np.zeros(18)], -1), friction=0.1)
+    >>> bool(res.tensions[8, 0] > res.tensions[8, 1]), bool(res.dissipation[-1] > 0)
+    (True, True)
     """
     from ._io import load
     from ._statics import Equilibrium
@@ -651,104 +698,171 @@ def solve_path(manipulator, tensions, *, loads=None, friction=None, stick_compli
     from ._errors import TensionError
 
     m = load(manipulator)
-    raw = np.asarray(tensions, dtype=float)
-    if raw.ndim != 2 or raw.shape[-1] != m.n_tendons:
-        raise ShapeError(f"Expected `tensions` to have shape (n_steps, {m.n_tendons}), got {raw.shape}")
-    T_all, status = check_tensions(m, raw)
-    bad = np.flatnonzero(status)
-    if bad.size:
-        raise TensionError(f"tensions[{bad[0]}]: {describe_row(m, raw[bad[0]], int(status[bad[0]]))}")
+    if kernel not in ("auto", "numpy"):
+        raise ValueError(f"Expected `kernel` to be 'auto' or 'numpy', got {kernel!r}")
+    if (tensions is None) == (displacements is None):
+        raise ShapeError("solve_path needs either `tensions` or `displacements` (n_steps, n_tendons), not "
+                         + ("both" if tensions is not None else "neither"))
+    elastic = displacements is not None
+    n, nt = m.n_joints, m.n_tendons
+    name = "displacements" if elastic else "tensions"
+    raw = np.asarray(displacements if elastic else tensions, dtype=float)
+    if raw.ndim != 2 or raw.shape[-1] != nt:
+        raise ShapeError(f"Expected `{name}` to have shape (n_steps, {nt}), got {raw.shape}")
+    if elastic:
+        from ._actuation import ActuationError, _elastic
+
+        k_el, T0 = _elastic(m, stiffnesses, pretensions)
+        bad = np.flatnonzero(~np.isfinite(raw).all(axis=-1))
+        if bad.size:
+            j = int(np.flatnonzero(~np.isfinite(raw[bad[0]]))[0])
+            raise ActuationError(f"displacements[{bad[0]}, {j}] is {raw[bad[0], j]}; displacements must be "
+                                 f"finite (m)")
+        In_all = T0 / k_el + raw  # the step input: c = T0/k + delta
+    else:
+        k_el = None
+        In_all, status = check_tensions(m, raw)
+        bad = np.flatnonzero(status)
+        if bad.size:
+            raise TensionError(f"tensions[{bad[0]}]: {describe_row(m, raw[bad[0]], int(status[bad[0]]))}")
     if not (np.isfinite(stick_compliance) and stick_compliance > 0):
         raise SolveError(f"`stick_compliance` must be positive, got {stick_compliance}")
     mu = friction_coefficients(m, friction)
-    mu = np.zeros(m.n_tendons) if mu is None else mu
+    mu = np.zeros(nt) if mu is None else mu
     if loads is None:
         loads = m.loads
     use_loads = None if loads is None or _loads.is_zero(loads) else loads
-    n, nt = m.n_joints, m.n_tendons
-    N = T_all.shape[0]
-    step = _PathStep(m, mu, use_loads, float(stick_compliance))
+    N = In_all.shape[0]
+    eta = float(stick_compliance)
+    step = _PathStep(m, mu, use_loads, eta, k_el)
+    fast = kernel != "numpy" and use_loads is None and _kernels_friction.supported(m)
+    X = m.crossing
     phi = np.zeros(n)
-    g0, _, _ = _faces.span_terms(m, phi)
-    D_p = _distal(m, g0)
+    D_p = _distal(m, step.g0)
     ell_p = np.zeros((nt, n))
-    T_p = T_all[0]
+    In_p = In_all[0]
     out_phi = np.empty((N, n))
     out_t = np.empty((N, nt, n))
     out_ell = np.empty((N, nt, n))
+    out_T = np.empty((N, nt))
     slip = np.zeros((N, nt, n, 2), dtype=np.int8)
     iters = np.zeros(N, dtype=np.int64)
     resid = np.zeros(N)
     work = np.zeros(N)
     diss = np.zeros(N)
-    t_p = np.where(m.crossing, T_p[:, None], 0.0)
+    energy = np.zeros(N)
+    T_p = step.actuator(In_p, step.g0)[0]  # the actuator tensions of the straight start
+    t_p = np.where(X, T_p[:, None], 0.0)
     W = E = 0.0
+    off = float(np.max(m.tendon_offsets))
 
-    def attempt(T, phi0, ell0, D0):
-        scale = float(np.sum(T) * np.max(m.tendon_offsets))
+    def scale_of(In, x):
+        if not elastic:
+            return float(np.sum(In)) * off
+        g = _faces.span_terms(m, x)[0]
+        return max(float(np.sum(step.actuator(In, g)[0])), float(np.sum(T0)), 1e-12) * off
+
+    def attempt(In, phi0, ell0, D0, compiled):
+        """``(x, converged, iterations, residual, terms)``: the compiled step, or the numpy MCP."""
+        scale = scale_of(In, phi0)
         tl = 1e-12 if tol is None else float(tol) / scale
+        if compiled:
+            x, ok, it, rr, tc, ell, state, D, Tact = _kernels_friction.path_step(
+                m, phi0, None if elastic else In, mu, eta, ell0, D0, tl, max_iter,
+                k_el, In if elastic else None, scale)
+            return x, ok, it, rr, dict(t=tc, ell=ell, state=state, D=D, Tact=Tact)
 
         def fun(r, z):
-            Rz, Jz = step.system(z[0], T, ell0, D0, scale)
+            Rz, Jz = step.system(z[0], In, ell0, D0, scale)
             return Rz[None], Jz[None]
 
         z0 = np.concatenate([phi0, ell0.ravel()])
         z, c, it, rr = _newton(fun, z0[None], np.array([tl]), max_iter=max_iter)
         x = z[0, :n]
-        G, _, _ = step.residual(x, T, ell0, D0)
-        return x, bool(c[0]), int(it[0]), float(np.max(np.abs(G)))
+        G, _, q = step.residual(x, In, ell0, D0)
+        return x, bool(c[0]), int(it[0]), float(np.max(np.abs(G))), q
 
-    for s in range(N):
-        T = T_all[s]
-        # advance from the previous state to T, splitting the step where Newton fails
-        todo = [(T_p, T)] if s else [(T, T)]
+    def restart(In):
+        if not elastic:
+            return np.nan_to_num(_frictionless(m, In, use_loads))
+        from ._actuation import solve_displacements
+
+        r = solve_displacements(m, (In - T0 / k_el)[None], loads=use_loads if use_loads is not None else
+                                _loads.Loads(), stiffnesses=k_el, pretensions=T0)
+        return np.nan_to_num(r.joint_angles[0])
+
+    for s_ in range(N):
+        In = In_all[s_]
+        # advance from the previous state to the input, splitting the step where Newton fails
+        todo = [(In_p, In)] if s_ else [(In, In)]
         total_it, r_last = 0, 0.0
         depth = 0
         while todo:
-            Ta, Tb = todo.pop(0)
+            Ia, Ib = todo.pop(0)
             ok = False
-            for guess in range(2):  # the last state, then a fresh start from the frictionless shape
-                p0 = phi if guess == 0 else np.nan_to_num(_frictionless(m, Tb, use_loads))
-                x, ok, it, rr = attempt(Tb, p0, ell_p, D_p)
+            # the last state, then a fresh start from the frictionless shape; compiled first, then the reference
+            for compiled, guess in ([(True, 0), (True, 1)] if fast else []) + [(False, 0), (False, 1)]:
+                p0 = phi if guess == 0 else restart(Ib)
+                x, ok, it, rr, q = attempt(Ib, p0, ell_p, D_p, compiled)
                 total_it += it
                 if ok:
                     break
+            if ok and elastic:
+                taut_j = q["Tact"] > 0
+                loose = np.flatnonzero(~(taut_j.astype(float) @ X.astype(float) > 0))
+                if loose.size:
+                    raise SolveError(f"solve_path: at step {s_} joint {loose[0] + 1} is slack: every tendon "
+                                     f"crossing it ({np.flatnonzero(X[:, loose[0]]).tolist()}) carries 0 N, so "
+                                     f"its angle is undefined")
             if not ok:
                 depth += 1
-                if depth > max_split or s == 0:
-                    raise SolveError(f"solve_path: step {s} did not converge (residual {rr:.3g} N m)")
-                mid = 0.5 * (Ta + Tb)
-                todo = [(Ta, mid), (mid, Tb)] + todo
+                if depth > max_split or s_ == 0:
+                    raise SolveError(f"solve_path: step {s_} did not converge (residual {rr:.3g} N m)")
+                mid = 0.5 * (Ia + Ib)
+                todo = [(Ia, mid), (mid, Ib)] + todo
                 continue
-            _, _, q = step.residual(x, Tb, ell_p, D_p)
+            Tb = q["Tact"]
+            Ta = T_p
             # energy over the (sub)step: actuators' work and friction work, trapezoidal
             Tfull_new = np.concatenate([Tb[:, None], q["t"]], axis=-1)  # t_{j,0} = T_j, then spans 1..n
-            Tfull_old = np.concatenate([Ta[:, None] if s else Tb[:, None], t_p], axis=-1)
+            Tfull_old = np.concatenate([Ta[:, None] if s_ else Tb[:, None], t_p], axis=-1)
             tm = 0.5 * (Tfull_new + Tfull_old)
             dD = q["D"] - D_p
-            if s:  # counted from step 0 (reaching it from straight is not quasi-static unless it is straight)
-                W += float(-np.sum(0.5 * (Ta + Tb) * dD[:, 0]))
-                E += float(np.sum(np.where(m.crossing, (tm[:, :-1] - tm[:, 1:]) * -dD, 0.0)))
-            phi, ell_p, D_p, t_p = x, q["ell"], q["D"], q["t"]
+            if s_:  # counted from step 0 (reaching it from straight is not quasi-static unless it is straight)
+                if elastic:  # the actuators pull the cable in by d delta = d c
+                    W += float(np.sum(0.5 * (Ta + Tb) * (Ib - Ia)))
+                else:
+                    W += float(-np.sum(0.5 * (Ta + Tb) * dD[:, 0]))
+                E += float(np.sum(np.where(X, (tm[:, :-1] - tm[:, 1:]) * -dD, 0.0)))
+            phi, ell_p, D_p, t_p, T_p = x, q["ell"], q["D"], q["t"], Tb
             state = q["state"]
             r_last = rr
-        out_phi[s], out_t[s], out_ell[s] = phi, t_p, ell_p
-        slip[s, :, :, 0] = state
-        slip[s, :, :-1, 1] = np.where(m.crossing[:, 1:], state[:, 1:], 0)
-        iters[s], resid[s], work[s], diss[s] = total_it, r_last, W, E
-        T_p = T
+        out_phi[s_], out_t[s_], out_ell[s_], out_T[s_] = phi, t_p, ell_p, T_p
+        slip[s_, :, :, 0] = state
+        slip[s_, :, :-1, 1] = np.where(X[:, 1:], state[:, 1:], 0)
+        iters[s_], resid[s_], work[s_], diss[s_] = total_it, r_last, W, E
+        if elastic:
+            energy[s_] = float(np.sum(0.5 * T_p * T_p / k_el))
+        In_p = In
     status = np.zeros(N, dtype=np.int8)
     with np.errstate(invalid="ignore"):
         status[~(np.abs(out_phi) <= m.contact_range).all(axis=-1)] = Status.OUT_OF_CONTACT_RANGE
-    info = _PathInfo(slip=slip, actuator_work=work, dissipation=diss, log_ratios=out_ell)
+    info = _PathInfo(slip=slip, actuator_work=work, dissipation=diss, log_ratios=out_ell,
+                     elastic_energy=energy if elastic else None)
     extra = dict(span_tensions=out_t, friction=mu, sliding=None, path=info)
 
     def contacts():
         return span_contact_loads(m, out_t, out_phi, use_loads)
 
-    res = Equilibrium(m, T_all, out_phi, status, method="path", loads=loads, converged=np.ones(N, dtype=bool),
-                      iterations=iters, residual=resid, _contacts=contacts, _extra=extra)
-    return res
+    common = dict(method="path", loads=loads, converged=np.ones(N, dtype=bool), iterations=iters, residual=resid,
+                  _contacts=contacts, _extra=extra)
+    if elastic:
+        from ._actuation import DisplacementEquilibrium
+
+        return DisplacementEquilibrium(m, out_T, out_phi, status, displacements=raw, slack=out_T <= 0,
+                                       stiffnesses=k_el, pretensions=T0, _slack_joints=np.zeros((N, n), bool),
+                                       **common)
+    return Equilibrium(m, In_all, out_phi, status, **common)
 
 
 def _frictionless(m, T, loads):

@@ -620,49 +620,179 @@ def _path_terms(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, Y, H, X, tcur, e
                         Jm[kk, l] += f * g1[l]
 
 
-def _path_newton(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, tol, max_iter, Y, H, X, tcur, ell, state, D,
-                 Tact):  # pragma: no cover - compiled
-    """Damped Newton on the step's balance (backtracking on ``max |G|``, the rules of ``_friction._newton``);
-    ``x`` is updated in place.  Returns ``(converged, iterations, residual)``."""
+def _mcp_eval(x, ellz, Tin, elastic, kel, cel, mu, eta, cc, scale, ell_p, D_p, Y, H, X, R, t, ratio, g1, D, Ta,
+              inner, dll, jac, Jpp, Jlp, strict):  # pragma: no cover - compiled
+    """The step as a mixed complementarity problem in ``(phi, l)`` (``_friction._PathStep.system``): the scaled
+    balance ``R[:n]`` and the capstan rows ``R[n:]`` (``(j, i)`` at ``n + j n + i``); with ``jac`` the blocks of
+    its generalised Jacobian: ``Jpp (n, n)`` (d balance / d phi), ``dll (m, n)`` (the capstan rows' diagonal
+    d/dl) and ``Jlp (m, n, n)`` (d capstan / d phi); d balance_k / d l_ji = ``t_jk g'_jk / scale`` (i <= k)."""
     mt, n = Y.shape
-    G = np.empty(n)
-    Jm = np.empty((n, n))
-    Gn = np.empty(n)
-    Jn = np.empty((n, n))
-    dx = np.empty(n)
-    rhs = np.empty(n)
-    xt = np.empty(n)
-    best = x.copy()
-    _path_terms(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, Y, H, X, tcur, ell, state, D, Tact, G, Jm, True)
     res = 0.0
+    for j in range(mt):
+        acc = 0.0
+        ext = cel[j] if elastic else 0.0
+        for kk in range(n - 1, -1, -1):
+            g1[j, kk] = 0.0
+            if X[j, kk] != 0.0:
+                ch, sh = math.cos(0.5 * x[kk]), math.sin(0.5 * x[kk])
+                g0 = 2.0 * (math.sqrt(H[j, kk] ** 2 + Y[j, kk] ** 2) - H[j, kk])
+                dg = 2.0 * (H[j, kk] * (1.0 - ch) + Y[j, kk] * sh)
+                acc += g0 + dg
+                ext += dg
+                g1[j, kk] = Y[j, kk] * ch + H[j, kk] * sh
+            D[j, kk] = acc
+        if elastic:
+            Ta[j] = kel[j] * ext if ext > 0.0 else 0.0
+        else:
+            Ta[j] = Tin[j]
+        logt = 0.0
+        for kk in range(n):
+            if X[j, kk] == 0.0:
+                R[n + j * n + kk] = ellz[j, kk]
+                t[j, kk] = 0.0
+                ratio[j, kk] = 0.0
+                inner[j, kk] = False
+                dll[j, kk] = 1.0
+                if jac:
+                    for l in range(n):
+                        Jlp[j, kk, l] = 0.0
+                continue
+            li = ellz[j, kk]
+            logt += li
+            ratio[j, kk] = math.exp(logt)
+            t[j, kk] = Ta[j] * ratio[j, kk]
+            b = 0.5 * abs(x[kk]) + (0.5 * abs(x[kk - 1]) if kk > 0 else 0.0)
+            lo, hi = -mu[j] * b, mu[j] * b
+            F = eta * (li - ell_p[j, kk]) - (D[j, kk] - D_p[j, kk])
+            trial = li - cc * F
+            # (a tie -- a ratio exactly at its bound with no slide yet, the start of every step after a sliding
+            # one -- is at the bound as in the numpy reference; ``strict``: stuck, the retry where the motion
+            # reverses and the hole sticks first)
+            at_lo = trial < lo if strict else trial <= lo
+            at_hi = ((trial > hi) if strict else (trial >= hi)) and not at_lo
+            inn = not at_lo and not at_hi
+            inner[j, kk] = inn
+            if inn:
+                r = cc * F
+                dll[j, kk] = cc * eta
+            elif at_lo:
+                r = li - lo
+                dll[j, kk] = 1.0
+            else:
+                r = li - hi
+                dll[j, kk] = 1.0
+            R[n + j * n + kk] = r
+            if jac:
+                for l in range(n):
+                    Jlp[j, kk, l] = 0.0
+                if inn:  # -c dD_ji/dphi_l = -c g'_jl, l >= i
+                    for l in range(kk, n):
+                        Jlp[j, kk, l] = -cc * g1[j, l]
+                else:  # R = l + mu b (at lo) or l - mu b (at hi): +- mu db/dphi (joints i-1 and i)
+                    sg = mu[j] if at_lo else -mu[j]
+                    dt = 0.0 if x[kk] == 0.0 else (0.5 if x[kk] > 0.0 else -0.5)
+                    Jlp[j, kk, kk] += sg * dt
+                    if kk > 0:
+                        db = 0.0 if x[kk - 1] == 0.0 else (0.5 if x[kk - 1] > 0.0 else -0.5)
+                        Jlp[j, kk, kk - 1] += sg * db
     for kk in range(n):
-        res = max(res, abs(G[kk]))
+        s = 0.0
+        for j in range(mt):
+            s += t[j, kk] * g1[j, kk]
+        R[kk] = s / scale
+    for q in range(R.shape[0]):
+        res = max(res, abs(R[q]))
+    if jac:
+        for kk in range(n):
+            for l in range(n):
+                Jpp[kk, l] = 0.0
+            ch, sh = math.cos(0.5 * x[kk]), math.sin(0.5 * x[kk])
+            for j in range(mt):
+                if X[j, kk] != 0.0:
+                    Jpp[kk, kk] += t[j, kk] * 0.5 * (H[j, kk] * ch - Y[j, kk] * sh) / scale
+                    if elastic and Ta[j] > 0.0:
+                        f = ratio[j, kk] * g1[j, kk] * kel[j] / scale
+                        for l in range(n):
+                            Jpp[kk, l] += f * g1[j, l]
+    return res
+
+
+def _path_newton(x, ellz, Tin, elastic, kel, cel, mu, eta, cc, scale, ell_p, D_p, tol, max_iter, Y, H, X,
+                 strict):  # pragma: no cover - compiled
+    """Semismooth Newton on the step's complementarity system (the rules of ``_friction._newton`` on
+    ``z = (phi, l)``, the capstan unknowns eliminated from each Newton system: their rows are diagonal in
+    ``l``).  ``x`` and ``ellz`` are updated in place.  Returns ``(converged, iterations, residual)``."""
+    mt, n = Y.shape
+    nz = n + mt * n
+    R = np.empty(nz)
+    Rn = np.empty(nz)
+    t = np.empty((mt, n))
+    ratio = np.empty((mt, n))
+    g1 = np.empty((mt, n))
+    D = np.empty((mt, n))
+    Ta = np.empty(mt)
+    inner = np.empty((mt, n), dtype=np.bool_)
+    dll = np.empty((mt, n))
+    Jpp = np.empty((n, n))
+    Jlp = np.empty((mt, n, n))
+    S = np.empty((n, n))
+    rhs = np.empty(n)
+    dx = np.empty(n)
+    dl = np.empty((mt, n))
+    xt = np.empty(n)
+    lt = np.empty((mt, n))
+    best_x = x.copy()
+    best_l = ellz.copy()
+    res = _mcp_eval(x, ellz, Tin, elastic, kel, cel, mu, eta, cc, scale, ell_p, D_p, Y, H, X, R, t, ratio, g1, D,
+                    Ta, inner, dll, True, Jpp, Jlp, strict)
     best_res = res
     stuck = False
     it = 0
     while it < max_iter and res > tol and res < math.inf:
+        # Schur complement: (Jpp - Jpl dll^-1 Jlp) dphi = -R_phi + Jpl dll^-1 R_l, with Jpl[k, (j, i)] =
+        # t_jk g'_jk / scale for i <= k
         for kk in range(n):
-            rhs[kk] = -G[kk]
+            rhs[kk] = -R[kk]
             for l in range(n):
-                Jn[kk, l] = Jm[kk, l]
-        if not _solve_small(Jn, rhs, dx):
+                S[kk, l] = Jpp[kk, l]
+        for j in range(mt):
+            for kk in range(n):
+                if X[j, kk] == 0.0:
+                    break
+                a = t[j, kk] * g1[j, kk] / scale
+                if a == 0.0:
+                    continue
+                for i in range(kk + 1):
+                    w = a / dll[j, i]
+                    rhs[kk] += w * R[n + j * n + i]
+                    for l in range(n):
+                        S[kk, l] -= w * Jlp[j, i, l]
+        if not _solve_small(S, rhs, dx):
             stuck = True
             break
         big = 0.0
         for kk in range(n):
             big = max(big, abs(dx[kk]))
+        for j in range(mt):
+            for i in range(n):
+                v = R[n + j * n + i]
+                for l in range(n):
+                    v += Jlp[j, i, l] * dx[l]
+                dl[j, i] = -v / dll[j, i]
+                big = max(big, abs(dl[j, i]))
         scl = min(1.0, 0.2 / max(big, 1e-300))
         lam = 1.0
         acc = False
         slack = 10.0 if it < max_iter // 2 else 1.0
+        rn = math.inf
         for _ in range(12):
             for kk in range(n):
                 xt[kk] = x[kk] + lam * scl * dx[kk]
-            _path_terms(xt, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, Y, H, X, tcur, ell, state, D, Tact, Gn, Jn,
-                        True)
-            rn = 0.0
-            for kk in range(n):
-                rn = max(rn, abs(Gn[kk]))
+            for j in range(mt):
+                for i in range(n):
+                    lt[j, i] = ellz[j, i] + lam * scl * dl[j, i]
+            rn = _mcp_eval(xt, lt, Tin, elastic, kel, cel, mu, eta, cc, scale, ell_p, D_p, Y, H, X, Rn, t, ratio,
+                           g1, D, Ta, inner, dll, False, Jpp, Jlp, strict)
             if rn < math.inf and (rn < res or (lam == 1.0 and rn < slack * res)):
                 acc = True
                 break
@@ -673,25 +803,53 @@ def _path_newton(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, tol, max_iter, 
             break
         for kk in range(n):
             x[kk] = xt[kk]
-            G[kk] = Gn[kk]
-            for l in range(n):
-                Jm[kk, l] = Jn[kk, l]
-        res = rn
+        for j in range(mt):
+            for i in range(n):
+                ellz[j, i] = lt[j, i]
+        res = _mcp_eval(x, ellz, Tin, elastic, kel, cel, mu, eta, cc, scale, ell_p, D_p, Y, H, X, R, t, ratio, g1,
+                        D, Ta, inner, dll, True, Jpp, Jlp, strict)
         if res < best_res:
             best_res = res
             for kk in range(n):
-                best[kk] = x[kk]
+                best_x[kk] = x[kk]
+            for j in range(mt):
+                for i in range(n):
+                    best_l[j, i] = ellz[j, i]
     for kk in range(n):
-        x[kk] = best[kk]
-    _path_terms(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, Y, H, X, tcur, ell, state, D, Tact, G, Jm, False)
+        x[kk] = best_x[kk]
     conv = best_res <= tol or (best_res <= 1e3 * tol and (stuck or it >= max_iter))
     return conv, it, best_res
 
 
-def path_step(m, x0, T, mu, eta, ell_p, D_p, tol, max_iter, k=None, c=None):
+def _path_solve(x, Tin, elastic, kel, cel, mu, eta, cc, scale, ell_p, D_p, tol, max_iter, Y, H, X, tcur, ell,
+                state, D, Tact):  # pragma: no cover - compiled
+    """The step: the complementarity solve from ``(x, ell_p)``, then every capstan's return mapping at the
+    angles found (as ``_friction.solve_path`` reports).  Returns ``(converged, iterations, max |G| N m)``."""
+    mt, n = Y.shape
+    x0 = x.copy()
+    ellz = ell_p.copy()
+    conv, it, r = _path_newton(x, ellz, Tin, elastic, kel, cel, mu, eta, cc, scale, ell_p, D_p, tol, max_iter,
+                               Y, H, X, False)
+    if not conv:  # again, ties stuck
+        for kk in range(n):
+            x[kk] = x0[kk]
+        ellz[:, :] = ell_p
+        conv, it2, r = _path_newton(x, ellz, Tin, elastic, kel, cel, mu, eta, cc, scale, ell_p, D_p, tol, max_iter,
+                                    Y, H, X, True)
+        it += it2
+    G = np.empty(n)
+    Jm = np.empty((n, n))
+    _path_terms(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, Y, H, X, tcur, ell, state, D, Tact, G, Jm, False)
+    res = 0.0
+    for kk in range(n):
+        res = max(res, abs(G[kk]))
+    return conv, it, res
+
+
+def path_step(m, x0, T, mu, eta, ell_p, D_p, tol, max_iter, k=None, c=None, scale=1.0):
     """One step: ``(phi, converged, iterations, residual (N m), span tensions (m, n), log ratios (m, n),
     states (m, n) int8, D (m, n), actuator tensions (m,))``.  ``T`` the actuator tensions (rigid tendons) or, with
-    ``k`` and ``c`` (``T0/k + delta``), elastic tendons."""
+    ``k`` and ``c`` (``T0/k + delta``), elastic tendons; ``tol`` on the scaled system (balance / ``scale``)."""
     Y, H, X, _, _, _, _ = _constants(m)
     mt, n = Y.shape
     x = np.array(x0, dtype=np.float64)
@@ -704,15 +862,18 @@ def path_step(m, x0, T, mu, eta, ell_p, D_p, tol, max_iter, k=None, c=None):
     Tin = np.zeros(mt) if T is None else np.asarray(T, dtype=np.float64)
     kel = np.zeros(mt) if k is None else np.asarray(k, dtype=np.float64)
     cel = np.zeros(mt) if c is None else np.asarray(c, dtype=np.float64)
-    conv, it, res = _compiled("_path_newton")(x, Tin, elastic, kel, cel, np.asarray(mu, dtype=np.float64),
-                                              float(eta), ell_p, D_p, float(tol), int(max_iter), Y, H, X, tcur,
-                                              ell, state, D, Tact)
+    cc = 1.0 / float(np.max(m.tendon_offsets))
+    conv, it, res = _compiled("_path_solve")(x, Tin, elastic, kel, cel, np.asarray(mu, dtype=np.float64), float(eta),
+                                             cc, float(scale), np.ascontiguousarray(ell_p, dtype=np.float64),
+                                             np.ascontiguousarray(D_p, dtype=np.float64), float(tol), int(max_iter),
+                                             Y, H, X, tcur, ell, state, D, Tact)
     return x, bool(conv), int(it), float(res), tcur, ell, state, D, Tact
 
 
 # ------------------------------------------------------------------------------------------- compile
 _JIT = {}
-_HELPERS = ("_tip", "_solve_small", "_cholesky_solve", "_elastic_eval", "_elastic_grad", "_path_terms")
+_HELPERS = ("_tip", "_solve_small", "_cholesky_solve", "_elastic_eval", "_elastic_grad", "_path_terms", "_mcp_eval",
+            "_path_newton")
 
 
 def _compiled(name):
