@@ -422,3 +422,32 @@ def test_cli_solve_displacements_gives_the_api_numbers(tmp_path, capsys):
 def test_cli_bad_displacement_input_one_error_line(capsys, argv, message):
     code, out, err = _cli(capsys, "solve", "paper-1", *argv)
     assert code == 2 and err.startswith(message) and len(err.strip().splitlines()) == 1
+
+
+def test_compiled_equals_the_numpy_reference():
+    """Without loads on equal circles the compiled kernel (Newton on the convex potential from straight) gives the
+    reference's numbers: rows whose tensions are all clearly taut or slack (a tendon on the verge of slack at the
+    minimum leaves a flat valley, where any point of it is a minimum)."""
+    rng = np.random.default_rng(31)
+    compared = slack = 0
+    for _ in range(3):
+        m = random_manipulator(rng)
+        k, T0 = m.tendon_stiffnesses, m.tendon_pretensions
+        D = rng.uniform(-1.2, 1.0, (6, m.n_tendons)) * T0 / k
+        D[0] = np.nan
+        a = vnlkit.solve_displacements(m, D)
+        b = vnlkit.solve_displacements(m, D, kernel="numpy")
+        assert a.status[0] == b.status[0] == Status.NONFINITE_DISPLACEMENT
+        clear = ~((b.tensions > 0) & (b.tensions < 1e-6 * np.nanmax(b.tensions))).any(axis=-1) & (b.status != 8)
+        np.testing.assert_array_equal(a.status[clear], b.status[clear])
+        np.testing.assert_allclose(a.joint_angles[clear], b.joint_angles[clear], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(a.tensions[clear], b.tensions[clear], rtol=0, atol=1e-10 * np.nanmax(b.tensions))
+        np.testing.assert_array_equal(a.slack[clear], b.slack[clear])
+        ok = clear & (b.status == 0)
+        np.testing.assert_allclose(a.tip_pose[ok], b.tip_pose[ok], rtol=0, atol=1e-12)
+        assert a.errors() == b.errors() or not clear.all()
+        compared += int(clear.sum())
+        slack += int(b.slack[clear].sum())
+    assert compared >= 12 and slack > 0
+    one = vnlkit.solve_displacements(m, D[1])
+    np.testing.assert_array_equal(one.joint_angles, a.joint_angles[1])

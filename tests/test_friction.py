@@ -582,3 +582,181 @@ def test_cli_show_lists_the_friction(capsys, tmp_path):
     assert [t["friction"] for t in json.loads(capsys.readouterr().out)["tendons"]] == [0.1, 0.1]
     assert main(["show", str(p)]) == 0
     assert "friction" in capsys.readouterr().out
+
+
+# ------------------------------------------------------------------------- compiled vs numpy reference
+def test_compiled_branch_equals_the_numpy_reference():
+    """The compiled branch (joints base to tip, a 1-D root each) against the numpy Newton on all joints."""
+    from vnlkit import _kernels_friction
+
+    for m, T, mu, s in cases(40, 4):
+        assert _kernels_friction.supported(m)
+        for sl in (s, None):
+            a = vnlkit.solve(m, T, friction=mu, sliding=sl)
+            b = vnlkit.solve(m, T, friction=mu, sliding=sl, kernel="numpy")
+            np.testing.assert_allclose(a.joint_angles, b.joint_angles, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(a.span_tensions, b.span_tensions, rtol=1e-12, atol=0)
+            np.testing.assert_allclose(a.tip_pose, b.tip_pose, rtol=0, atol=1e-12)
+            np.testing.assert_array_equal(a.sliding, b.sliding)
+            np.testing.assert_allclose(a._extra["stiffness"], b._extra["stiffness"], rtol=1e-9,
+                                       atol=1e-12 * T.sum())
+            assert a.stable == b.stable
+    # a batch: bad rows flagged as check_tensions flags them, good rows as single calls
+    m = vnlkit.load("paper-6")
+    T = np.random.default_rng(1).uniform(0.2, 3.0, (5, 8))
+    T[1, 2], T[3, 0] = np.nan, -1.0
+    a = vnlkit.solve(m, T, friction=0.2)
+    b = vnlkit.solve(m, T, friction=0.2, kernel="numpy")
+    assert a.status.tolist() == b.status.tolist() == [0, 1, 0, 2, 0]
+    np.testing.assert_allclose(a.joint_angles, b.joint_angles, rtol=0, atol=1e-12)
+    assert np.isnan(a.span_tensions[[1, 3]]).all() and np.isnan(a.tip_pose[[1, 3]]).all()
+    with pytest.raises(vnlkit.TensionError, match=r"tensions\[0\]"):
+        vnlkit.solve(m, T[3], friction=0.2)
+
+
+def test_compiled_path_step_equals_the_numpy_reference():
+    m = vnlkit.load("paper-6")
+    rng = np.random.default_rng(8)
+    T1 = rng.uniform(0.5, 3.0, m.n_tendons)
+    # (loading and a partial unload: at a full reversal the reference may split a step, a different
+    # discretisation of the same history)
+    T = np.concatenate([ramp(np.ones(8), T1, 7), ramp(T1, 0.8 * T1 + 0.2, 3)[1:]])
+    mu = rng.uniform(0.05, 0.2, m.n_tendons)
+    a = vnlkit.solve_path(m, T, friction=mu)
+    b = vnlkit.solve_path(m, T, friction=mu, kernel="numpy")
+    assert (a.slip != 0).any() and (a.slip[-1] == 0).any()
+    # (the same complementarity problem to the same tolerance: a stuck ratio is good to ~tol x eta / offset
+    # ~ 1e-9, the shape likewise)
+    np.testing.assert_allclose(a.joint_angles, b.joint_angles, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(a.span_tensions, b.span_tensions, rtol=1e-7, atol=0)
+    np.testing.assert_allclose(a.dissipation, b.dissipation, rtol=1e-5, atol=1e-15)
+
+
+# ---------------------------------------------------------------------- displacements with friction
+def world_path_changes(m, phi):
+    """Each tendon's path change from straight, from the world hole positions (kinematics only)."""
+    def spans(p):
+        h = vnlkit.hole_positions(m, p)
+        return np.where(m.crossing, np.linalg.norm(h[..., 1, :] - h[..., 0, :], axis=-1), 0.0).sum(-1)
+    return spans(phi) - spans(np.zeros(m.n_joints))
+
+
+def elastic(m, rng):
+    k = rng.uniform(2e3, 2e4, m.n_tendons)
+    T0 = rng.uniform(0.5, 2.0, m.n_tendons)
+    return m.replace(tendon_stiffnesses=k, tendon_pretensions=T0), k, T0
+
+
+@pytest.mark.parametrize("faces", [False, True])
+def test_displacements_with_friction_against_an_independent_solution(faces):
+    """The balance of section 8 with the actuator tensions of section 7, written from the world geometry:
+    ``T_j = max(0, T0_j + k_j (delta_j + dl_j))`` with ``dl`` from the hole positions, the capstan losses from
+    the world turns, the joints' moments about their contact lines; a scipy root from the frictionless answer."""
+    rng = np.random.default_rng(50 + faces)
+    slack_seen = 0
+    for m0, _, mu, s in cases(60 + faces, 1 if faces else 4, faces):
+        m, k, T0 = elastic(m0, rng)
+        delta = rng.uniform(-1.5, 1.0, m.n_tendons) * T0 / k  # some paid out past their pretension: slack
+        base = vnlkit.solve_displacements(m, delta[None])  # (a batch row: the frictionless solve may give up)
+        if not base.valid[0]:
+            continue
+        base = vnlkit.solve_displacements(m, delta)
+        res = vnlkit.solve_displacements(m, delta, friction=mu, sliding=s)
+        assert res.valid and res.converged
+
+        def balance(p):
+            T = np.maximum(0.0, T0 + k * (delta + world_path_changes(m, p)))
+            return world_moments(m, T, mu, s, p) / max(T.sum(), 1.0) / 1e-3
+
+        ref = optimize.root(balance, base.joint_angles, method="hybr", tol=1e-15)
+        np.testing.assert_allclose(res.joint_angles, ref.x, rtol=0, atol=1e-9)
+        T = np.maximum(0.0, T0 + k * (delta + world_path_changes(m, ref.x)))
+        np.testing.assert_allclose(res.tensions, T, rtol=0, atol=1e-9 * T.max())
+        np.testing.assert_array_equal(res.slack, T <= 0)
+        np.testing.assert_allclose(res.span_tensions, capstan_tensions(m, T, mu, s, ref.x), rtol=1e-9,
+                                   atol=1e-9 * T.max())
+        slack_seen += int(res.slack.sum())
+    assert slack_seen > 0
+
+
+def test_displacements_friction_zero_and_monotone_directions():
+    m = vnlkit.load("paper-6").replace(tendon_stiffnesses=[2e4] * 8, tendon_pretensions=[1.0] * 8)
+    d = np.array([1e-4, -1e-4, 0, 0, 2e-4, 0, -1e-4, 0])
+    a = vnlkit.solve_displacements(m, d)
+    for f in (0.0, np.zeros(8)):
+        b = vnlkit.solve_displacements(m, d, friction=f)
+        np.testing.assert_array_equal(a.joint_angles, b.joint_angles)
+        np.testing.assert_array_equal(a.tensions, b.tensions)
+    r = vnlkit.solve_displacements(m, d, friction=0.1)
+    np.testing.assert_array_equal(r.sliding, np.where(a.tendon_length_changes <= 0, 1.0, -1.0))
+    np.testing.assert_array_equal(r.joint_angles, vnlkit.solve_displacements(m, d, friction=0.1,
+                                                                             sliding=r.sliding).joint_angles)
+    # a batch equals its rows; the file's friction is the default
+    D = np.stack([d, -d, 0.5 * d])
+    rb = vnlkit.solve_displacements(m.replace(tendon_friction=np.full(8, 0.1)), D)
+    for i in range(3):
+        np.testing.assert_allclose(rb.joint_angles[i], vnlkit.solve_displacements(m, D[i], friction=0.1).joint_angles,
+                                   rtol=0, atol=1e-13)
+
+
+# ------------------------------------------------------------------------------- displacement paths
+def test_displacement_path_frictionless_is_the_elastic_equilibrium_at_every_step():
+    m = vnlkit.load("paper-6").replace(tendon_stiffnesses=[1e4] * 8, tendon_pretensions=[1.0] * 8)
+    top = np.array([3e-4, -2e-4, 0, 0, 1e-4, 0, -2e-4, 0])
+    D = ramp(np.zeros(8), top, 6)
+    path = vnlkit.solve_path(m, displacements=D, friction=0.0)
+    ref = vnlkit.solve_displacements(m, D)
+    assert ref.valid.all() and ref.slack.any()
+    np.testing.assert_allclose(path.joint_angles, ref.joint_angles, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(path.tensions, ref.tensions, rtol=0, atol=1e-10)
+    np.testing.assert_array_equal(path.slack, ref.slack)
+
+
+def test_displacement_path_loading_is_the_branch_and_a_cycle_dissipates():
+    """Pulling tendon 0 of paper-1 in from straight: each tendon slides one way at every hole, so the path is
+    the branch of solve_displacements; over the cycle back the actuators' net work less the (returned) elastic
+    energy is the friction dissipation, >= 0, ~0 without friction, growing with mu."""
+    m = vnlkit.load("paper-1").replace(tendon_stiffnesses=[5e3, 5e3], tendon_pretensions=[1.0, 1.0])
+    d = np.zeros((11, 2))
+    d[:, 0] = np.linspace(0, 4e-4, 11)
+    path = vnlkit.solve_path(m, displacements=d, friction=0.1)
+    branch = vnlkit.solve_displacements(m, d, friction=0.1)
+    np.testing.assert_allclose(path.joint_angles, branch.joint_angles, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(path.tensions, branch.tensions, rtol=1e-9)
+    np.testing.assert_allclose(path.span_tensions, branch.span_tensions, rtol=1e-8)
+    # every state: the actuator tensions follow the law (world path lengths), the spans the capstan bounds
+    for s in (3, 10):
+        phi = path.joint_angles[s]
+        T = np.maximum(0.0, 1.0 + 5e3 * (d[s] + world_path_changes(m, phi)))
+        np.testing.assert_allclose(path.tensions[s], T, rtol=1e-9)
+        A = world_turns(m, phi)
+        b = A[..., 0].copy()
+        b[:, 1:] += A[:, :-1, 1]
+        ell = path._extra["path"].log_ratios[s]
+        assert np.all(np.abs(ell) <= 0.1 * b * (1 + 1e-9) + 1e-10)
+    cyc = np.concatenate([d, d[-2::-1]])
+    W = []
+    for mu in (0.0, 0.02, 0.05):
+        p = vnlkit.solve_path(m, displacements=cyc, friction=mu)
+        info = p._extra["path"]
+        net = p.actuator_work[-1] - (info.elastic_energy[-1] - info.elastic_energy[0])
+        if mu == 0:
+            assert abs(net) < 1e-9 * info.elastic_energy.max() and p.dissipation[-1] == 0
+        else:
+            assert net > 0
+            np.testing.assert_allclose(net, p.dissipation[-1], rtol=0.02)
+        W.append(net)
+    assert W[0] < W[1] < W[2]
+
+
+def test_displacement_path_errors():
+    m = vnlkit.load("paper-1")
+    with pytest.raises(vnlkit.ActuationError, match="stiffness"):
+        vnlkit.solve_path(m, displacements=np.zeros((3, 2)), friction=0.1)
+    mk = m.replace(tendon_stiffnesses=[5e3, 5e3], tendon_pretensions=[1.0, 1.0])
+    with pytest.raises(vnlkit.ShapeError, match="not both"):
+        vnlkit.solve_path(mk, np.ones((3, 2)), displacements=np.zeros((3, 2)))
+    with pytest.raises(vnlkit.ActuationError, match=r"displacements\[1, 0\]"):
+        vnlkit.solve_path(mk, displacements=[[0, 0], [np.nan, 0]], friction=0.1)
+    with pytest.raises(vnlkit.SolveError, match="slack"):  # both paid out past their pretension
+        vnlkit.solve_path(mk, displacements=[[0, 0], [-1e-3, -1e-3]], friction=0.1)

@@ -389,7 +389,8 @@ def _solve_kernel(m, raw, D, finite, k, T0, shape, given):
 
 def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=None, pretensions=None,
                         tol: float = 1e-13, max_iter: int = 40, ramp_steps: int = 1, max_jump: float = 0.35,
-                        min_step: float = 1.0 / 1024, kernel: str = "auto") -> DisplacementEquilibrium:
+                        min_step: float = 1.0 / 1024, kernel: str = "auto", friction=None,
+                        sliding=None) -> DisplacementEquilibrium:
     """Static equilibrium under actuator displacements of elastic tendons (and optional loads).
 
     Parameters
@@ -415,6 +416,19 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
         Without loads on equal circles ``"auto"`` runs the compiled kernel (the
         potential is convex there: Newton from straight, no continuation);
         ``"numpy"`` the reference path (the same numbers to 1e-12).
+    friction : float or array_like, shape (n_tendons,), optional
+        Capstan coefficients at the hole edges (default: the manipulator's
+        ``tendon_friction``; zero or none is the frictionless solve, exactly).
+        The equilibrium is then on a sliding branch (docs/model.md, section 7,
+        "With friction"): ``.tensions`` are the actuator-side tensions
+        ``max(0, T0 + k (delta + dl))`` and ``.span_tensions`` the capstan
+        losses along each tendon.
+    sliding : array_like, shape (..., n_tendons), optional
+        With friction: +1 (the tendon slides toward its actuator at every
+        hole) or -1 (away) per tendon; ``None`` takes each tendon's direction
+        from the sign of its length change in the frictionless solution (a
+        monotone drive from straight: a shortening path is drawn out toward
+        the actuator).
 
     Returns
     -------
@@ -451,6 +465,14 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
 
     if kernel not in ("auto", "numpy"):
         raise ValueError(f"Expected `kernel` to be 'auto' or 'numpy', got {kernel!r}")
+    if friction is not None or getattr(_io_load(manipulator), "tendon_friction", None) is not None:
+        from ._friction import friction_coefficients
+
+        mu = friction_coefficients(_io_load(manipulator), friction)
+        if mu is not None:
+            return _solve_friction(manipulator, displacements, loads, mu, sliding, stiffnesses=stiffnesses,
+                                   pretensions=pretensions, tol=tol, max_iter=max_iter, ramp_steps=ramp_steps,
+                                   max_jump=max_jump, min_step=min_step, kernel=kernel)
     given = loads
     m, loads = _setup(manipulator, loads)
     given = given if given is not None else m.loads  # what the result reports (the file's unless given)
@@ -531,6 +553,132 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
         converged=conv_o, iterations=iters.reshape(shape), residual=residual.reshape(shape), _contacts=contacts,
         displacements=raw, slack=slack.reshape(shape + (nt,)), stiffnesses=k, pretensions=T0,
         _slack_joints=slack_j.reshape(shape + (n,)))
+
+
+def _io_load(manipulator):
+    from ._io import load
+
+    return load(manipulator)
+
+
+def _solve_friction(manipulator, displacements, loads, mu, sliding, *, tol, max_iter, kernel, stiffnesses,
+                    pretensions, **options):
+    """Displacements with capstan friction on a sliding branch (docs/model.md, section 7, "With friction").
+
+    ``G_k = sum_j t_jk g'_jk - Q_k = 0`` with ``t_jk = T_j(phi) exp(-s_j mu_j beta_jk(phi))`` and the actuator
+    tension ``T_j(phi) = max(0, k_j (c_j + dl_j(phi)))``: Newton with the analytic (non-symmetric) Jacobian
+    from the frictionless equilibrium, with continuation in ``mu`` where the direct step fails.
+    """
+    from . import _friction, _loads
+    from ._friction import _branch_residual, _newton, _sliding_array, span_contact_loads
+
+    base = solve_displacements(manipulator, displacements, loads, stiffnesses=stiffnesses, pretensions=pretensions,
+                               tol=tol, max_iter=max_iter, kernel=kernel, friction=0.0, **options)
+    m = base.manipulator
+    k, T0 = base.stiffnesses, base.pretensions
+    _, use_loads = _setup(m, loads)
+    nt, n = m.n_tendons, m.n_joints
+    raw = np.asarray(base.displacements, float)
+    shape = raw.shape[:-1]
+    D = raw.reshape(-1, nt)
+    B = D.shape[0]
+    st = np.asarray(base.status).reshape(-1).copy()
+    phi0 = np.asarray(base.joint_angles, float).reshape(-1, n)
+    if sliding is None:
+        dl = np.nan_to_num(length_changes(m, np.nan_to_num(phi0)))
+        s = np.where(dl <= 0, 1.0, -1.0)
+    else:
+        s = _sliding_array(sliding, raw.shape)
+    ms = s * mu
+    c = T0 / k + np.nan_to_num(D)
+    g0 = _straight_spans(m)
+    X = m.crossing
+    # a joint every crossing tendon leaves slack (the frictionless answer says which) carries nothing: held
+    # at 0 with an identity row, and the slack set must not change
+    floppy = np.isnan(phi0) & (st == Status.SLACK_JOINT)[:, None]
+    todo = np.flatnonzero((st == Status.OK) | (st == Status.SLACK_JOINT))
+    phi = np.where(floppy, 0.0, phi0)
+
+    def tensions(rows, p):
+        g = _faces.span_terms(m, p)[0]
+        e = c[rows] + (g - g0).sum(axis=-1)
+        return np.where(e > 0, k * e, 0.0), np.where(e > 0, k, 0.0)
+
+    def fun_for(frac, rows_all):
+        def fun(r, p):
+            rows = rows_all[r]
+            T, kt = tensions(rows, p)
+            G, J, t = _branch_residual(m, T, frac * ms[rows], p, use_loads)
+            _, g1, _ = _faces.span_terms(m, p)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                ratio = np.where(T[..., None] > 0, t / np.where(T[..., None] > 0, T[..., None], 1.0), 0.0)
+            J = J + np.einsum("bjk,bjl->bkl", ratio * g1 * kt[..., None], g1)
+            fl = floppy[rows]
+            if fl.any():
+                b, kk = np.nonzero(fl)
+                G[b, kk] = 0.0
+                J[b, kk, :] = 0.0
+                J[b, kk, kk] = 1.0
+            return G, J
+        return fun
+
+    scale = np.maximum(np.nansum(np.abs(np.asarray(base.tensions).reshape(-1, nt)), axis=-1), np.sum(T0))
+    tol_r = np.maximum(1e-13 * scale * float(np.max(m.tendon_offsets)), tol)
+    conv = np.zeros(B, dtype=bool)
+    iters = np.zeros(B, dtype=np.int64)
+    for steps in (1, 4, 16):
+        rows = todo[~conv[todo]]
+        if not rows.size:
+            break
+        x = phi[rows].copy()
+        good = np.ones(rows.size, dtype=bool)
+        for q in range(1, steps + 1):
+            x, cv, it, _ = _newton(fun_for(q / steps, rows), x, tol_r[rows], max_iter=4 * max_iter)
+            iters[rows] += it
+            good &= cv
+        phi[rows[good]] = x[good]
+        conv[rows[good]] = True
+    T, _ = tensions(np.arange(B), phi)
+    taut = T > 0
+    # the floppy joints stay floppy: none of their tendons was pulled taut
+    slack_j = ~((taut.astype(float) @ X.astype(float)) > 0)
+    changed = (slack_j != floppy).any(axis=-1)
+    failed = np.isin(np.arange(B), todo) & (~conv | changed)
+    st[failed] = Status.NOT_CONVERGED
+    if not shape and failed[0]:
+        raise SolveError("the displacement solve with friction did not converge")
+    ok_rows = (st == Status.OK) | (st == Status.SLACK_JOINT)
+    G, J, t = _branch_residual(m, T, ms, phi, use_loads)
+    phi = np.where(floppy | ~ok_rows[:, None], np.nan, phi)
+    if use_loads is not None:
+        phi[st == Status.SLACK_JOINT] = np.nan
+    T = np.where(ok_rows[:, None], T, np.nan)
+    t = np.where(ok_rows[:, None, None], t, np.nan)
+    J = np.where(ok_rows[:, None, None] & (st == Status.OK)[:, None, None], J, np.nan)
+    residual = np.where(ok_rows, np.max(np.abs(np.where(floppy, 0.0, G)), axis=-1), np.nan)
+    if use_loads is not None:
+        with np.errstate(invalid="ignore"):
+            out = (st == Status.OK) & ~(np.abs(phi) <= m.contact_range).all(axis=-1)
+        st[out] = Status.OUT_OF_CONTACT_RANGE
+    phi_o = phi.reshape(shape + (n,))
+    T_o = T.reshape(shape + (nt,))
+    t_o = t.reshape(shape + (nt, n))
+    extra = dict(span_tensions=t_o, friction=mu, sliding=s.reshape(shape + (nt,)), stiffness=J.reshape(shape + (n, n)))
+    res = DisplacementEquilibrium(
+        m, T_o, phi_o, st.reshape(shape), method="displacement", loads=base.loads,
+        converged=(~failed).reshape(shape) if shape else bool(~failed[0]),
+        iterations=iters.reshape(shape) if shape else int(iters[0]),
+        residual=residual.reshape(shape) if shape else float(residual[0]),
+        _contacts=lambda: span_contact_loads(m, t_o, phi_o, use_loads), _extra=extra, displacements=raw,
+        slack=(~taut & np.isfinite(D).all(axis=-1)[:, None]).reshape(shape + (nt,)), stiffnesses=k, pretensions=T0,
+        _slack_joints=(floppy & ok_rows[:, None]).reshape(shape + (n,)))
+    Kn = np.nan_to_num(J)
+    ev = np.linalg.eigvalsh(0.5 * (Kn + np.swapaxes(Kn, -1, -2)))[..., 0]
+    ev = np.where(st == Status.OK, ev, np.nan)
+    with np.errstate(invalid="ignore"):
+        res.__dict__["_stability"] = ((ev > 0).reshape(shape), ev.reshape(shape))
+    del _friction, _loads
+    return res
 
 
 # ---------------------------------------------------------------------------------------------- inverse
