@@ -15,6 +15,8 @@ Measured, single-threaded (numba's kernel runs on one core; the batch figure is 
 6. peak memory of a 10^6-row batch (in a fresh subprocess);
 7. general faces (paper-6 with unequal circles, ellipses and a sampled profile, ``mixed_faces``): batch
    throughput of ``vnlkit.solve`` (angles and tip pose), compiled kernel; the numpy reference on a few rows;
+8. tendon friction and displacement actuation (``friction_and_displacements``): a friction branch single and
+   batched, a ``solve_path`` step, a displacement solve single and batched, beside a frictionless single call;
 and the ratios between them.
 """
 
@@ -101,6 +103,60 @@ def mixed_faces():
     return vnlkit.load("paper-6").replace(faces=faces, disk_lengths=np.full(10, 0.014))
 
 
+def friction_and_displacements(m, one, quick):
+    """Rows of tendon friction (issue 11) and displacement actuation (issue 10) on paper-6, each beside a
+    frictionless single call measured in the same run (the machine may be shared: best of several repeats).
+
+    * a friction branch (``solve(m, T, friction=0.1)``, directions of monotone loading), single call (angles
+      and tip) and a batch (rows/s);
+    * a ``solve_path`` step: a load-unload cycle of 41 steps with friction 0.1, time per step;
+    * a displacement solve (elastic tendons, 20 N/mm, 1 N pretension; no loads), single call and a batch.
+    """
+    out = {}
+    rng = np.random.default_rng(3)
+    number = 100 if quick else 2000
+    vnlkit.solve(m, one).tip_pose
+    out["fd_frictionless_single_s"] = _best(lambda: vnlkit.solve(m, one).tip_pose, 5, number)
+    vnlkit.solve(m, one, friction=0.1).tip_pose
+    out["friction_single_s"] = _best(lambda: vnlkit.solve(m, one, friction=0.1).tip_pose, 5, number)
+    rows = 2_000 if quick else 100_000
+    Tb = rng.uniform(0.2, 3.0, (rows, m.n_tendons))
+    out["friction_rows"] = rows
+    out["friction_batch_per_s"] = rows / _best(lambda: vnlkit.solve(m, Tb, friction=0.1).tip_pose, 2 if quick else 3, 1)
+    ref = vnlkit.solve(m, Tb[:20], friction=0.1, kernel="numpy")
+    out["friction_max_angle_diff_rad"] = float(np.abs(vnlkit.solve(m, Tb[:20], friction=0.1).joint_angles
+                                                      - ref.joint_angles).max())
+    up = np.linspace(0.0, 1.0, 21)
+    Tp = one[None] * np.r_[up, up[-2::-1]][:, None] + 0.3
+    vnlkit.solve_path(m, Tp, friction=0.1)
+    out["path_steps"] = len(Tp)
+    out["path_step_s"] = _best(lambda: vnlkit.solve_path(m, Tp, friction=0.1), 2 if quick else 5, 1) / len(Tp)
+    mk = m.replace(tendon_stiffnesses=np.full(m.n_tendons, 2e4), tendon_pretensions=np.ones(m.n_tendons))
+    d = np.array([1e-4, -1e-4, 0, 0, 2e-4, 0, -1e-4, 0])
+    vnlkit.solve_displacements(mk, d).tip_pose
+    out["displacement_single_s"] = _best(lambda: vnlkit.solve_displacements(mk, d).tip_pose, 5, number // 2)
+    Db = rng.uniform(-5e-5, 5e-5, (rows, m.n_tendons))  # every tendon taut
+    out["displacement_batch_per_s"] = rows / _best(lambda: vnlkit.solve_displacements(mk, Db).tip_pose,
+                                                   2 if quick else 3, 1)
+    f0 = out["fd_frictionless_single_s"]
+    out["ratio_friction_single_vs_frictionless"] = out["friction_single_s"] / f0
+    out["ratio_displacement_single_vs_frictionless"] = out["displacement_single_s"] / f0
+    return out
+
+
+def print_friction_and_displacements(out):
+    f0 = out["fd_frictionless_single_s"]
+    print(f"  friction branch, single call   {out['friction_single_s'] * 1e6:8.1f} us "
+          f"({out['ratio_friction_single_vs_frictionless']:.1f} x the frictionless call, {f0 * 1e6:.1f} us, "
+          f"in this run)")
+    print(f"  friction branch, {out['friction_rows']} rows   {out['friction_batch_per_s'] / 1e3:8.1f} k configurations/s "
+          f"(agrees with the numpy reference to {out['friction_max_angle_diff_rad']:.1e} rad)")
+    print(f"  solve_path step (friction 0.1) {out['path_step_s'] * 1e3:8.3f} ms ({out['path_steps']}-step cycle)")
+    print(f"  displacement solve, single     {out['displacement_single_s'] * 1e6:8.1f} us "
+          f"({out['ratio_displacement_single_vs_frictionless']:.1f} x the frictionless call)")
+    print(f"  displacement solve, batch      {out['displacement_batch_per_s'] / 1e3:8.1f} k configurations/s")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="small sizes: checks the script, not the machine")
@@ -180,6 +236,7 @@ def main(argv=None):
     out["faces_numpy_per_s"] = n_ref / (time.perf_counter() - t)
     fast = vnlkit.solve(mf, Tg[:n_ref])
     out["faces_max_angle_diff_rad"] = float(np.abs(fast.joint_angles - ref.joint_angles).max())
+    out.update(friction_and_displacements(m, one, quick))
     per_config = 1.0 / out["batch_per_s"]
     out["ratio_vs_scipy_per_config"] = peer / per_config
     out["ratio_single_call_vs_scipy"] = peer / out["single_call_s"]
@@ -202,6 +259,7 @@ def main(argv=None):
     if out["mujoco_static_s"]:
         print(f"  MuJoCo static solve            {out['mujoco_static_s'] * 1e3:8.2f} ms per configuration")
     print(f"  loaded solve (gravity + tip)   {out['loaded_single_s'] * 1e3:8.3f} ms")
+    print_friction_and_displacements(out)
     print(f"  memory, {mem_rows}-row batch    {out['memory_solve_bytes'] / 2**20:8.0f} MiB for the solve "
           f"(process peak {out['memory_peak_bytes'] / 2**20:.0f} MiB)")
     print(f"  ratio vs scipy, per config     {out['ratio_vs_scipy_per_config']:8.0f} x (batch); "

@@ -15,7 +15,9 @@ def test_benchmark_script_quick_run():
                          timeout=600, check=True)
     data = json.loads(out.stdout)
     for key in ("batch_per_s", "single_call_s", "scipy_peer_s", "loaded_single_s", "memory_solve_bytes",
-                "ratio_vs_scipy_per_config", "faces_batch_per_s", "faces_numpy_per_s"):
+                "ratio_vs_scipy_per_config", "faces_batch_per_s", "faces_numpy_per_s", "friction_single_s",
+                "friction_batch_per_s", "path_step_s", "displacement_single_s", "displacement_batch_per_s"):
         assert data[key] > 0
     assert data["scipy_peer_max_angle_diff_rad"] < 1e-10  # the peer solves the same equations
     assert data["faces_max_angle_diff_rad"] < 1e-10  # general faces: the kernel against the numpy reference
+    assert data["friction_max_angle_diff_rad"] < 1e-12  # the friction branch: kernel against the numpy path

@@ -601,8 +601,12 @@ def test_compiled_branch_equals_the_numpy_reference():
             np.testing.assert_allclose(a._extra["stiffness"], b._extra["stiffness"], rtol=1e-9,
                                        atol=1e-12 * T.sum())
             assert a.stable == b.stable
-    # a batch: bad rows flagged as check_tensions flags them, good rows as single calls
+    # many rows of paper-6 (a root at round-off must not be taken for the bracket's end)
     m = vnlkit.load("paper-6")
+    T = np.random.default_rng(3).uniform(0.2, 3.0, (100, 8))
+    np.testing.assert_allclose(vnlkit.solve(m, T, friction=0.1).joint_angles,
+                               vnlkit.solve(m, T, friction=0.1, kernel="numpy").joint_angles, rtol=0, atol=1e-12)
+    # a batch: bad rows flagged as check_tensions flags them, good rows as single calls
     T = np.random.default_rng(1).uniform(0.2, 3.0, (5, 8))
     T[1, 2], T[3, 0] = np.nan, -1.0
     a = vnlkit.solve(m, T, friction=0.2)

@@ -30,8 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _faces, _kernels_friction, _loads
-from ._errors import ShapeError, SolveError
-from ._tensions import Status, check_tensions, raise_for_single
+from ._errors import ShapeError, SolveError, TensionError, as_real_array
+from ._tensions import Status, check_tensions, describe_row, raise_for_single
 
 __all__ = ["edge_turns", "span_turns", "branch_span_tensions", "solve_friction", "solve_path",
            "friction_coefficients"]
@@ -402,9 +402,6 @@ def _branch_class():
 def _solve_branch_kernel(m, tensions, mu, sliding, loads):
     """A sliding branch without loads through the compiled kernel (the joints base to tip, 1-D each; the tension
     checks of :func:`~vnlkit._tensions.check_tensions` in the kernel too)."""
-    from ._errors import TensionError, as_real_array
-    from ._tensions import describe_row
-
     raw = as_real_array(tensions, "tensions")
     n, nt = m.n_joints, m.n_tendons
     if raw.ndim == 0 or raw.shape[-1] != nt:
@@ -413,8 +410,9 @@ def _solve_branch_kernel(m, tensions, mu, sliding, loads):
     ms = None if sliding is None else _sliding_array(sliding, raw.shape) * mu
     phi, pose, t, J, s, st = _kernels_friction.branch_batch(m, raw.reshape(-1, nt), mu, ms)
     bad = st != 0
+    any_bad = bool(bad.any())
     T = raw
-    if bad.any():
+    if any_bad:
         if not batch:
             raise TensionError(describe_row(m, raw, int(st[0])))
         T = raw.copy()
@@ -435,7 +433,7 @@ def _solve_branch_kernel(m, tensions, mu, sliding, loads):
                         loads=loads, converged=~bad.reshape(batch) if batch else not bad[0],
                         iterations=np.zeros(batch, dtype=np.int64) if batch else 0,
                         residual=np.where(bad, np.nan, 0.0).reshape(batch) if batch else 0.0,
-                        _contacts=contacts, _extra=extra, input_tensions=raw if bad.any() else None,
+                        _contacts=contacts, _extra=extra, input_tensions=raw if any_bad else None,
                         tip_pose=pose.reshape(batch + (4, 4)))
     return res
 

@@ -219,6 +219,7 @@ def _branch_rows(T, ms_in, mu, mode, K3, jt, L, out):  # pragma: no cover - comp
                 side = -1.0 if f0 > 0.0 else 1.0
                 lo, hi = 0.0, side * math.pi  # f(lo) has the sign of f0, f(hi) the other
                 x = 2.0 * math.atan(-f0 / den)  # the frictionless root with these weights: on the same side
+                close = False
                 for it in range(100):
                     f = 0.0
                     d = 0.0
@@ -236,12 +237,13 @@ def _branch_rows(T, ms_in, mu, mode, K3, jt, L, out):  # pragma: no cover - comp
                     else:
                         hi = x
                     xn = x - f / d if d != 0.0 else 0.5 * (lo + hi)
-                    if not ((xn - lo) * (xn - hi) < 0.0):  # outside the bracket: bisect
+                    if not ((xn - lo) * (xn - hi) <= 0.0):  # outside the bracket: bisect
                         xn = 0.5 * (lo + hi)
                     step = abs(xn - x)
                     x = xn
-                    if step <= 1e-16 * (1.0 + abs(x)) or lo == hi:
+                    if close or lo == hi or step == 0.0:  # one Newton step after a tiny one: at round-off
                         break
+                    close = step <= 1e-12 * abs(x)
             phi[k] = x
             beta = prefix + 0.5 * abs(x)
             ch, sh = math.cos(0.5 * x), math.sin(0.5 * x)
@@ -276,13 +278,15 @@ def branch_batch(m, T2, mu, ms=None):
     mu, or None for the directions of monotone loading.
     """
     K3, jt, L = _packed(m)
-    T2 = np.ascontiguousarray(T2, dtype=np.float64)
+    if not T2.flags.c_contiguous:
+        T2 = np.ascontiguousarray(T2)
     B, mt = T2.shape
     n = m.n_joints
     out = np.empty((B, 17 + n + mt * n + n * n + mt))
     mode = 1 if ms is None else 0
     ms_in = np.zeros((1, mt)) if ms is None else np.ascontiguousarray(ms, dtype=np.float64)
-    _compiled("_branch_rows")(T2, ms_in, np.ascontiguousarray(mu, dtype=np.float64), mode, K3, jt, L, out)
+    fn = _JIT.get("_branch_rows") or _compiled("_branch_rows")
+    fn(T2, ms_in, mu if mu.flags.c_contiguous else np.ascontiguousarray(mu), mode, K3, jt, L, out)
     a = 1 + n
     phi = out[:, 1:a]
     pose = out[:, a:a + 16].reshape(B, 4, 4)
