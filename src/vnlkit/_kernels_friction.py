@@ -328,28 +328,24 @@ def _elastic_eval(x, c, k, Y, H, X, g1, e, taut):  # pragma: no cover - compiled
     return U
 
 
-def _elastic_grad(x, c, k, Y, H, X, g1, e, taut, G, Hm, hessian):  # pragma: no cover - compiled
+def _elastic_grad(x, c, k, Y, H, X, g1, e, taut, G, Hm, hessian, g0s):  # pragma: no cover - compiled
     """Gradient ``G (n,)`` (and Hessian ``Hm (n, n)``) of the elastic potential; returns ``(U, round-off floor)``."""
     mt, n = Y.shape
     U = _elastic_eval(x, c, k, Y, H, X, g1, e, taut)
     eps8 = 8.0 * 2.220446049250313e-16
     floor = 0.0
     for kk in range(n):
-        s = 0.0
-        for j in range(mt):
-            if taut[j]:
-                s += k[j] * e[j] * g1[j, kk]
-        G[kk] = s
+        G[kk] = 0.0
     for j in range(mt):
         if taut[j]:
+            Tj = k[j] * e[j]
             gs = 0.0
-            g0s = 0.0
             for kk in range(n):
-                if X[j, kk] != 0.0:
-                    g0s += 2.0 * (math.sqrt(H[j, kk] ** 2 + Y[j, kk] ** 2) - H[j, kk])  # g(0) = 2 r (1 - cos psi)
-                    gs += abs(g1[j, kk])
-            # |c| + sum (g + g0) bounds the terms of the stretch (as _actuation._Model.evaluate)
-            ulp = eps8 * (k[j] * (abs(c[j]) + abs(e[j] - c[j]) + 2.0 * g0s) + k[j] * e[j])
+                G[kk] += Tj * g1[j, kk]
+                gs += abs(g1[j, kk])
+            # |c| + sum (g + g0) bounds the terms of the stretch (as _actuation._Model.evaluate); g0s[j] =
+            # sum_k g_jk(0)
+            ulp = eps8 * (k[j] * (abs(c[j]) + abs(e[j] - c[j]) + 2.0 * g0s[j]) + Tj)
             floor += ulp * gs
     if hessian:
         for a in range(n):
@@ -380,11 +376,17 @@ def _displacement_rows(C, k, tol, max_iter, K3, jt, L, out):  # pragma: no cover
     Y, H, X = K3[0], K3[1], K3[2]
     ct, st, r = jt[0], jt[1], jt[2]
     n = Y.shape[1]
+    g0s = np.zeros(mt)  # every tendon's spans when straight, 2 (r - h)
+    for j in range(mt):
+        for kk in range(n):
+            if X[j, kk] != 0.0:
+                g0s[j] += 2.0 * (r[kk] - H[j, kk])
     g1 = np.empty((mt, n))
     e = np.empty(mt)
     taut = np.empty(mt, dtype=np.bool_)
     G = np.empty(n)
     Hm = np.empty((n, n))
+    Hn = np.empty((n, n))
     A = np.empty((n, n))
     Lw = np.empty((n, n))
     rhs = np.empty(n)
@@ -408,8 +410,11 @@ def _displacement_rows(C, k, tol, max_iter, K3, jt, L, out):  # pragma: no cover
         conv = False
         it = 0
         res = math.inf
+        fresh = False  # G, Hm, U, floor are x's already (the accepted full step's evaluation)
         while True:
-            U, floor = _elastic_grad(x, c, k, Y, H, X, g1, e, taut, G, Hm, True)
+            if not fresh:
+                U, floor = _elastic_grad(x, c, k, Y, H, X, g1, e, taut, G, Hm, True, g0s)
+            fresh = False
             res = 0.0
             for kk in range(n):
                 res = max(res, abs(G[kk]))
@@ -449,22 +454,28 @@ def _displacement_rows(C, k, tol, max_iter, K3, jt, L, out):  # pragma: no cover
                 for kk in range(n):
                     xt[kk] = x[kk] + lam * dx[kk]
                 if q == 0:
-                    Ut, _ = _elastic_grad(xt, c, k, Y, H, X, g1, e, taut, Gt, Hm, False)
+                    Ut, ft = _elastic_grad(xt, c, k, Y, H, X, g1, e, taut, Gt, Hn, True, g0s)
                     rt = 0.0
                     for kk in range(n):
                         rt = max(rt, abs(Gt[kk]))
-                    if rt <= 0.5 * res:
+                    if rt <= 0.5 * res or Ut <= U + 1e-4 * slope + 1e-13 * abs(U) + 1e-300:
+                        fresh = True
                         break
                 else:
                     Ut = _elastic_eval(xt, c, k, Y, H, X, g1, e, taut)
-                if Ut <= U + 1e-4 * lam * slope + 1e-13 * abs(U) + 1e-300:
-                    break
+                    if Ut <= U + 1e-4 * lam * slope + 1e-13 * abs(U) + 1e-300:
+                        break
                 lam *= 0.5
             for kk in range(n):
                 x[kk] += lam * dx[kk]
+            if fresh:
+                U, floor = Ut, ft
+                for a in range(n):
+                    G[a] = Gt[a]
+                    for q in range(n):
+                        Hm[a, q] = Hn[a, q]
             it += 1
         if conv:  # one more Newton step where the Hessian is definite: from tol to the round-off floor
-            U, floor = _elastic_grad(x, c, k, Y, H, X, g1, e, taut, G, Hm, True)
             for a in range(n):
                 rhs[a] = -G[a]
                 for q in range(n):
@@ -475,14 +486,20 @@ def _displacement_rows(C, k, tol, max_iter, K3, jt, L, out):  # pragma: no cover
             if _cholesky_solve(A, rhs, dx, Lw, 0.0):
                 for kk in range(n):
                     xt[kk] = x[kk] + dx[kk]
-                _elastic_grad(xt, c, k, Y, H, X, g1, e, taut, Gt, Hm, False)
+                _elastic_grad(xt, c, k, Y, H, X, g1, e, taut, Gt, Hm, False, g0s)
                 r1 = 0.0
                 for kk in range(n):
                     r1 = max(r1, abs(Gt[kk]))
                 if r1 < r0:
                     for kk in range(n):
                         x[kk] = xt[kk]
-        _elastic_grad(x, c, k, Y, H, X, g1, e, taut, G, Hm, False)
+                        G[kk] = Gt[kk]  # (e and taut are xt's: the last evaluation)
+                else:
+                    _elastic_grad(x, c, k, Y, H, X, g1, e, taut, G, Hm, False, g0s)
+            else:
+                _elastic_grad(x, c, k, Y, H, X, g1, e, taut, G, Hm, False, g0s)
+        else:
+            _elastic_grad(x, c, k, Y, H, X, g1, e, taut, G, Hm, False, g0s)
         res = 0.0
         for kk in range(n):
             res = max(res, abs(G[kk]))
