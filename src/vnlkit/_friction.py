@@ -30,7 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _faces, _kernels_friction, _loads
+from ._equilibrium import Equilibrium
 from ._errors import ShapeError, SolveError, TensionError, as_real_array
+from ._frictionless import solve_frictionless
+from ._statics import span_forces
 from ._tensions import Status, check_tensions, describe_row, raise_for_single
 
 __all__ = ["edge_turns", "span_turns", "branch_span_tensions", "solve_friction", "solve_path",
@@ -254,8 +257,6 @@ def _tol(T, m):
 def solve_friction(m, tensions, friction, sliding=None, *, loads=None, method="auto", kernel="auto", tol=None,
                    max_iter: int = 60, **options):
     """The equilibrium on a sliding branch (see :func:`vnlkit.solve`'s ``friction`` and ``sliding``)."""
-    from ._statics import Equilibrium, solve
-
     if method not in ("auto", "loaded"):
         raise ValueError(f"method={method!r} is frictionless; with friction use method='auto'")
     if not (type(friction) is np.ndarray and friction.shape == (m.n_tendons,) and friction.dtype == float):
@@ -272,8 +273,8 @@ def solve_friction(m, tensions, friction, sliding=None, *, loads=None, method="a
     T, status = check_tensions(m, raw)
     raise_for_single(m, raw, T, status)
     # the frictionless equilibrium: the starting point, and (sliding=None) the directions of monotone loading
-    base = solve(m, raw, loads=use_loads if use_loads is not None else _loads.Loads(), kernel=kernel,
-                 friction=0.0, **options)
+    base = solve_frictionless(m, raw, loads=use_loads if use_loads is not None else _loads.Loads(), kernel=kernel,
+                              **options)
     batch = T.shape[:-1]
     n, nt = m.n_joints, m.n_tendons
     T2 = T.reshape(-1, nt)
@@ -379,8 +380,6 @@ def _branch_class():
     if "branch" not in _CLASSES:
         from functools import cached_property
 
-        from ._statics import Equilibrium
-
         class BranchEquilibrium(Equilibrium):
             """An equilibrium on a sliding branch of tendon friction (``vnlkit.solve(..., friction=...)``)."""
 
@@ -445,8 +444,6 @@ def span_contact_loads(m, span_tensions, joint_angles, loads=None):
     with its own tension ``t_jk`` along its own direction, the loads above, and
     the contact.  Returns ``forces, moments`` ``(..., n_joints, 3)``.
     """
-    from ._statics import span_forces
-
     phi = np.asarray(joint_angles, dtype=float)
     t = np.asarray(span_tensions, dtype=float)
     f, r_tb, r_cb = span_forces(m, np.nan_to_num(phi))
@@ -691,7 +688,6 @@ def solve_path(manipulator, tensions=None, displacements=None, *, loads=None, fr
     (True, True)
     """
     from ._io import load
-    from ._statics import Equilibrium
     from ._tensions import describe_row
     from ._errors import TensionError
 
@@ -864,6 +860,4 @@ def solve_path(manipulator, tensions=None, displacements=None, *, loads=None, fr
 
 
 def _frictionless(m, T, loads):
-    from ._statics import solve
-
-    return solve(m, T, loads=loads if loads is not None else _loads.Loads(), friction=0.0).joint_angles
+    return solve_frictionless(m, T, loads=loads if loads is not None else _loads.Loads()).joint_angles
