@@ -742,10 +742,11 @@ def test_displacement_path_loading_is_the_branch_and_a_cycle_dissipates():
     W = []
     for mu in (0.0, 0.02, 0.05):
         p = vnlkit.solve_path(m, displacements=cyc, friction=mu)
-        info = p._extra["path"]
-        net = p.actuator_work[-1] - (info.elastic_energy[-1] - info.elastic_energy[0])
+        E = p.elastic_energy
+        np.testing.assert_allclose(E, p._extra["path"].elastic_energy, rtol=1e-12)
+        net = p.actuator_work[-1] - (E[-1] - E[0])
         if mu == 0:
-            assert abs(net) < 1e-9 * info.elastic_energy.max() and p.dissipation[-1] == 0
+            assert abs(net) < 1e-9 * E.max() and p.dissipation[-1] == 0
         else:
             assert net > 0
             np.testing.assert_allclose(net, p.dissipation[-1], rtol=0.02)

@@ -43,10 +43,11 @@ from ._paper import TABLE_II, PaperCase, paper_cases
 from ._equilibrium import Equilibrium
 from ._solve import solve
 from ._statics import closed_form_angles, contact_loads, recursion
-from ._friction import edge_turns, solve_path, span_turns
+from ._friction import edge_turns, span_turns
 from ._hysteresis import HysteresisCycle, hysteresis_cycle
 from ._tensions import Status
 from ._kernels import num_threads, set_num_threads
+from ._actuation import solve_path
 from ._actuation import (
     ActuationError,
     ActuatorSolution,

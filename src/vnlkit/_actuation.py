@@ -310,6 +310,12 @@ class DisplacementEquilibrium(Equilibrium):
         with np.errstate(invalid="ignore"):
             return ev > 0, ev
 
+    @property
+    def elastic_energy(self) -> np.ndarray:
+        """``(...)`` J: the energy the cables store, ``sum_j T_j^2 / (2 k_j)`` (NaN in rejected rows)."""
+        T = np.asarray(self.tensions, float)
+        return np.sum(T * T / (2.0 * self.stiffnesses), axis=-1)
+
     @cached_property
     def tendon_stiffness_matrix(self) -> np.ndarray:
         """``(..., n_joints, n_joints)`` N m/rad: the joint stiffness under displacement control (the potential's
@@ -554,6 +560,122 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
         converged=conv_o, iterations=iters.reshape(shape), residual=residual.reshape(shape), _contacts=contacts,
         displacements=raw, slack=slack.reshape(shape + (nt,)), stiffnesses=k, pretensions=T0,
         _slack_joints=slack_j.reshape(shape + (n,)))
+
+
+def solve_path(manipulator, tensions=None, displacements=None, *, loads=None, friction=None,
+               stick_compliance: float = 1e-6, tol=None, max_iter: int = 60, max_split: int = 8,
+               stiffnesses=None, pretensions=None, kernel: str = "auto"):
+    """A quasi-static history from straight, with every hole edge sticking or sliding as the motion says.
+
+    The manipulator starts straight (every tension ratio 1); row s of
+    ``tensions`` (or of ``displacements``) is the actuators' input at step s.
+    Each step solves the joints' balance ``sum_j t_jk dg_jk/dphi_k = Q_k``
+    together with the capstan complementarity at every disk's hole
+    (docs/model.md, section 8): where the tendon slides through the hole
+    toward its actuator the tension ratio sits at ``exp(-mu b)``, away from it
+    at ``exp(+mu b)``, and where it does not slide the ratio lies between.
+    Stick is regularised by a return mapping: a stuck hole's log tension
+    ratio changes by one per ``stick_compliance`` (m) of slide, so a stuck
+    shape creeps by about ``stick_compliance x`` the ratio change (a
+    micrometre per unit by default).  A step that Newton's method cannot
+    finish is split (inputs interpolated linearly) up to ``max_split`` times.
+
+    With ``displacements`` the tendons are elastic (section 7): the actuator
+    tension is ``max(0, T0_j + k_j (delta_j + dl_j(phi)))``, the cable's
+    compliance lumped between the actuator and the base; a tendon can go
+    slack (0 N, its capstans then carry nothing).
+
+    Parameters
+    ----------
+    manipulator : Manipulator or str
+    tensions : array_like, shape (n_steps, n_tendons), optional
+        N, every row valid.
+    displacements : array_like, shape (n_steps, n_tendons), optional
+        m, + = pulled in (instead of ``tensions``); needs every tendon's stiffness.
+    loads : Loads, optional
+        Constant external loads (default: the manipulator's).
+    friction : float or array_like, shape (n_tendons,), optional
+        Capstan coefficients (default: the manipulator's ``tendon_friction``; none is frictionless).
+    stick_compliance : float
+        m, > 0.
+    stiffnesses, pretensions : array_like, shape (n_tendons,), optional
+        N/m and N, with ``displacements``, instead of the manipulator's.
+    kernel : {"auto", "numpy"}
+        Without loads on equal circles ``"auto"`` solves each step with the compiled kernel (Newton on the
+        angles, every capstan's ratio from its return mapping), falling back to the numpy reference (semismooth
+        Newton on angles and ratios) on a step it does not finish.
+
+    Returns
+    -------
+    Equilibrium
+        Batch shape ``(n_steps,)``: ``.joint_angles`` ``(n_steps, n_joints)``, ``.tensions`` (the actuator
+        tensions, solved with ``displacements``), ``.span_tensions`` ``(n_steps, n_tendons, n_joints)``,
+        contact loads, poses, ..., and
+
+        * ``.slip`` ``(n_steps, n_tendons, n_joints, 2)`` int8: the state of the lower ``[..., 0]`` and
+          upper ``[..., 1]`` hole edge of every joint: +1 sliding toward the actuator, -1 away, 0 stuck
+          (and 0 where the tendon does not cross; the hole of the knot's disk never slides);
+        * ``.actuator_work`` ``(n_steps,)`` J: the actuators' work since step 0, cumulative
+          (``-sum_j int T_j dl_j`` for tensions, ``sum_j int T_j d delta_j`` for displacements, trapezoidal
+          in the steps);
+        * ``.dissipation`` ``(n_steps,)`` J: the friction work at the holes since step 0, cumulative
+          (``sum (t_proximal - t_distal) x slide``).  They differ by the loads' work ``int Q . dphi``
+          and, with displacements, the change of the elastic energy (``.elastic_energy``): over a
+          cycle the actuators' net work is the friction dissipation, >= 0.
+
+        With ``displacements`` a :class:`~vnlkit.DisplacementEquilibrium` (``.slack``, ``.displacements``).
+
+    Raises
+    ------
+    TensionError
+        A row of tensions is negative, non-finite or leaves a joint slack (the row is named).
+    ActuationError
+        Displacements without every tendon's stiffness, or not finite.
+    SolveError
+        A step did not converge even after splitting, or (displacements) leaves a joint slack: every tendon
+        crossing it carries 0 N and its angle is undefined.
+
+    Examples
+    --------
+    >>> import vnlkit
+    >>> up = np.linspace(1.0, 3.0, 11)
+    >>> T = np.stack([np.r_[up, up[::-1]], np.ones(22)], axis=-1)   # pull tendon 0 up to 3 N and back
+    >>> res = vnlkit.solve_path("paper-1", T, friction=0.1)
+    >>> res.joint_angles.shape, res.slip.shape
+    ((22, 9), (22, 2, 9, 2))
+    >>> bool(abs(res.joint_angles[-1]).max() < 1e-9), bool(res.dissipation[-1] > 0)   # straight again
+    (True, True)
+    >>> m = vnlkit.load("paper-1").replace(tendon_stiffnesses=[5e3, 5e3], tendon_pretensions=[1.0, 1.0])
+    >>> d = np.linspace(0, 4e-4, 9)
+    >>> res = vnlkit.solve_path(m, displacements=np.stack([np.r_[d, d[::-1]], np.zeros(18)], -1), friction=0.1)
+    >>> bool(res.tensions[8, 0] > res.tensions[8, 1]), bool(res.dissipation[-1] > 0)
+    (True, True)
+    """
+    from ._friction import solve_path as path
+
+    opts = dict(loads=loads, friction=friction, stick_compliance=stick_compliance, tol=tol, max_iter=max_iter,
+                max_split=max_split, kernel=kernel)
+    if displacements is None or tensions is not None:
+        return path(manipulator, tensions, displacements, stiffnesses=stiffnesses, pretensions=pretensions,
+                    _elastic={} if displacements is not None else None, **opts)
+    m = _io_load(manipulator)
+    k, T0 = _elastic(m, stiffnesses, pretensions)
+    raw = np.asarray(displacements, dtype=float)
+    if raw.ndim == 2 and raw.shape[-1] == m.n_tendons:
+        bad = np.flatnonzero(~np.isfinite(raw).all(axis=-1))
+        if bad.size:
+            j = int(np.flatnonzero(~np.isfinite(raw[bad[0]]))[0])
+            raise ActuationError(f"displacements[{bad[0]}, {j}] is {raw[bad[0], j]}; displacements must be "
+                                 f"finite (m)")
+
+    def restart(m, delta, loads):
+        from ._loads import Loads
+
+        r = solve_displacements(m, delta[None], loads=loads if loads is not None else Loads(), stiffnesses=k,
+                                pretensions=T0)
+        return r.joint_angles[0]
+
+    return path(m, None, raw, _elastic=dict(k=k, T0=T0, restart=restart, result=DisplacementEquilibrium), **opts)
 
 
 def _io_load(manipulator):

@@ -600,92 +600,17 @@ class _PathInfo:
 
 def solve_path(manipulator, tensions=None, displacements=None, *, loads=None, friction=None,
                stick_compliance: float = 1e-6, tol=None, max_iter: int = 60, max_split: int = 8,
-               stiffnesses=None, pretensions=None, kernel: str = "auto"):
-    """A quasi-static history from straight, with every hole edge sticking or sliding as the motion says.
-
-    The manipulator starts straight (every tension ratio 1); row s of
-    ``tensions`` (or of ``displacements``) is the actuators' input at step s.
-    Each step solves the joints' balance ``sum_j t_jk dg_jk/dphi_k = Q_k``
-    together with the capstan complementarity at every disk's hole
-    (docs/model.md, section 8): where the tendon slides through the hole
-    toward its actuator the tension ratio sits at ``exp(-mu b)``, away from it
-    at ``exp(+mu b)``, and where it does not slide the ratio lies between.
-    Stick is regularised by a return mapping: a stuck hole's log tension
-    ratio changes by one per ``stick_compliance`` (m) of slide, so a stuck
-    shape creeps by about ``stick_compliance x`` the ratio change (a
-    micrometre per unit by default).  A step that Newton's method cannot
-    finish is split (inputs interpolated linearly) up to ``max_split`` times.
-
-    With ``displacements`` the tendons are elastic (section 7): the actuator
-    tension is ``max(0, T0_j + k_j (delta_j + dl_j(phi)))``, the cable's
-    compliance lumped between the actuator and the base; a tendon can go
-    slack (0 N, its capstans then carry nothing).
-
-    Parameters
-    ----------
-    manipulator : Manipulator or str
-    tensions : array_like, shape (n_steps, n_tendons), optional
-        N, every row valid.
-    displacements : array_like, shape (n_steps, n_tendons), optional
-        m, + = pulled in (instead of ``tensions``); needs every tendon's stiffness.
-    loads : Loads, optional
-        Constant external loads (default: the manipulator's).
-    friction : float or array_like, shape (n_tendons,), optional
-        Capstan coefficients (default: the manipulator's ``tendon_friction``; none is frictionless).
-    stick_compliance : float
-        m, > 0.
-    stiffnesses, pretensions : array_like, shape (n_tendons,), optional
-        N/m and N, with ``displacements``, instead of the manipulator's.
-    kernel : {"auto", "numpy"}
-        Without loads on equal circles ``"auto"`` solves each step with the compiled kernel (Newton on the
-        angles, every capstan's ratio from its return mapping), falling back to the numpy reference (semismooth
-        Newton on angles and ratios) on a step it does not finish.
-
-    Returns
-    -------
-    Equilibrium
-        Batch shape ``(n_steps,)``: ``.joint_angles`` ``(n_steps, n_joints)``, ``.tensions`` (the actuator
-        tensions, solved with ``displacements``), ``.span_tensions`` ``(n_steps, n_tendons, n_joints)``,
-        contact loads, poses, ..., and
-
-        * ``.slip`` ``(n_steps, n_tendons, n_joints, 2)`` int8: the state of the lower ``[..., 0]`` and
-          upper ``[..., 1]`` hole edge of every joint: +1 sliding toward the actuator, -1 away, 0 stuck
-          (and 0 where the tendon does not cross; the hole of the knot's disk never slides);
-        * ``.actuator_work`` ``(n_steps,)`` J: the actuators' work since step 0, cumulative
-          (``-sum_j int T_j dl_j`` for tensions, ``sum_j int T_j d delta_j`` for displacements, trapezoidal
-          in the steps);
-        * ``.dissipation`` ``(n_steps,)`` J: the friction work at the holes since step 0, cumulative
-          (``sum (t_proximal - t_distal) x slide``).  They differ by the loads' work ``int Q . dphi``
-          and, with displacements, the change of the elastic energy (``.path.elastic_energy``): over a
-          cycle the actuators' net work is the friction dissipation, >= 0.
-
-        With ``displacements`` a :class:`~vnlkit.DisplacementEquilibrium` (``.slack``, ``.displacements``).
-
-    Raises
-    ------
-    TensionError
-        A row of tensions is negative, non-finite or leaves a joint slack (the row is named).
-    ActuationError
-        Displacements without every tendon's stiffness, or not finite.
-    SolveError
-        A step did not converge even after splitting, or (displacements) leaves a joint slack: every tendon
-        crossing it carries 0 N and its angle is undefined.
+               stiffnesses=None, pretensions=None, kernel: str = "auto", _elastic=None):
+    """The quasi-static path solver behind :func:`vnlkit.solve_path` (which see; displacements go through it).
 
     Examples
     --------
     >>> import vnlkit
     >>> up = np.linspace(1.0, 3.0, 11)
     >>> T = np.stack([np.r_[up, up[::-1]], np.ones(22)], axis=-1)   # pull tendon 0 up to 3 N and back
-    >>> res = vnlkit.solve_path("paper-1", T, friction=0.1)
+    >>> res = solve_path("paper-1", T, friction=0.1)
     >>> res.joint_angles.shape, res.slip.shape
     ((22, 9), (22, 2, 9, 2))
-    >>> bool(abs(res.joint_angles[-1]).max() < 1e-9), bool(res.dissipation[-1] > 0)   # straight again
-    (True, True)
-    >>> m = vnlkit.load("paper-1").replace(tendon_stiffnesses=[5e3, 5e3], tendon_pretensions=[1.0, 1.0])
-    >>> d = np.linspace(0, 4e-4, 9)
-    >>> res = vnlkit.solve_path(m, displacements=np.stack([np.r_[d, d[::-1]], np.zeros(18)], -1), friction=0.1)
-    >>> bool(res.tensions[8, 0] > res.tensions[8, 1]), bool(res.dissipation[-1] > 0)
-    (True, True)
     """
     from ._io import load
     from ._tensions import describe_row
@@ -704,14 +629,14 @@ def solve_path(manipulator, tensions=None, displacements=None, *, loads=None, fr
     if raw.ndim != 2 or raw.shape[-1] != nt:
         raise ShapeError(f"Expected `{name}` to have shape (n_steps, {nt}), got {raw.shape}")
     if elastic:
-        from ._actuation import ActuationError, _elastic
-
-        k_el, T0 = _elastic(m, stiffnesses, pretensions)
-        bad = np.flatnonzero(~np.isfinite(raw).all(axis=-1))
-        if bad.size:
-            j = int(np.flatnonzero(~np.isfinite(raw[bad[0]]))[0])
-            raise ActuationError(f"displacements[{bad[0]}, {j}] is {raw[bad[0], j]}; displacements must be "
-                                 f"finite (m)")
+        # (displacement actuation lives above this module: vnlkit.solve_path, in _actuation, checks the
+        # displacements and passes the tendons' k and T0, a frictionless restart and the result type)
+        if _elastic is None:
+            return _elastic_path()(m, tensions, displacements, loads=loads, friction=friction,
+                                   stick_compliance=stick_compliance, tol=tol, max_iter=max_iter,
+                                   max_split=max_split, stiffnesses=stiffnesses, pretensions=pretensions,
+                                   kernel=kernel)
+        k_el, T0 = _elastic["k"], _elastic["T0"]
         In_all = T0 / k_el + raw  # the step input: c = T0/k + delta
     else:
         k_el = None
@@ -779,11 +704,7 @@ def solve_path(manipulator, tensions=None, displacements=None, *, loads=None, fr
     def restart(In):
         if not elastic:
             return np.nan_to_num(_frictionless(m, In, use_loads))
-        from ._actuation import solve_displacements
-
-        r = solve_displacements(m, (In - T0 / k_el)[None], loads=use_loads if use_loads is not None else
-                                _loads.Loads(), stiffnesses=k_el, pretensions=T0)
-        return np.nan_to_num(r.joint_angles[0])
+        return np.nan_to_num(_elastic["restart"](m, In - T0 / k_el, use_loads))
 
     for s_ in range(N):
         In = In_all[s_]
@@ -851,12 +772,16 @@ def solve_path(manipulator, tensions=None, displacements=None, *, loads=None, fr
     common = dict(method="path", loads=loads, converged=np.ones(N, dtype=bool), iterations=iters, residual=resid,
                   _contacts=contacts, _extra=extra)
     if elastic:
-        from ._actuation import DisplacementEquilibrium
-
-        return DisplacementEquilibrium(m, out_T, out_phi, status, displacements=raw, slack=out_T <= 0,
-                                       stiffnesses=k_el, pretensions=T0, _slack_joints=np.zeros((N, n), bool),
-                                       **common)
+        return _elastic["result"](m, out_T, out_phi, status, displacements=raw, slack=out_T <= 0,
+                                  stiffnesses=k_el, pretensions=T0, _slack_joints=np.zeros((N, n), bool), **common)
     return Equilibrium(m, In_all, out_phi, status, **common)
+
+
+def _elastic_path():
+    """The public :func:`vnlkit.solve_path` (which handles displacements), found at call time."""
+    import importlib
+
+    return importlib.import_module("vnlkit").solve_path
 
 
 def _frictionless(m, T, loads):
