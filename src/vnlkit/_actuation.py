@@ -394,6 +394,28 @@ def _solve_kernel(m, raw, D, finite, k, T0, shape, given):
     return res
 
 
+def _single_fast(m, delta):
+    """One row on the compiled kernel with as few steps around it as possible; None where the general path
+    must decide (non-finite input, a row the kernel hands to the reference)."""
+    from ._kernels_friction import displacement_batch
+
+    k, T0 = _elastic(m)
+    n = m.n_joints
+    phi, pose, T, st, iters, residual = displacement_batch(m, (T0 / k + delta)[None], k)
+    code = int(st[0])
+    if code not in (Status.OK, Status.SLACK_JOINT):
+        return None
+    T1, phi1 = T[0], phi[0]
+    res = object.__new__(DisplacementEquilibrium)
+    res.__dict__.update(
+        manipulator=m, tensions=T1, joint_angles=phi1, status=st.reshape(()), method="displacement",
+        loads=m.loads, converged=True, iterations=int(iters[0]), residual=float(residual[0]),
+        _contacts=lambda: contact_loads(m, T1, phi1), displacements=delta, slack=T1 <= 0,
+        stiffnesses=k, pretensions=T0, _slack_joints=np.isnan(phi1) if code else np.zeros(n, dtype=bool),
+        tip_pose=pose[0])
+    return res
+
+
 def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=None, pretensions=None,
                         tol: float = 1e-13, max_iter: int = 40, ramp_steps: int = 1, max_jump: float = 0.35,
                         min_step: float = 1.0 / 1024, kernel: str = "auto", friction=None,
@@ -472,10 +494,18 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
 
     if kernel not in ("auto", "numpy"):
         raise ValueError(f"Expected `kernel` to be 'auto' or 'numpy', got {kernel!r}")
-    if friction is not None or getattr(_io_load(manipulator), "tendon_friction", None) is not None:
+    m = _io_load(manipulator)
+    if (friction is None and m.tendon_friction is None and loads is None and m.loads is None and kernel == "auto"
+            and stiffnesses is None and pretensions is None and tol == 1e-13 and max_iter == 40
+            and type(displacements) is np.ndarray and displacements.shape == (m.n_tendons,)
+            and displacements.dtype == float and _kernels_friction.supported(m)):
+        res = _single_fast(m, displacements)  # one row, the common case of a control loop: lean
+        if res is not None:
+            return res
+    if friction is not None or m.tendon_friction is not None:
         from ._friction import friction_coefficients
 
-        mu = friction_coefficients(_io_load(manipulator), friction)
+        mu = friction_coefficients(m, friction)
         if mu is not None:
             return _solve_friction(manipulator, displacements, loads, mu, sliding, stiffnesses=stiffnesses,
                                    pretensions=pretensions, tol=tol, max_iter=max_iter, ramp_steps=ramp_steps,

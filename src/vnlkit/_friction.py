@@ -408,6 +408,18 @@ def _solve_branch_kernel(m, tensions, mu, sliding, loads):
     batch = raw.shape[:-1]
     ms = None if sliding is None else _sliding_array(sliding, raw.shape) * mu
     phi, pose, t, J, s, st = _kernels_friction.branch_batch(m, raw.reshape(-1, nt), mu, ms)
+    if not batch:  # one row: as few steps around the kernel as possible
+        code = int(st[0])
+        if code:
+            raise TensionError(describe_row(m, raw, code))
+        t1, phi1 = t[0], phi[0]
+        res = object.__new__(_CLASSES.get("branch") or _branch_class())
+        res.__dict__.update(manipulator=m, tensions=raw, joint_angles=phi1, status=st.reshape(()),
+                            method="friction", loads=loads, converged=True, iterations=0, residual=0.0,
+                            _contacts=lambda: span_contact_loads(m, t1, phi1, None),
+                            _extra=dict(span_tensions=t1, friction=mu, sliding=s[0], stiffness=J[0]),
+                            tip_pose=pose[0])
+        return res
     bad = st != 0
     any_bad = bool(bad.any())
     T = raw

@@ -288,7 +288,7 @@ def branch_batch(m, T2, mu, ms=None):
     fn = _JIT.get("_branch_rows") or _compiled("_branch_rows")
     fn(T2, ms_in, mu if mu.flags.c_contiguous else np.ascontiguousarray(mu), mode, K3, jt, L, out)
     a = 1 + n
-    phi = out[:, 1:a]
+    phi = out[:, 1:a]  # (views of one buffer)
     pose = out[:, a:a + 16].reshape(B, 4, 4)
     t = out[:, a + 16:a + 16 + mt * n].reshape(B, mt, n)
     J = out[:, a + 16 + mt * n:a + 16 + mt * n + n * n].reshape(B, n, n)
@@ -534,13 +534,14 @@ def displacement_batch(m, c2, k, tol=1e-13, max_iter=100):
     """``(phi (B, n), pose (B, 4, 4), T (B, m), status (B,), iterations (B,), residual (B,))`` for rows of
     ``c = T0/k + delta`` (``(B, m)``; non-finite rows skipped, status 1)."""
     K3, jt, L = _packed(m)
-    c2 = np.ascontiguousarray(c2, dtype=np.float64)
+    if not c2.flags.c_contiguous:
+        c2 = np.ascontiguousarray(c2)
     B, mt = c2.shape
     n = m.n_joints
     out = np.empty((B, 19 + n + mt))
-    out[:, 0] = np.where(np.isfinite(c2).all(axis=-1), 0.0, 1.0)
-    _compiled("_displacement_rows")(c2, np.ascontiguousarray(k, dtype=np.float64), float(tol), int(max_iter),
-                                    K3, jt, L, out)
+    out[:, 0] = ~np.isfinite(c2).all(axis=-1)
+    fn = _JIT.get("_displacement_rows") or _compiled("_displacement_rows")
+    fn(c2, k if k.flags.c_contiguous else np.ascontiguousarray(k), float(tol), int(max_iter), K3, jt, L, out)
     return (out[:, 3:3 + n], out[:, 3 + n:19 + n].reshape(B, 4, 4), out[:, 19 + n:], out[:, 0].astype(np.int8),
             out[:, 1].astype(np.int64), out[:, 2])
 
