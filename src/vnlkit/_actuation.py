@@ -653,7 +653,8 @@ def solve_path(manipulator, tensions=None, displacements=None, *, loads=None, fr
           and, with displacements, the change of the elastic energy (``.elastic_energy``): over a
           cycle the actuators' net work is the friction dissipation, >= 0.
 
-        With ``displacements`` a :class:`~vnlkit.DisplacementEquilibrium` (``.slack``, ``.displacements``).
+        With ``displacements`` a :class:`~vnlkit.DisplacementEquilibrium` (``.slack``, ``.displacements``,
+        ``.elastic_energy`` J per step).
 
     Raises
     ------
