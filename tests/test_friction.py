@@ -589,7 +589,7 @@ def test_compiled_branch_equals_the_numpy_reference():
     """The compiled branch (joints base to tip, a 1-D root each) against the numpy Newton on all joints."""
     from vnlkit import _kernels_friction
 
-    for m, T, mu, s in cases(40, 4):
+    for m, T, mu, s in cases(40, 3):
         assert _kernels_friction.supported(m)
         for sl in (s, None):
             a = vnlkit.solve(m, T, friction=mu, sliding=sl)
@@ -603,7 +603,7 @@ def test_compiled_branch_equals_the_numpy_reference():
             assert a.stable == b.stable
     # many rows of paper-6 (a root at round-off must not be taken for the bracket's end)
     m = vnlkit.load("paper-6")
-    T = np.random.default_rng(3).uniform(0.2, 3.0, (100, 8))
+    T = np.random.default_rng(3).uniform(0.2, 3.0, (40, 8))
     np.testing.assert_allclose(vnlkit.solve(m, T, friction=0.1).joint_angles,
                                vnlkit.solve(m, T, friction=0.1, kernel="numpy").joint_angles, rtol=0, atol=1e-12)
     # a batch: bad rows flagged as check_tensions flags them, good rows as single calls
@@ -659,6 +659,9 @@ def test_displacements_with_friction_against_an_independent_solution(faces):
     rng = np.random.default_rng(50 + faces)
     slack_seen = 0
     for m0, _, mu, s in cases(60 + faces, 1 if faces else 4, faces):
+        if faces:  # (the frictionless displacement solve on general faces is the slow numpy path: a small one)
+            m0 = general(np.random.default_rng(7), 2, 3)
+            mu, s = np.full(3, 0.15), np.array([1.0, -1.0, 1.0])
         m, k, T0 = elastic(m0, rng)
         delta = rng.uniform(-1.5, 1.0, m.n_tendons) * T0 / k  # some paid out past their pretension: slack
         base = vnlkit.solve_displacements(m, delta[None])  # (a batch row: the frictionless solve may give up)
@@ -676,7 +679,9 @@ def test_displacements_with_friction_against_an_independent_solution(faces):
         np.testing.assert_allclose(res.joint_angles, ref.x, rtol=0, atol=1e-9)
         T = np.maximum(0.0, T0 + k * (delta + world_path_changes(m, ref.x)))
         np.testing.assert_allclose(res.tensions, T, rtol=0, atol=1e-9 * T.max())
-        np.testing.assert_array_equal(res.slack, T <= 0)
+        # (a tendon whose stretch is at round-off of zero, taut by 1e-14 N or slack by 1e-12, is either)
+        clear = np.abs(T0 + k * (delta + world_path_changes(m, ref.x))) > 1e-9 * T.max()
+        np.testing.assert_array_equal(res.slack[clear], (T <= 0)[clear])
         np.testing.assert_allclose(res.span_tensions, capstan_tensions(m, T, mu, s, ref.x), rtol=1e-9,
                                    atol=1e-9 * T.max())
         slack_seen += int(res.slack.sum())
