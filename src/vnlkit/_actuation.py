@@ -31,7 +31,7 @@ from functools import cached_property
 
 import numpy as np
 
-from . import _faces
+from . import _faces, _kernels_friction
 from . import _kinematics as kin
 from ._errors import ShapeError, SolveError, VnlkitError
 from ._equilibrium import Equilibrium
@@ -49,6 +49,15 @@ class ActuationError(VnlkitError):
 # ---------------------------------------------------------------------------------------------- parameters
 def _elastic(m, stiffnesses=None, pretensions=None):
     """``(k (n_tendons,) N/m, T0 (n_tendons,) N)``: the manipulator's, or the given ones; every tendon needs a k."""
+    if stiffnesses is None and pretensions is None:  # the manipulator's own: checked once
+        cache = m.__dict__.setdefault("_kernel_cache", {})
+        if "elastic" not in cache:
+            cache["elastic"] = _check_elastic(m, None, None)
+        return cache["elastic"]
+    return _check_elastic(m, stiffnesses, pretensions)
+
+
+def _check_elastic(m, stiffnesses, pretensions):
     nt = m.n_tendons
     given = stiffnesses is not None
     k = np.asarray(stiffnesses, float) if given else m.tendon_stiffnesses
@@ -301,6 +310,12 @@ class DisplacementEquilibrium(Equilibrium):
         with np.errstate(invalid="ignore"):
             return ev > 0, ev
 
+    @property
+    def elastic_energy(self) -> np.ndarray:
+        """``(...)`` J: the energy the cables store, ``sum_j T_j^2 / (2 k_j)`` (NaN in rejected rows)."""
+        T = np.asarray(self.tensions, float)
+        return np.sum(T * T / (2.0 * self.stiffnesses), axis=-1)
+
     @cached_property
     def tendon_stiffness_matrix(self) -> np.ndarray:
         """``(..., n_joints, n_joints)`` N m/rad: the joint stiffness under displacement control (the potential's
@@ -343,9 +358,68 @@ def _slack_message(m, slack_joints, slack):
             f"so its angle is undefined (NaN)")
 
 
+def _solve_kernel(m, raw, D, finite, k, T0, shape, given):
+    """Without loads on equal circles: the convex potential's minimum through the compiled kernel.
+
+    (The load-free balance is the tension model's at the solved tensions, so the angles stay in the contact
+    range, section 2 of docs/model.md: no range check.)
+    """
+    from ._kernels_friction import displacement_batch
+
+    nt, n = m.n_tendons, m.n_joints
+    phi, pose, T, st, iters, residual = displacement_batch(m, T0 / k + D, k)
+    if not finite.all():
+        st[~finite] = Status.NONFINITE_DISPLACEMENT
+    redo = np.flatnonzero(st == Status.NOT_CONVERGED)
+    if redo.size:  # (a tendon on the verge of slack at the minimum can leave Newton hopping): the reference path
+        ref = solve_displacements(m, D[redo], kernel="numpy", stiffnesses=k, pretensions=T0)
+        phi[redo], T[redo], st[redo] = ref.joint_angles, ref.tensions, ref.status
+        iters[redo], residual[redo] = ref.iterations, ref.residual
+        pose[redo] = ref.tip_pose
+    conv = (st == Status.OK) | (st == Status.SLACK_JOINT)
+    slack = T <= 0  # (False where NaN)
+    # the kernel leaves NaN exactly at the joints every crossing tendon leaves slack (and those above)
+    slack_j = np.isnan(phi) & (st == Status.SLACK_JOINT)[:, None]
+    phi_o = phi.reshape(shape + (n,))
+    T_o = T.reshape(shape + (nt,))
+    res = object.__new__(DisplacementEquilibrium)
+    # a plain instance dict (fields not set take the dataclass defaults), as the tension kernel does
+    res.__dict__.update(
+        manipulator=m, tensions=T_o, joint_angles=phi_o, status=st.reshape(shape), method="displacement",
+        loads=given, converged=conv.reshape(shape) if shape else bool(conv[0]),
+        iterations=iters.reshape(shape) if shape else int(iters[0]),
+        residual=residual.reshape(shape) if shape else float(residual[0]),
+        _contacts=lambda: contact_loads(m, T_o, phi_o), displacements=raw, slack=slack.reshape(shape + (nt,)),
+        stiffnesses=k, pretensions=T0, _slack_joints=slack_j.reshape(shape + (n,)), tip_pose=pose.reshape(shape + (4, 4)))
+    return res
+
+
+def _single_fast(m, delta):
+    """One row on the compiled kernel with as few steps around it as possible; None where the general path
+    must decide (non-finite input, a row the kernel hands to the reference)."""
+    from ._kernels_friction import displacement_batch
+
+    k, T0 = _elastic(m)
+    n = m.n_joints
+    phi, pose, T, st, iters, residual = displacement_batch(m, (T0 / k + delta)[None], k)
+    code = int(st[0])
+    if code not in (Status.OK, Status.SLACK_JOINT):
+        return None
+    T1, phi1 = T[0], phi[0]
+    res = object.__new__(DisplacementEquilibrium)
+    res.__dict__.update(
+        manipulator=m, tensions=T1, joint_angles=phi1, status=st.reshape(()), method="displacement",
+        loads=m.loads, converged=True, iterations=int(iters[0]), residual=float(residual[0]),
+        _contacts=lambda: contact_loads(m, T1, phi1), displacements=delta, slack=T1 <= 0,
+        stiffnesses=k, pretensions=T0, _slack_joints=np.isnan(phi1) if code else np.zeros(n, dtype=bool),
+        tip_pose=pose[0])
+    return res
+
+
 def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=None, pretensions=None,
                         tol: float = 1e-13, max_iter: int = 40, ramp_steps: int = 1, max_jump: float = 0.35,
-                        min_step: float = 1.0 / 1024) -> DisplacementEquilibrium:
+                        min_step: float = 1.0 / 1024, kernel: str = "auto", friction=None,
+                        sliding=None) -> DisplacementEquilibrium:
     """Static equilibrium under actuator displacements of elastic tendons (and optional loads).
 
     Parameters
@@ -367,6 +441,23 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
     max_iter, ramp_steps, max_jump, min_step :
         Newton iterations per continuation step, initial steps of the ramp,
         largest accepted change of a joint angle per step (rad), smallest step.
+    kernel : {"auto", "numpy"}
+        Without loads on equal circles ``"auto"`` runs the compiled kernel (the
+        potential is convex there: Newton from straight, no continuation);
+        ``"numpy"`` the reference path (the same numbers to 1e-12).
+    friction : float or array_like, shape (n_tendons,), optional
+        Capstan coefficients at the hole edges (default: the manipulator's
+        ``tendon_friction``; zero or none is the frictionless solve, exactly).
+        The equilibrium is then on a sliding branch (docs/model.md, section 7,
+        "With friction"): ``.tensions`` are the actuator-side tensions
+        ``max(0, T0 + k (delta + dl))`` and ``.span_tensions`` the capstan
+        losses along each tendon.
+    sliding : array_like, shape (..., n_tendons), optional
+        With friction: +1 (the tendon slides toward its actuator at every
+        hole) or -1 (away) per tendon; ``None`` takes each tendon's direction
+        from the sign of its length change in the frictionless solution (a
+        monotone drive from straight: a shortening path is drawn out toward
+        the actuator).
 
     Returns
     -------
@@ -401,7 +492,27 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
     """
     from ._loads import loaded_contacts
 
+    if kernel not in ("auto", "numpy"):
+        raise ValueError(f"Expected `kernel` to be 'auto' or 'numpy', got {kernel!r}")
+    m = _io_load(manipulator)
+    if (friction is None and m.tendon_friction is None and loads is None and m.loads is None and kernel == "auto"
+            and stiffnesses is None and pretensions is None and tol == 1e-13 and max_iter == 40
+            and type(displacements) is np.ndarray and displacements.shape == (m.n_tendons,)
+            and displacements.dtype == float and _kernels_friction.supported(m)):
+        res = _single_fast(m, displacements)  # one row, the common case of a control loop: lean
+        if res is not None:
+            return res
+    if friction is not None or m.tendon_friction is not None:
+        from ._friction import friction_coefficients
+
+        mu = friction_coefficients(m, friction)
+        if mu is not None:
+            return _solve_friction(manipulator, displacements, loads, mu, sliding, stiffnesses=stiffnesses,
+                                   pretensions=pretensions, tol=tol, max_iter=max_iter, ramp_steps=ramp_steps,
+                                   max_jump=max_jump, min_step=min_step, kernel=kernel)
+    given = loads
     m, loads = _setup(manipulator, loads)
+    given = given if given is not None else m.loads  # what the result reports (the file's unless given)
     k, T0 = _elastic(m, stiffnesses, pretensions)
     raw = np.asarray(displacements, dtype=float)
     nt, n = m.n_tendons, m.n_joints
@@ -415,6 +526,8 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
     if not shape and not finite[0]:
         j = int(np.flatnonzero(~np.isfinite(D[0]))[0])
         raise ActuationError(f"displacements[{j}] is {D[0, j]}; displacements must be finite (m)")
+    if (kernel != "numpy" and loads is None and tol == 1e-13 and max_iter == 40 and _kernels_friction.supported(m)):
+        return _solve_kernel(m, raw, D, finite, k, T0, shape, given)
     status = np.where(finite, Status.OK, Status.NONFINITE_DISPLACEMENT).astype(np.int8)
     model = _Model(m, k, loads)
     Ds = np.where(finite[:, None], D, 0.0)
@@ -473,10 +586,253 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
         return loaded_contacts(m, T_o, phi_o, loads)
 
     return DisplacementEquilibrium(
-        m, T_o, phi_o, status.reshape(shape), method="displacement", loads=loads if loads is not None else m.loads,
+        m, T_o, phi_o, status.reshape(shape), method="displacement", loads=given,
         converged=conv_o, iterations=iters.reshape(shape), residual=residual.reshape(shape), _contacts=contacts,
         displacements=raw, slack=slack.reshape(shape + (nt,)), stiffnesses=k, pretensions=T0,
         _slack_joints=slack_j.reshape(shape + (n,)))
+
+
+def solve_path(manipulator, tensions=None, displacements=None, *, loads=None, friction=None,
+               stick_compliance: float = 1e-6, tol=None, max_iter: int = 60, max_split: int = 8,
+               stiffnesses=None, pretensions=None, kernel: str = "auto"):
+    """A quasi-static history from straight, with every hole edge sticking or sliding as the motion says.
+
+    The manipulator starts straight (every tension ratio 1); row s of
+    ``tensions`` (or of ``displacements``) is the actuators' input at step s.
+    Each step solves the joints' balance ``sum_j t_jk dg_jk/dphi_k = Q_k``
+    together with the capstan complementarity at every disk's hole
+    (docs/model.md, section 8): where the tendon slides through the hole
+    toward its actuator the tension ratio sits at ``exp(-mu b)``, away from it
+    at ``exp(+mu b)``, and where it does not slide the ratio lies between.
+    Stick is regularised by a return mapping: a stuck hole's log tension
+    ratio changes by one per ``stick_compliance`` (m) of slide, so a stuck
+    shape creeps by about ``stick_compliance x`` the ratio change (a
+    micrometre per unit by default).  A step that Newton's method cannot
+    finish is split (inputs interpolated linearly) up to ``max_split`` times.
+
+    With ``displacements`` the tendons are elastic (section 7): the actuator
+    tension is ``max(0, T0_j + k_j (delta_j + dl_j(phi)))``, the cable's
+    compliance lumped between the actuator and the base; a tendon can go
+    slack (0 N, its capstans then carry nothing).
+
+    Parameters
+    ----------
+    manipulator : Manipulator or str
+    tensions : array_like, shape (n_steps, n_tendons), optional
+        N, every row valid.
+    displacements : array_like, shape (n_steps, n_tendons), optional
+        m, + = pulled in (instead of ``tensions``); needs every tendon's stiffness.
+    loads : Loads, optional
+        Constant external loads (default: the manipulator's).
+    friction : float or array_like, shape (n_tendons,), optional
+        Capstan coefficients (default: the manipulator's ``tendon_friction``; none is frictionless).
+    stick_compliance : float
+        m, > 0.
+    stiffnesses, pretensions : array_like, shape (n_tendons,), optional
+        N/m and N, with ``displacements``, instead of the manipulator's.
+    kernel : {"auto", "numpy"}
+        Without loads on equal circles ``"auto"`` solves each step with the compiled kernel (Newton on the
+        angles, every capstan's ratio from its return mapping), falling back to the numpy reference (semismooth
+        Newton on angles and ratios) on a step it does not finish.
+
+    Returns
+    -------
+    Equilibrium
+        Batch shape ``(n_steps,)``: ``.joint_angles`` ``(n_steps, n_joints)``, ``.tensions`` (the actuator
+        tensions, solved with ``displacements``), ``.span_tensions`` ``(n_steps, n_tendons, n_joints)``,
+        contact loads, poses, ..., and
+
+        * ``.slip`` ``(n_steps, n_tendons, n_joints, 2)`` int8: the state of the lower ``[..., 0]`` and
+          upper ``[..., 1]`` hole edge of every joint: +1 sliding toward the actuator, -1 away, 0 stuck
+          (and 0 where the tendon does not cross; the hole of the knot's disk never slides);
+        * ``.actuator_work`` ``(n_steps,)`` J: the actuators' work since step 0, cumulative
+          (``-sum_j int T_j dl_j`` for tensions, ``sum_j int T_j d delta_j`` for displacements, trapezoidal
+          in the steps);
+        * ``.dissipation`` ``(n_steps,)`` J: the friction work at the holes since step 0, cumulative
+          (``sum (t_proximal - t_distal) x slide``).  They differ by the loads' work ``int Q . dphi``
+          and, with displacements, the change of the elastic energy (``.elastic_energy``): over a
+          cycle the actuators' net work is the friction dissipation, >= 0.
+
+        With ``displacements`` a :class:`~vnlkit.DisplacementEquilibrium` (``.slack``, ``.displacements``,
+        ``.elastic_energy`` J per step).
+
+    Raises
+    ------
+    TensionError
+        A row of tensions is negative, non-finite or leaves a joint slack (the row is named).
+    ActuationError
+        Displacements without every tendon's stiffness, or not finite.
+    SolveError
+        A step did not converge even after splitting, or (displacements) leaves a joint slack: every tendon
+        crossing it carries 0 N and its angle is undefined.
+
+    Examples
+    --------
+    >>> import vnlkit
+    >>> up = np.linspace(1.0, 3.0, 11)
+    >>> T = np.stack([np.r_[up, up[::-1]], np.ones(22)], axis=-1)   # pull tendon 0 up to 3 N and back
+    >>> res = vnlkit.solve_path("paper-1", T, friction=0.1)
+    >>> res.joint_angles.shape, res.slip.shape
+    ((22, 9), (22, 2, 9, 2))
+    >>> bool(abs(res.joint_angles[-1]).max() < 1e-9), bool(res.dissipation[-1] > 0)   # straight again
+    (True, True)
+    >>> m = vnlkit.load("paper-1").replace(tendon_stiffnesses=[5e3, 5e3], tendon_pretensions=[1.0, 1.0])
+    >>> d = np.linspace(0, 4e-4, 9)
+    >>> res = vnlkit.solve_path(m, displacements=np.stack([np.r_[d, d[::-1]], np.zeros(18)], -1), friction=0.1)
+    >>> bool(res.tensions[8, 0] > res.tensions[8, 1]), bool(res.dissipation[-1] > 0)
+    (True, True)
+    """
+    from ._friction import solve_path as path
+
+    opts = dict(loads=loads, friction=friction, stick_compliance=stick_compliance, tol=tol, max_iter=max_iter,
+                max_split=max_split, kernel=kernel)
+    if displacements is None or tensions is not None:
+        return path(manipulator, tensions, displacements, stiffnesses=stiffnesses, pretensions=pretensions,
+                    _elastic={} if displacements is not None else None, **opts)
+    m = _io_load(manipulator)
+    k, T0 = _elastic(m, stiffnesses, pretensions)
+    raw = np.asarray(displacements, dtype=float)
+    if raw.ndim == 2 and raw.shape[-1] == m.n_tendons:
+        bad = np.flatnonzero(~np.isfinite(raw).all(axis=-1))
+        if bad.size:
+            j = int(np.flatnonzero(~np.isfinite(raw[bad[0]]))[0])
+            raise ActuationError(f"displacements[{bad[0]}, {j}] is {raw[bad[0], j]}; displacements must be "
+                                 f"finite (m)")
+
+    def restart(m, delta, loads):
+        from ._loads import Loads
+
+        r = solve_displacements(m, delta[None], loads=loads if loads is not None else Loads(), stiffnesses=k,
+                                pretensions=T0)
+        return r.joint_angles[0]
+
+    return path(m, None, raw, _elastic=dict(k=k, T0=T0, restart=restart, result=DisplacementEquilibrium), **opts)
+
+
+def _io_load(manipulator):
+    from ._io import load
+
+    return load(manipulator)
+
+
+def _solve_friction(manipulator, displacements, loads, mu, sliding, *, tol, max_iter, kernel, stiffnesses,
+                    pretensions, **options):
+    """Displacements with capstan friction on a sliding branch (docs/model.md, section 7, "With friction").
+
+    ``G_k = sum_j t_jk g'_jk - Q_k = 0`` with ``t_jk = T_j(phi) exp(-s_j mu_j beta_jk(phi))`` and the actuator
+    tension ``T_j(phi) = max(0, k_j (c_j + dl_j(phi)))``: Newton with the analytic (non-symmetric) Jacobian
+    from the frictionless equilibrium, with continuation in ``mu`` where the direct step fails.
+    """
+    from . import _friction, _loads
+    from ._friction import _branch_residual, _newton, _sliding_array, span_contact_loads
+
+    base = solve_displacements(manipulator, displacements, loads, stiffnesses=stiffnesses, pretensions=pretensions,
+                               tol=tol, max_iter=max_iter, kernel=kernel, friction=0.0, **options)
+    m = base.manipulator
+    k, T0 = base.stiffnesses, base.pretensions
+    _, use_loads = _setup(m, loads)
+    nt, n = m.n_tendons, m.n_joints
+    raw = np.asarray(base.displacements, float)
+    shape = raw.shape[:-1]
+    D = raw.reshape(-1, nt)
+    B = D.shape[0]
+    st = np.asarray(base.status).reshape(-1).copy()
+    phi0 = np.asarray(base.joint_angles, float).reshape(-1, n)
+    if sliding is None:
+        dl = np.nan_to_num(length_changes(m, np.nan_to_num(phi0)))
+        s = np.where(dl <= 0, 1.0, -1.0)
+    else:
+        s = _sliding_array(sliding, raw.shape)
+    ms = s * mu
+    c = T0 / k + np.nan_to_num(D)
+    g0 = _straight_spans(m)
+    X = m.crossing
+    # a joint every crossing tendon leaves slack (the frictionless answer says which) carries nothing: held
+    # at 0 with an identity row, and the slack set must not change
+    floppy = np.isnan(phi0) & (st == Status.SLACK_JOINT)[:, None]
+    todo = np.flatnonzero((st == Status.OK) | (st == Status.SLACK_JOINT))
+    phi = np.where(floppy, 0.0, phi0)
+
+    def tensions(rows, p):
+        g = _faces.span_terms(m, p)[0]
+        e = c[rows] + (g - g0).sum(axis=-1)
+        return np.where(e > 0, k * e, 0.0), np.where(e > 0, k, 0.0)
+
+    def fun_for(frac, rows_all):
+        def fun(r, p):
+            rows = rows_all[r]
+            T, kt = tensions(rows, p)
+            G, J, t = _branch_residual(m, T, frac * ms[rows], p, use_loads)
+            _, g1, _ = _faces.span_terms(m, p)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                ratio = np.where(T[..., None] > 0, t / np.where(T[..., None] > 0, T[..., None], 1.0), 0.0)
+            J = J + np.einsum("bjk,bjl->bkl", ratio * g1 * kt[..., None], g1)
+            fl = floppy[rows]
+            if fl.any():
+                b, kk = np.nonzero(fl)
+                G[b, kk] = 0.0
+                J[b, kk, :] = 0.0
+                J[b, kk, kk] = 1.0
+            return G, J
+        return fun
+
+    scale = np.maximum(np.nansum(np.abs(np.asarray(base.tensions).reshape(-1, nt)), axis=-1), np.sum(T0))
+    tol_r = np.maximum(1e-13 * scale * float(np.max(m.tendon_offsets)), tol)
+    conv = np.zeros(B, dtype=bool)
+    iters = np.zeros(B, dtype=np.int64)
+    for steps in (1, 4, 16):
+        rows = todo[~conv[todo]]
+        if not rows.size:
+            break
+        x = phi[rows].copy()
+        good = np.ones(rows.size, dtype=bool)
+        for q in range(1, steps + 1):
+            x, cv, it, _ = _newton(fun_for(q / steps, rows), x, tol_r[rows], max_iter=4 * max_iter)
+            iters[rows] += it
+            good &= cv
+        phi[rows[good]] = x[good]
+        conv[rows[good]] = True
+    T, _ = tensions(np.arange(B), phi)
+    taut = T > 0
+    # the floppy joints stay floppy: none of their tendons was pulled taut
+    slack_j = ~((taut.astype(float) @ X.astype(float)) > 0)
+    changed = (slack_j != floppy).any(axis=-1)
+    failed = np.isin(np.arange(B), todo) & (~conv | changed)
+    st[failed] = Status.NOT_CONVERGED
+    if not shape and failed[0]:
+        raise SolveError("the displacement solve with friction did not converge")
+    ok_rows = (st == Status.OK) | (st == Status.SLACK_JOINT)
+    G, J, t = _branch_residual(m, T, ms, phi, use_loads)
+    phi = np.where(floppy | ~ok_rows[:, None], np.nan, phi)
+    if use_loads is not None:
+        phi[st == Status.SLACK_JOINT] = np.nan
+    T = np.where(ok_rows[:, None], T, np.nan)
+    t = np.where(ok_rows[:, None, None], t, np.nan)
+    J = np.where(ok_rows[:, None, None] & (st == Status.OK)[:, None, None], J, np.nan)
+    residual = np.where(ok_rows, np.max(np.abs(np.where(floppy, 0.0, G)), axis=-1), np.nan)
+    if use_loads is not None:
+        with np.errstate(invalid="ignore"):
+            out = (st == Status.OK) & ~(np.abs(phi) <= m.contact_range).all(axis=-1)
+        st[out] = Status.OUT_OF_CONTACT_RANGE
+    phi_o = phi.reshape(shape + (n,))
+    T_o = T.reshape(shape + (nt,))
+    t_o = t.reshape(shape + (nt, n))
+    extra = dict(span_tensions=t_o, friction=mu, sliding=s.reshape(shape + (nt,)), stiffness=J.reshape(shape + (n, n)))
+    res = DisplacementEquilibrium(
+        m, T_o, phi_o, st.reshape(shape), method="displacement", loads=base.loads,
+        converged=(~failed).reshape(shape) if shape else bool(~failed[0]),
+        iterations=iters.reshape(shape) if shape else int(iters[0]),
+        residual=residual.reshape(shape) if shape else float(residual[0]),
+        _contacts=lambda: span_contact_loads(m, t_o, phi_o, use_loads), _extra=extra, displacements=raw,
+        slack=(~taut & np.isfinite(D).all(axis=-1)[:, None]).reshape(shape + (nt,)), stiffnesses=k, pretensions=T0,
+        _slack_joints=(floppy & ok_rows[:, None]).reshape(shape + (n,)))
+    Kn = np.nan_to_num(J)
+    ev = np.linalg.eigvalsh(0.5 * (Kn + np.swapaxes(Kn, -1, -2)))[..., 0]
+    ev = np.where(st == Status.OK, ev, np.nan)
+    with np.errstate(invalid="ignore"):
+        res.__dict__["_stability"] = ((ev > 0).reshape(shape), ev.reshape(shape))
+    del _friction, _loads
+    return res
 
 
 # ---------------------------------------------------------------------------------------------- inverse
