@@ -134,3 +134,27 @@ def test_mujoco_and_dataset_prints_the_model():
     assert _line(out, "wrote") == "wrote ['paper6.urdf', 'paper6.xml']"
     # 20000 rows in chunks of 5000; tensions in [0.2, 3] N are never slack, negative or non-finite
     assert _line(out, "dataset:") == "dataset: 20000 rows in 4 chunks, 0 flagged invalid"
+
+
+def test_tip_control_1khz_prints_the_model():
+    """The circle's centre from the closed form by hand and numpy kinematics, its last target from the circle's
+    formula, and the last tensions' tip (the same independent path) on that target; timing is not checked."""
+    code, out, err = _run("tip_control_1khz.py")
+    assert code == 0, err
+    m = vnlkit.load("paper-6")
+    head = _line(out, "circle:")
+    cycles, rate, radius_mm = _nums(head.split("about")[0])
+    assert (cycles, rate, radius_mm) == (1000, 1000, 8)
+    centre = vnlkit.tip_pose(m, _closed_form_by_hand(m, [1.0, 2.0, 3.0, 1.0, 2.0, 1.0, 0.5, 1.0]))[:3, 3]
+    np.testing.assert_allclose(_nums(head.split("about")[1].split("mm")[0]), centre * 1e3, rtol=0, atol=5e-7 + 1e-9)
+    reached = _nums(_line(out, "reached:"))
+    assert reached[:2].tolist() == [1000, 1000] and reached[2] < 1e-7  # tensions_for_tip's position_tol
+    t = (cycles - 1) / rate
+    last = centre + radius_mm * 1e-3 * np.array([np.cos(2 * np.pi * t), np.sin(2 * np.pi * t), 0.0])
+    np.testing.assert_allclose(_after(out, "last target (mm)"), last * 1e3, rtol=0, atol=5e-10 + 1e-9)
+    T = _after(out, "last tensions (N)")
+    assert T.min() >= 0.1 - 5e-10
+    tip = vnlkit.tip_pose(m, _closed_form_by_hand(m, T))[:3, 3]
+    np.testing.assert_allclose(tip, last, rtol=0, atol=1e-8)  # 9-dp rounding of T moves the tip < 1e-9 m
+    warm, cold = _nums(_line(out, "model evaluations"))
+    assert warm < cold  # the warm start's claim: fewer model evaluations than from a cold start

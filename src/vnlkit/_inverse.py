@@ -14,6 +14,7 @@ squares on the same balance.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -222,13 +223,16 @@ class TipSolution:
 
 def tensions_for_tip(manipulator, position, orientation=None, min_tension: float = 0.1, loads=None, *,
                      max_tension: float = np.inf, starts: int = 12, position_tol: float = 1e-7,
-                     orientation_tol: float = 1e-6, seed: int = 0) -> TipSolution:
+                     orientation_tol: float = 1e-6, seed: int = 0, initial=None,
+                     kernel: str = "auto") -> TipSolution:
     """Tensions that put the tip at a position (and optionally an orientation).
 
-    Bounded nonlinear least squares over the tensions (``scipy.optimize.least_squares``,
-    trust-region reflective) with the analytic Jacobian
-    ``d tip / dT = J_tip K^{-1} A^T`` of the forward equilibrium, from several
-    starts; the best is kept.
+    Bounded nonlinear least squares over the tensions with the analytic
+    Jacobian ``d tip / dT = J_tip K^{-1} A^T`` of the forward equilibrium, from
+    several starts; the best is kept.  Equal circles without loads (the closed
+    form) run a compiled bounded Levenberg-Marquardt (``vnlkit._kernels``,
+    tens of microseconds); other faces, loads or ``kernel="numpy"`` run
+    ``scipy.optimize.least_squares`` (trust-region reflective).
 
     Parameters
     ----------
@@ -240,22 +244,35 @@ def tensions_for_tip(manipulator, position, orientation=None, min_tension: float
         N, bounds on every tension.
     loads : Loads, optional
     starts : int
-        Starting points tried (uniform tensions first, then random ones).
+        Starting points tried (uniform tensions first, then random ones) until one reaches the target.
     position_tol, orientation_tol : float
         m and rad: what counts as reached.
+    initial : TipSolution or array_like, shape (n_tendons,), optional
+        N, a warm start (for a trajectory: the last target's solution).  Tried
+        first; the other starts follow only if it does not reach the target.
+    kernel : {"auto", "numba", "numpy"}
+        ``"numpy"``: the scipy solver even where the compiled one applies.
 
     Returns
     -------
     TipSolution
-    """
-    from scipy import optimize
-    from scipy.spatial.transform import Rotation
 
-    from ._statics import solve
+    Examples
+    --------
+    >>> import vnlkit
+    >>> target = vnlkit.solve("paper-6", [1, 2, 3, 1, 2, 1, 0.5, 1.0]).tip_pose[:3, 3]
+    >>> sol = vnlkit.tensions_for_tip("paper-6", target)
+    >>> bool(sol.reachable), bool(sol.position_error < 1e-7)
+    (True, True)
+    >>> step = vnlkit.tensions_for_tip("paper-6", target + [0.0, 0.0005, 0.0], initial=sol)  # warm start
+    >>> bool(step.reachable)
+    True
+    """
+    from . import _kernels
 
     m, loads = _setup(manipulator, loads)
-    p_target = as_real_array(position, "position")
-    if p_target.shape != (3,) or not np.all(np.isfinite(p_target)):
+    p_target = np.ascontiguousarray(as_real_array(position, "position"))
+    if p_target.shape != (3,) or not np.isfinite(p_target).all():
         raise ShapeError(f"Expected `position` to be 3 finite numbers (m), got {np.asarray(position).tolist()}")
     if np.abs(p_target).max() > 10.0:  # vnlkit's largest length (LENGTH_RANGE): far beyond any reach
         raise ShapeError(f"Expected `position` within 10 m of the base (m), got {p_target.tolist()}")
@@ -266,24 +283,98 @@ def tensions_for_tip(manipulator, position, orientation=None, min_tension: float
             raise ShapeError(f"Expected `orientation` to have shape (3, 3), got {R_target.shape}")
         if not np.allclose(R_target @ R_target.T, np.eye(3), atol=1e-9) or np.linalg.det(R_target) < 0:
             raise ShapeError("`orientation` must be a rotation matrix")
-    length = m.straight_length
+    if kernel not in ("auto", "numba", "numpy"):
+        raise ValueError(f"Expected `kernel` to be one of 'auto', 'numba', 'numpy', got {kernel!r}")
+    if not (np.isfinite(min_tension) and min_tension >= 0):
+        raise ValueError(f"Expected `min_tension` >= 0 and finite, got {min_tension}")
+    if not max_tension > min_tension:
+        raise ValueError(f"Expected `max_tension` > `min_tension` ({min_tension} N), got {max_tension}")
     lo = np.full(m.n_tendons, float(min_tension))
     hi = np.full(m.n_tendons, float(max_tension))
+    x_init = None
+    if initial is not None:
+        x_init = as_real_array(initial.tensions if isinstance(initial, TipSolution) else initial, "initial")
+        if x_init.shape != (m.n_tendons,) or not np.all(np.isfinite(x_init)):
+            raise ShapeError(f"Expected `initial` to be {m.n_tendons} finite tensions (N), "
+                             f"got {np.asarray(x_init).tolist()}")
+        x_init = np.clip(x_init, lo, hi)
+    base = max(1.0, 2 * min_tension)
+
+    def start_points():
+        if x_init is not None:
+            yield x_init, True
+        rng = None
+        for s in range(max(1, starts)):
+            if s == 1:
+                rng = np.random.default_rng(seed)
+            x0 = np.full(m.n_tendons, base) if s == 0 else base * rng.uniform(0.5, 3.0, m.n_tendons)
+            yield np.clip(x0, lo, np.where(np.isfinite(hi), hi, np.inf)), False
+
+    length = m.straight_length
+    if kernel != "numpy" and _kernels.AVAILABLE and m.equal_circles and loads is None:
+        return _tip_compiled(m, p_target, R_target, lo, hi, start_points(), position_tol, orientation_tol, length)
+    return _tip_scipy(m, p_target, R_target, lo, hi, loads, start_points(), position_tol, orientation_tol, length)
+
+
+def _rotation_angle(R):
+    """The angle of a rotation matrix, rad (atan2 of its skew and symmetric parts: accurate near 0)."""
+    s = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return float(np.arctan2(np.linalg.norm(s), 0.5 * (np.trace(R) - 1.0)))
+
+
+def _tip_result(m, T, p_target, R_target, loads, position_tol, orientation_tol, nfev):
+    from ._statics import solve
+
+    res = solve(m, T, loads=loads if loads is not None else Loads())
+    return _tip_finish(T, res.joint_angles, res.tip_pose, p_target, R_target, position_tol, orientation_tol,
+                       nfev + 1)
+
+
+def _tip_finish(T, phi, pose, p_target, R_target, position_tol, orientation_tol, nfev):
+    d = pose[:3, 3] - p_target
+    perr = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    oerr = 0.0 if R_target is None else _rotation_angle(pose[:3, :3] @ R_target.T)
+    ok = perr <= position_tol and (R_target is None or oerr <= orientation_tol)
+    return TipSolution(T, phi, pose, perr, oerr, bool(ok), nfev)
+
+
+def _tip_compiled(m, p_target, R_target, lo, hi, points, position_tol, orientation_tol, length):
+    """Equal circles, no loads: :func:`vnlkit._kernels.tip_inverse` from each start until one reaches."""
+    from ._kernels import tip_inverse
+
+    good = 0.1 * min(position_tol, orientation_tol * length if R_target is not None else np.inf)
+    best, best_res, nfev = None, np.inf, 0
+    for x0, warm in points:  # a warm start is near: little damping at first
+        out = tip_inverse(m, x0, lo, hi, p_target, R_target, length, True, 1e-3 * good,
+                          lam0=1e-6 if warm else 1e-3)
+        nfev += out[2]
+        if out[1] < best_res and out[5] == 0:
+            best, best_res = out, out[1]
+        if best_res <= good:
+            break
+    if best is None:
+        raise SolveError("tensions_for_tip: no start converged")
+    T, _, _, phi, pose, _ = best  # the forward solve at T as vnlkit.solve runs it (the same kernel)
+    return _tip_finish(T, phi, pose, p_target, R_target, position_tol, orientation_tol, nfev + 1)
+
+
+def _tip_scipy(m, p_target, R_target, lo, hi, loads, points, position_tol, orientation_tol, length):
+    """Any faces and loads: ``scipy.optimize.least_squares`` (trf) from each start until one reaches."""
+    from scipy import optimize
+    from scipy.spatial.transform import Rotation
+
+    from ._loads import stiffness_matrix
+    from ._statics import solve
+
     solve_loads = loads if loads is not None else Loads()
     count = {"n": 0}
 
-    def forward(T):
+    def residual_and_jac(T):
         count["n"] += 1
         res = solve(m, T, loads=solve_loads)
-        return res
-
-    def residual_and_jac(T):
-        res = forward(T)
         phi = res.joint_angles
         pose = res.tip_pose
         J = kin.tip_jacobian(m, phi)
-        from ._loads import stiffness_matrix
-
         K = stiffness_matrix(m, T, phi, loads)
         a, _ = moment_arms(m, phi)
         dphi = -np.linalg.solve(K, a.T)  # d phi / d T
@@ -308,12 +399,8 @@ def tensions_for_tip(manipulator, position, orientation=None, min_tension: float
         fun(T)
         return cache[T.tobytes()][1]
 
-    rng = np.random.default_rng(seed)
     best = None
-    base = max(1.0, 2 * min_tension)
-    for s in range(max(1, starts)):
-        x0 = np.full(m.n_tendons, base) if s == 0 else base * rng.uniform(0.5, 3.0, m.n_tendons)
-        x0 = np.clip(x0, lo, np.where(np.isfinite(hi), hi, np.inf))
+    for x0, _ in points:
         try:
             fit = optimize.least_squares(fun, x0, jac=jac, bounds=(lo, hi), method="trf", x_scale="jac",
                                          xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
@@ -326,15 +413,10 @@ def tensions_for_tip(manipulator, position, orientation=None, min_tension: float
     if best is None:
         raise SolveError("tensions_for_tip: no start converged")
     T = best.x
+    min_tension = lo[0]
     if loads is None:  # shape depends only on tension ratios: the smallest tensions that keep it
         T = T * (min_tension / T.min()) if min_tension > 0 else T
-    res = forward(T)
-    pose = res.tip_pose
-    perr = float(np.linalg.norm(pose[:3, 3] - p_target))
-    oerr = 0.0 if R_target is None else float(np.linalg.norm(
-        Rotation.from_matrix(pose[:3, :3] @ R_target.T).as_rotvec()))
-    ok = perr <= position_tol and (R_target is None or oerr <= orientation_tol)
-    return TipSolution(T, res.joint_angles, pose, perr, oerr, bool(ok), count["n"])
+    return _tip_result(m, T, p_target, R_target, loads, position_tol, orientation_tol, count["n"])
 
 
 @dataclass(frozen=True)

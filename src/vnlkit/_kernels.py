@@ -209,10 +209,14 @@ def _compiled(name):
         import numba
 
         g = globals()
-        if not _JIT:  # the helpers the kernels call, compiled to be inlined
+        if "_joint" not in _JIT:  # the helpers the kernels call, compiled to be inlined
+            _JIT["_joint"] = True
             g["_joint"] = numba.njit(inline="always")(_joint)
             g["_cross"] = numba.njit(inline="always")(_cross)
             g["_atan"] = numba.njit(inline="always")(_atan)
+        if name == "_tip_lm":
+            g["_tip_eval"] = _compiled("_tip_eval")
+            g["_tip_step"] = _compiled("_tip_step")
         # reassociation and contraction only: NaN and inf keep their meaning (the status checks rely on them)
         fast = {"reassoc", "contract", "nsz", "arcp"} if name == "_closed_form_rows" else False
         _JIT[name] = numba.njit(cache=True, nogil=True, fastmath=fast)(g[name])
@@ -420,3 +424,254 @@ def loaded_terms(manipulator, T, phi, point_loads, scale):
     K = np.empty((B, n, n))
     _compiled("_loaded_rows")(T, phi, scale, psi, Xf, r, ct, st, L, bodies, local, forces, moments, G, K)
     return G, K
+
+
+# ------------------------------------------------------------------------------------------- tip-target inverse
+def _tip_eval(T, C, L, p_t, Rt, use_R, length, r, J):  # pragma: no cover - compiled
+    """Residual ``r`` (3 or 6: tip position minus target, m; then ``length`` times the rotation vector of
+    ``R_tip Rt^T``) and its Jacobian ``J`` (rows, n_tendons) in the tensions, of the load-free closed form.
+
+    ``d phi_k / d T_j = -2 (den_k y_jk - num_k h_jk) / (num_k^2 + den_k^2)`` and the tip Jacobian's
+    column ``[u_k x (p_tip - c_k); u_k]`` (``vnlkit._kinematics.tip_jacobian``).  The orientation rows use
+    the angular velocity (exact at the target, where the rotation vector is zero).  Returns
+    ``(ok, |r|^2)``; ``ok`` is False when a joint is crossed by no tension (no equilibrium).
+    """
+    n = C.shape[0]
+    mt = T.shape[0]
+    k_rows = 6 if use_R else 3
+    D = np.empty((n, mt))
+    CH = np.empty(n)
+    SH = np.empty(n)
+    for k in range(n):
+        num = 0.0
+        den = 0.0
+        for j in range(mt):
+            num += T[j] * C[k, j]
+            den += T[j] * C[k, mt + j]
+        if not (den > 0.0):
+            return False, math.inf
+        q = num * num + den * den
+        for j in range(mt):
+            D[k, j] = -2.0 * (den * C[k, j] - num * C[k, mt + j]) / q
+        tq = -num / den
+        ch = 1.0 / math.sqrt(1.0 + tq * tq)
+        CH[k] = ch
+        SH[k] = tq * ch
+    U = np.empty((n, 3))
+    Cc = np.empty((n, 3))
+    R = np.eye(3)
+    P = np.zeros(3)
+    P[2] = L[0]
+    for k in range(n):
+        c = C[k, 2 * mt]
+        s = C[k, 2 * mt + 1]
+        rk = C[k, 2 * mt + 2]
+        ch = CH[k]
+        sh = SH[k]
+        cl0, cl1, cl2 = rk * s * sh, -rk * c * sh, rk * (ch - 1.0)
+        for a in range(3):
+            U[k, a] = R[a, 0] * c + R[a, 1] * s
+            Cc[k, a] = P[a] + R[a, 0] * cl0 + R[a, 1] * cl1 + R[a, 2] * cl2
+        a00, a01, a02, a11, a12, cp, tx, ty, tz = _joint(ch, sh, 2.0 * sh * ch, ch * ch - sh * sh, c, s, rk)
+        Lk = L[k + 1]
+        for a in range(3):
+            R0, R1, R2 = R[a, 0], R[a, 1], R[a, 2]
+            n2 = R0 * a02 + R1 * a12 + R2 * cp
+            P[a] += R0 * tx + R1 * ty + R2 * tz + n2 * Lk
+            R[a, 0] = R0 * a00 + R1 * a01 - R2 * a02
+            R[a, 1] = R0 * a01 + R1 * a11 - R2 * a12
+            R[a, 2] = n2
+    for a in range(3):
+        r[a] = P[a] - p_t[a]
+    if use_R:
+        E = np.empty((3, 3))
+        for a in range(3):
+            for b in range(3):
+                E[a, b] = R[a, 0] * Rt[b, 0] + R[a, 1] * Rt[b, 1] + R[a, 2] * Rt[b, 2]
+        s0 = 0.5 * (E[2, 1] - E[1, 2])
+        s1 = 0.5 * (E[0, 2] - E[2, 0])
+        s2 = 0.5 * (E[1, 0] - E[0, 1])
+        sn = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+        ang = math.atan2(sn, 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0))
+        f = length * (ang / sn if sn > 1e-300 else 1.0)
+        r[3] = f * s0
+        r[4] = f * s1
+        r[5] = f * s2
+    Jp = np.empty((k_rows, n))
+    for k in range(n):
+        d0, d1, d2 = P[0] - Cc[k, 0], P[1] - Cc[k, 1], P[2] - Cc[k, 2]
+        x0, x1, x2 = _cross(U[k, 0], U[k, 1], U[k, 2], d0, d1, d2)
+        Jp[0, k] = x0
+        Jp[1, k] = x1
+        Jp[2, k] = x2
+        if use_R:
+            Jp[3, k] = U[k, 0] * length
+            Jp[4, k] = U[k, 1] * length
+            Jp[5, k] = U[k, 2] * length
+    for i in range(k_rows):
+        for j in range(mt):
+            acc = 0.0
+            for k in range(n):
+                acc += Jp[i, k] * D[k, j]
+            J[i, j] = acc
+    cost = 0.0
+    for i in range(k_rows):
+        cost += r[i] * r[i]
+    return True, cost
+
+
+def _tip_step(J, r, T, lo, hi, free, lam, A, y, Tn):  # pragma: no cover - compiled
+    """The damped minimum-norm step over the free tensions into ``Tn`` (projected on the box); a tension at a
+    bound that the step would push out is held and the step recomputed.  False if the system is singular."""
+    k_rows, mt = J.shape
+    for _ in range(mt + 1):
+        scale = 0.0
+        for a in range(k_rows):
+            for b in range(k_rows):
+                acc = 0.0
+                for j in range(mt):
+                    if free[j]:
+                        acc += J[a, j] * J[b, j]
+                A[a, b] = acc
+            if A[a, a] > scale:
+                scale = A[a, a]
+        if not (scale > 0.0):
+            return False
+        for a in range(k_rows):
+            A[a, a] += lam * scale
+            y[a] = -r[a]
+        # Cholesky solve of the (k, k) system (symmetric positive definite with the damping)
+        for a in range(k_rows):
+            for b in range(a + 1):
+                acc = A[a, b]
+                for e in range(b):
+                    acc -= A[a, e] * A[b, e]
+                if a == b:
+                    if not (acc > 0.0):
+                        return False
+                    A[a, a] = math.sqrt(acc)
+                else:
+                    A[a, b] = acc / A[b, b]
+        for a in range(k_rows):
+            acc = y[a]
+            for e in range(a):
+                acc -= A[a, e] * y[e]
+            y[a] = acc / A[a, a]
+        for a in range(k_rows - 1, -1, -1):
+            acc = y[a]
+            for e in range(a + 1, k_rows):
+                acc -= A[e, a] * y[e]
+            y[a] = acc / A[a, a]
+        again = False
+        for j in range(mt):
+            step = 0.0
+            if free[j]:
+                for a in range(k_rows):
+                    step += J[a, j] * y[a]
+                if (T[j] <= lo[j] and step < 0.0) or (T[j] >= hi[j] and step > 0.0):
+                    free[j] = False
+                    again = True
+            v = T[j] + step
+            Tn[j] = lo[j] if v < lo[j] else (hi[j] if v > hi[j] else v)
+        if not again:
+            return True
+    return True
+
+
+def _tip_lm(T, C, L, lo, hi, p_t, Rt, use_R, length, rescale, stop, max_iter, lam0):  # pragma: no cover - compiled
+    """Bounded Levenberg-Marquardt on :func:`_tip_eval`'s residual from ``T`` (updated in place).
+
+    Each step is the damped minimum-norm Gauss-Newton step ``dT = J_F^T (J_F J_F^T + lam I)^{-1} (-r)``
+    over the free tensions ``F`` (those at a bound whose gradient pushes out of the box are held), then
+    projected on the box; a step that does not lower ``|r|`` is refused and the damping raised.  With
+    ``rescale`` (no loads: the shape depends on the tension ratios only) every accepted point is scaled so
+    that its smallest tension is ``lo``.  ``lam0``: the first damping (relative to the largest diagonal of
+    ``J J^T``).  Stops once ``|r| <= stop``.  Returns ``(|r|, evaluations)``.
+    """
+    mt = T.shape[0]
+    k_rows = 6 if use_R else 3
+    r = np.empty(k_rows)
+    J = np.empty((k_rows, mt))
+    r2 = np.empty(k_rows)
+    J2 = np.empty((k_rows, mt))
+    Tn = np.empty(mt)
+    free = np.empty(mt, dtype=np.bool_)
+    A = np.empty((k_rows, k_rows))
+    y = np.empty(k_rows)
+    ok, cost = _tip_eval(T, C, L, p_t, Rt, use_R, length, r, J)
+    nfev = 1
+    if not ok:
+        return math.inf, nfev
+    lam = lam0
+    stop2 = stop * stop
+    for _ in range(max_iter):
+        if cost <= stop2:
+            break
+        for j in range(mt):
+            g = 0.0
+            for i in range(k_rows):
+                g += J[i, j] * r[i]
+            free[j] = not ((T[j] <= lo[j] and g > 0.0) or (T[j] >= hi[j] and g < 0.0))
+        good = _tip_step(J, r, T, lo, hi, free, lam, A, y, Tn)
+        if not good:
+            lam *= 10.0
+            if lam > 1e12:
+                break
+            continue
+        ok, c2 = _tip_eval(Tn, C, L, p_t, Rt, use_R, length, r2, J2)
+        nfev += 1
+        if ok and c2 < cost:
+            f = 1.0
+            if rescale:
+                tmin = Tn[0]
+                for j in range(1, mt):
+                    if Tn[j] < tmin:
+                        tmin = Tn[j]
+                if tmin > 0.0 and lo[0] > 0.0:
+                    f = lo[0] / tmin
+            for j in range(mt):
+                T[j] = Tn[j] * f
+                for i in range(k_rows):
+                    J[i, j] = J2[i, j] / f
+            for i in range(k_rows):
+                r[i] = r2[i]
+            cost = c2
+            lam = max(lam * 0.2, 1e-15)
+        else:
+            lam *= 8.0
+            if lam > 1e12:
+                break
+    return math.sqrt(cost), nfev
+
+
+def tip_inverse(manipulator, T0, lo, hi, p_target, R_target, length, rescale, stop, max_iter=200, lam0=1e-3):
+    """Compiled :func:`_tip_lm` from ``T0`` (equal circles, no loads): ``(T, |r|, evaluations, phi, pose,
+    status)``, the last three the forward solve at ``T`` by :func:`closed_form_batch`'s kernel (its numbers,
+    bit for bit)."""
+    C, L = constants(manipulator)
+    T = np.array(T0, dtype=np.float64)
+    use_R = R_target is not None
+    Rt = np.ascontiguousarray(R_target, dtype=np.float64) if use_R else _EYE
+    res, nfev = _compiled("_tip_lm")(T, C, L, lo, hi, p_target, Rt, use_R, float(length), bool(rescale),
+                                     float(stop), int(max_iter), float(lam0))
+    phi = np.empty((1, C.shape[0]))
+    pose = np.empty((1, 4, 4))
+    status = np.empty(1, dtype=np.int8)
+    _compiled("_closed_form_rows")(T[None], C, L, phi, pose, status)
+    return T, res, nfev, phi[0], pose[0], int(status[0])
+
+
+_EYE = np.eye(3)
+
+
+def tip_residual(manipulator, T, p_target, R_target=None, length=1.0):
+    """Compiled :func:`_tip_eval` (for tests): ``(ok, residual, Jacobian)``."""
+    C, L = constants(manipulator)
+    use_R = R_target is not None
+    k = 6 if use_R else 3
+    r = np.empty(k)
+    J = np.empty((k, manipulator.n_tendons))
+    Rt = np.ascontiguousarray(R_target, dtype=np.float64) if use_R else np.eye(3)
+    ok, _ = _compiled("_tip_eval")(np.ascontiguousarray(T, dtype=np.float64), C, L,
+                                   np.ascontiguousarray(p_target, dtype=np.float64), Rt, use_R, float(length), r, J)
+    return ok, r, J
