@@ -94,3 +94,14 @@ def test_bounds_hold_and_an_unreachable_target_is_the_nearest():
     assert (sol.tensions >= 0.5 - 1e-12).all() and (sol.tensions <= 2.0 + 1e-12).all()
     far = vnlkit.tensions_for_tip(m, [0.0, 0.0, 0.5], starts=2)  # above the straight tip: out of reach
     assert not far.reachable and far.position_error == pytest.approx(0.5 - m.straight_length, rel=1e-6)
+
+
+def test_displacements_for_tip_follows_with_a_warm_start():
+    m = vnlkit.load("paper-6")
+    target = vnlkit.solve(m, [1, 2, 3, 1, 2, 1, 0.5, 1.0]).tip_pose[:3, 3]
+    k = np.full(m.n_tendons, 2000.0)  # N/m
+    first = vnlkit.displacements_for_tip(m, target, stiffnesses=k, pretensions=np.full(m.n_tendons, 0.5))
+    step = vnlkit.displacements_for_tip(m, target + [5e-4, 0.0, 0.0], stiffnesses=k, pretensions=np.full(m.n_tendons, 0.5), initial=first)
+    assert first.reachable and step.reachable
+    np.testing.assert_allclose(vnlkit.solve(m, step.tensions, kernel="numpy").tip_pose[:3, 3], target + [5e-4, 0, 0],
+                               rtol=0, atol=1e-9)

@@ -248,7 +248,8 @@ def tensions_for_tip(manipulator, position, orientation=None, min_tension: float
     position_tol, orientation_tol : float
         m and rad: what counts as reached.
     initial : TipSolution or array_like, shape (n_tendons,), optional
-        N, a warm start (for a trajectory: the last target's solution).  Tried
+        N, a warm start (for a trajectory: the last target's solution; any
+        result with ``.tensions``, such as :func:`vnlkit.displacements_for_tip`'s).  Tried
         first; the other starts follow only if it does not reach the target.
     kernel : {"auto", "numba", "numpy"}
         ``"numpy"``: the scipy solver even where the compiled one applies.
@@ -293,7 +294,7 @@ def tensions_for_tip(manipulator, position, orientation=None, min_tension: float
     hi = np.full(m.n_tendons, float(max_tension))
     x_init = None
     if initial is not None:
-        x_init = as_real_array(initial.tensions if isinstance(initial, TipSolution) else initial, "initial")
+        x_init = as_real_array(getattr(initial, "tensions", initial), "initial")  # a solution, or tensions
         if x_init.shape != (m.n_tendons,) or not np.all(np.isfinite(x_init)):
             raise ShapeError(f"Expected `initial` to be {m.n_tendons} finite tensions (N), "
                              f"got {np.asarray(x_init).tolist()}")
