@@ -39,8 +39,20 @@ def constants(manipulator):
         th = m.joint_orientations
         C = np.concatenate([m.crossing_offsets.T, m.crossing_heights.T, np.cos(th)[:, None], np.sin(th)[:, None],
                             m.curve_radii[:, None]], axis=1)
+        X = np.zeros((m.n_joints, m.n_tendons + 1), dtype=np.int64)  # per joint: count, crossing tendons
+        for k in range(m.n_joints):
+            js = np.flatnonzero(m.crossing[:, k])
+            X[k, 0] = js.size
+            X[k, 1:1 + js.size] = js
         cache["closed"] = (np.ascontiguousarray(C), np.ascontiguousarray(m.disk_lengths))
+        cache["crossing_lists"] = X
     return cache["closed"]
+
+
+def crossing_lists(manipulator):
+    """``(n, m + 1)`` int64: per joint the number of tendons crossing it, then their indices (cached)."""
+    constants(manipulator)
+    return manipulator.__dict__["_kernel_cache"]["crossing_lists"]
 
 
 _BLOCK = 256
@@ -82,45 +94,62 @@ def _joint(ch, sh, sp, cp, c, s, r):  # pragma: no cover - compiled
             r * (2.0 * ch - cp - 1.0))
 
 
-def _closed_form_rows(T, C, L, phi, pose, status):  # pragma: no cover - compiled
-    """Rows in blocks: per row the status, angles and half-angle cosines/sines; then the pose chain
-    joint by joint across the block, a loop without calls that the compiler vectorises over rows."""
+def _closed_form_rows(T, C, L, X, phi, pose, status):  # pragma: no cover - compiled
+    """Rows in blocks: the block's tensions transposed (tendon-major, so that every loop below runs over
+    rows and vectorises), the status flags, the two tension sums of every joint over its crossing tendons
+    only (``X[k, 0]`` of them, indices ``X[k, 1:]``), then angles, half-angle cosines/sines and the pose
+    chain joint by joint across the block."""
     B, mt = T.shape
     n = C.shape[0]
     bad = 0
+    TT = np.empty((mt, _BLOCK))
+    NF = np.empty(_BLOCK, dtype=np.bool_)
+    NG = np.empty(_BLOCK, dtype=np.bool_)
+    OR = np.empty(_BLOCK, dtype=np.bool_)
+    SL = np.empty(_BLOCK, dtype=np.bool_)
+    NUM = np.empty(_BLOCK)
+    DEN = np.empty(_BLOCK)
     CH = np.empty((n, _BLOCK))
     SH = np.empty((n, _BLOCK))
     PH = np.empty((n, _BLOCK))
-    R = np.empty((9, _BLOCK))
+    R = np.empty((4, _BLOCK))  # the chain's quaternion
     P = np.empty((3, _BLOCK))
     for start in range(0, B, _BLOCK):
         nb = min(_BLOCK, B - start)
         for i in range(nb):
-            b = start + i
-            code = 0
+            NF[i] = False
+            NG[i] = False
+            OR[i] = False
+            SL[i] = False
+        for i in range(nb):
             for j in range(mt):
-                t = T[b, j]
-                if not (abs(t) < math.inf):  # NaN or infinite
-                    code = 1
-                    break
-                if t < 0.0 and (code == 0 or code == 7):
-                    code = 2
-                if code == 0 and ((0.0 < t < _TMIN) or t > _TMAX):
-                    code = 7  # Status.TENSION_OUT_OF_RANGE (unless a tension is negative or not finite)
-            if code == 0:
-                for k in range(n):
-                    num = 0.0
-                    den = 0.0
-                    for j in range(mt):
-                        t = T[b, j]
-                        num += t * C[k, j]
-                        den += t * C[k, mt + j]
-                    if not (den > 0.0):  # S > 0 for every crossing tendon: no tension crosses joint k
-                        code = 3
-                        break
-                    # tan(phi/2) = -num/den with den > 0, so |phi/2| < pi/2
-                    SH[k, i] = -num / den
-            status[b] = code
+                TT[j, i] = T[start + i, j]
+        for j in range(mt):
+            for i in range(nb):
+                t = TT[j, i]
+                NF[i] |= ~(abs(t) < math.inf)  # NaN or infinite (bitwise, not `or`: no branches)
+                NG[i] |= t < 0.0
+                OR[i] |= ((0.0 < t) & (t < _TMIN)) | (t > _TMAX)
+        for k in range(n):
+            for i in range(nb):
+                NUM[i] = 0.0
+                DEN[i] = 0.0
+            for q in range(X[k, 0]):
+                j = X[k, q + 1]
+                y = C[k, j]
+                h = C[k, mt + j]
+                for i in range(nb):
+                    t = TT[j, i]
+                    NUM[i] += t * y
+                    DEN[i] += t * h
+            # tan(phi/2) = -num/den with den > 0, so |phi/2| < pi/2; den <= 0: no tension crosses joint k
+            for i in range(nb):
+                SL[i] |= not (DEN[i] > 0.0)
+                SH[k, i] = -NUM[i] / DEN[i] if DEN[i] > 0.0 else 0.0
+        for i in range(nb):
+            # Status: NONFINITE_TENSION, then NEGATIVE_TENSION, TENSION_OUT_OF_RANGE, SLACK_JOINT
+            code = 1 if NF[i] else (2 if NG[i] else (7 if OR[i] else (3 if SL[i] else 0)))
+            status[start + i] = code
             if code != 0:
                 bad += 1
                 for k in range(n):
@@ -138,16 +167,14 @@ def _closed_form_rows(T, C, L, phi, pose, status):  # pragma: no cover - compile
             ok = status[b] == 0
             for k in range(n):
                 phi[b, k] = PH[k, i] if ok else math.nan
+        # the chain as a unit quaternion (w, x, y, z) of the frame below joint k and its apex P: joint k turns by
+        # (cos(phi/2), sin(phi/2) u), u = (c, s, 0), and moves P by the lower frame's
+        # (s W, -c W, Z), W = r (2 sin(phi/2) - sin phi) + L sin phi, Z = r (2 cos(phi/2) - cos phi - 1) + L cos phi
         for i in range(nb):
             R[0, i] = 1.0
             R[1, i] = 0.0
             R[2, i] = 0.0
             R[3, i] = 0.0
-            R[4, i] = 1.0
-            R[5, i] = 0.0
-            R[6, i] = 0.0
-            R[7, i] = 0.0
-            R[8, i] = 1.0
             P[0, i] = 0.0
             P[1, i] = 0.0
             P[2, i] = L[0]
@@ -159,31 +186,29 @@ def _closed_form_rows(T, C, L, phi, pose, status):  # pragma: no cover - compile
             for i in range(nb):
                 ch = CH[k, i]
                 sh = SH[k, i]
-                a00, a01, a02, a11, a12, cp, tx, ty, tz = _joint(ch, sh, 2.0 * sh * ch, ch * ch - sh * sh, c, s, rk)
-                R00 = R[0, i]
-                R01 = R[1, i]
-                R02 = R[2, i]
-                R10 = R[3, i]
-                R11 = R[4, i]
-                R12 = R[5, i]
-                R20 = R[6, i]
-                R21 = R[7, i]
-                R22 = R[8, i]
-                n02 = R00 * a02 + R01 * a12 + R02 * cp
-                n12 = R10 * a02 + R11 * a12 + R12 * cp
-                n22 = R20 * a02 + R21 * a12 + R22 * cp
-                P[0, i] += R00 * tx + R01 * ty + R02 * tz + n02 * Lk
-                P[1, i] += R10 * tx + R11 * ty + R12 * tz + n12 * Lk
-                P[2, i] += R20 * tx + R21 * ty + R22 * tz + n22 * Lk
-                R[0, i] = R00 * a00 + R01 * a01 - R02 * a02
-                R[1, i] = R00 * a01 + R01 * a11 - R02 * a12
-                R[2, i] = n02
-                R[3, i] = R10 * a00 + R11 * a01 - R12 * a02
-                R[4, i] = R10 * a01 + R11 * a11 - R12 * a12
-                R[5, i] = n12
-                R[6, i] = R20 * a00 + R21 * a01 - R22 * a02
-                R[7, i] = R20 * a01 + R21 * a11 - R22 * a12
-                R[8, i] = n22
+                sp = 2.0 * sh * ch
+                cp = ch * ch - sh * sh
+                W = rk * (2.0 * sh - sp) + Lk * sp
+                v0 = s * W
+                v1 = -c * W
+                v2 = rk * (2.0 * ch - cp - 1.0) + Lk * cp
+                qw = R[0, i]
+                qx = R[1, i]
+                qy = R[2, i]
+                qz = R[3, i]
+                # v' = v + qw t + q x t, t = 2 q x v
+                t0 = 2.0 * (qy * v2 - qz * v1)
+                t1 = 2.0 * (qz * v0 - qx * v2)
+                t2 = 2.0 * (qx * v1 - qy * v0)
+                P[0, i] += v0 + qw * t0 + (qy * t2 - qz * t1)
+                P[1, i] += v1 + qw * t1 + (qz * t0 - qx * t2)
+                P[2, i] += v2 + qw * t2 + (qx * t1 - qy * t0)
+                bx = sh * c
+                by = sh * s
+                R[0, i] = qw * ch - qx * bx - qy * by
+                R[1, i] = qw * bx + qx * ch - qz * by
+                R[2, i] = qw * by + qy * ch + qz * bx
+                R[3, i] = qx * by - qy * bx + qz * ch
         for i in range(nb):
             b = start + i
             if status[b] != 0:
@@ -191,9 +216,20 @@ def _closed_form_rows(T, C, L, phi, pose, status):  # pragma: no cover - compile
                     for e in range(4):
                         pose[b, q, e] = math.nan
                 continue
+            qw = R[0, i]
+            qx = R[1, i]
+            qy = R[2, i]
+            qz = R[3, i]
+            pose[b, 0, 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
+            pose[b, 0, 1] = 2.0 * (qx * qy - qz * qw)
+            pose[b, 0, 2] = 2.0 * (qx * qz + qy * qw)
+            pose[b, 1, 0] = 2.0 * (qx * qy + qz * qw)
+            pose[b, 1, 1] = 1.0 - 2.0 * (qx * qx + qz * qz)
+            pose[b, 1, 2] = 2.0 * (qy * qz - qx * qw)
+            pose[b, 2, 0] = 2.0 * (qx * qz - qy * qw)
+            pose[b, 2, 1] = 2.0 * (qy * qz + qx * qw)
+            pose[b, 2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
             for q in range(3):
-                for e in range(3):
-                    pose[b, q, e] = R[3 * q + e, i]
                 pose[b, q, 3] = P[q, i]
                 pose[b, 3, q] = 0.0
             pose[b, 3, 3] = 1.0
@@ -229,6 +265,7 @@ def closed_form_batch(manipulator, T2):
     ``T2`` must be C-contiguous float64.
     """
     C, L = constants(manipulator)
+    X = crossing_lists(manipulator)
     B = T2.shape[0]
     n = manipulator.n_joints
     phi = np.empty((B, n))
@@ -237,13 +274,13 @@ def closed_form_batch(manipulator, T2):
     kernel = _compiled("_closed_form_rows")
     threads = min(num_threads(), B // _MIN_ROWS_PER_THREAD)
     if threads <= 1:
-        bad = kernel(T2, C, L, phi, pose, status)
+        bad = kernel(T2, C, L, X, phi, pose, status)
     else:  # the kernel releases the GIL (nogil): contiguous row ranges on threads, one per core
         from concurrent.futures import ThreadPoolExecutor
 
         edges = np.linspace(0, B, threads + 1).astype(int)
         with ThreadPoolExecutor(threads) as pool:
-            parts = [pool.submit(kernel, T2[a:b], C, L, phi[a:b], pose[a:b], status[a:b])
+            parts = [pool.submit(kernel, T2[a:b], C, L, X, phi[a:b], pose[a:b], status[a:b])
                      for a, b in zip(edges[:-1], edges[1:])]
             bad = sum(f.result() for f in parts)
     return phi, pose, status, bad
@@ -657,7 +694,7 @@ def tip_inverse(manipulator, T0, lo, hi, p_target, R_target, length, rescale, st
     phi = np.empty((1, C.shape[0]))
     pose = np.empty((1, 4, 4))
     status = np.empty(1, dtype=np.int8)
-    _compiled("_closed_form_rows")(T[None], C, L, phi, pose, status)
+    _compiled("_closed_form_rows")(T[None], C, L, crossing_lists(manipulator), phi, pose, status)
     return T, res, nfev, phi[0], pose[0], int(status[0])
 
 
