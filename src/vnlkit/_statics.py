@@ -58,8 +58,14 @@ def closed_form_angles(manipulator, tensions, kernel: str = "auto") -> np.ndarra
     T = np.asarray(tensions, dtype=float)
     if not manipulator.equal_circles:
         return decoupled_angles(manipulator, T, kernel=kernel)[0]
-    if kernel != "numpy" and _kernels.AVAILABLE and T.ndim >= 1 and T.shape[-1] == manipulator.n_tendons:
-        phi = _kernels.closed_form_batch(manipulator, np.ascontiguousarray(T.reshape(-1, T.shape[-1])))[0]
+    if T.ndim >= 1 and T.shape[-1] == manipulator.n_tendons:
+        T2 = np.ascontiguousarray(T.reshape(-1, T.shape[-1]))
+        if kernel != "numpy" and _kernels.AVAILABLE:
+            phi = _kernels.closed_form_batch(manipulator, T2)[0]
+        else:  # numpy, in cache-sized chunks of rows (vnlkit._batch_numpy)
+            from . import _batch_numpy
+
+            phi = _batch_numpy.closed_form_batch(manipulator, T2, pose=False)[0]
         return phi.reshape(T.shape[:-1] + (manipulator.n_joints,))
     num, den = _sums(manipulator, T)
     with np.errstate(invalid="ignore"):
