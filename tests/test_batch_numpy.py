@@ -50,3 +50,21 @@ def test_closed_form_angles_numpy_path_uses_it():
     a = vnlkit.closed_form_angles(m, T.reshape(5, 10, -1), kernel="numpy")
     assert a.shape == (5, 10, m.n_joints)
     np.testing.assert_array_equal(a.reshape(50, -1), _batch_numpy.closed_form_batch(m, T, pose=False)[0])
+
+
+def test_solve_chunks_gives_the_whole_batch():
+    m = vnlkit.load("paper-6")
+    T = _rows(m, 1000)
+    whole = vnlkit.solve(m, T)
+    parts = list(vnlkit.solve_chunks(m, T, chunk_rows=300))
+    assert [s for s, _ in parts] == [0, 300, 600, 900]
+    np.testing.assert_array_equal(np.concatenate([r.tip_pose for _, r in parts]), whole.tip_pose)
+    np.testing.assert_array_equal(np.concatenate([r.status for _, r in parts]), whole.status)
+    # an iterable of arrays (a generator making the rows), numbered across arrays
+    gen = list(vnlkit.solve_chunks(m, (T[a:a + 250] for a in range(0, 1000, 250)), chunk_rows=200))
+    assert [s for s, _ in gen] == [0, 200, 250, 450, 500, 700, 750, 950]
+    np.testing.assert_array_equal(np.concatenate([r.joint_angles for _, r in gen]), whole.joint_angles)
+    with pytest.raises(ValueError, match="chunk_rows"):
+        next(vnlkit.solve_chunks(m, T, chunk_rows=0))
+    with pytest.raises(vnlkit.ShapeError, match="rows, 8"):
+        next(vnlkit.solve_chunks(m, T[:, :3]))

@@ -44,6 +44,7 @@ from ._statics import Equilibrium, closed_form_angles, contact_loads, recursion,
 from ._friction import edge_turns, solve_path, span_turns
 from ._tensions import Status
 from ._kernels import num_threads, set_num_threads
+from ._stream import solve_chunks
 from ._actuation import (
     ActuationError,
     ActuatorSolution,
@@ -91,6 +92,7 @@ __all__ = [
     "TABLE_II",
     # statics
     "solve",
+    "solve_chunks",
     "Equilibrium",
     "Status",
     "closed_form_angles",
