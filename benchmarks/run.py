@@ -101,11 +101,188 @@ def mixed_faces():
     return vnlkit.load("paper-6").replace(faces=faces, disk_lengths=np.full(10, 0.014))
 
 
+# ------------------------------------------------------------------ issue 14: ratios to the forward call
+def _best_cpu(fn, repeat, number=1):
+    """Best CPU time of this thread per call (immune to waiting for a core on a shared machine)."""
+    best = np.inf
+    for _ in range(repeat):
+        t = time.thread_time()
+        for _ in range(number):
+            fn()
+        best = min(best, (time.thread_time() - t) / number)
+    return best
+
+
+def forward_call_s(m, quick):
+    """The forward call, best CPU time of repeats: ``vnlkit.solve`` of one tension row, angles and tip pose."""
+    one = np.array(vnlkit.paper_cases("paper-6")[-1].tensions)
+    vnlkit.solve(m, one).tip_pose
+    return _best_cpu(lambda: vnlkit.solve(m, one).tip_pose, 5 if not quick else 2, 200 if quick else 5000)
+
+
+def bench_tip_inverse(m, quick):
+    """tensions_for_tip from a cold start (position; position and orientation) and warm-started along the
+    1 kHz circle of examples/tip_control_1khz.py, each as a ratio to the forward call measured beside it
+    (CPU times of this thread, best of repeats: waiting for a core on a shared machine does not count)."""
+    forward = forward_call_s(m, quick)
+    pose = vnlkit.solve(m, [1.0, 2.0, 3.0, 1.0, 2.0, 1.0, 0.5, 1.0]).tip_pose
+    p, R = pose[:3, 3].copy(), pose[:3, :3].copy()
+    vnlkit.tensions_for_tip(m, p)  # (loads the compiled code)
+    n = 20 if quick else 200
+    cold = _best_cpu(lambda: vnlkit.tensions_for_tip(m, p), 3 if quick else 5, n)
+    cold_R = _best_cpu(lambda: vnlkit.tensions_for_tip(m, p, R), 3 if quick else 5, max(5, n // 4))
+    steps = 100 if quick else 1000
+    t = np.arange(steps) / 1000
+    targets = p + 0.008 * np.stack([np.cos(2 * np.pi * t), np.sin(2 * np.pi * t), np.zeros(steps)], axis=1)
+
+    def trajectory(warm):
+        sol = vnlkit.tensions_for_tip(m, targets[0])
+        for x in targets[1:]:
+            sol = vnlkit.tensions_for_tip(m, x, initial=sol if warm else None)
+        return sol
+
+    warm_step = _best_cpu(lambda: trajectory(True), 3, 1) / steps
+    cold_step = _best_cpu(lambda: trajectory(False), 2, 1) / steps
+    vnlkit.tensions_for_tip(m, p + [0.0, 1e-3, 0.0], kernel="numpy", starts=1)  # (imports scipy)
+    t0 = time.thread_time()
+    vnlkit.tensions_for_tip(m, p, kernel="numpy", starts=1)
+    scipy_s = time.thread_time() - t0
+    return {"forward_call_s": forward, "tip_cold_s": cold, "tip_cold_orientation_s": cold_R,
+            "tip_trajectory_warm_s": warm_step, "tip_trajectory_cold_s": cold_step, "tip_scipy_s": scipy_s,
+            "ratio_tip_cold": cold / forward, "ratio_tip_cold_orientation": cold_R / forward,
+            "ratio_tip_warm": warm_step / forward, "ratio_tip_trajectory_cold": cold_step / forward,
+            "ratio_tip_scipy": scipy_s / forward}
+
+
+def bench_forward_per_core(m, quick):
+    """The forward batch (angles + tip pose) on one thread: wall time and this thread's CPU time, best of
+    repeats (on a shared machine the CPU time is the per-core figure; the wall time also counts waiting)."""
+    rows = 20_000 if quick else 1_000_000
+    T = np.random.default_rng(1).uniform(0.2, 3.0, (rows, m.n_tendons))
+    old = vnlkit._kernels._THREADS  # the cap in force (None: VNLKIT_NUM_THREADS or every core)
+    vnlkit.set_num_threads(1)
+    try:
+        def run():
+            r = vnlkit.solve(m, T)
+            return r.joint_angles, r.tip_pose
+        run()
+        rep = 3 if quick else 9
+        wall = _best(run, rep, 1)
+        cpu = _best_cpu(run, rep, 1)
+    finally:
+        vnlkit.set_num_threads(old)
+    return {"forward_rows": rows, "forward_per_core_wall_per_s": rows / wall, "forward_per_core_cpu_per_s": rows / cpu}
+
+
+NUMPY_SNIPPET = """
+import time, numpy as np, vnlkit
+from vnlkit import _batch_numpy
+
+def hwm():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) * 1024
+
+m = vnlkit.load("paper-6")
+T = np.random.default_rng(0).uniform(0.2, 3.0, ({rows}, 8))
+_batch_numpy.closed_form_batch(m, T[:10])
+base = hwm()
+best = float("inf")
+for _ in range({repeat}):
+    t = time.thread_time()
+    phi, pose, status, bad = _batch_numpy.closed_form_batch(m, T)
+    best = min(best, time.thread_time() - t)
+    del phi, pose, status
+print(base, hwm(), best)
+"""
+
+STREAM_SNIPPET = """
+import numpy as np, vnlkit
+
+def hwm():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) * 1024
+
+m = vnlkit.load("paper-6")
+vnlkit.solve(m, np.ones((10, 8)))
+chunk, n_chunks = {chunk}, {n_chunks}
+def rows():  # the tensions made a chunk at a time (as from a file or a sensor log)
+    for i in range(n_chunks):
+        yield np.random.default_rng([7, i]).uniform(0.2, 3.0, (chunk, 8))
+base = hwm()
+reach = 0.0
+valid = 0
+for start, r in vnlkit.solve_chunks(m, rows(), chunk_rows=chunk):
+    reach = max(reach, float(np.abs(r.tip_pose[:, :3, 3]).max()))
+    valid += int(r.valid.sum())
+# the same results: the last chunk solved alone, bit for bit
+last = vnlkit.solve(m, np.random.default_rng([7, n_chunks - 1]).uniform(0.2, 3.0, (chunk, 8)))
+same = bool(np.array_equal(last.tip_pose, r.tip_pose))
+print(base, hwm(), reach, valid, same)
+"""
+
+
+def _subprocess(snippet):
+    proc = subprocess.run([sys.executable, "-c", snippet], capture_output=True, text=True, check=True)
+    return proc.stdout.split()
+
+
+def bench_numpy_batch(quick):
+    """The numpy path's batch (vnlkit._batch_numpy: status, angles, tip pose) for 10^6 rows in a fresh
+    process: CPU time (best of repeats) and the peak resident memory above the process before it."""
+    rows = 20_000 if quick else 1_000_000
+    base, peak, best = _subprocess(NUMPY_SNIPPET.format(rows=rows, repeat=2 if quick else 5))
+    return {"numpy_rows": rows, "numpy_batch_cpu_per_s": rows / float(best),
+            "numpy_batch_memory_bytes": int(peak) - int(base), "numpy_batch_process_peak_bytes": int(peak)}
+
+
+def bench_stream(quick):
+    """10^7 rows streamed through vnlkit.solve_chunks (10 chunks of 10^6), peak memory of the process."""
+    chunk, n_chunks = (20_000, 3) if quick else (1_000_000, 10)
+    base, peak, reach, valid, same = _subprocess(STREAM_SNIPPET.format(chunk=chunk, n_chunks=n_chunks))
+    return {"stream_rows": chunk * n_chunks, "stream_peak_bytes": int(peak), "stream_valid_rows": int(valid),
+            "stream_same_results": same == "True"}
+
+
+def issue14(m, quick):
+    """Every issue-14 row, each against the forward call (or the stated budget) measured in the same run."""
+    out = {}
+    out.update(bench_tip_inverse(m, quick))
+    out.update(bench_forward_per_core(m, quick))
+    out.update(bench_numpy_batch(quick))
+    out.update(bench_stream(quick))
+    return out
+
+
+def print_issue14(out):
+    print("  -- ratios to the forward call (one tension row, angles + tip pose, "
+          f"{out['forward_call_s'] * 1e6:.2f} us in this run)")
+    print(f"  tensions_for_tip, cold         {out['ratio_tip_cold']:8.1f} x  ({out['tip_cold_s'] * 1e6:.0f} us; "
+          f"with orientation {out['ratio_tip_cold_orientation']:.1f} x; scipy path {out['ratio_tip_scipy']:.0f} x)")
+    print(f"  ... along a 1 kHz circle       {out['ratio_tip_warm']:8.1f} x per step warm (initial=), "
+          f"{out['ratio_tip_trajectory_cold']:.1f} x cold")
+    print(f"  forward batch, one core        {out['forward_per_core_cpu_per_s'] / 1e6:8.2f} M configurations/s of CPU "
+          f"time ({out['forward_per_core_wall_per_s'] / 1e6:.2f} M/s wall), {out['forward_rows']} rows")
+    print(f"  numpy batch (_batch_numpy)     {out['numpy_batch_cpu_per_s'] / 1e6:8.2f} M configurations/s of CPU "
+          f"time, {out['numpy_batch_memory_bytes'] / 2**20:.0f} MiB for {out['numpy_rows']} rows")
+    print(f"  streamed batch (solve_chunks)  {out['stream_rows']:8d} rows, process peak "
+          f"{out['stream_peak_bytes'] / 2**20:.0f} MiB, same results: {out['stream_same_results']}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="small sizes: checks the script, not the machine")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--only", choices=["issue14"], help="run only these rows (the forward call measured beside them)")
     args = ap.parse_args(argv)
+    if args.only == "issue14":
+        out = issue14(vnlkit.load("paper-6"), args.quick)
+        if args.json:
+            print(json.dumps(out, indent=2))
+        else:
+            print_issue14(out)
+        return 0
     quick = args.quick
     m = vnlkit.load("paper-6")
     rng = np.random.default_rng(0)
@@ -180,6 +357,7 @@ def main(argv=None):
     out["faces_numpy_per_s"] = n_ref / (time.perf_counter() - t)
     fast = vnlkit.solve(mf, Tg[:n_ref])
     out["faces_max_angle_diff_rad"] = float(np.abs(fast.joint_angles - ref.joint_angles).max())
+    out.update(issue14(m, quick))
     per_config = 1.0 / out["batch_per_s"]
     out["ratio_vs_scipy_per_config"] = peer / per_config
     out["ratio_single_call_vs_scipy"] = peer / out["single_call_s"]
@@ -208,6 +386,7 @@ def main(argv=None):
           f"{out['ratio_single_call_vs_scipy']:.0f} x (single call)")
     if out["mujoco_static_s"]:
         print(f"  ratio vs MuJoCo, per config    {out['ratio_vs_mujoco_per_config']:8.0f} x")
+    print_issue14(out)
     return 0
 
 

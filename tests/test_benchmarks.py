@@ -19,3 +19,7 @@ def test_benchmark_script_quick_run():
         assert data[key] > 0
     assert data["scipy_peer_max_angle_diff_rad"] < 1e-10  # the peer solves the same equations
     assert data["faces_max_angle_diff_rad"] < 1e-10  # general faces: the kernel against the numpy reference
+    for key in ("ratio_tip_cold", "ratio_tip_warm", "forward_per_core_cpu_per_s", "numpy_batch_cpu_per_s",
+                "numpy_batch_memory_bytes", "stream_peak_bytes"):  # issue 14's rows
+        assert data[key] > 0
+    assert data["stream_same_results"] is True
