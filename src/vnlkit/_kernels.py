@@ -1,10 +1,14 @@
 """Compiled kernels (numba, optional extra ``fast``); the numpy code paths are the reference.
 
 * :func:`closed_form_batch` -- joint angles, tip pose and the per-row status of
-  a batch of tension rows, in blocks of rows: no library calls but one square
-  root per joint (``cos(phi/2)`` and ``sin(phi/2)`` follow from the two tension
-  sums of the closed form, the angle from a 1-ulp rational ``atan``), so the
-  loops over rows vectorise.
+  a batch of tension rows, in blocks of rows (transposed, tendon-major): no
+  library calls but one square root per joint (``cos(phi/2)`` and ``sin(phi/2)``
+  follow from the two tension sums of the closed form, taken over each joint's
+  crossing tendons only, the angle from a 1-ulp rational ``atan``), the chain as
+  a unit quaternion, so the loops over rows vectorise.
+* :func:`tip_inverse` -- tensions for a tip position (and orientation) of the
+  load-free closed form: bounded Levenberg-Marquardt with the analytic Jacobian
+  (``vnlkit.tensions_for_tip``'s fast path).
 * :func:`loaded_terms` -- the residual ``G`` and Jacobian ``K`` of the loaded
   equilibrium (the same formulas as :func:`vnlkit._loads._residual`).
 
@@ -23,7 +27,8 @@ import importlib.util
 #: numba is installed (it is imported, and the kernels compiled, on first use only)
 AVAILABLE = importlib.util.find_spec("numba") is not None
 
-__all__ = ["AVAILABLE", "closed_form_batch", "loaded_terms", "constants", "num_threads", "set_num_threads"]
+__all__ = ["AVAILABLE", "closed_form_batch", "loaded_terms", "constants", "num_threads", "set_num_threads",
+           "tip_inverse", "tip_residual"]
 
 
 def constants(manipulator):
@@ -70,14 +75,16 @@ _MOREBITS = 6.123233995736765886130e-17  # pi/2 - double(pi/2)
 
 
 def _atan(x):  # pragma: no cover - compiled
+    # the three ranges by selects, one division (no branches: the loops calling it vectorise)
     sign = 1.0 if x >= 0.0 else -1.0
     a = abs(x)
-    if a > _T3P8:
-        y, a, extra = math.pi / 2, -1.0 / a, _MOREBITS
-    elif a > 0.66:
-        y, a, extra = math.pi / 4, (a - 1.0) / (a + 1.0), 0.5 * _MOREBITS
-    else:
-        y, extra = 0.0, 0.0
+    big = a > _T3P8
+    mid = a > 0.66
+    y = math.pi / 2 if big else (math.pi / 4 if mid else 0.0)
+    extra = _MOREBITS if big else (0.5 * _MOREBITS if mid else 0.0)
+    num = -1.0 if big else (a - 1.0 if mid else a)
+    den = a if big else (a + 1.0 if mid else 1.0)
+    a = num / den
     z = a * a
     p = (((_AP[0] * z + _AP[1]) * z + _AP[2]) * z + _AP[3]) * z + _AP[4]
     q = ((((z + _AQ[0]) * z + _AQ[1]) * z + _AQ[2]) * z + _AQ[3]) * z + _AQ[4]
@@ -255,7 +262,9 @@ def _compiled(name):
             g["_tip_step"] = _compiled("_tip_step")
         # reassociation and contraction only: NaN and inf keep their meaning (the status checks rely on them)
         fast = {"reassoc", "contract", "nsz", "arcp"} if name == "_closed_form_rows" else False
-        _JIT[name] = numba.njit(cache=True, nogil=True, fastmath=fast)(g[name])
+        # numpy's error model: a division is an instruction, not a branch raising ZeroDivisionError (the
+        # kernels never divide by zero: every divisor is guarded), so the loops over rows vectorise
+        _JIT[name] = numba.njit(cache=True, nogil=True, fastmath=fast, error_model="numpy")(g[name])
     return _JIT[name]
 
 
