@@ -40,8 +40,11 @@ from ._inverse import (
 from ._loads import Loads, PointForce
 from ._stiffness import ComplianceDirections, compliance_directions, joint_stiffness, tip_compliance
 from ._paper import TABLE_II, PaperCase, paper_cases
-from ._statics import Equilibrium, closed_form_angles, contact_loads, recursion, solve
+from ._equilibrium import Equilibrium
+from ._solve import solve
+from ._statics import closed_form_angles, contact_loads, recursion
 from ._friction import edge_turns, solve_path, span_turns
+from ._hysteresis import HysteresisCycle, hysteresis_cycle
 from ._tensions import Status
 from ._kernels import num_threads, set_num_threads
 from ._stream import solve_chunks
@@ -103,6 +106,8 @@ __all__ = [
     "solve_path",
     "edge_turns",
     "span_turns",
+    "hysteresis_cycle",
+    "HysteresisCycle",
     # kinematics
     "joint_transforms",
     "disk_poses",

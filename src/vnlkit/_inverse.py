@@ -142,7 +142,7 @@ def tensions_for_angles(manipulator, joint_angles, min_tension: float = 0.1, sti
     resid = np.abs(A_s @ T - rhs_s).max() * scale if T is not None else np.inf
     if T is None or resid > tol:
         # nearest reachable: the bounded least-squares balance, then the forward model with those tensions
-        from ._statics import solve
+        from ._solve import solve
 
         fit = optimize.lsq_linear(a.T / scale, Q / scale, bounds=(lo, np.inf), lsmr_tol="auto")
         if T is None:
@@ -324,7 +324,7 @@ def _rotation_angle(R):
 
 
 def _tip_result(m, T, p_target, R_target, loads, position_tol, orientation_tol, nfev):
-    from ._statics import solve
+    from ._solve import solve
 
     res = solve(m, T, loads=loads if loads is not None else Loads())
     return _tip_finish(T, res.joint_angles, res.tip_pose, p_target, R_target, position_tol, orientation_tol,
@@ -365,7 +365,7 @@ def _tip_scipy(m, p_target, R_target, lo, hi, loads, points, position_tol, orien
     from scipy.spatial.transform import Rotation
 
     from ._loads import stiffness_matrix
-    from ._statics import solve
+    from ._solve import solve
 
     solve_loads = loads if loads is not None else Loads()
     count = {"n": 0}

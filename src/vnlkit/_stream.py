@@ -45,7 +45,7 @@ def solve_chunks(manipulator, tensions, *, chunk_rows: int = 1_000_000, **option
     True
     """
     from ._io import load
-    from ._statics import solve
+    from ._solve import solve
 
     if isinstance(chunk_rows, bool) or not isinstance(chunk_rows, (int, np.integer)) or chunk_rows < 1:
         raise ValueError(f"Expected `chunk_rows` to be a whole number >= 1, got {chunk_rows!r}")
