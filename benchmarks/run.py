@@ -176,7 +176,6 @@ def bench_forward_per_core(m, quick):
 
 NUMPY_SNIPPET = """
 import time, numpy as np, vnlkit
-from vnlkit import _batch_numpy
 
 def hwm():
     for line in open("/proc/self/status"):
@@ -185,14 +184,15 @@ def hwm():
 
 m = vnlkit.load("paper-6")
 T = np.random.default_rng(0).uniform(0.2, 3.0, ({rows}, 8))
-_batch_numpy.closed_form_batch(m, T[:10])
+vnlkit.solve(m, T[:10], kernel="numpy").tip_pose
 base = hwm()
 best = float("inf")
 for _ in range({repeat}):
     t = time.thread_time()
-    phi, pose, status, bad = _batch_numpy.closed_form_batch(m, T)
+    res = vnlkit.solve(m, T, kernel="numpy")
+    res.joint_angles, res.tip_pose
     best = min(best, time.thread_time() - t)
-    del phi, pose, status
+    del res
 print(base, hwm(), best)
 """
 
@@ -229,8 +229,9 @@ def _subprocess(snippet):
 
 
 def bench_numpy_batch(quick):
-    """The numpy path's batch (vnlkit._batch_numpy: status, angles, tip pose) for 10^6 rows in a fresh
-    process: CPU time (best of repeats) and the peak resident memory above the process before it."""
+    """The numpy path (``vnlkit.solve(kernel="numpy")``: vnlkit._batch_numpy's status, angles, tip pose) for
+    10^6 rows in a fresh process: CPU time (best of repeats) and the peak resident memory above the process
+    before it (the tensions already in it)."""
     rows = 20_000 if quick else 1_000_000
     base, peak, best = _subprocess(NUMPY_SNIPPET.format(rows=rows, repeat=2 if quick else 5))
     return {"numpy_rows": rows, "numpy_batch_cpu_per_s": rows / float(best),
@@ -264,7 +265,7 @@ def print_issue14(out):
           f"{out['ratio_tip_trajectory_cold']:.1f} x cold")
     print(f"  forward batch, one core        {out['forward_per_core_cpu_per_s'] / 1e6:8.2f} M configurations/s of CPU "
           f"time ({out['forward_per_core_wall_per_s'] / 1e6:.2f} M/s wall), {out['forward_rows']} rows")
-    print(f"  numpy batch (_batch_numpy)     {out['numpy_batch_cpu_per_s'] / 1e6:8.2f} M configurations/s of CPU "
+    print(f"  numpy path (kernel='numpy')    {out['numpy_batch_cpu_per_s'] / 1e6:8.2f} M configurations/s of CPU "
           f"time, {out['numpy_batch_memory_bytes'] / 2**20:.0f} MiB for {out['numpy_rows']} rows")
     print(f"  streamed batch (solve_chunks)  {out['stream_rows']:8d} rows, process peak "
           f"{out['stream_peak_bytes'] / 2**20:.0f} MiB, same results: {out['stream_same_results']}")

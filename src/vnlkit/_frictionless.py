@@ -38,9 +38,12 @@ def solve_frictionless(manipulator, tensions, *, loads=None, method: str = "auto
         raise ValueError(f"Expected `kernel` to be one of 'auto', 'numba', 'numpy', got {kernel!r}")
     if kernel == "numba" and not _kernels.AVAILABLE:
         raise ImportError("kernel='numba' needs numba: pip install 'vnlkit[fast]'")
-    if (method in ("auto", "closed_form") and no_load and not options and kernel != "numpy"
-            and _kernels.AVAILABLE and m.equal_circles):
-        return _solve_kernel(m, tensions, loads)
+    if method in ("auto", "closed_form") and no_load and not options and m.equal_circles:
+        if kernel != "numpy" and _kernels.AVAILABLE:
+            return _solve_kernel(m, tensions, loads)
+        from . import _batch_numpy  # the same pass in numpy, in cache-sized chunks of rows
+
+        return _solve_kernel(m, tensions, loads, _batch_numpy.closed_form_batch)
     if (method in ("auto", "closed_form") and no_load and not options and kernel != "numpy"
             and _kernels.AVAILABLE and _kernels_faces.supported(m)):  # general faces, compiled
         return _solve_faces_kernel(m, tensions, loads)
@@ -96,15 +99,16 @@ def solve_frictionless(manipulator, tensions, *, loads=None, method: str = "auto
     return result
 
 
-def _solve_kernel(m, tensions, loads) -> Equilibrium:
-    """The closed form through the compiled kernel: angles, tip pose and status in one pass."""
+def _solve_kernel(m, tensions, loads, batch_fn=None) -> Equilibrium:
+    """The closed form through the compiled kernel (or ``batch_fn``, with its contract: the numpy path's
+    :func:`vnlkit._batch_numpy.closed_form_batch`): angles, tip pose and status in one pass."""
     raw = as_real_array(tensions, "tensions")
     n_t = m.n_tendons
     if raw.ndim == 0 or raw.shape[-1] != n_t:
         check_tensions(m, raw)  # raises the ShapeError
     batch = raw.shape[:-1]
     T2 = np.ascontiguousarray(raw.reshape(-1, n_t))
-    phi, pose, status, bad = _kernels.closed_form_batch(m, T2)
+    phi, pose, status, bad = (batch_fn or _kernels.closed_form_batch)(m, T2)
     T = raw
     if bad:
         if not batch:
