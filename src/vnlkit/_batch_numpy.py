@@ -2,16 +2,17 @@
 
 The same computation as the compiled :func:`vnlkit._kernels.closed_form_batch` -- status, joint angles and
 tip pose of every tension row -- with numpy operations over chunks of rows that stay in cache (a few
-thousand rows: every temporary is a few hundred kB), so that a batch needs little more memory than its
-outputs and runs at about a microsecond a row:
+thousand rows: every temporary is tens of kB), so that a batch needs little more memory than its
+outputs:
 
-* the per-joint sums ``num = T @ Y``, ``den = T @ H`` (``Y`` the crossing offsets, ``H`` the heights);
+* the per-joint sums ``[num, den] = T @ [Y, H]`` (``Y`` the crossing offsets, ``H`` the heights);
 * ``t = tan(phi/2) = -num/den``, ``cos(phi/2) = 1/sqrt(1 + t^2)``, ``sin(phi/2) = t cos(phi/2)``,
   ``phi = 2 atan(t)``;
-* the chain as unit quaternions: joint k turns the frame below it by ``(cos(phi/2), sin(phi/2) u_k)``,
-  ``u_k = (cos theta_k, sin theta_k, 0)``, and moves the apex by the lower frame's
-  ``(s W, -c W, Z)``, ``W = r (2 sin(phi/2) - sin phi) + L sin phi``,
-  ``Z = r (2 cos(phi/2) - cos phi - 1) + L cos phi`` (``vnlkit._kinematics._rolling``).
+* joint k turns the frame below it by ``phi_k`` about ``u_k = (cos theta_k, sin theta_k, 0)`` and moves the
+  apex by the lower frame's ``v_k = (s W, -c W, Z)``, ``W = r (2 sin(phi/2) - sin phi) + L sin phi``,
+  ``Z = r (2 cos(phi/2) - cos phi - 1) + L cos phi`` (``vnlkit._kinematics._rolling``): the tip position
+  ``v_1 + A_1 (v_2 + A_2 (... + A_{n-1} v_n))`` by Horner's rule from the tip, the orientation as the
+  product of the joints' unit quaternions ``(cos(phi/2), sin(phi/2) u_k)``.
 
 Status codes follow :func:`vnlkit._tensions.check_tensions` (a row whose joint sums underflow to zero is
 slack, as in the compiled kernel).  The reference for the tests is :func:`vnlkit.tip_pose` on the
@@ -34,9 +35,8 @@ def _constants(m):
     cache = m.__dict__.setdefault("_kernel_cache", {})
     if "numpy_batch" not in cache:
         th = m.joint_orientations
-        cache["numpy_batch"] = (np.ascontiguousarray(m.crossing_offsets), np.ascontiguousarray(m.crossing_heights),
-                                np.cos(th), np.sin(th), m.curve_radii.copy(), np.asarray(m.disk_lengths, float),
-                                m.crossing.T.copy())
+        YH = np.ascontiguousarray(np.concatenate([m.crossing_offsets, m.crossing_heights], axis=1))
+        cache["numpy_batch"] = (YH, np.cos(th), np.sin(th), m.curve_radii.copy(), np.asarray(m.disk_lengths, float))
     return cache["numpy_batch"]
 
 
@@ -59,31 +59,32 @@ def closed_form_batch(manipulator, T2, *, pose: bool = True, chunk: int = CHUNK_
 
     Flagged rows hold NaN in ``phi`` and the pose.  ``pose=False`` skips the tip pose.
     """
-    Y, H, ct, st, r, L, X = _constants(manipulator)
+    YH, ct, st, r, L = _constants(manipulator)
     B = T2.shape[0]
-    n = Y.shape[1]
+    n = ct.shape[0]
     phi = np.empty((B, n))
     out = np.empty((B, 4, 4)) if pose else None
     status = np.empty(B, dtype=np.int8)
     for a in range(0, B, chunk):
         b = min(a + chunk, B)
-        _chunk(T2[a:b], Y, H, ct, st, r, L, phi[a:b], None if out is None else out[a:b], status[a:b])
+        _chunk(T2[a:b], YH, ct, st, r, L, phi[a:b], None if out is None else out[a:b], status[a:b])
     bad = int(np.count_nonzero(status))
     return phi, out, status, bad
 
 
-def _chunk(T, Y, H, ct, st, r, L, phi, pose, status):
+def _chunk(T, YH, ct, st, r, L, phi, pose, status):
     status[:] = status_codes(None, T)
     ok = status == 0
     Tc = T if ok.all() else np.where(ok[:, None], T, 1.0)  # flagged rows: any tensions that give numbers
-    num = Tc @ Y
-    den = Tc @ H
+    n = ct.shape[0]
+    sums = Tc @ YH  # (one product: a chunk this small stays on one BLAS thread)
+    num, den = sums[:, :n], sums[:, n:]
     slack = ~(den > 0).all(axis=1)
     if slack.any():  # every tension crossing a joint is zero, or the sums underflow
         status[ok & slack] = Status.SLACK_JOINT
         ok = status == 0
         den[~(den > 0)] = 1.0
-    t = np.divide(num, den, out=num)
+    t = np.divide(num, den)
     np.negative(t, out=t)
     np.arctan(t, out=phi)
     phi *= 2.0
@@ -101,62 +102,55 @@ def _chunk(T, Y, H, ct, st, r, L, phi, pose, status):
 
 
 def _tip(ch, sh, ct, st, r, L, pose):
-    """The tip pose of a chunk from the half-angle cosines and sines ``(rows, n)``."""
-    ch = np.ascontiguousarray(ch.T)  # joint-major: every joint's row is contiguous
+    """The tip pose of a chunk from the half-angle cosines and sines ``(rows, n)``: the position by Horner's
+    rule from the tip (each step one rotation about a joint's fixed axis), the orientation as the product of
+    the joints' quaternions, each a pair of complex numbers ``(w + x i) + (y + z i) j``."""
+    ch = np.ascontiguousarray(ch.T)
     sh = np.ascontiguousarray(sh.T)
     n, rows = ch.shape
-    ct, st, r, Lk = ct[:, None], st[:, None], r[:, None], L[1:, None]
     sp = 2.0 * sh * ch
     cp = ch * ch
     cp -= sh * sh
+    rr, Lk = r[:, None], L[1:, None]
     W = 2.0 * sh
     W -= sp
-    W *= r
+    W *= rr
     W += Lk * sp
-    v0 = st * W
-    v1 = -ct * W
-    v2 = 2.0 * ch
-    v2 -= cp
-    v2 -= 1.0
-    v2 *= r
-    v2 += Lk * cp
-    bx = sh * ct
-    by = sh * st
-    # prefix quaternions: Q[k] is the frame below joint k (Q[0] the identity)
-    Q = np.empty((4, n + 1, rows))
-    Q[:, 0] = ((1.0,), (0.0,), (0.0,), (0.0,))
-    qw, qx, qy, qz = Q
+    Z = 2.0 * ch
+    Z -= cp
+    Z -= 1.0
+    Z *= rr
+    Z += Lk * cp
+    # p = v_1 + A_1 (v_2 + A_2 (... + A_{n-1} v_n)), v_k = (s W, -c W, Z) in the frame below joint k,
+    # A_k v = cp v + sp (u x v) + (1 - cp)(u . v) u, u = (c, s, 0)
+    c, s = ct[-1], st[-1]
+    x = s * W[-1]
+    y = -c * W[-1]
+    z = Z[-1].copy()
+    for k in range(n - 2, -1, -1):
+        c, s = ct[k], st[k]
+        # rotate (x, y, z) by joint k: in the axis' basis, a = u . v (kept), b = (-s, c, 0) . v, z
+        a = c * x + s * y
+        b = c * y - s * x
+        ck, sk = cp[k], sp[k]
+        b2 = ck * b - sk * z
+        z = sk * b + ck * z
+        # back to (x, y) plus joint k's own v_k = W_k (s, -c) + Z_k e_z: b-axis component -W
+        b2 -= W[k]
+        x = c * a - s * b2
+        y = s * a + c * b2
+        z += Z[k]
+    pose[:, 0, 3] = x
+    pose[:, 1, 3] = y
+    pose[:, 2, 3] = z + L[0]
+    qa = np.ones(rows, dtype=complex)
+    qb = np.zeros(rows, dtype=complex)
     for k in range(n):
-        w, x, y, z = qw[k], qx[k], qy[k], qz[k]
-        c, bxk, byk = ch[k], bx[k], by[k]
-        qw[k + 1] = w * c - x * bxk - y * byk
-        qx[k + 1] = w * bxk + x * c - z * byk
-        qy[k + 1] = w * byk + y * c + z * bxk
-        qz[k + 1] = x * byk - y * bxk + z * c
-    w, x, y, z = qw[:n], qx[:n], qy[:n], qz[:n]
-    # every joint's displacement in the world: v + w t + q x t, t = 2 q x v (all joints at once), summed
-    t0 = y * v2
-    t0 -= z * v1
-    t0 *= 2.0
-    t1 = z * v0
-    t1 -= x * v2
-    t1 *= 2.0
-    t2 = x * v1
-    t2 -= y * v0
-    t2 *= 2.0
-    v0 += w * t0
-    v0 += y * t2
-    v0 -= z * t1
-    v1 += w * t1
-    v1 += z * t0
-    v1 -= x * t2
-    v2 += w * t2
-    v2 += x * t1
-    v2 -= y * t0
-    pose[:, 0, 3] = v0.sum(axis=0)
-    pose[:, 1, 3] = v1.sum(axis=0)
-    pose[:, 2, 3] = v2.sum(axis=0) + L[0]
-    w, x, y, z = qw[n], qx[n], qy[n], qz[n]
+        a2 = ch[k] + 1j * (sh[k] * ct[k])
+        by = sh[k] * st[k]
+        qa, qb = qa * a2 - qb * by, qa * by + qb * np.conj(a2)
+    w, xq, yq, zq = qa.real, qa.imag, qb.real, qb.imag
+    x, y, z = xq, yq, zq
     pose[:, 0, 0] = 1.0 - 2.0 * (y * y + z * z)
     pose[:, 0, 1] = 2.0 * (x * y - z * w)
     pose[:, 0, 2] = 2.0 * (x * z + y * w)
