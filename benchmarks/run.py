@@ -246,6 +246,31 @@ def bench_stream(quick):
             "stream_same_results": same == "True"}
 
 
+OUTPUTS = ("tip_pose", "disk_poses", "contact_forces", "contact_moments", "hole_positions", "tendon_lengths")
+FEASIBILITY = ("contact_normal_forces", "required_contact_friction", "clearance", "feasible")
+
+
+def bench_every_output(m, quick):
+    """Item 2, measured (not yet compiled): the geometric and contact outputs of one solve read, then those
+    and the feasibility outputs, single row and per row of a 1000-row batch, as ratios to the forward call
+    (CPU time, best of repeats)."""
+    forward = forward_call_s(m, quick)
+    one = np.array(vnlkit.paper_cases("paper-6")[-1].tensions)
+    T = np.random.default_rng(2).uniform(0.2, 3.0, (100 if quick else 1000, m.n_tendons))
+    fwd_batch = _best_cpu(lambda: vnlkit.solve(m, T).tip_pose, 3, 5) / len(T)
+    out = {}
+    for key, names in (("outputs", OUTPUTS), ("outputs_feasibility", OUTPUTS + FEASIBILITY)):
+        def read(tensions, names=names):
+            r = vnlkit.solve(m, tensions)
+            return [getattr(r, name) for name in names]
+
+        read(one)
+        single = _best_cpu(lambda: read(one), 3, 5 if quick else 50)
+        batch = _best_cpu(lambda: read(T), 2 if quick else 3, 1) / len(T)
+        out.update({f"{key}_single_s": single, f"ratio_{key}_single": single / forward,
+                    f"{key}_per_row_s": batch, f"ratio_{key}_per_row": batch / fwd_batch})
+    return out
+
 def issue14(m, quick):
     """Every issue-14 row, each against the forward call (or the stated budget) measured in the same run."""
     out = {}
@@ -253,6 +278,7 @@ def issue14(m, quick):
     out.update(bench_forward_per_core(m, quick))
     out.update(bench_numpy_batch(quick))
     out.update(bench_stream(quick))
+    out.update(bench_every_output(m, quick))
     return out
 
 
@@ -267,6 +293,10 @@ def print_issue14(out):
           f"time ({out['forward_per_core_wall_per_s'] / 1e6:.2f} M/s wall), {out['forward_rows']} rows")
     print(f"  numpy path (kernel='numpy')    {out['numpy_batch_cpu_per_s'] / 1e6:8.2f} M configurations/s of CPU "
           f"time, {out['numpy_batch_memory_bytes'] / 2**20:.0f} MiB for {out['numpy_rows']} rows")
+    print(f"  every output read (item 2)     {out['ratio_outputs_single']:8.0f} x single row, "
+          f"{out['ratio_outputs_per_row']:.0f} x per batch row (poses, contacts, holes, lengths; with the "
+          f"feasibility outputs {out['ratio_outputs_feasibility_single']:.0f} x, "
+          f"{out['ratio_outputs_feasibility_per_row']:.0f} x; not yet compiled)")
     print(f"  streamed batch (solve_chunks)  {out['stream_rows']:8d} rows, process peak "
           f"{out['stream_peak_bytes'] / 2**20:.0f} MiB, same results: {out['stream_same_results']}")
 
