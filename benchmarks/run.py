@@ -271,6 +271,29 @@ def bench_every_output(m, quick):
                     f"{key}_per_row_s": batch, f"ratio_{key}_per_row": batch / fwd_batch})
     return out
 
+def bench_loaded_ratio(m, quick):
+    """Item 3, measured: a loaded solve (gravity + a tip force) for one row against the forward call, and a
+    loaded batch (10^4 rows) per row against the forward call and against the forward batch per row (CPU
+    time, best of repeats, one thread)."""
+    forward = forward_call_s(m, quick)
+    one = np.array(vnlkit.paper_cases("paper-6")[-1].tensions)
+    loads = vnlkit.Loads(gravity=(0, 0, -9.81), tip_force=(0.02, 0.01, -0.01))
+    T = np.random.default_rng(3).uniform(0.2, 3.0, (1000 if quick else 10_000, m.n_tendons))
+    vnlkit.solve(m, one, loads=loads)
+    single = _best_cpu(lambda: vnlkit.solve(m, one, loads=loads).joint_angles, 3, 20 if quick else 500)
+    old = vnlkit._kernels._THREADS
+    vnlkit.set_num_threads(1)
+    try:
+        vnlkit.solve(m, T[:10], loads=loads)
+        batch = _best_cpu(lambda: vnlkit.solve(m, T, loads=loads).tip_pose, 2 if quick else 3, 1) / len(T)
+        fwd = _best_cpu(lambda: vnlkit.solve(m, T).tip_pose, 3, 20) / len(T)
+    finally:
+        vnlkit.set_num_threads(old)
+    return {"loaded_single_cpu_s": single, "ratio_loaded_single": single / forward,
+            "loaded_per_row_cpu_s": batch, "ratio_loaded_per_row": batch / forward,
+            "ratio_loaded_per_row_vs_forward_batch_row": batch / fwd}
+
+
 def issue14(m, quick):
     """Every issue-14 row, each against the forward call (or the stated budget) measured in the same run."""
     out = {}
@@ -279,6 +302,7 @@ def issue14(m, quick):
     out.update(bench_numpy_batch(quick))
     out.update(bench_stream(quick))
     out.update(bench_every_output(m, quick))
+    out.update(bench_loaded_ratio(m, quick))
     return out
 
 
@@ -297,6 +321,9 @@ def print_issue14(out):
           f"{out['ratio_outputs_per_row']:.0f} x per batch row (poses, contacts, holes, lengths; with the "
           f"feasibility outputs {out['ratio_outputs_feasibility_single']:.0f} x, "
           f"{out['ratio_outputs_feasibility_per_row']:.0f} x; not yet compiled)")
+    print(f"  loaded solve (item 3)          {out['ratio_loaded_single']:8.1f} x single row, "
+          f"{out['ratio_loaded_per_row']:.2f} x per batch row ({out['ratio_loaded_per_row_vs_forward_batch_row']:.0f} x "
+          f"the forward batch's row)")
     print(f"  streamed batch (solve_chunks)  {out['stream_rows']:8d} rows, process peak "
           f"{out['stream_peak_bytes'] / 2**20:.0f} MiB, same results: {out['stream_same_results']}")
 
