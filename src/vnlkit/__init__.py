@@ -48,6 +48,7 @@ from ._hysteresis import HysteresisCycle, hysteresis_cycle
 from ._tensions import Status
 from ._kernels import num_threads, set_num_threads
 from ._actuation import solve_path
+from ._stream import solve_chunks
 from ._actuation import (
     ActuationError,
     ActuatorSolution,
@@ -95,6 +96,7 @@ __all__ = [
     "TABLE_II",
     # statics
     "solve",
+    "solve_chunks",
     "Equilibrium",
     "Status",
     "closed_form_angles",
