@@ -235,3 +235,15 @@ def test_bad_motor_space_input_one_error_line(tmp_path, capsys, monkeypatch, arg
     _, err = capsys.readouterr()
     assert code == 2 and err.startswith(message) and len(err.strip().splitlines()) == 1, err
     assert not list(tmp_path.iterdir())  # nothing written
+
+
+def test_solve_displacements_with_friction_equals_the_api(capsys):
+    # `solve --displacements-mm --friction` takes the coefficient (it was ignored before 2026-12-17)
+    out = json.loads(run(capsys, "solve", "paper-1", "--displacements-mm", "0.5,-0.5", "--stiffness-N-per-mm", "2,2",
+              "--pretension-N", "1,1", "--friction", "0.1", "--json"))
+    m = vnlkit.load("paper-1").replace(tendon_stiffnesses=np.full(2, 2e3), tendon_pretensions=np.ones(2))
+    ref = vnlkit.solve_displacements(m, [0.5e-3, -0.5e-3], friction=0.1)
+    np.testing.assert_allclose(out["joint_angles_rad"], ref.joint_angles, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out["tensions_N"], ref.tensions, rtol=1e-12, atol=0)
+    free = vnlkit.solve_displacements(m, [0.5e-3, -0.5e-3])
+    assert np.abs(ref.joint_angles - free.joint_angles).max() > 1e-3  # friction changes the shape

@@ -285,6 +285,18 @@ def cmd_solve(args):
         raise _UsageError("--stiffness-N-per-mm and --pretension-N apply only with --displacements-mm")
     T = _tensions(m, args.tensions)
     loads = _loads_from_args(m, args)
+    friction, sliding = _friction_args(m, args)
+    # one state: the numpy path (same numbers to 1e-12) starts in a fraction of numba's import time
+    res = solve(m, T, loads=loads, method=args.method, kernel="numpy", friction=friction, sliding=sliding)
+    if args.json:
+        _print_json(args, _result_json(m, T, res))
+    else:
+        _print_result(m, T, res)
+    return 0
+
+
+def _friction_args(m, args):
+    """``(friction, sliding)`` from ``--friction`` and ``--sliding`` (None where not given), checked."""
     friction = sliding = None
     if args.friction is not None:
         friction = _floats(args.friction, "--friction")
@@ -298,13 +310,7 @@ def cmd_solve(args):
         sliding = _floats(args.sliding, "--sliding", m.n_tendons)
         if any(v not in (1.0, -1.0) for v in sliding):
             raise _UsageError(f"--sliding: each tendon +1 (toward its actuator) or -1 (away), got {args.sliding!r}")
-    # one state: the numpy path (same numbers to 1e-12) starts in a fraction of numba's import time
-    res = solve(m, T, loads=loads, method=args.method, kernel="numpy", friction=friction, sliding=sliding)
-    if args.json:
-        _print_json(args, _result_json(m, T, res))
-    else:
-        _print_result(m, T, res)
-    return 0
+    return friction, sliding
 
 
 def _solve_displacements(m, args):
@@ -323,7 +329,8 @@ def _solve_displacements(m, args):
         args.stiffness_N_per_mm, "--stiffness-N-per-mm", "stiffnesses") * 1e3
     T0 = None if args.pretension_N is None else per_tendon(args.pretension_N, "--pretension-N", "pretensions")
     loads = _loads_from_args(m, args)
-    res = solve_displacements(m, D, loads=loads, stiffnesses=k, pretensions=T0)
+    friction, sliding = _friction_args(m, args)
+    res = solve_displacements(m, D, loads=loads, stiffnesses=k, pretensions=T0, friction=friction, sliding=sliding)
     T = res.tensions
     extra = {"displacements_mm": (D * 1e3).tolist(), "slack": res.slack.tolist(),
              "tendon_stiffnesses_N_per_mm": (res.stiffnesses * 1e-3).tolist(),
