@@ -416,6 +416,69 @@ def _single_fast(m, delta):
     return res
 
 
+def _round_off_slack(res):
+    """A tendon whose solved tension is below the round-off of its own terms is slack (in place, no friction).
+
+    ``T = k (c + dl)`` is good to a few ulps of ``k (|c| + l)`` (l the tendon's length in the manipulator);
+    a minimum where every tendon crossing a joint ends at that floor is the flat valley of a joint all of whose
+    tendons went slack, and its angle is undefined: the row becomes ``SLACK_JOINT`` as an exactly slack one.
+    Floor: ``64 eps (T0 + k (|delta| + L))``, L the manipulator's length (3e-12 N for 2 N/mm, 1 mm, 0.1 m).
+    """
+    m = res.manipulator
+    T = np.asarray(res.tensions)
+    if T.size == 0:
+        return res
+    shape = T.shape[:-1]
+    T2 = T.reshape(-1, m.n_tendons)
+    st = np.asarray(res.status).reshape(-1)
+    D = np.nan_to_num(np.asarray(res.displacements, dtype=float)).reshape(-1, m.n_tendons)
+    floor = 64 * np.finfo(float).eps * (res.pretensions + res.stiffnesses * (np.abs(D) + float(np.sum(m.disk_lengths))))
+    with np.errstate(invalid="ignore"):
+        faint = (T2 > 0) & (T2 <= floor)
+    if not faint.any():
+        return res
+    taut = (T2 > floor)
+    slack_j = (taut.astype(float) @ m.crossing.astype(float)) <= 0
+    hit = (st == Status.OK) & slack_j.any(axis=-1)
+    if not hit.any():
+        return res
+    rows = np.flatnonzero(hit)
+    loaded = res.loads is not None and not _is_zero_loads(res.loads)
+    phi = np.array(res.joint_angles, dtype=float).reshape(-1, m.n_joints)
+    T_new = T2.copy()
+    T_new[rows] = np.where(taut[rows], T2[rows], 0.0)
+    if loaded:  # loads above a floppy joint make every joint undefined (as solve_displacements' numpy path)
+        phi[rows] = np.nan
+        T_new[rows] = np.nan
+    else:
+        phi[rows] = np.where(slack_j[rows], np.nan, phi[rows])
+    st = st.copy()
+    st[rows] = Status.SLACK_JOINT
+    sl = np.array(res.slack).reshape(-1, m.n_tendons).copy()
+    sl[rows] = ~taut[rows]
+    sj = np.zeros_like(slack_j) if res._slack_joints is None else np.array(res._slack_joints).reshape(slack_j.shape)
+    sj[rows] = slack_j[rows]
+    d = res.__dict__
+    d.update(tensions=T_new.reshape(T.shape), joint_angles=phi.reshape(shape + (m.n_joints,)),
+             status=st.reshape(shape), slack=sl.reshape(T.shape), _slack_joints=sj.reshape(shape + (m.n_joints,)))
+    for name in ("tip_pose", "disk_poses"):  # computed again from the new angles when read
+        d.pop(name, None)
+    T_o, phi_o = d["tensions"], d["joint_angles"]
+    if loaded:
+        from ._loads import loaded_contacts
+
+        d["_contacts"] = lambda: loaded_contacts(m, T_o, phi_o, res.loads)
+    else:
+        d["_contacts"] = lambda: contact_loads(m, T_o, phi_o)
+    return res
+
+
+def _is_zero_loads(loads):
+    from ._loads import is_zero
+
+    return is_zero(loads)
+
+
 def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=None, pretensions=None,
                         tol: float = 1e-13, max_iter: int = 40, ramp_steps: int = 1, max_jump: float = 0.35,
                         min_step: float = 1.0 / 1024, kernel: str = "auto", friction=None,
@@ -501,7 +564,7 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
             and displacements.dtype == float and _kernels_friction.supported(m)):
         res = _single_fast(m, displacements)  # one row, the common case of a control loop: lean
         if res is not None:
-            return res
+            return _round_off_slack(res)
     if friction is not None or m.tendon_friction is not None:
         from ._friction import friction_coefficients
 
@@ -527,7 +590,7 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
         j = int(np.flatnonzero(~np.isfinite(D[0]))[0])
         raise ActuationError(f"displacements[{j}] is {D[0, j]}; displacements must be finite (m)")
     if (kernel != "numpy" and loads is None and tol == 1e-13 and max_iter == 40 and _kernels_friction.supported(m)):
-        return _solve_kernel(m, raw, D, finite, k, T0, shape, given)
+        return _round_off_slack(_solve_kernel(m, raw, D, finite, k, T0, shape, given))
     status = np.where(finite, Status.OK, Status.NONFINITE_DISPLACEMENT).astype(np.int8)
     model = _Model(m, k, loads)
     Ds = np.where(finite[:, None], D, 0.0)
@@ -585,11 +648,11 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
             return contact_loads(m, T_o, phi_o)
         return loaded_contacts(m, T_o, phi_o, loads)
 
-    return DisplacementEquilibrium(
+    return _round_off_slack(DisplacementEquilibrium(
         m, T_o, phi_o, status.reshape(shape), method="displacement", loads=given,
         converged=conv_o, iterations=iters.reshape(shape), residual=residual.reshape(shape), _contacts=contacts,
         displacements=raw, slack=slack.reshape(shape + (nt,)), stiffnesses=k, pretensions=T0,
-        _slack_joints=slack_j.reshape(shape + (n,)))
+        _slack_joints=slack_j.reshape(shape + (n,))))
 
 
 def solve_path(manipulator, tensions=None, displacements=None, *, loads=None, friction=None,
