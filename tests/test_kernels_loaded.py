@@ -83,21 +83,14 @@ def test_bad_rows_and_snap_throughs_take_the_general_path():
     assert x.iterations.tolist() == y.iterations.tolist() and x.status.tolist() == [0, 0]
 
 
-def test_regrouped_jacobian_equals_the_reference_kernel():
-    # _gk regroups K's coupling terms (docstring); the reference is vnlkit._kernels._loaded_rows
+def test_compiled_residual_and_jacobian_equal_the_numpy_model():
+    # _gk groups K's coupling terms into dot products (its docstring); the reference is _loads' numpy residual
     m, T, loads = random_case(5)
     phi = vnlkit.solve(m, T, loads=loads).joint_angles
-    pl = _loads._point_loads_cached(m, loads)
-    G, K = _kernels.loaded_terms(m, np.ascontiguousarray(T), np.ascontiguousarray(phi), pl, np.full(len(T), 0.7))
-    _kernels_loaded._compiled()
-    gk = _kernels_loaded._JIT["rows"].py_func.__globals__["_gk"]
-    n, nb = m.n_joints, m.n_joints + 1
-    shapes = [(nb, 3, 3), (nb, 3), (n, 3), (n, 3), (n, 3), (nb, 3), (nb, 3), (nb, 3, 3), (nb, 3), (n, 3), (n, 3),
-              (n, 3)]
+    scale = np.full(len(T), 0.7)
+    G, K = _loads._residual(m, T, phi, loads, scale)  # compiled (equal circles, numba)
+    Gn, Kn = _loads._residual(m, T, phi, loads, scale, kernel="numpy")
     for b in range(len(T)):
-        g1, k1 = np.empty(n), np.empty((n, n))
-        gk(np.ascontiguousarray(T[b]), np.ascontiguousarray(phi[b]), 0.7, *_kernels.loaded_constants(m), *pl,
-           g1, k1, *[np.empty(s) for s in shapes])
-        scale = np.abs(K[b]).max()
-        np.testing.assert_allclose(g1, G[b], rtol=0, atol=1e-14 * max(scale, 1.0))
-        np.testing.assert_allclose(k1, K[b], rtol=0, atol=1e-13 * scale)
+        size = np.abs(Kn[b]).max()
+        np.testing.assert_allclose(G[b], Gn[b], rtol=0, atol=1e-13 * max(size, 1.0))
+        np.testing.assert_allclose(K[b], Kn[b], rtol=0, atol=1e-12 * size)

@@ -9,8 +9,8 @@
 * :func:`tip_inverse` -- tensions for a tip position (and orientation) of the
   load-free closed form: bounded Levenberg-Marquardt with the analytic Jacobian
   (``vnlkit.tensions_for_tip``'s fast path).
-* :func:`loaded_terms` -- the residual ``G`` and Jacobian ``K`` of the loaded
-  equilibrium (the same formulas as :func:`vnlkit._loads._residual`).
+* :func:`loaded_constants` -- the arrays the loaded kernels read (the residual and
+  Jacobian of the loaded equilibrium and its continuation are in ``_kernels_loaded``).
 
 ``AVAILABLE`` is False when numba is not installed; callers then use numpy.
 Results agree with the numpy paths to 1e-12 (tested).
@@ -27,7 +27,7 @@ import importlib.util
 #: numba is installed (it is imported, and the kernels compiled, on first use only)
 AVAILABLE = importlib.util.find_spec("numba") is not None
 
-__all__ = ["AVAILABLE", "closed_form_batch", "loaded_terms", "constants", "num_threads", "set_num_threads",
+__all__ = ["AVAILABLE", "closed_form_batch", "loaded_constants", "constants", "num_threads", "set_num_threads",
            "tip_inverse", "tip_residual"]
 
 
@@ -332,127 +332,6 @@ def _cross(a0, a1, a2, b0, b1, b2):  # pragma: no cover - compiled
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-def _loaded_rows(T, phi, scale, psi, Xf, r, ct, st, L, bodies, local, forces, moments, G, K):  # pragma: no cover
-    """Residual ``G = dV_T/dphi - scale Q`` and Jacobian ``K`` per row (see vnlkit._loads)."""
-    B, mt = T.shape
-    n = phi.shape[1]
-    nb = n + 1
-    P = bodies.shape[0]
-    R = np.empty((nb, 3, 3))
-    p = np.empty((nb, 3))
-    u = np.empty((n, 3))
-    c = np.empty((n, 3))
-    dc = np.empty((n, 3))
-    F = np.empty((nb, 3))
-    A = np.empty((nb, 3))
-    S = np.empty((nb, 3, 3))
-    M = np.empty((nb, 3))
-    W = np.empty((n, 3))
-    V = np.empty(3)
-    for b in range(B):
-        # chain: R[i], p[i] = rotation and bottom apex of disk i
-        for a in range(3):
-            for e in range(3):
-                R[0, a, e] = 1.0 if a == e else 0.0
-            p[0, a] = 0.0
-        for k in range(1, nb):
-            q = phi[b, k - 1]
-            h = 0.5 * q
-            ch, sh = math.cos(h), math.sin(h)
-            cp, sp = math.cos(q), math.sin(q)
-            cs, sn, rk = ct[k - 1], st[k - 1], r[k - 1]
-            a00, a01, a02, a11, a12, cp, t0, t1, t2 = _joint(ch, sh, sp, cp, cs, sn, rk)
-            Aj = ((a00, a01, a02), (a01, a11, a12), (-a02, -a12, cp))
-            t = (t0, t1, t2)
-            cl = (rk * sn * sh, -rk * cs * sh, rk * (ch - 1.0))
-            dl = (rk * sn * ch / 2, -rk * cs * ch / 2, -rk * sh / 2)
-            Lk = L[k - 1]
-            for a in range(3):
-                top = p[k - 1, a] + R[k - 1, a, 2] * Lk
-                u[k - 1, a] = R[k - 1, a, 0] * cs + R[k - 1, a, 1] * sn
-                c[k - 1, a] = top + R[k - 1, a, 0] * cl[0] + R[k - 1, a, 1] * cl[1] + R[k - 1, a, 2] * cl[2]
-                dc[k - 1, a] = R[k - 1, a, 0] * dl[0] + R[k - 1, a, 1] * dl[1] + R[k - 1, a, 2] * dl[2]
-                p[k, a] = top + R[k - 1, a, 0] * t[0] + R[k - 1, a, 1] * t[1] + R[k - 1, a, 2] * t[2]
-                for e in range(3):
-                    R[k, a, e] = R[k - 1, a, 0] * Aj[0][e] + R[k - 1, a, 1] * Aj[1][e] + R[k - 1, a, 2] * Aj[2][e]
-        # per-body sums of the loads, then suffix sums over bodies >= k (in place, from the tip)
-        for i in range(nb):
-            for a in range(3):
-                F[i, a] = 0.0
-                A[i, a] = 0.0
-                M[i, a] = moments[i, a]
-                for e in range(3):
-                    S[i, a, e] = 0.0
-        for q in range(P):
-            i = bodies[q]
-            half = L[i] / 2
-            pw0 = p[i, 0] + R[i, 0, 0] * local[q, 0] + R[i, 0, 1] * local[q, 1] + R[i, 0, 2] * (local[q, 2] + half)
-            pw1 = p[i, 1] + R[i, 1, 0] * local[q, 0] + R[i, 1, 1] * local[q, 1] + R[i, 1, 2] * (local[q, 2] + half)
-            pw2 = p[i, 2] + R[i, 2, 0] * local[q, 0] + R[i, 2, 1] * local[q, 1] + R[i, 2, 2] * (local[q, 2] + half)
-            f0, f1, f2 = forces[q, 0], forces[q, 1], forces[q, 2]
-            x0, x1, x2 = _cross(pw0, pw1, pw2, f0, f1, f2)
-            F[i, 0] += f0
-            F[i, 1] += f1
-            F[i, 2] += f2
-            A[i, 0] += x0
-            A[i, 1] += x1
-            A[i, 2] += x2
-            pw = (pw0, pw1, pw2)
-            fw = (f0, f1, f2)
-            for a in range(3):
-                for e in range(3):
-                    S[i, a, e] += pw[a] * fw[e]
-        for i in range(nb - 2, 0, -1):
-            for a in range(3):
-                F[i, a] += F[i + 1, a]
-                A[i, a] += A[i + 1, a]
-                M[i, a] += M[i + 1, a]
-                for e in range(3):
-                    S[i, a, e] += S[i + 1, a, e]
-        # body index k (1..n) holds the sums over the loads above joint k
-        for k in range(n):
-            i = k + 1
-            x0, x1, x2 = _cross(c[k, 0], c[k, 1], c[k, 2], F[i, 0], F[i, 1], F[i, 2])
-            W[k, 0] = A[i, 0] - x0 + M[i, 0]
-            W[k, 1] = A[i, 1] - x1 + M[i, 1]
-            W[k, 2] = A[i, 2] - x2 + M[i, 2]
-        lam = scale[b]
-        for k in range(n):
-            Qk = u[k, 0] * W[k, 0] + u[k, 1] * W[k, 1] + u[k, 2] * W[k, 2]
-            g = 0.0
-            kt = 0.0
-            for j in range(mt):
-                if Xf[j, k] != 0.0:
-                    arg = psi[j, k] + phi[b, k] / 2
-                    g += T[b, j] * r[k] * math.sin(arg)
-                    kt += T[b, j] * r[k] / 2 * math.cos(arg)
-            G[b, k] = g - lam * Qk
-            ik = k + 1
-            for l in range(n):
-                il = l + 1
-                if l < k:  # S u_l - c_k (u_l . F_k) - u_l (tr S_k - c_k . F_k), over the loads above k
-                    sel, ax, cen = ik, l, k
-                else:
-                    sel, ax, cen = il, l, l
-                uF = u[ax, 0] * F[sel, 0] + u[ax, 1] * F[sel, 1] + u[ax, 2] * F[sel, 2]
-                tr = S[sel, 0, 0] + S[sel, 1, 1] + S[sel, 2, 2]
-                cF = c[cen, 0] * F[sel, 0] + c[cen, 1] * F[sel, 1] + c[cen, 2] * F[sel, 2]
-                for a in range(3):
-                    V[a] = (S[sel, a, 0] * u[ax, 0] + S[sel, a, 1] * u[ax, 1] + S[sel, a, 2] * u[ax, 2]
-                            - c[cen, a] * uF - u[ax, a] * (tr - cF))
-                d = u[k, 0] * V[0] + u[k, 1] * V[1] + u[k, 2] * V[2]
-                if l < k:
-                    y0, y1, y2 = _cross(u[l, 0], u[l, 1], u[l, 2], u[k, 0], u[k, 1], u[k, 2])
-                    d += y0 * W[k, 0] + y1 * W[k, 1] + y2 * W[k, 2]
-                elif l == k:
-                    z0, z1, z2 = _cross(dc[k, 0], dc[k, 1], dc[k, 2], F[ik, 0], F[ik, 1], F[ik, 2])
-                    d -= u[k, 0] * z0 + u[k, 1] * z1 + u[k, 2] * z2
-                K[b, k, l] = -lam * d
-            K[b, k, k] += kt
-
-
-
-
 def loaded_constants(manipulator):
     """The manipulator's arrays :func:`_loaded_rows` reads (cached on the manipulator)."""
     cache = manipulator.__dict__.setdefault("_kernel_cache", {})
@@ -466,18 +345,6 @@ def loaded_constants(manipulator):
     return cache["loaded"]
 
 
-def loaded_terms(manipulator, T, phi, point_loads, scale):
-    """``(G (B, n), K (B, n, n))`` for ``T (B, m)``, ``phi (B, n)``, ``scale (B,)`` (C-contiguous float64)."""
-    psi, Xf, r, ct, st, L = loaded_constants(manipulator)
-    bodies, local, forces, moments = point_loads
-    B, n = phi.shape
-    G = np.empty((B, n))
-    K = np.empty((B, n, n))
-    _compiled("_loaded_rows")(T, phi, scale, psi, Xf, r, ct, st, L, bodies, local, forces, moments, G, K)
-    return G, K
-
-
-# ------------------------------------------------------------------------------------------- tip-target inverse
 def _tip_eval(T, C, L, p_t, Rt, use_R, length, r, J):  # pragma: no cover - compiled
     """Residual ``r`` (3 or 6: tip position minus target, m; then ``length`` times the rotation vector of
     ``R_tip Rt^T``) and its Jacobian ``J`` (rows, n_tendons) in the tensions, of the load-free closed form.

@@ -5,10 +5,10 @@ algorithm on each row in turn -- the load ramped from 0 in ``ramp_steps`` steps,
 shift that makes it descend where ``K`` is not positive definite, a step halved when it does not converge,
 jumps more than ``max_jump`` or leaves the stable branch, doubled after a success.  Three things differ,
 none in the answer: ``G`` and ``K`` come from :func:`_gk`, the reference kernel's formulas with ``K``'s
-coupling terms regrouped into dot products (tested against :func:`vnlkit._kernels._loaded_rows`);
+coupling terms regrouped into dot products (the residual of ``_loads``, tested against its numpy path);
 positive definiteness is decided by a Cholesky factorisation (the eigenvalue is computed only where it
-fails, to set the shift); and the linear solves are an LU factorisation with partial pivoting written out
-for these small systems.  A row whose branch ends (the step would shrink below ``min_step``: a
+fails, to set the shift); and the linear solves are Gaussian elimination with partial pivoting written out
+for these small systems (both from ``_kernels_common``).  A row whose branch ends (the step would shrink below ``min_step``: a
 snap-through) is handed back unfinished, in exactly the state the numpy loop would be in, and the numpy
 solver finishes it (its trust-region descent).  Same angles as the reference to round-off and the same
 iteration counts (tests/test_kernels_loaded.py).
@@ -21,101 +21,22 @@ import types
 
 import numpy as np
 
-from . import _kernels
+from . import _kernels, _kernels_common
 
 __all__ = ["AVAILABLE", "continuation"]
 
 AVAILABLE = _kernels.AVAILABLE
 _MIN_ROWS_PER_THREAD = 64  # a loaded row costs ~100x a closed-form row
 _joint = _cross = None  # in the compiled functions' globals: vnlkit._kernels' helpers, compiled
-
-
-def _pd(A, n, shift, Lw):  # pragma: no cover - compiled
-    """True where ``A - shift I`` (symmetric, n x n) has a Cholesky factor (is positive definite)."""
-    for i in range(n):
-        for j in range(i + 1):
-            s = A[i, j] - (shift if i == j else 0.0)
-            for k in range(j):
-                s -= Lw[i, k] * Lw[j, k]
-            if i == j:
-                if not s > 0.0:
-                    return False
-                Lw[i, i] = math.sqrt(s)
-            else:
-                Lw[i, j] = s / Lw[j, j]
-    return True
-
-
-def _lu_solve(A, b, n, x, W, piv):  # pragma: no cover - compiled
-    """``x = A^-1 b`` by LU with partial pivoting (A, b untouched; W, piv scratch).  False if singular."""
-    for i in range(n):
-        piv[i] = i
-        for j in range(n):
-            W[i, j] = A[i, j]
-    for k in range(n):
-        p = k
-        big = abs(W[k, k])
-        for i in range(k + 1, n):
-            if abs(W[i, k]) > big:
-                big = abs(W[i, k])
-                p = i
-        if not big > 0.0:
-            return False
-        if p != k:
-            for j in range(n):
-                W[k, j], W[p, j] = W[p, j], W[k, j]
-            piv[k], piv[p] = piv[p], piv[k]
-        for i in range(k + 1, n):
-            f = W[i, k] / W[k, k]
-            W[i, k] = f
-            for j in range(k + 1, n):
-                W[i, j] -= f * W[k, j]
-    for i in range(n):
-        s = b[piv[i]]
-        for j in range(i):
-            s -= W[i, j] * x[j]
-        x[i] = s
-    for i in range(n - 1, -1, -1):
-        s = x[i]
-        for j in range(i + 1, n):
-            s -= W[i, j] * x[j]
-        x[i] = s / W[i, i]
-    return True
-
-
-def _tip(phi, ct, st, r, L, pose):  # pragma: no cover - compiled
-    """``world_T_tip`` of one row of angles into ``pose`` (4, 4): the chain of vnlkit._kinematics._chain."""
-    n = phi.shape[0]
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
-    p0, p1, p2 = 0.0, 0.0, L[0]
-    for k in range(n):
-        q = phi[k]
-        h = 0.5 * q
-        a00, a01, a02, a11, a12, a22, t0, t1, t2 = _joint(math.cos(h), math.sin(h), math.sin(q), math.cos(q),
-                                                          ct[k], st[k], r[k])
-        # bottom apex of disk k + 1, then its rotation R A (A = [[a00 a01 a02] [a01 a11 a12] [-a02 -a12 a22]])
-        p0 += r00 * t0 + r01 * t1 + r02 * t2
-        p1 += r10 * t0 + r11 * t1 + r12 * t2
-        p2 += r20 * t0 + r21 * t1 + r22 * t2
-        r00, r01, r02 = (r00 * a00 + r01 * a01 - r02 * a02, r00 * a01 + r01 * a11 - r02 * a12,
-                         r00 * a02 + r01 * a12 + r02 * a22)
-        r10, r11, r12 = (r10 * a00 + r11 * a01 - r12 * a02, r10 * a01 + r11 * a11 - r12 * a12,
-                         r10 * a02 + r11 * a12 + r12 * a22)
-        r20, r21, r22 = (r20 * a00 + r21 * a01 - r22 * a02, r20 * a01 + r21 * a11 - r22 * a12,
-                         r20 * a02 + r21 * a12 + r22 * a22)
-        Lk = L[k + 1]
-        p0, p1, p2 = p0 + r02 * Lk, p1 + r12 * Lk, p2 + r22 * Lk
-    pose[0, 0], pose[0, 1], pose[0, 2], pose[0, 3] = r00, r01, r02, p0
-    pose[1, 0], pose[1, 1], pose[1, 2], pose[1, 3] = r10, r11, r12, p1
-    pose[2, 0], pose[2, 1], pose[2, 2], pose[2, 3] = r20, r21, r22, p2
-    pose[3, 0], pose[3, 1], pose[3, 2], pose[3, 3] = 0.0, 0.0, 0.0, 1.0
+_tip = _solve_small = _cholesky = None  # likewise: vnlkit._kernels_common's
 
 
 def _gk(T, phi, lam, psi, Xf, r, ct, st, L, bodies, local, forces, moments, G, K, R, p, u, c, dc, F, A, S, M,
         W, Z, V):  # pragma: no cover - compiled
-    """``G`` (n,) and ``K`` (n, n) of one row, as :func:`vnlkit._kernels._loaded_rows` computes them.
+    """``G`` (n,) and ``K`` (n, n) of one row: ``G = dV_T/dphi - lam Q`` and its Jacobian (vnlkit._loads).
 
-    The same chain and load sums; ``K``'s coupling terms are regrouped so that each costs a dot product:
+    The chain, then the loads' sums above every joint (suffix sums from the tip); ``K``'s coupling terms are
+    grouped so that each costs a dot product:
     for ``l < k`` (loads above joint k, axis ``u_l``), ``d_kl = u_l . z_k`` with
     ``z_k = S_k^T u_k - (u_k . c_k) F_k - (tr S_k - c_k . F_k) u_k + u_k x W_k``, and for ``l >= k``,
     ``d_kl = u_k . v_l`` with ``v_l = S_l u_l - c_l (u_l . F_l) - u_l (tr S_l - c_l . F_l)`` (sums over the
@@ -250,8 +171,7 @@ def _rows(T, phi0, psi, Xf, r, ct, st, L, bodies, local, forces, moments, tol, m
     Ks = np.empty((n, n))
     A = np.empty((n, n))
     Lw = np.empty((n, n))
-    W = np.empty((n, n))
-    piv = np.empty(n, dtype=np.int64)
+    rhs = np.empty(n)
     dx = np.empty(n)
     x1 = np.empty(n)
     for b in range(B):
@@ -292,10 +212,13 @@ def _rows(T, phi0, psi, Xf, r, ct, st, L, bodies, local, forces, moments, tol, m
                 size /= n
                 if res < tol:
                     conv = True
-                    st_ok = _pd(Ks, n, 0.0, Lw)
+                    st_ok = _cholesky(Ks, Lw, 0.0)
                     break
                 # (after max_iter steps the reference steps once more, unchecked: counted, the row not accepted)
-                if _pd(Ks, n, 1e-9 * size, Lw):
+                for i in range(n):
+                    for j in range(n):
+                        A[i, j] = Ks[i, j] - (1e-9 * size if i == j else 0.0)
+                if _cholesky(A, Lw, 0.0):
                     mu = 0.0
                 else:
                     lmin = np.linalg.eigvalsh(Ks)[0]
@@ -303,7 +226,9 @@ def _rows(T, phi0, psi, Xf, r, ct, st, L, bodies, local, forces, moments, tol, m
                 for i in range(n):
                     for j in range(n):
                         A[i, j] = K1[i, j] + (mu if i == j else 0.0)
-                if not _lu_solve(A, G1, n, dx, W, piv):
+                for k in range(n):
+                    rhs[k] = G1[k]
+                if not _solve_small(A, rhs, dx):
                     bad = True
                     break
                 big = 0.0
@@ -347,21 +272,53 @@ def _rows(T, phi0, psi, Xf, r, ct, st, L, bodies, local, forces, moments, tol, m
 _JIT = {}
 
 
-def _compiled():
-    if "rows" not in _JIT:
+def _compiled(name="rows"):
+    if name not in _JIT:
         import numba
 
         g = dict(globals())
-        _kernels._compiled("_loaded_rows")  # compiles the helpers below into vnlkit._kernels' globals
+        _kernels._compiled("_closed_form_rows")  # compiles _joint and _cross into vnlkit._kernels' globals
         g["_cross"] = _kernels._cross
         g["_gk"] = numba.njit(inline="never")(types.FunctionType(_gk.__code__, g, "_gk"))
-        g["_pd"] = numba.njit(inline="always")(_pd)
-        g["_lu_solve"] = numba.njit(inline="always")(_lu_solve)
         g["_joint"] = _kernels._joint  # compiled (inlined) by vnlkit._kernels._compiled above
-        g["_tip"] = numba.njit(inline="always")(types.FunctionType(_tip.__code__, g, "_tip"))
-        f = types.FunctionType(_rows.__code__, g, "_rows")
-        _JIT["rows"] = numba.njit(cache=True, nogil=True)(f)
-    return _JIT["rows"]
+        g.update(_kernels_common.compiled())  # _tip, _solve_small, _cholesky
+        for key, fn in (("rows", _rows), ("terms", _terms_rows)):
+            _JIT[key] = numba.njit(cache=True, nogil=True)(types.FunctionType(fn.__code__, g, fn.__name__))
+    return _JIT[name]
+
+
+def _terms_rows(T, phi, scale, psi, Xf, r, ct, st, L, bodies, local, forces, moments, G, K):  # pragma: no cover
+    """:func:`_gk` for every row."""
+    B, n = phi.shape
+    nb = n + 1
+    sR = np.empty((nb, 3, 3))
+    sp = np.empty((nb, 3))
+    su = np.empty((n, 3))
+    sc_ = np.empty((n, 3))
+    sdc = np.empty((n, 3))
+    sF = np.empty((nb, 3))
+    sA = np.empty((nb, 3))
+    sS = np.empty((nb, 3, 3))
+    sM = np.empty((nb, 3))
+    sW = np.empty((n, 3))
+    sZ = np.empty((n, 3))
+    sV = np.empty((n, 3))
+    for b in range(B):
+        _gk(T[b], phi[b], scale[b], psi, Xf, r, ct, st, L, bodies, local, forces, moments, G[b], K[b], sR, sp, su,
+            sc_, sdc, sF, sA, sS, sM, sW, sZ, sV)
+
+
+def loaded_terms(manipulator, T, phi, point_loads, scale):
+    """``(G (B, n), K (B, n, n))`` for ``T (B, m)``, ``phi (B, n)``, ``scale (B,)`` (C-contiguous float64): the
+    residual and Jacobian of :func:`vnlkit._loads._residual`, compiled."""
+    psi, Xf, r, ct, st, L = _kernels.loaded_constants(manipulator)
+    bodies, local, forces, moments = point_loads
+    B, n = phi.shape
+    G = np.empty((B, n))
+    K = np.empty((B, n, n))
+    _compiled("terms")(T, phi, np.ascontiguousarray(scale, dtype=float), psi, Xf, r, ct, st, L, bodies, local,
+                       forces, moments, G, K)
+    return G, K
 
 
 def continuation(manipulator, T, phi0, point_loads, *, tol, max_iter, ramp_steps, max_jump, min_step):

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _faces, _kernels
+from . import _faces, _kernels, _kernels_loaded
 from . import _kinematics as kin
 from ._errors import ShapeError, SolveError
 from ._statics import contact_loads
@@ -260,10 +260,10 @@ def _point_loads_cached(manipulator, loads):
 
 def _residual(manipulator, T, phi, loads, scale, jacobian=True, kernel="auto"):
     if kernel != "numpy" and _kernels.AVAILABLE and jacobian and phi.ndim == 2 and manipulator.equal_circles:
-        return _kernels.loaded_terms(manipulator, np.ascontiguousarray(T, dtype=float),
-                                     np.ascontiguousarray(phi, dtype=float),
-                                     _point_loads_cached(manipulator, loads),
-                                     np.ascontiguousarray(np.broadcast_to(scale, phi.shape[:1]), dtype=float))
+        return _kernels_loaded.loaded_terms(manipulator, np.ascontiguousarray(T, dtype=float),
+                                            np.ascontiguousarray(phi, dtype=float),
+                                            _point_loads_cached(manipulator, loads),
+                                            np.ascontiguousarray(np.broadcast_to(scale, phi.shape[:1]), dtype=float))
     g, kT = _tendon_terms(manipulator, T, phi)
     Q, D, _, _ = generalized_forces(manipulator, loads, phi, jacobian=jacobian)
     G = g - scale[..., None] * Q
