@@ -168,12 +168,6 @@ def tip_pose(manipulator, joint_angles) -> np.ndarray:
     return _homogeneous(R, p)
 
 
-def _sag(r, y):
-    """Drop of a cylindrical face of radius r at lateral offset y from its apex (r beyond |y| = r:
-    where a curve radius is smaller than the disk, the face ends in a shoulder at the cylinder's centre)."""
-    return r - np.sqrt(np.maximum(r * r - y * y, 0.0))
-
-
 def hole_positions(manipulator, joint_angles) -> np.ndarray:
     """World positions of every tendon's hole exits at every joint, ``(..., n_tendons, n_joints, 2, 3)``, m.
 
