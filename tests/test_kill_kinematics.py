@@ -74,3 +74,47 @@ def test_general_face_tip_jacobian_is_the_pose_derivative():
             np.testing.assert_allclose(J[b, :3, k], (Tp[:3, 3] - Tm[:3, 3]) / (2 * H), rtol=0, atol=1e-8)
             W = (Tp[:3, :3] - Tm[:3, :3]) / (2 * H) @ vnlkit.tip_pose(m, phi[b])[:3, :3].T  # [w]x
             np.testing.assert_allclose(J[b, 3:, k], [W[2, 1], W[0, 2], W[1, 0]], rtol=0, atol=1e-8)
+
+
+def _three_short_tendons(faces):
+    """``_three`` with tendons knotted on disks 1, 2, 3, 3: knots on curved tops (face depth) and on the flat top."""
+    return _three(faces).replace(tendon_end_disks=[1, 2, 3, 3])
+
+
+@pytest.mark.parametrize("which", ["equal circles", "general faces"])
+def test_length_changes_are_the_spans_between_the_holes(which):
+    """Inside a disk a tendon runs parallel to the axis, so its length changes only in the gaps: the change is
+    the sum over crossed joints of |upper hole - lower hole| at phi less the same at phi = 0 (hole_positions)."""
+    faces = None if which == "equal circles" else _general().faces
+    m = _three_short_tendons(faces)
+    phi = _angles(m.n_joints, rows=4, seed=11)
+    dl = vnlkit.tendon_length_changes(m, phi)  # (4, 4): a batch axis and tendon axis of the same length as joints+1
+    assert dl.shape == (4, m.n_tendons)
+
+    def spans(p):
+        H_ = vnlkit.hole_positions(m, p)  # (..., m, n, 2, 3)
+        return np.nan_to_num(np.linalg.norm(H_[..., 1, :] - H_[..., 0, :], axis=-1))  # 0 where not crossed
+
+    ref = (spans(phi) - spans(np.zeros(m.n_joints))).sum(axis=-1)
+    np.testing.assert_allclose(dl, ref, rtol=0, atol=1e-15)
+    # at phi = 0 the span at a crossed joint is the two faces' drops at the hole (the apexes touch)
+    np.testing.assert_allclose(spans(np.zeros(m.n_joints)), np.where(m.crossing, m.face_depths.sum(-1), 0.0),
+                               rtol=0, atol=1e-16)
+    np.testing.assert_allclose(vnlkit.tendon_lengths(m, phi) - vnlkit.straight_tendon_lengths(m), dl, rtol=0, atol=1e-15)
+
+
+def test_straight_length_stops_at_the_curved_top_of_the_knot_disk():
+    """Tendon j knotted on disk e < n: the disk lengths 0..e less the drop of joint e+1's LOWER face at its hole,
+    r - sqrt(r^2 - y^2) with y = d sin(tau - theta) (a circle of radius r); on the distal disk no drop."""
+    m = _three_short_tendons(_general().faces)
+    d, tau, th = 0.003, m.tendon_angles, m.joint_orientations
+    lower = [0.006, 0.0065, 0.006]  # lower faces of joints 1-3: circles of 6, 6.5, 6 mm (uppers 9, 7, 6 mm)
+    expect = []
+    for j, e in enumerate([1, 2, 3, 3]):
+        length = 0.014 * (e + 1)
+        if e < 3:
+            y = d * np.sin(tau[j] - th[e])
+            length -= lower[e] - np.sqrt(lower[e] ** 2 - y * y)
+        expect.append(length)
+    np.testing.assert_allclose(vnlkit.straight_tendon_lengths(m), expect, rtol=1e-15, atol=0)
+    assert expect[0] < 0.028 and expect[1] < 0.042  # tendons 0 and 1 end on curved tops at y = -3 mm, 2.1 mm
