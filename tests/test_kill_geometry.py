@@ -1,0 +1,212 @@
+"""Mutation survivors of ``vnlkit._geometry`` (scripts/mutation), each killed by a small check.
+
+Expected values: disk volumes against an independent adaptive quadrature (scipy's QUADPACK ``quad`` of
+``2 sqrt(c^2 - y^2) h(y)`` over ``-c .. c``, split where the face ends), not vnlkit's substituted
+Gauss-Legendre; validation messages are the module's own wording, the bad inputs converted by hand
+(m -> mm, rad -> deg, kg -> g).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+import vnlkit
+from vnlkit._faces import Circle, Ellipse, Profile
+from vnlkit._geometry import contact_range_bound, disk_volumes
+
+
+def _removed(face, c):
+    """Volume a face takes out of a disk of radius c: the integral of its depth over the disk's cross-section."""
+    hw = min(face.half_width, c)
+    pts = [p[0] for p in face.points[1:-1] if p[0] < hw] if isinstance(face, Profile) else []
+    edges = [0.0, *pts, hw] + ([c] if hw < c else [])
+    f = lambda y: 2 * math.sqrt(max(c * c - y * y, 0.0)) * float(face.depth(y))  # noqa: E731
+    return 2 * sum(quad(f, a, b, epsabs=0, epsrel=1e-13, limit=200)[0] for a, b in zip(edges[:-1], edges[1:]))
+
+
+def _profile(a, b, n, y_end):  # points sampled from an ellipse (tests/test_faces.py's _ellipse_points)
+    y = np.linspace(0.0, y_end, n)
+    return Profile(tuple(zip(y, b * (1 - np.sqrt(1 - (y / a) ** 2)))))
+
+
+FACES = {
+    "circle wider than the disk": Circle(0.006),
+    "circle narrower than the disk (a shoulder)": Circle(0.004),
+    "ellipse": Ellipse(0.007, 0.004),
+    "ellipse narrower than the disk": Ellipse(0.0042, 0.003),
+    "profile": _profile(0.008, 0.005, 7, 0.0052),
+    "profile narrower than the disk": _profile(0.006, 0.004, 6, 0.0045),
+}
+
+
+@pytest.mark.parametrize("name", list(FACES))
+def test_disk_volumes_against_quadrature(name):
+    face, other = FACES[name], Circle(0.0055)
+    L, c = [0.011, 0.012, 0.013], [0.005, 0.0048, 0.0052]
+    V = disk_volumes(L, c, faces=[(face, other), (other, face)])
+    expect = [np.pi * c[0] ** 2 * L[0] - _removed(face, c[0]),
+              np.pi * c[1] ** 2 * L[1] - _removed(other, c[1]) - _removed(other, c[1]),
+              np.pi * c[2] ** 2 * L[2] - _removed(face, c[2])]
+    np.testing.assert_allclose(V, expect, rtol=1e-11, atol=0)
+
+
+def test_disk_volumes_from_curve_radii_are_circles():
+    L, c, r = [0.012, 0.010], [0.005, 0.006], [0.0045]
+    expect = [np.pi * c[0] ** 2 * L[0] - _removed(Circle(r[0]), c[0]), np.pi * c[1] ** 2 * L[1] - _removed(Circle(r[0]), c[1])]
+    np.testing.assert_allclose(disk_volumes(L, c, curve_radii=r), expect, rtol=1e-11, atol=0)
+
+
+def test_contact_range_bound():
+    # 2 asin(min(1, c / r)): 2 asin(5/6) = 112.885 deg; c >= r: 180 deg (the face is a half-cylinder)
+    np.testing.assert_allclose(np.degrees(contact_range_bound([0.006, 0.004, 0.005], 0.005)),
+                               [2 * math.degrees(math.asin(5 / 6)), 180.0, 180.0], rtol=1e-15)
+
+
+def _p1(**changes):
+    return vnlkit.load("paper-1").replace(**changes)  # 10 disks of 12 mm x 5 mm, r = 6 mm, tendons at 90/270 deg, 3.5 mm
+
+
+def _one(**changes):
+    """One joint (two disks of 12 mm x 5 mm), two tendons at 90 / 270 deg, 3.5 mm: cheap to build with any faces."""
+    kw = dict(disk_lengths=[0.012, 0.012], disk_radii=[0.005, 0.005], joint_orientations=[0.0], curve_radii=[0.006],
+              tendon_angles=[np.pi / 2, 3 * np.pi / 2], tendon_offsets=[0.0035, 0.0035], tendon_end_disks=[1, 1])
+    kw.update(changes)
+    if "faces" in changes:
+        kw.setdefault("curve_radii", None)
+        kw["curve_radii"] = changes.get("curve_radii")
+    return vnlkit.Manipulator(**kw)
+
+
+L10, C10, R9 = [0.012] * 10, [0.005] * 10, [0.006] * 9
+
+
+def _with(values, i, v):
+    out = list(values)
+    out[i] = v
+    return out
+
+
+BAD = [  # (builder, changes, the whole message)
+    (_p1, dict(disk_lengths=[L10]), "Expected `disk_lengths` to be one-dimensional, got shape (1, 10)"),
+    (_p1, dict(tendon_offsets="abc"), "Expected `tendon_offsets` to be real numbers, got str 'abc'"),
+    (_p1, dict(tendon_end_disks=[[9, 9]]), "Expected `tendon_end_disks` to be one-dimensional, got shape (1, 2)"),
+    (_p1, dict(tendon_end_disks=[9, 8.5]), "`tendon_end_disks` must be whole disk numbers, got [9.0, 8.5]"),
+    (_p1, dict(tendon_end_disks=[9, np.inf]), "`tendon_end_disks` must be whole disk numbers, got [9.0, inf]"),
+    (_p1, dict(disk_masses=[0.001] * 9), "Expected `disk_masses` to have shape (10,) (one per disk), got (9,)"),
+    (_p1, dict(tendon_stiffnesses=[1e3] * 3), "Expected `tendon_stiffnesses` to have shape (2,) (one per tendon), got (3,)"),
+    (_p1, dict(tendon_pretensions=[1.0]), "Expected `tendon_pretensions` to have shape (2,) (one per tendon), got (1,)"),
+    (_p1, dict(tendon_friction=[0.1] * 3), "Expected `tendon_friction` to have shape (2,) (one per tendon), got (3,)"),
+    (_p1, dict(tendon_friction=[0.1, -0.1]), "tendons[1]: friction must be non-negative and finite, got -0.1"),
+    (_p1, dict(tendon_friction=[np.inf, 0.1]), "tendons[0]: friction must be non-negative and finite, got inf"),
+    (_p1, dict(curve_radii=None), "give `curve_radii` (circular faces) or `faces` (per joint, (lower, upper))"),
+    (_p1, dict(curve_radii=[R9]), "Expected `curve_radii` to be one-dimensional, got shape (1, 9)"),
+    (_p1, dict(curve_radii=_with(R9, 2, -0.001)), "joints[2]: must be positive and finite, got curve radius -1 mm"),
+    (_p1, dict(curve_radii=_with(R9, 2, np.nan)), "joints[2]: must be positive and finite, got nan"),
+    (_p1, dict(curve_radii=_with(R9, 2, 20.0)),
+     "joints[2]: curve radius 20000 mm is outside vnlkit's range 1e-06 mm .. 10000 mm"),
+    (_p1, dict(faces=[(Circle(0.006),)] * 9),
+     "joints[1]: faces must be a pair (lower, upper) of vnlkit faces, got (Circle(radius=0.006),)"),
+    (_p1, dict(faces=[(Circle(0.006), 0.006)] * 9),
+     "joints[1]: faces must be a pair (lower, upper) of vnlkit faces, got (Circle(radius=0.006), 0.006)"),
+    (_p1, dict(faces=[(Circle(0.006), Circle(0.006))] * 9, curve_radii=_with(R9, 8, 0.007)),
+     "give either `curve_radii` or `faces`, not both (they disagree)"),
+    (_p1, dict(faces=[(Circle(0.006), Circle(0.006))] * 9, curve_radii=R9[:8]),
+     "give either `curve_radii` or `faces`, not both (they disagree)"),
+    (_one, dict(disk_lengths=[0.012], disk_radii=[0.005], joint_orientations=[], curve_radii=[]),
+     "a manipulator needs at least 2 disks (the base and one more), got 1"),
+    (_one, dict(tendon_angles=np.zeros(10001), tendon_offsets=np.full(10001, 0.001), tendon_end_disks=np.ones(10001)),
+     "a manipulator may have at most 10000 joints and 10000 tendons, got 1 and 10001"),
+    (_p1, dict(disk_radii=C10[:9]), "got 10 disk lengths but 9 disk radii"),
+    (_p1, dict(joint_orientations=[0.0] * 8), "10 disks need 9 joints, got 8 joint orientations"),
+    (_p1, dict(curve_radii=R9[:8]), "10 disks need 9 joints, got 8 curve radii / face pairs"),
+    (_p1, dict(tendon_angles=[], tendon_offsets=[], tendon_end_disks=[]), "a manipulator needs at least one tendon"),
+    (_p1, dict(tendon_offsets=[0.0035]), "got 2 tendon angles, 1 offsets and 2 end disks; they must match"),
+    (_p1, dict(tendon_end_disks=[9]), "got 2 tendon angles, 2 offsets and 1 end disks; they must match"),
+    (_p1, dict(disk_lengths=_with(L10, 3, -0.001)), "disks[3]: must be positive and finite, got length -1 mm"),
+    (_p1, dict(disk_lengths=_with(L10, 3, np.inf)), "disks[3]: must be positive and finite, got inf"),
+    (_p1, dict(disk_lengths=_with(L10, 3, 20.0)), "disks[3]: length 20000 mm is outside vnlkit's range 1e-06 mm .. 10000 mm"),
+    (_p1, dict(disk_radii=_with(C10, 0, 0.0)), "disks[0]: must be positive and finite, got radius 0 mm"),
+    (_p1, dict(disk_radii=_with(C10, 0, 5e-10)), "disks[0]: radius 5e-07 mm is outside vnlkit's range 1e-06 mm .. 10000 mm"),
+    (_p1, dict(tendon_offsets=[0.0035, 0.0]), "tendons[1]: must be positive and finite, got offset 0 mm"),
+    (_p1, dict(joint_orientations=_with([0.0] * 9, 4, np.nan)), "joints[5]: orientation must be finite, got nan"),
+    (_p1, dict(joint_orientations=_with([0.0] * 9, 4, 2e4)),  # 2e4 rad = 1145915.6 deg; the limit 1e4 rad = 572957.8 deg
+     "joints[5]: orientation 1.14592e+06 deg is beyond vnlkit's limit of +-572958 deg (its sine is no longer defined in floats)"),
+    (_p1, dict(joint_orientations=_with([0.0] * 9, 4, -2e4)),
+     "joints[5]: orientation -1.14592e+06 deg is beyond vnlkit's limit of +-572958 deg (its sine is no longer defined in floats)"),
+    (_p1, dict(tendon_angles=[np.inf, 0.0]), "tendons[0]: angle must be finite, got inf"),
+    (_p1, dict(tendon_angles=[0.0, -2e4]),
+     "tendons[1]: angle -1.14592e+06 deg is beyond vnlkit's limit of +-572958 deg (its sine is no longer defined in floats)"),
+    (_p1, dict(disk_masses=_with([0.001] * 10, 0, -0.001)), "disks[0]: mass must be non-negative and finite, got -1 g"),
+    (_p1, dict(disk_masses=_with([0.001] * 10, 1, np.nan)), "disks[1]: mass must be non-negative and finite, got nan g"),
+    (_p1, dict(disk_masses=_with([0.001] * 10, 2, 2e3)), "disks[2]: mass 2e+06 g is beyond vnlkit's limit of 1e+06 g"),
+    (_p1, dict(tendon_stiffnesses=[-5.0, np.nan]), "tendons[0]: stiffness must be positive and finite, got -0.005 N/mm"),
+    (_p1, dict(tendon_stiffnesses=[np.nan, np.inf]), "tendons[1]: stiffness must be positive and finite, got inf"),
+    (_p1, dict(tendon_stiffnesses=[0.0, 1.0]), "tendons[0]: stiffness must be positive and finite, got 0 N/mm"),
+    (_p1, dict(tendon_pretensions=[0.0, -1.0]), "tendons[1]: pretension must be non-negative and finite, got -1 N"),
+    (_p1, dict(tendon_pretensions=[np.inf, 0.0]), "tendons[0]: pretension must be non-negative and finite, got inf N"),
+    (_p1, dict(tendon_end_disks=[9, 10]), "tendons[1]: end disk must be in 1..9, got 10"),
+    (_p1, dict(tendon_end_disks=[0, 9]), "tendons[0]: end disk must be in 1..9, got 0"),
+    (_p1, dict(tendon_offsets=[0.005, 0.0035]), "tendons[0]: offset 5 mm puts the hole outside disks[0] (radius 5 mm)"),
+    (_p1, dict(disk_radii=_with(C10, 3, 0.003)), "tendons[0]: offset 3.5 mm puts the hole outside disks[3] (radius 3 mm)"),
+    (_p1, dict(disk_radii=_with(C10, 9, 0.003), tendon_end_disks=[8, 9]),
+     "tendons[1]: offset 3.5 mm puts the hole outside disks[9] (radius 3 mm)"),
+    (_p1, dict(curve_radii=_with(R9, 4, 0.0035)),
+     "tendons[0]: offset 3.5 mm puts the hole off the curved face of joints[5] (curve radius 3.5 mm)"),
+    (_p1, dict(faces=[(Circle(0.006), Circle(0.006))] * 4 + [(Circle(0.006), Circle(0.003))] * 5),
+     "tendons[0]: offset 3.5 mm puts the hole off the curved face of joints[5] (upper face radius 3 mm)"),
+    (_p1, dict(faces=[(Circle(0.003), Circle(0.006))] * 9),
+     "tendons[0]: offset 3.5 mm puts the hole off the curved face of joints[1] (lower face radius 3 mm)"),
+    (_p1, dict(tendon_end_disks=[5, 5]), "joints[6]: no tendon crosses it (every tendon ends below disk 6)"),
+]
+
+
+@pytest.mark.parametrize("build, changes, message", BAD, ids=[str(i) for i in range(len(BAD))])
+def test_validation_message(build, changes, message):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", vnlkit.GeometryWarning)
+        with pytest.raises(vnlkit.GeometryError) as info:
+            build(**changes)
+    assert str(info.value) == message
+
+
+FACE_BAD = [  # one joint at theta = 0: the tendon at tau = 90 deg has lateral offset y = d = 3.5 mm
+    (dict(faces=[(Ellipse(0.0034, 0.003), Circle(0.006))]),
+     "tendons[0]: its hole (lateral offset 3.5 mm) lies outside the lower face of joints[1] (half-width 3.4 mm)"),
+    (dict(faces=[(Circle(0.006), _profile(0.006, 0.004, 5, 0.0034))]),
+     "tendons[0]: its hole (lateral offset 3.5 mm) lies outside the upper face of joints[1] (half-width 3.4 mm)"),
+    (dict(faces=[(Circle(0.006), Ellipse(0.005, 0.003))]),
+     "joints[1]: the rim of disks[1] (radius 5 mm) lies outside its upper face (half-width 5 mm; an ellipse needs a > c)"),
+    (dict(faces=[(_profile(0.006, 0.004, 6, 0.0045), Circle(0.006))]),
+     "joints[1]: the rim of disks[0] (radius 5 mm) lies outside its lower face (half-width 4.5 mm)"),
+]
+
+
+@pytest.mark.parametrize("changes, message", FACE_BAD, ids=[str(i) for i in range(len(FACE_BAD))])
+def test_face_validation_message(changes, message):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", vnlkit.GeometryWarning)
+        with pytest.raises(vnlkit.GeometryError) as info:
+            _one(**changes)
+    assert str(info.value) == message
+
+
+def test_the_limits_themselves_are_accepted():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", vnlkit.GeometryWarning)
+        m = _p1(disk_lengths=_with(L10, 3, 1e-9), disk_masses=_with([0.0] * 10, 2, 1e3),
+                joint_orientations=_with([0.0] * 9, 1, 1e4), tendon_angles=[-1e4, 1e4],
+                tendon_pretensions=[0.0, 2.0], tendon_end_disks=[9, 1])
+        assert m.disk_lengths[3] == 1e-9 and m.disk_masses[2] == 1e3 and m.tendon_end_disks.tolist() == [9, 1]
+        _p1(disk_lengths=_with(L10, 0, 10.0), curve_radii=_with(R9, 0, 10.0))
+        _p1(tendon_offsets=[0.0049999, 1e-9])  # just inside the 5 mm disks and the 6 mm faces
+        _one(faces=[(Circle(0.006), _profile(0.007, 0.004, 6, 0.005))])  # a profile exactly as wide as the disk
+    assert _p1(tendon_stiffnesses=[np.nan, np.nan]).tendon_stiffnesses is None  # all NaN: none given
+    assert _p1(tendon_stiffnesses=[np.nan, 2e3]).tendon_stiffnesses[1] == 2e3
+    np.testing.assert_array_equal(_p1(tendon_friction=0.2).tendon_friction, [0.2, 0.2])  # one for every tendon
+    assert _p1(tendon_friction=0.2).tendon_friction.flags.writeable is False
+    assert _p1().tendon_friction is None
