@@ -1,0 +1,116 @@
+"""Mutation survivors of ``vnlkit._inverse`` (scripts/mutation), each killed by a small check.
+
+Expected values: messages are the module's own wording; the joint-moment balance and stiffness rows
+(``a_jk = r sin(psi_jk + phi_k/2)``, ``b_jk = (r/2) cos(psi_jk + phi_k/2)``, docs/model.md) are evaluated
+by hand in the test from the geometry arrays; estimated wrenches are checked against the least-squares
+normal equations and the wrench that made the shape (a forward solve).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import vnlkit
+from vnlkit._inverse import moment_arms
+
+
+@pytest.fixture(scope="module")
+def p1():
+    return vnlkit.load("paper-1")  # 9 joints, r = 6 mm, tendons at 90 / 270 deg, d = 3.5 mm
+
+
+def test_angle_and_bound_messages(p1):
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `joint_angles` to have shape \(9,\), got \(8,\)$"):
+        vnlkit.tensions_for_angles(p1, np.zeros(8))
+    with pytest.raises(vnlkit.ShapeError, match=r"^`joint_angles` must be finite, got \[0.0, nan, 0.0"):
+        vnlkit.tensions_for_angles(p1, [0.0, np.nan] + [0.0] * 7)
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `joint_angles` to be real numbers, got str 'x'$"):
+        vnlkit.tensions_for_angles(p1, "x")
+    with pytest.raises(ValueError, match=r"^Expected `min_tension` >= 0, got -1$"):
+        vnlkit.tensions_for_angles(p1, np.zeros(9), min_tension=-1)
+    with pytest.raises(ValueError, match=r"^Expected `min_tension` >= 0, got nan$"):
+        vnlkit.tensions_for_angles(p1, np.zeros(9), min_tension=np.nan)
+    with pytest.raises(ValueError, match=r"^Expected `stiffness` > 0 and finite, got \[0.0\]$"):
+        vnlkit.tensions_for_angles(p1, np.zeros(9), stiffness=[0.0])
+    with pytest.raises(ValueError, match=r"^Expected `stiffness` > 0 and finite, got inf$"):
+        vnlkit.tensions_for_angles(p1, np.zeros(9), stiffness=np.inf)
+
+
+def test_moment_arms_by_hand(p1):
+    phi = np.radians(np.linspace(-20, 10, 9))
+    a, b = moment_arms(p1, phi)
+    # tendon 0 at tau = 90 deg: y = d sin(90 deg - 0) = 3.5 mm, psi = asin(y / r); tendon 1: y = -3.5 mm
+    psi = np.arcsin(np.array([0.0035, -0.0035]) / 0.006)[:, None]
+    np.testing.assert_allclose(a, 0.006 * np.sin(psi + phi / 2), rtol=1e-14, atol=0)
+    np.testing.assert_allclose(b, 0.003 * np.cos(psi + phi / 2), rtol=1e-14, atol=0)
+
+
+def test_stiffness_rows_hold(p1):
+    """With a wanted stiffness both the balance sum_j T_j a_jk = 0 and sum_j T_j b_jk = K hold (no loads)."""
+    phi = np.radians(np.full(9, -15.0))
+    T = vnlkit.tensions_for_angles(p1, phi, min_tension=0.1, stiffness=0.02)
+    a, b = moment_arms(p1, phi)
+    np.testing.assert_allclose(T @ a, 0.0, atol=1e-10)
+    np.testing.assert_allclose(T @ b, 0.02, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(vnlkit.solve(p1, T).joint_angles, phi, atol=1e-10)
+
+
+def test_unholdable_angles_message(p1):
+    phi = np.radians([10.0, -10.0] * 4 + [10.0])  # one segment of two tendons: every joint bends alike
+    with pytest.raises(vnlkit.InverseError) as info:
+        vnlkit.tensions_for_angles(p1, phi, min_tension=0.5)
+    e = info.value
+    msg = str(e)
+    assert msg.startswith("the tendon layout cannot hold these angles with every tension >= 0.5 N (smallest "
+                          "residual of the balance ")
+    near = vnlkit.solve(p1, e.tensions).joint_angles  # the nearest angles are the forward model's
+    np.testing.assert_allclose(e.nearest_angles, near, rtol=0, atol=1e-12)
+    assert msg.endswith(f"nearest reachable joint angles (deg): {np.round(np.degrees(near), 4).tolist()}")
+    assert np.all(e.tensions >= 0.5)
+    with pytest.raises(vnlkit.InverseError, match=r"^the tendon layout cannot hold these angles and stiffness "):
+        vnlkit.tensions_for_angles(p1, phi, min_tension=0.5, stiffness=0.01)
+
+
+def test_tip_target_messages(p1):
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `position` to be 3 finite numbers \(m\), got \[0.0, 0.1\]$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.1])
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `position` to be 3 finite numbers \(m\), got \[0.0, nan, 0.1\]$"):
+        vnlkit.tensions_for_tip(p1, [0.0, np.nan, 0.1])
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `position` within 10 m of the base \(m\), got \[0.0, 0.0, 10.5\]$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.0, 10.5])
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `orientation` to have shape \(3, 3\), got \(3,\)$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.0, 0.1], orientation=np.ones(3))
+    with pytest.raises(vnlkit.ShapeError, match=r"^`orientation` must be a rotation matrix$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.0, 0.1], orientation=2 * np.eye(3))
+    with pytest.raises(vnlkit.ShapeError, match=r"^`orientation` must be a rotation matrix$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.0, 0.1], orientation=-np.eye(3))  # orthogonal, det -1
+
+
+def test_estimate_messages_and_parts(p1):
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to be 2 finite numbers >= 0, got \[1.0, -1.0\]$"):
+        vnlkit.estimate_tip_force(p1, [1.0, -1.0], np.zeros(9))
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to be 2 finite numbers >= 0, got \[1.0\]$"):
+        vnlkit.estimate_tip_force(p1, [1.0], np.zeros(9))
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to be 2 finite numbers >= 0, got \[1.0, inf\]$"):
+        vnlkit.estimate_tip_force(p1, [1.0, np.inf], np.zeros(9))
+    T = np.array([1.5, 0.5])
+    F = np.array([0.0, 0.02, -0.01])
+    phi = vnlkit.solve(p1, T, loads=vnlkit.Loads(tip_force=tuple(F))).joint_angles
+    for moment in (False, True):
+        est = vnlkit.estimate_tip_force(p1, T, phi, moment=moment, moment_noise=1e-3)
+        J = vnlkit.tip_jacobian(p1, phi)
+        A = (J if moment else J[:3]).T  # joint moments per unit wrench
+        g = T @ moment_arms(p1, phi)[0]
+        w = est.force if not moment else np.concatenate([est.force, est.moment])
+        assert (est.moment is None) == (not moment)
+        np.testing.assert_allclose(A.T @ (A @ w), A.T @ g, atol=1e-12)  # the normal equations
+        np.testing.assert_allclose(A @ est.unobservable, 0.0, atol=1e-12)  # unobservable: no joint moment
+        k = 6 if moment else 3
+        assert est.observable.shape[0] == k and est.observable.shape[1] + est.unobservable.shape[1] == k
+        np.testing.assert_allclose(est.covariance, 1e-6 * np.linalg.pinv(A.T @ A, rcond=1e-12), rtol=1e-6,
+                                   atol=1e-12 * np.abs(est.covariance).max())
+        assert est.residual == pytest.approx(np.abs(A @ w - g).max(), abs=1e-15)
+        assert est.residual < 1e-10
+    est = vnlkit.estimate_tip_force(p1, T, phi, moment=False)
+    np.testing.assert_allclose(est.force @ est.observable, F @ est.observable, atol=1e-9)  # the seen part of F
