@@ -1,0 +1,122 @@
+"""Mutation survivors of ``vnlkit._faces`` (scripts/mutation), each killed by a small check.
+
+Expected values: messages are the module's own wording, inputs converted by hand (m -> mm); a circle's
+and an ellipse's depth, slope, curvature and arc length from their closed forms evaluated in the test
+(``r - sqrt(r^2 - y^2)``; ``b (1 - sqrt(1 - (y/a)^2))`` and the arc length by adaptive quadrature).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+import vnlkit
+from vnlkit._faces import Circle, Ellipse, Profile, face_from_mapping, face_to_mapping
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: Circle(0.0), "circle radius must be positive and finite, got 0.0"),
+    (lambda: Circle(-0.001), "circle radius must be positive and finite, got -0.001"),
+    (lambda: Circle(math.inf), "circle radius must be positive and finite, got inf"),
+    (lambda: Circle(20.0), "circle radius 20000 mm is outside vnlkit's range 1e-06 .. 10000 mm"),
+    (lambda: Circle(5e-10), "circle radius 5e-07 mm is outside vnlkit's range 1e-06 .. 10000 mm"),
+    (lambda: Ellipse(0.006, math.nan), "ellipse semi-axis b must be positive and finite, got nan"),
+    (lambda: Ellipse(11.0, 0.004), "ellipse semi-axis a 11000 mm is outside vnlkit's range 1e-06 .. 10000 mm"),
+    (lambda: Profile("x"), "profile: Expected `points` to be real numbers, got str 'x'"),
+    (lambda: Profile([[0.0, 0.0]]), "a profile needs at least 2 points [y, h], got shape (1, 2)"),
+    (lambda: Profile([[0.0, 0.0, 0.0], [1e-3, 1e-3, 0]]), "a profile needs at least 2 points [y, h], got shape (2, 3)"),
+    (lambda: Profile([0.0, 0.0]), "a profile needs at least 2 points [y, h], got shape (2,)"),
+    (lambda: Profile([[0.0, 0.0], [0.001, math.inf]]), "profile points must be finite"),
+    (lambda: Profile([[0.0, 0.0], [11.0, 0.001]]), "profile points must lie within 10000 mm of the apex"),
+    (lambda: Profile([[0.0, 0.001], [0.002, 0.003]]), "profile points[0] must be the apex [0, 0], got [0.0, 1.0] mm"),
+    (lambda: Profile([[0.001, 0.0], [0.002, 0.003]]), "profile points[0] must be the apex [0, 0], got [1.0, 0.0] mm"),
+    (lambda: Profile([[0.0, 0.0], [0.002, 0.001], [0.002, 0.003]]),
+     "profile points[2]: y must increase, got 2 mm after 2 mm"),
+    (lambda: Profile([[0.0, 0.0], [0.002, 0.0]]),
+     "profile points[1]: depth must be > 0 (a convex face drops away from its apex), got 0 mm"),
+    (lambda: Profile([[0.0, 0.0], [0.001, 0.001], [0.002, 0.0015]]),
+     "profile points[1]: not convex (the secant slope 0.5 after points[1] does not exceed the one before it, 1)"),
+    (lambda: Profile([[0.0, 0.0], [0.001, 0.001], [0.002, 0.002]]),
+     "profile points[1]: not convex (the secant slope 1 after points[1] does not exceed the one before it, 1)"),
+])
+def test_face_messages(make, message):
+    with pytest.raises(vnlkit.GeometryError) as info:
+        make()
+    assert str(info.value) == message
+
+
+def test_the_size_limits_themselves_are_accepted():
+    assert Circle(1e-9).radius == 1e-9 and Circle(10.0).radius == 10.0
+    assert Ellipse(10.0, 1e-9).b == 1e-9
+    Profile([[0.0, 0.0], [10.0, 10.0]])  # within 10000 mm
+
+
+W = "joints[2].lower_face"
+
+
+@pytest.mark.parametrize("table, message", [
+    (6.0, f"{W}: expected an inline table such as {{ radius_mm = 6.0 }}, got 6.0"),
+    ({"radius_mm": 6.0, "colour": 1}, f"{W}: unknown key(s) ['colour'] (expected one of radius_mm, ellipse_mm, points_mm)"),
+    ({}, f"{W}: give exactly one of radius_mm, ellipse_mm, points_mm, got []"),
+    ({"radius_mm": 6.0, "ellipse_mm": [6, 4]}, f"{W}: give exactly one of radius_mm, ellipse_mm, points_mm, got "
+                                              "['ellipse_mm', 'radius_mm']"),
+    ({"radius_mm": True}, f"{W}.radius_mm: the radius must be a finite number, got True"),
+    ({"radius_mm": "6"}, f"{W}.radius_mm: the radius must be a finite number, got '6'"),
+    ({"radius_mm": math.nan}, f"{W}.radius_mm: the radius must be a finite number, got nan"),
+    ({"radius_mm": -6.0}, f"{W}: circle radius must be positive and finite, got -0.006"),
+    ({"ellipse_mm": [6.0]}, f"{W}.ellipse_mm: expected [a, b] (two numbers), got [6.0]"),
+    ({"ellipse_mm": (6.0, 4.0)}, f"{W}.ellipse_mm: expected [a, b] (two numbers), got (6.0, 4.0)"),
+    ({"ellipse_mm": [6.0, "4"]}, f"{W}.ellipse_mm: b must be a finite number, got '4'"),
+    ({"ellipse_mm": [None, 4.0]}, f"{W}.ellipse_mm: a must be a finite number, got None"),
+    ({"points_mm": [[0, 0], [1]]}, f"{W}.points_mm: expected a list of [y, h] pairs, got [[0, 0], [1]]"),
+    ({"points_mm": "x"}, f"{W}.points_mm: expected a list of [y, h] pairs, got 'x'"),
+    ({"points_mm": [[0, 0], [1, math.inf]]}, f"{W}.points_mm: points[1] h must be a finite number, got inf"),
+    ({"points_mm": [[0, 0], ["1", 1]]}, f"{W}.points_mm: points[1] y must be a finite number, got '1'"),
+    ({"points_mm": [[0, 0], [1, 0]]},
+     f"{W}: profile points[1]: depth must be > 0 (a convex face drops away from its apex), got 0 mm"),
+])
+def test_file_table_messages(table, message):
+    with pytest.raises(vnlkit.GeometryError) as info:
+        face_from_mapping(table, W)
+    assert str(info.value) == message
+
+
+def test_file_tables_in_mm():
+    assert face_from_mapping({"radius_mm": 6}, W) == Circle(0.006)
+    e = face_from_mapping({"ellipse_mm": [6.5, 5]}, W)
+    assert isinstance(e, Ellipse) and (e.a, e.b) == pytest.approx((0.0065, 0.005), rel=1e-15, abs=0)  # x 1e-3: 1 rounding
+    p = face_from_mapping({"points_mm": [[0, 0], [1, 0.25], [2, 1.0]]}, W)
+    np.testing.assert_allclose(p.points, [[0.0, 0.0], [0.001, 0.00025], [0.002, 0.001]], rtol=1e-15, atol=0)
+    assert face_to_mapping(Circle(0.006)) == {"radius_mm": 6.0}
+    assert face_to_mapping(e) == {"ellipse_mm": [6.5, 5.0]}
+    assert face_to_mapping(p) == {"points_mm": [[0.0, 0.0], [1.0, 0.25], [2.0, 1.0]]}
+    assert [f.describe() for f in (Circle(0.006), e, p)] == ["circle r 6", "ellipse 6.5 x 5", "profile 3 pts to 2"]
+
+
+def test_circle_and_ellipse_closed_forms():
+    y = np.array([0.0, 0.001, 0.003, 0.0049])
+    r = 0.006
+    h, h1, h2, s = Circle(r).eval(y)
+    q = np.sqrt(r * r - y * y)
+    np.testing.assert_allclose(h, r - q, rtol=1e-15, atol=0)
+    np.testing.assert_allclose(h1, y / q, rtol=1e-15)
+    np.testing.assert_allclose(h2, r * r / q ** 3, rtol=1e-15)
+    np.testing.assert_allclose(s, r * np.arcsin(y / r), rtol=1e-15)
+    np.testing.assert_allclose(Circle(r).depth(-y), r - q, rtol=1e-15, atol=0)  # even
+    assert Circle(r).half_width == r and Circle(r).apex_radius == r
+    a, b = 0.007, 0.004
+    E = Ellipse(a, b)
+    h, h1, h2, s = E.eval(y)
+    g = lambda t: b * (1 - np.sqrt(1 - (t / a) ** 2))  # noqa: E731
+    np.testing.assert_allclose(h, g(y), rtol=1e-14, atol=1e-20)
+    np.testing.assert_allclose(h1, (b / a) * (y / a) / np.sqrt(1 - (y / a) ** 2), rtol=1e-14)
+    np.testing.assert_allclose(h2, b / (a * a * (1 - (y / a) ** 2) ** 1.5), rtol=1e-14)
+    arc = [quad(lambda t: math.sqrt(1 + ((b / a) * (t / a) / math.sqrt(1 - (t / a) ** 2)) ** 2), 0, v, epsabs=0,
+                epsrel=1e-13)[0] for v in y]
+    np.testing.assert_allclose(s, arc, rtol=1e-12, atol=0)
+    assert E.half_width == a and E.apex_radius == pytest.approx(a * a / b, rel=1e-15)
+    # beyond the face: the depth at its edge (a shoulder)
+    assert float(E.depth(0.01)) == pytest.approx(b, rel=1e-15) and float(Circle(r).depth(0.01)) == r
