@@ -46,19 +46,20 @@ FACES = {
 
 @pytest.mark.parametrize("name", list(FACES))
 def test_disk_volumes_against_quadrature(name):
+    """The volume the faces take out of each disk (a cylinder's less the result), to 1e-13 relative: measured
+    agreement 4e-15 (ellipse), 2e-16 (profile); a profile integrated without splitting at one of its knots is
+    off by 3e-12 or more."""
     face, other = FACES[name], Circle(0.0055)
-    L, c = [0.011, 0.012, 0.013], [0.005, 0.0048, 0.0052]
-    V = disk_volumes(L, c, faces=[(face, other), (other, face)])
-    expect = [np.pi * c[0] ** 2 * L[0] - _removed(face, c[0]),
-              np.pi * c[1] ** 2 * L[1] - _removed(other, c[1]) - _removed(other, c[1]),
-              np.pi * c[2] ** 2 * L[2] - _removed(face, c[2])]
-    np.testing.assert_allclose(V, expect, rtol=1e-11, atol=0)
+    L, c = np.array([0.011, 0.012, 0.013]), np.array([0.005, 0.0048, 0.0052])
+    removed = np.pi * c ** 2 * L - disk_volumes(L, c, faces=[(face, other), (other, face)])
+    expect = [_removed(face, c[0]), 2 * _removed(other, c[1]), _removed(face, c[2])]
+    np.testing.assert_allclose(removed, expect, rtol=1e-13, atol=0)
 
 
 def test_disk_volumes_from_curve_radii_are_circles():
-    L, c, r = [0.012, 0.010], [0.005, 0.006], [0.0045]
-    expect = [np.pi * c[0] ** 2 * L[0] - _removed(Circle(r[0]), c[0]), np.pi * c[1] ** 2 * L[1] - _removed(Circle(r[0]), c[1])]
-    np.testing.assert_allclose(disk_volumes(L, c, curve_radii=r), expect, rtol=1e-11, atol=0)
+    L, c, r = np.array([0.012, 0.010]), np.array([0.005, 0.006]), [0.0045]
+    removed = np.pi * c ** 2 * L - disk_volumes(L, c, curve_radii=r)
+    np.testing.assert_allclose(removed, [_removed(Circle(r[0]), c[0]), _removed(Circle(r[0]), c[1])], rtol=1e-13, atol=0)
 
 
 def test_contact_range_bound():
@@ -210,3 +211,106 @@ def test_the_limits_themselves_are_accepted():
     np.testing.assert_array_equal(_p1(tendon_friction=0.2).tendon_friction, [0.2, 0.2])  # one for every tendon
     assert _p1(tendon_friction=0.2).tendon_friction.flags.writeable is False
     assert _p1().tendon_friction is None
+
+
+SEG = [  # (segments, message)
+    ([dict(joints=2, colour="red", tendon_sets=[dict(count=2)])], "segments[0]: unknown field(s) ['colour']"),
+    ([dict(joints=0, tendon_sets=[dict(count=2)])], "segments[0]: `joints` must be a whole number >= 1, got 0"),
+    ([dict(joints=True, tendon_sets=[dict(count=2)])], "segments[0]: `joints` must be a whole number >= 1, got True"),
+    ([dict(joints=2.0, tendon_sets=[dict(count=2)])], "segments[0]: `joints` must be a whole number >= 1, got 2.0"),
+    ([dict(tendon_sets=[dict(count=2)])], "segments[0]: `joints` must be a whole number >= 1, got None"),
+    ([dict(joints=5000, tendon_sets=[dict(count=2)]), dict(joints=5001, tendon_sets=[dict(count=2)])],
+     "segments[1]: `joints` 5001 makes more than vnlkit's limit of 10000 joints"),
+    ([dict(joints=2, lower_face=Circle(0.006), tendon_sets=[dict(count=2)])],
+     "segments[0]: give `curve_radius` or both `lower_face` and `upper_face`"),
+    ([dict(joints=2, upper_face=Circle(0.006), tendon_sets=[dict(count=2)])],
+     "segments[0]: give `curve_radius` or both `lower_face` and `upper_face`"),
+    ([dict(joints=2, lower_face=Circle(0.006), upper_face=Circle(0.006), curve_radius=0.006, tendon_sets=[dict(count=2)])],
+     "segments[0]: give `curve_radius` or both `lower_face` and `upper_face`"),
+    ([dict(joints=2, orientations=[], tendon_sets=[dict(count=2)])], "segments[0]: `orientations` must not be empty"),
+    ([dict(joints=2, tendon_sets=[dict(count=2), dict(count=2, spacing=3)])],
+     "segments[0].tendon_sets[1]: unknown field(s) ['spacing']"),
+    ([dict(joints=2, tendon_sets=[dict(angles=[0.0], count=1)])],
+     "segments[0].tendon_sets[0]: give either `angles` or `count`/`first_angle`, not both"),
+    ([dict(joints=2, tendon_sets=[dict(angles=[0.0], first_angle=1.0)])],
+     "segments[0].tendon_sets[0]: give either `angles` or `count`/`first_angle`, not both"),
+    ([dict(joints=2, tendon_sets=[dict(count=0)])], "segments[0].tendon_sets[0]: `count` must be a whole number >= 1, got 0"),
+    ([dict(joints=2, tendon_sets=[dict(count=False)])],
+     "segments[0].tendon_sets[0]: `count` must be a whole number >= 1, got False"),
+    ([dict(joints=2, tendon_sets=[dict()])], "segments[0].tendon_sets[0]: `count` must be a whole number >= 1, got None"),
+    ([dict(joints=2, tendon_sets=[dict(count=5000)]), dict(joints=2, tendon_sets=[dict(count=5001)])],
+     "segments[1].tendon_sets[0]: `count` 5001 makes more than vnlkit's limit of 10000 tendons"),
+    ([dict(joints=2, disk_mass=0.001, tendon_sets=[dict(count=2)]), dict(joints=1, tendon_sets=[dict(count=2)])],
+     "give a mass for every disk (base and every segment) or for none"),
+]
+
+
+@pytest.mark.parametrize("segments, message", SEG, ids=[str(i) for i in range(len(SEG))])
+def test_from_segments_messages(segments, message):
+    with pytest.raises(vnlkit.GeometryError) as info:
+        vnlkit.Manipulator.from_segments(segments)
+    assert str(info.value) == message
+
+
+def test_from_segments_builds_what_it_is_given():
+    """Every field from the segments, by hand: two segments, a planar-then-alternating pattern, one set of
+    three evenly spaced tendons (30, 150, 270 deg) and one of explicit angles (-90 and 30 deg), ordered by
+    angle in [0, 360) then by end disk (the paper's Table I order)."""
+    pi = math.pi
+    m = vnlkit.Manipulator.from_segments([
+        dict(joints=3, disk_length=0.011, disk_radius=0.0052, curve_radius=0.007, orientations=(0.0, pi / 2),
+             disk_mass=0.002, tendon_sets=[dict(count=3, first_angle=pi / 6, offset=0.003, stiffness=1e4,
+                                                pretension=0.5, friction=0.1)]),
+        dict(joints=2, lower_face=Circle(0.006), upper_face=Circle(0.008), disk_mass=0.001,
+             tendon_sets=[dict(angles=[-pi / 2, pi / 6], offset=0.0025)]),
+    ], base_length=0.013, base_radius=0.0055, base_mass=0.003, name="two")
+    assert m.name == "two"
+    np.testing.assert_array_equal(m.disk_lengths, [0.013, 0.011, 0.011, 0.011, 0.012, 0.012])
+    np.testing.assert_array_equal(m.disk_radii, [0.0055, 0.0052, 0.0052, 0.0052, 0.005, 0.005])
+    np.testing.assert_array_equal(m.disk_masses, [0.003, 0.002, 0.002, 0.002, 0.001, 0.001])
+    np.testing.assert_array_equal(m.joint_orientations, [0.0, pi / 2, 0.0, 0.0, 0.0])
+    assert m.faces == ((Circle(0.007), Circle(0.007)),) * 3 + ((Circle(0.006), Circle(0.008)),) * 2
+    np.testing.assert_array_equal(m.curve_radii, [0.007, 0.007, 0.007, np.nan, np.nan])
+    np.testing.assert_array_equal(m.tendon_angles, [pi / 6, pi / 6, pi / 6 + 2 * pi / 3, pi / 6 + 4 * pi / 3, -pi / 2])
+    np.testing.assert_array_equal(m.tendon_end_disks, [3, 5, 3, 3, 5])
+    np.testing.assert_array_equal(m.tendon_offsets, [0.003, 0.0025, 0.003, 0.003, 0.0025])
+    np.testing.assert_array_equal(m.tendon_stiffnesses, [1e4, np.nan, 1e4, 1e4, np.nan])
+    np.testing.assert_array_equal(m.tendon_pretensions, [0.5, 0.0, 0.5, 0.5, 0.0])
+    np.testing.assert_array_equal(m.tendon_friction, [0.1, 0.0, 0.1, 0.1, 0.0])
+
+
+def test_from_segments_defaults():
+    m = vnlkit.Manipulator.from_segments([dict(joints=2, tendon_sets=[dict(count=2)])])
+    # the documented defaults: base 12 x 5 mm, disks 12 x 5 mm, r = 6 mm, planar, holes at 0 and 180 deg, 3.5 mm
+    np.testing.assert_array_equal(m.disk_lengths, [0.012] * 3)
+    np.testing.assert_array_equal(m.disk_radii, [0.005] * 3)
+    np.testing.assert_array_equal(m.curve_radii, [0.006] * 2)
+    np.testing.assert_array_equal(m.joint_orientations, [0.0, 0.0])
+    np.testing.assert_array_equal(m.tendon_angles, [0.0, math.pi])
+    np.testing.assert_array_equal(m.tendon_offsets, [0.0035] * 2)
+    assert m.disk_masses is None and m.tendon_stiffnesses is None and m.tendon_pretensions is None
+    assert m.tendon_friction is None and m.name == ""
+    e = vnlkit.Manipulator.from_segments([dict(joints=2, lower_face=Circle(0.006), upper_face=Circle(0.006),
+                                                tendon_sets=[dict(count=2)])])
+    assert e == m and e.equal_circles  # two equal circles given as faces: the closed-form path
+
+
+def test_equality_looks_at_every_field():
+    base = _p1(disk_masses=[0.001] * 10, tendon_stiffnesses=[1e4, np.nan], tendon_pretensions=[0.5, 0.0],
+               tendon_friction=[0.1, 0.2])
+    same = _p1(disk_masses=[0.001] * 10, tendon_stiffnesses=[1e4, np.nan], tendon_pretensions=[0.5, 0.0],
+               tendon_friction=[0.1, 0.2])
+    assert base == same and not (base != same)  # NaN stiffnesses compare equal (not given)
+    assert base.__eq__(3) is NotImplemented and base != 3
+    for changes in [dict(disk_lengths=_with(L10, 4, 0.013)), dict(disk_radii=_with(C10, 4, 0.0051)),
+                    dict(joint_orientations=_with([0.0] * 9, 4, 0.1)), dict(tendon_angles=[1.5, 4.7]),
+                    dict(tendon_offsets=[0.0035, 0.003]), dict(tendon_end_disks=[9, 8]),
+                    dict(curve_radii=_with(R9, 4, 0.0065)), dict(disk_masses=None),
+                    dict(disk_masses=_with([0.001] * 10, 9, 0.002)), dict(tendon_stiffnesses=None),
+                    dict(tendon_stiffnesses=[1e4, 2e4]), dict(tendon_pretensions=None),
+                    dict(tendon_pretensions=[0.5, 0.1]), dict(tendon_friction=None),
+                    dict(tendon_friction=[0.1, 0.3]), dict(name="other"),
+                    dict(loads=vnlkit.Loads(gravity=(0.0, 0.0, -9.81)))]:
+        other = base.replace(**changes)
+        assert other != base and base != other, changes
+        assert not (other == base), changes

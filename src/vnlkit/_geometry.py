@@ -77,7 +77,7 @@ def _gauss_pieces(f, edges, order):
 
 
 def _face_sag_area(face, c, order=64):
-    """``integral of h(y) dA`` over a disk of radius c, for a face of depth ``h`` (a float: a circle's radius).
+    """``integral of h(y) dA`` over a disk of radius c, for a face (a :class:`~vnlkit.Face`) of depth ``h``.
 
     The chord weight is ``2 sqrt(c^2 - y^2) dy``; ``h`` is even, so only ``y >= 0`` is integrated (and
     doubled).  Where the face covers the disk (half-width ``w >= c``), ``y = c sin(t)`` makes the weight
@@ -88,8 +88,6 @@ def _face_sag_area(face, c, order=64):
     ``y = w sin(s)``, which also smooths the square-root end of a circle or an ellipse at ``y = w``.  A
     profile's spline is split at its knots too (its third derivative jumps there).
     """
-    if not isinstance(face, Face):
-        face = Circle(float(face))
     hw = float(face.half_width)
     knots = np.asarray(face.points)[1:-1, 0] if isinstance(face, Profile) else np.empty(0)
     if hw >= c:
