@@ -114,3 +114,41 @@ def test_estimate_messages_and_parts(p1):
         assert est.residual < 1e-10
     est = vnlkit.estimate_tip_force(p1, T, phi, moment=False)
     np.testing.assert_allclose(est.force @ est.observable, F @ est.observable, atol=1e-9)  # the seen part of F
+
+
+def test_estimate_defaults_and_input(p1):
+    T = np.array([1.0, 0.0])  # a slack tendon is a valid measurement
+    phi = vnlkit.solve(p1, [1.0, 0.2]).joint_angles
+    est = vnlkit.estimate_tip_force(p1, T, phi)  # defaults: a moment too, noise 1e-6 N m
+    assert est.moment is not None and est.moment.shape == (3,)
+    A = vnlkit.tip_jacobian(p1, phi).T
+    np.testing.assert_allclose(est.covariance, 1e-12 * np.linalg.pinv(A.T @ A, rcond=1e-12), rtol=1e-6,
+                               atol=1e-12 * np.abs(est.covariance).max())
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to be real numbers, got str 'x'$"):
+        vnlkit.estimate_tip_force(p1, "x", phi)
+
+
+def test_estimate_rank_follows_rcond(p1):
+    """The rank is the count of singular values of J^T above rcond times the largest (numpy's SVD in the
+    test): planar paper-1, force only, has singular values ~ 0.067, 0.036 and 0 m."""
+    T = np.array([1.5, 0.5])
+    phi = vnlkit.solve(p1, T).joint_angles
+    s = np.linalg.svd(vnlkit.tip_jacobian(p1, phi)[:3].T, compute_uv=False)
+    assert s[0] < 1 and s[1] > 0.3 * s[0] and s[2] < 1e-12  # the premise of the rcond values below
+    for rcond in (0.3, 0.6, 1e-9):
+        est = vnlkit.estimate_tip_force(p1, T, phi, moment=False, rcond=rcond)
+        r = int(np.sum(s > rcond * s[0]))
+        assert est.observable.shape == (3, r) and est.unobservable.shape == (3, 3 - r), rcond
+
+
+def test_estimate_with_fewer_joints_than_wrench_components():
+    """Two joints, a 3-component force: at most 2 directions seen, the third (at least) unobservable."""
+    m = vnlkit.Manipulator.from_segments([dict(joints=2, orientations=(0.0, np.pi / 2),
+                                               tendon_sets=[dict(count=4)])])
+    T = np.array([1.0, 0.5, 0.2, 0.7])
+    phi = vnlkit.solve(m, T).joint_angles
+    for moment, k in ((False, 3), (True, 6)):
+        est = vnlkit.estimate_tip_force(m, T, phi, moment=moment)
+        assert est.observable.shape == (k, 2) and est.unobservable.shape == (k, k - 2)
+        basis = np.hstack([est.observable, est.unobservable])
+        np.testing.assert_allclose(basis.T @ basis, np.eye(k), atol=1e-12)  # together an orthonormal basis
