@@ -152,3 +152,42 @@ def test_estimate_with_fewer_joints_than_wrench_components():
         assert est.observable.shape == (k, 2) and est.unobservable.shape == (k, k - 2)
         basis = np.hstack([est.observable, est.unobservable])
         np.testing.assert_allclose(basis.T @ basis, np.eye(k), atol=1e-12)  # together an orthonormal basis
+
+
+def test_tip_target_names_and_limits(p1):
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `position` to be real numbers, got str 'x'$"):
+        vnlkit.tensions_for_tip(p1, "x")
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `orientation` to be real numbers, got str 'x'$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.0, 0.1], orientation="x")
+    R = np.eye(3)
+    R[0, 1] = 3e-9  # R R^T is off the identity by 3e-9 (off-diagonal): beyond the 1e-9 accepted
+    with pytest.raises(vnlkit.ShapeError, match=r"^`orientation` must be a rotation matrix$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.0, 0.1], orientation=R)
+    far = vnlkit.tensions_for_tip(p1, [0.0, 0.0, 10.0], starts=1)  # exactly 10 m: taken, and unreachable
+    assert not far.reachable and far.position_error == pytest.approx(10.0 - 0.12, abs=0.2)
+
+
+def test_orientation_tolerance_and_evaluation_count(p1, monkeypatch):
+    """Planar paper-1 cannot turn its tip about z: a target turned 0.05 rad about z from a reached pose is
+    reached in position (error ~ 0) but not in orientation (0.05 rad > the 1e-6 rad default tolerance); the
+    first start (equal tensions: straight) does not move, the second (random) does.
+    ``nfev`` counts the forward solves (counted here by wrapping vnlkit._statics.solve)."""
+    from scipy.spatial.transform import Rotation
+
+    import vnlkit._statics as statics
+
+    pose = vnlkit.solve(p1, [1.5, 0.5]).tip_pose
+    target = pose[:3, :3] @ Rotation.from_rotvec([0.0, 0.0, 0.05]).as_matrix()
+    calls = {"n": 0}
+    real = statics.solve
+
+    def counting(*a, **k):
+        calls["n"] += 1
+        return real(*a, **k)
+
+    monkeypatch.setattr(statics, "solve", counting)
+    sol = vnlkit.tensions_for_tip(p1, pose[:3, 3], orientation=target, starts=2)
+    assert sol.position_error < 1e-9 and sol.orientation_error == pytest.approx(0.05, abs=1e-9)
+    assert not sol.reachable
+    assert sol.nfev == calls["n"] > 1
+    assert vnlkit.tensions_for_tip(p1, pose[:3, 3], orientation=target, starts=2, orientation_tol=0.06).reachable
