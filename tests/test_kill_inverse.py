@@ -191,3 +191,12 @@ def test_orientation_tolerance_and_evaluation_count(p1, monkeypatch):
     assert not sol.reachable
     assert sol.nfev == calls["n"] > 1
     assert vnlkit.tensions_for_tip(p1, pose[:3, 3], orientation=target, starts=2, orientation_tol=0.06).reachable
+
+
+def test_a_tension_cap_below_the_first_guess(p1):
+    """max_tension 0.8 N, below the first start's 1 N: starts are clipped into the bounds (scipy refuses
+    an infeasible start) and the answer respects the cap; the target comes from a forward solve at (0.8, 0.3) N."""
+    target = vnlkit.solve(p1, [0.8, 0.3]).tip_pose[:3, 3]
+    sol = vnlkit.tensions_for_tip(p1, target, min_tension=0.1, max_tension=0.8, starts=3)
+    assert np.all(sol.tensions <= 0.8 + 1e-12) and np.all(sol.tensions >= 0.1 - 1e-12)
+    assert sol.reachable and sol.position_error < 1e-7
