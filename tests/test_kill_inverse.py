@@ -200,3 +200,27 @@ def test_a_tension_cap_below_the_first_guess(p1):
     sol = vnlkit.tensions_for_tip(p1, target, min_tension=0.1, max_tension=0.8, starts=3)
     assert np.all(sol.tensions <= 0.8 + 1e-12) and np.all(sol.tensions >= 0.1 - 1e-12)
     assert sol.reachable and sol.position_error < 1e-7
+
+
+def test_tip_tensions_are_the_smallest_that_keep_the_shape(p1):
+    """Without loads the shape depends on tension ratios only: the answer is scaled so its smallest tension is
+    min_tension (and with min_tension 0 it is not scaled to nothing)."""
+    target = vnlkit.solve(p1, [1.5, 0.5]).tip_pose[:3, 3]
+    for lo in (0.1,):
+        sol = vnlkit.tensions_for_tip(p1, target, min_tension=lo)
+        assert sol.tensions.min() == pytest.approx(lo, rel=1e-12) and sol.reachable
+        assert sol.tensions[0] / sol.tensions[1] == pytest.approx(3.0, rel=1e-6)  # the ratio that made the target
+        assert sol.orientation_error == 0.0  # none asked
+    sol = vnlkit.tensions_for_tip(p1, target, min_tension=0.0)
+    assert sol.reachable and sol.tensions.max() > 0
+
+
+def test_no_start_converged(p1, monkeypatch):
+    import vnlkit._statics as statics
+
+    def failing(*a, **k):
+        raise vnlkit.SolveError("no equilibrium")
+
+    monkeypatch.setattr(statics, "solve", failing)
+    with pytest.raises(vnlkit.SolveError, match=r"^tensions_for_tip: no start converged$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.01, 0.11], starts=2)
