@@ -314,3 +314,84 @@ def test_equality_looks_at_every_field():
         other = base.replace(**changes)
         assert other != base and base != other, changes
         assert not (other == base), changes
+
+
+def test_from_segments_limits_themselves_are_accepted():
+    assert vnlkit.Manipulator.from_segments([dict(joints=1, tendon_sets=[dict(count=10000)])]).n_tendons == 10000
+    m = vnlkit.Manipulator.from_segments([dict(joints=10000, disk_length=0.0005, tendon_sets=[dict(count=1)])])
+    assert m.n_joints == 10000
+
+
+@pytest.mark.parametrize("r, message", [
+    (-0.001, "joints[0]: must be positive and finite, got curve radius -1 mm"),
+    (0.0, "joints[0]: must be positive and finite, got curve radius 0 mm"),
+    (math.inf, "joints[0]: must be positive and finite, got inf"),
+    (math.nan, "joints[0]: must be positive and finite, got nan"),
+])
+def test_from_segments_bad_curve_radius_is_the_manipulator_message(r, message):
+    with pytest.raises(vnlkit.GeometryError) as info:
+        vnlkit.Manipulator.from_segments([dict(joints=2, curve_radius=r, tendon_sets=[dict(count=2)])])
+    assert str(info.value) == message
+
+
+def test_from_segments_mixed_faces_and_tendon_order():
+    pi = math.pi
+    m = vnlkit.Manipulator.from_segments([
+        dict(joints=2),  # no tendon sets: the next segment's tendons cross these joints; default r = 6 mm
+        dict(joints=2, lower_face=Circle(0.006), upper_face=Circle(0.008),
+             tendon_sets=[dict(angles=[-7.0, 1.0, pi / 2 + 2 * pi, pi / 2 + 4e-13], stiffness=2e3)]),
+        dict(joints=1, tendon_sets=[dict(angles=[pi / 2], pretension=0.3)]),
+    ])
+    assert m.faces[:2] == ((Circle(0.006), Circle(0.006)),) * 2 and m.faces[2] == (Circle(0.006), Circle(0.008))
+    # order: angle in [0, 2 pi) rounded to 12 decimals (-7 rad -> 2 pi - 0.7168; pi/2 + 4e-13 ties with pi/2),
+    # then end disk, then as given
+    np.testing.assert_array_equal(m.tendon_angles, [1.0, pi / 2 + 2 * pi, pi / 2 + 4e-13, pi / 2, -7.0])
+    np.testing.assert_array_equal(m.tendon_end_disks, [4, 4, 4, 5, 4])
+    np.testing.assert_array_equal(m.tendon_stiffnesses, [2e3, 2e3, 2e3, np.nan, 2e3])  # stiffness only on set 1
+    np.testing.assert_array_equal(m.tendon_pretensions, [0.0, 0.0, 0.0, 0.3, 0.0])  # pretension only on set 2
+    assert m.tendon_friction is None
+    only = vnlkit.Manipulator.from_segments([dict(joints=1, tendon_sets=[dict(count=2, stiffness=1e3)])])
+    np.testing.assert_array_equal(only.tendon_stiffnesses, [1e3, 1e3])
+    assert only.tendon_pretensions is None and only.tendon_friction is None
+    pre = vnlkit.Manipulator.from_segments([dict(joints=1, tendon_sets=[dict(count=2, pretension=0.2)])])
+    np.testing.assert_array_equal(pre.tendon_pretensions, [0.2, 0.2])
+    assert pre.tendon_stiffnesses is None and pre.tendon_friction is None
+
+
+def test_replace_keeps_every_field():
+    m = _p1(disk_masses=[0.001] * 10, tendon_stiffnesses=[1e4, 2e4], tendon_pretensions=[0.5, 0.0],
+            tendon_friction=[0.1, 0.2], loads=vnlkit.Loads(gravity=(0.0, 0.0, -9.81)), mass_source="weighed")
+    r = m.replace()
+    assert r == m and r.name == "paper-1" and r.mass_source == "weighed" and r.loads == m.loads
+    np.testing.assert_array_equal(r.tendon_stiffnesses, [1e4, 2e4])
+    np.testing.assert_array_equal(r.tendon_pretensions, [0.5, 0.0])
+    np.testing.assert_array_equal(r.tendon_friction, [0.1, 0.2])
+    np.testing.assert_array_equal(r.disk_masses, [0.001] * 10)
+
+
+def _h(r, y):
+    return r - math.sqrt(r * r - y * y)  # a circle's drop at lateral offset y
+
+
+def test_rim_clearance():
+    """Disk i's thinnest place: L less the largest sum of its two faces' drops around the rim (radius c), each
+    face's drop h(c sin(a - theta_k)) about its own joint's axis.  Joints at 30, 0 and 45 deg with circles
+    (6, 7), (8, 9) and (6.5, 7.5) mm; the end disks have one curved face: its drop is largest at theta + 90 deg."""
+    deg = math.pi / 180
+    m = vnlkit.Manipulator(
+        disk_lengths=[0.012] * 4, disk_radii=[0.005] * 4, curve_radii=None,
+        joint_orientations=[30 * deg, 0.0, 45 * deg],
+        faces=[(Circle(0.006), Circle(0.007)), (Circle(0.008), Circle(0.009)), (Circle(0.0065), Circle(0.0075))],
+        tendon_angles=[0.0, math.pi], tendon_offsets=[0.001] * 2, tendon_end_disks=[3, 3])
+    c = 0.005
+    t, where = m.rim_clearance(0)  # the base: its top (joint 1's lower face, 6 mm, 30 deg)
+    assert t == pytest.approx(0.012 - _h(0.006, c), rel=1e-14) and where == "at the rim, 120.0 deg from the x axis"
+    t, where = m.rim_clearance(3)  # the distal disk: its bottom (joint 3's upper face, 7.5 mm, 45 deg)
+    assert t == pytest.approx(0.012 - _h(0.0075, c), rel=1e-14) and where == "at the rim, 135.0 deg from the x axis"
+    a = np.linspace(0, 2 * np.pi, 200001)  # a grid 140 times finer than the method's 0.25 deg
+    for i, (up, lo) in enumerate([(Circle(0.007), Circle(0.008)), (Circle(0.009), Circle(0.0065))], start=1):
+        th_up, th_lo = m.joint_orientations[i - 1], m.joint_orientations[i]
+        drop = up.depth(c * np.sin(a - th_up)) + lo.depth(c * np.sin(a - th_lo))
+        t, _ = m.rim_clearance(i)
+        # the method samples every 0.25 deg and may miss the peak a little (measured 1.3e-8 m at disk 1)
+        assert 0.012 - drop.max() <= t <= 0.012 - drop.max() + 3e-8
