@@ -399,23 +399,24 @@ def test_rim_clearance():
 
 def test_hole_notes_name_the_thin_disks():
     """A disk is noted when its length is at most the drop of its two faces at a tendon hole, each face's drop
-    h(y) at y = d sin(tau - theta) of its own joint: disk 1 (0.5 + 0.5838 = 1.0838 mm at 3 mm holes) at
-    1 mm and the distal disk (one face, 0.3063 mm) at 0.3 mm are; disk 2 (0.8706 mm) at 0.9 mm and the base are not."""
+    h(y) at y = d sin(tau - theta) of its own joint: holes at 60 and 240 deg, 3 mm; disk 1 (0.1626 + 0.4336 =
+    0.5962 mm) at 0.55 mm and the distal disk (one face, 0.0403 mm) at 0.04 mm are noted; disk 2 (0.4297 mm)
+    at 0.45 mm and the base (0.1905 mm) are not."""
     deg = math.pi / 180
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", vnlkit.GeometryWarning)
         m = vnlkit.Manipulator(
-            disk_lengths=[0.012, 0.001, 0.0009, 0.0003], disk_radii=[0.005] * 4, curve_radii=None,
+            disk_lengths=[0.012, 0.00055, 0.00045, 0.00004], disk_radii=[0.005] * 4, curve_radii=None,
             joint_orientations=[30 * deg, 0.0, 45 * deg],
             faces=[(Circle(0.006), Circle(0.007)), (Circle(0.008), Circle(0.009)), (Circle(0.0065), Circle(0.0075))],
-            tendon_angles=[90 * deg, 270 * deg], tendon_offsets=[0.003] * 2, tendon_end_disks=[3, 3])
+            tendon_angles=[60 * deg, 240 * deg], tendon_offsets=[0.003] * 2, tendon_end_disks=[3, 3])
     y = lambda tau, th: 0.003 * math.sin(tau - th)  # noqa: E731
-    d1 = _h(0.007, y(90 * deg, 30 * deg)) + _h(0.008, y(90 * deg, 0.0))
-    d3 = _h(0.0075, y(90 * deg, 45 * deg))
-    assert d1 == pytest.approx(1.083802e-3, rel=1e-6) and d3 == pytest.approx(0.306253e-3, rel=1e-5)
+    d1 = _h(0.007, y(60 * deg, 30 * deg)) + _h(0.008, y(60 * deg, 0.0))
+    d3 = _h(0.0075, y(60 * deg, 45 * deg))
+    assert d1 == pytest.approx(0.59623e-3, rel=1e-5) and d3 == pytest.approx(0.0403007e-3, rel=1e-5)
     note = "disks[{}]: length {:.6g} mm is shorter than its faces' drop {:.6g} mm at the hole of tendons[{}]: " \
            "the hole would enter above its exit"
-    expect = [note.format(1, 1.0, d1 * 1e3, 0), note.format(3, 0.3, d3 * 1e3, 0),
-              note.format(1, 1.0, d1 * 1e3, 1), note.format(3, 0.3, d3 * 1e3, 1)]  # tendon 1 at -y: the same drops
+    expect = [note.format(1, 0.55, d1 * 1e3, 0), note.format(3, 0.04, d3 * 1e3, 0),
+              note.format(1, 0.55, d1 * 1e3, 1), note.format(3, 0.04, d3 * 1e3, 1)]  # tendon 1 at -y: the same drops
     assert sorted(m.geometry_notes(holes_only=True)) == sorted(expect)
     assert sorted(str(w.message) for w in caught) == sorted(expect)
