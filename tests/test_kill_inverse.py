@@ -224,3 +224,55 @@ def test_no_start_converged(p1, monkeypatch):
     monkeypatch.setattr(statics, "solve", failing)
     with pytest.raises(vnlkit.SolveError, match=r"^tensions_for_tip: no start converged$"):
         vnlkit.tensions_for_tip(p1, [0.0, 0.01, 0.11], starts=2)
+
+
+def test_starts_as_documented(p1, monkeypatch):
+    """The docstring's search: scipy's least_squares, trust-region reflective, with the analytic Jacobian,
+    from ``starts`` starting points -- equal tensions max(1, 2 min_tension) first, then that times
+    uniform(0.5, 3) draws of numpy's default_rng(seed) -- clipped into [min_tension, max_tension]."""
+    from types import SimpleNamespace
+
+    from scipy import optimize
+
+    seen = []
+
+    def spy(fun, x0, **kw):  # records the start; "fits" nothing (cost 1: never reached, so every start runs)
+        seen.append((np.array(x0), kw))
+        return SimpleNamespace(x=np.array(x0), cost=1.0)
+
+    monkeypatch.setattr(optimize, "least_squares", spy)
+    target = [0.0, 0.05, 0.1]
+    for lo, base, seed in ((0.1, 1.0, 0), (2.0, 4.0, 5)):
+        seen.clear()
+        vnlkit.tensions_for_tip(p1, target, min_tension=lo, starts=3, seed=seed)
+        assert len(seen) == 3
+        rng = np.random.default_rng(seed)
+        np.testing.assert_array_equal(seen[0][0], [base, base])
+        for x0, _ in seen[1:]:
+            np.testing.assert_array_equal(x0, np.maximum(base * rng.uniform(0.5, 3.0, 2), lo))
+        for _, kw in seen:
+            assert kw["method"] == "trf" and callable(kw["jac"]) and kw["bounds"][0].tolist() == [lo, lo]
+    seen.clear()
+    vnlkit.tensions_for_tip(p1, target, starts=1)
+    assert len(seen) == 1
+    seen.clear()
+    vnlkit.tensions_for_tip(p1, target)  # the default: 12 starts
+    assert len(seen) == 12 and seen[1][0].tolist() == (np.random.default_rng(0).uniform(0.5, 3.0, 2)).tolist()
+
+
+def test_a_failing_start_is_skipped(p1, monkeypatch):
+    import vnlkit._statics as statics
+
+    calls = {"n": 0}
+    real = statics.solve
+
+    def first_fails(*a, **k):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            raise vnlkit.SolveError("no equilibrium")
+        return real(*a, **k)
+
+    monkeypatch.setattr(statics, "solve", first_fails)
+    target = vnlkit.solve(p1, [1.5, 0.5]).tip_pose[:3, 3]
+    sol = vnlkit.tensions_for_tip(p1, target)  # the first start fails at once; the later ones reach the target
+    assert sol.reachable
