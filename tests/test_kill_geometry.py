@@ -420,3 +420,13 @@ def test_hole_notes_name_the_thin_disks():
               note.format(1, 0.55, d1 * 1e3, 1), note.format(3, 0.04, d3 * 1e3, 1)]  # tendon 1 at -y: the same drops
     assert sorted(m.geometry_notes(holes_only=True)) == sorted(expect)
     assert sorted(str(w.message) for w in caught) == sorted(expect)
+
+
+def test_repr_and_notebook_display():
+    # the label, the counts and the straight length in mm (10 disks of 12 mm = 120 mm)
+    assert repr(_p1()) == "Manipulator('paper-1', 10 disks, 9 joints, 2 tendons, 120 mm)"
+    assert repr(_one(disk_lengths=[0.0125, 0.012])) == "Manipulator(2 disks, 1 joints, 2 tendons, 24.5 mm)"
+    from vnlkit._display import manipulator_html
+
+    m = _p1()
+    assert m._repr_html_() == manipulator_html(m) and "paper-1" in m._repr_html_()
