@@ -276,3 +276,36 @@ def test_a_failing_start_is_skipped(p1, monkeypatch):
     target = vnlkit.solve(p1, [1.5, 0.5]).tip_pose[:3, 3]
     sol = vnlkit.tensions_for_tip(p1, target)  # the first start fails at once; the later ones reach the target
     assert sol.reachable
+
+
+def _least_norm_by_enumeration(A, rhs, lo):
+    """min ||T|| subject to A T = rhs, T >= lo, by trying every set of tendons held at lo (2^m small least-squares
+    problems): the optimum's free tensions are the least-norm solution of the balance with the others at lo."""
+    import itertools
+
+    best = None
+    for mask in itertools.product([False, True], repeat=A.shape[1]):
+        S = np.array(mask)
+        x = np.where(S, lo, 0.0)
+        if (~S).any():
+            x[~S] = np.linalg.lstsq(A[:, ~S], rhs - A[:, S] @ x[S], rcond=None)[0]
+        if np.abs(A @ x - rhs).max() <= 1e-12 and np.all(x >= lo - 1e-12) and (best is None or x @ x < best @ best):
+            best = x
+    return best
+
+
+@pytest.mark.parametrize("loaded", [False, True], ids=["no loads", "gravity"])
+def test_least_norm_against_enumeration(loaded):
+    """paper-6 (two segments, eight tendons) at angles it reaches: the tensions are the least-norm ones >= 0.1 N
+    that hold them (agreement measured 4e-15 N)."""
+    from vnlkit._loads import generalized_forces
+
+    m = vnlkit.load("paper-6")
+    loads = vnlkit.Loads(gravity=(0.0, -9.81, 0.0)) if loaded else None
+    m = m.replace(disk_masses=[0.002] * 10) if loaded else m
+    T0 = np.array([1.0, 0.3, 0.8, 0.2, 0.5, 0.9, 0.4, 0.6])
+    phi = vnlkit.solve(m, T0, loads=loads if loaded else vnlkit.Loads()).joint_angles
+    T = vnlkit.tensions_for_angles(m, phi, min_tension=0.1, loads=loads)
+    A = moment_arms(m, phi)[0].T
+    rhs = generalized_forces(m, loads, phi, jacobian=False)[0] if loaded else np.zeros(m.n_joints)
+    np.testing.assert_allclose(T, _least_norm_by_enumeration(A, rhs, 0.1), rtol=0, atol=1e-11)
