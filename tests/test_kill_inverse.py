@@ -309,3 +309,20 @@ def test_least_norm_against_enumeration(loaded):
     A = moment_arms(m, phi)[0].T
     rhs = generalized_forces(m, loads, phi, jacobian=False)[0] if loaded else np.zeros(m.n_joints)
     np.testing.assert_allclose(T, _least_norm_by_enumeration(A, rhs, 0.1), rtol=0, atol=1e-11)
+
+
+def test_defaults_and_the_nearest_tensions_are_the_bounded_fit(p1):
+    phi = np.radians(np.full(9, -12.0))
+    assert vnlkit.tensions_for_angles(p1, phi).min() == pytest.approx(0.1, rel=1e-9)  # default min_tension 0.1 N
+    T0 = vnlkit.tensions_for_angles(p1, phi, min_tension=0.0)  # 0 is allowed (a slack tendon)
+    np.testing.assert_allclose(moment_arms(p1, phi)[0].T @ T0, 0.0, atol=1e-12)
+    bad = np.radians([10.0, -10.0] * 4 + [10.0])
+    with pytest.raises(vnlkit.InverseError) as info:
+        vnlkit.tensions_for_angles(p1, bad, min_tension=0.5)
+    Tn = info.value.tensions
+    A = moment_arms(p1, bad)[0].T / 0.006  # the balance per newton, scaled by r (as the fit is)
+    g = A.T @ (A @ Tn)  # gradient of |A T|^2 / 2: zero on free tensions, >= 0 on those at the bound (KKT)
+    free = Tn > 0.5 + 1e-9
+    assert np.all(Tn >= 0.5 - 1e-12) and np.all(np.abs(g[free]) < 1e-9) and np.all(g[~free] > -1e-9)
+    resid = float(info.value.args[0].split("smallest residual of the balance ")[1].split(")")[0])
+    assert resid == pytest.approx(np.abs(A @ Tn).max() * 0.006, rel=1e-2)  # printed to 3 digits
