@@ -376,18 +376,18 @@ def _h(r, y):
 def test_rim_clearance():
     """Disk i's thinnest place: L less the largest sum of its two faces' drops around the rim (radius c), each
     face's drop h(c sin(a - theta_k)) about its own joint's axis.  Joints at 30, 0 and 45 deg with circles
-    (6, 7), (8, 9) and (6.5, 7.5) mm; the end disks have one curved face: its drop is largest at theta + 90 deg."""
+    (6, 7), (8, 9) and (6.5, 7.5) mm (45.25 deg: its peak is on the method's 0.25 deg grid, not on a coarser one); the end disks have one curved face: its drop is largest at theta + 90 deg."""
     deg = math.pi / 180
     m = vnlkit.Manipulator(
         disk_lengths=[0.012] * 4, disk_radii=[0.005] * 4, curve_radii=None,
-        joint_orientations=[30 * deg, 0.0, 45 * deg],
+        joint_orientations=[30 * deg, 0.0, 45.25 * deg],
         faces=[(Circle(0.006), Circle(0.007)), (Circle(0.008), Circle(0.009)), (Circle(0.0065), Circle(0.0075))],
         tendon_angles=[0.0, math.pi], tendon_offsets=[0.001] * 2, tendon_end_disks=[3, 3])
     c = 0.005
     t, where = m.rim_clearance(0)  # the base: its top (joint 1's lower face, 6 mm, 30 deg)
     assert t == pytest.approx(0.012 - _h(0.006, c), rel=1e-14) and where == "at the rim, 120.0 deg from the x axis"
     t, where = m.rim_clearance(3)  # the distal disk: its bottom (joint 3's upper face, 7.5 mm, 45 deg)
-    assert t == pytest.approx(0.012 - _h(0.0075, c), rel=1e-14) and where == "at the rim, 135.0 deg from the x axis"
+    assert t == pytest.approx(0.012 - _h(0.0075, c), rel=1e-14) and where == "at the rim, 135.2 deg from the x axis"  # 135.25
     a = np.linspace(0, 2 * np.pi, 200001)  # a grid 140 times finer than the method's 0.25 deg
     for i, (up, lo) in enumerate([(Circle(0.007), Circle(0.008)), (Circle(0.009), Circle(0.0065))], start=1):
         th_up, th_lo = m.joint_orientations[i - 1], m.joint_orientations[i]
@@ -430,3 +430,42 @@ def test_repr_and_notebook_display():
 
     m = _p1()
     assert m._repr_html_() == manipulator_html(m) and "paper-1" in m._repr_html_()
+
+
+def test_more_limits_and_the_caller_sees_the_warning():
+    _p1(tendon_stiffnesses=[0.5, np.nan])  # 0.5 N/m: positive, accepted
+    with pytest.raises(vnlkit.GeometryError) as info:  # the hole at a joint's own lateral offset (joint 2 at 90 deg)
+        _one(disk_lengths=[0.012] * 3, disk_radii=[0.005] * 3, joint_orientations=[0.0, math.pi / 2],
+             curve_radii=None, faces=[(Circle(0.006), Circle(0.006)), (Ellipse(0.0034, 0.003), Circle(0.006))],
+             tendon_angles=[0.0, math.pi], tendon_end_disks=[2, 2])
+    assert str(info.value) == ("tendons[0]: its hole (lateral offset 3.5 mm) lies outside the lower face of joints[2] "
+                               "(half-width 3.4 mm)")
+    with pytest.raises(vnlkit.GeometryError, match=r"lateral offset 3.5 mm\) lies outside the lower face of joints\[1\] "
+                                                    r"\(half-width 3.5 mm\)"):
+        _one(faces=[(Ellipse(0.0035, 0.003), Circle(0.006))])  # exactly at the edge: outside
+    arr = np.full(10, 0.012)
+    m = _p1(disk_lengths=arr)
+    arr[0] = 0.02  # the caller's array is copied, not frozen or shared
+    assert m.disk_lengths[0] == 0.012 and not m.disk_lengths.flags.writeable
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", vnlkit.GeometryWarning)
+        vnlkit.Manipulator(disk_lengths=[0.012, 0.0001], disk_radii=[0.005] * 2, joint_orientations=[0.0],
+                           curve_radii=[0.006], tendon_angles=[math.pi / 2], tendon_offsets=[0.0035],
+                           tendon_end_disks=[1])
+    assert caught and {w.filename for w in caught} == {__file__}  # points at the line that built it
+
+
+def test_a_disk_exactly_as_long_as_its_drop_is_noted_and_rim_notes():
+    r, d = 0.006, 0.0035
+    drop = r - math.sqrt(r * r - d * d)  # the distal disk's one face at its hole (tau = 90 deg, theta = 0: y = d)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", vnlkit.GeometryWarning)
+        m = _one(disk_lengths=[0.012, drop])
+    assert m.geometry_notes(holes_only=True) == [
+        f"disks[1]: length {drop * 1e3:.6g} mm is shorter than its faces' drop {drop * 1e3:.6g} mm at the hole of "
+        f"tendons[{j}]: the hole would enter above its exit" for j in (0, 1)]
+    assert _p1().geometry_notes() == []
+    rim = r - math.sqrt(r * r - 0.005 ** 2)  # the distal disk's drop at its rim (c = 5 mm), at 90 deg
+    notes = m.geometry_notes()
+    assert notes[-1] == (f"disks[1]: its curved faces cross at the rim, 90.0 deg from the x axis ({(rim - drop) * 1e3:.6g} "
+                         f"mm too short for a solid disk); the statics do not depend on it, but it cannot be printed")

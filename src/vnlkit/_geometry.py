@@ -414,7 +414,7 @@ class Manipulator:
                         f"joints[{k}]: the rim of disks[{i}] (radius {_mm(c)}) lies outside its {side} face "
                         f"(half-width {_mm(face.half_width)}{'; an ellipse needs a > c' if isinstance(face, Ellipse) else ''})")
         for note in self.geometry_notes(holes_only=True):
-            warnings.warn(note, GeometryWarning, stacklevel=3)
+            warnings.warn(note, GeometryWarning, stacklevel=4)  # _validate, __post_init__, __init__, the caller
         crossed = self.crossing.any(axis=0)
         for k in range(1, n + 1):
             if not crossed[k - 1]:
