@@ -469,3 +469,16 @@ def test_a_disk_exactly_as_long_as_its_drop_is_noted_and_rim_notes():
     notes = m.geometry_notes()
     assert notes[-1] == (f"disks[1]: its curved faces cross at the rim, 90.0 deg from the x axis ({(rim - drop) * 1e3:.6g} "
                          f"mm too short for a solid disk); the statics do not depend on it, but it cannot be printed")
+
+
+def test_fields_are_named_and_stored_as_read_only_arrays():
+    with pytest.raises(vnlkit.GeometryError, match=r"^Expected `tendon_end_disks` to be real numbers, got str 'x'$"):
+        _p1(tendon_end_disks="x")
+    with pytest.raises(vnlkit.GeometryError, match=r"^Expected `disk_masses` to be real numbers, got str 'x'$"):
+        _p1(disk_masses="x")
+    m = _p1(disk_masses=[1e-3] * 10, name=5, tendon_stiffnesses=[np.nan, np.nan], tendon_pretensions=[0.5, 1])
+    assert m.name == "5"
+    for a in ("disk_masses", "tendon_pretensions"):  # pretensions too, after an all-NaN (absent) stiffness
+        v = getattr(m, a)
+        assert isinstance(v, np.ndarray) and v.dtype == float and not v.flags.writeable, a
+    assert m.tendon_stiffnesses is None
