@@ -482,3 +482,12 @@ def test_fields_are_named_and_stored_as_read_only_arrays():
         v = getattr(m, a)
         assert isinstance(v, np.ndarray) and v.dtype == float and not v.flags.writeable, a
     assert m.tendon_stiffnesses is None
+
+
+def test_curve_radius_name_and_its_lower_limit():
+    with pytest.raises(vnlkit.GeometryError, match=r"^Expected `curve_radii` to be real numbers, got str 'x'$"):
+        _p1(curve_radii="x")
+    with pytest.raises(vnlkit.GeometryError) as info:  # 1e-9 m is in range: the hole check is what refuses it
+        _p1(curve_radii=_with(R9, 0, 1e-9))
+    assert str(info.value) == ("tendons[0]: offset 3.5 mm puts the hole off the curved face of joints[1] "
+                               "(curve radius 1e-06 mm)")
