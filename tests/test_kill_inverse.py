@@ -326,3 +326,25 @@ def test_defaults_and_the_nearest_tensions_are_the_bounded_fit(p1):
     assert np.all(Tn >= 0.5 - 1e-12) and np.all(np.abs(g[free]) < 1e-9) and np.all(g[~free] > -1e-9)
     resid = float(info.value.args[0].split("smallest residual of the balance ")[1].split(")")[0])
     assert resid == pytest.approx(np.abs(A @ Tn).max() * 0.006, rel=1e-2)  # printed to 3 digits
+
+
+def test_moment_arms_on_general_faces_are_length_rates():
+    """a_jk = d l_j / d phi_k and b_jk = d a_jk / d phi_k (docs/model.md), by central differences of
+    tendon_length_changes, on unequal circles (the general-face path)."""
+    from vnlkit._faces import Circle
+
+    m = vnlkit.Manipulator(disk_lengths=[0.014] * 3, disk_radii=[0.005] * 3, curve_radii=None,
+                           joint_orientations=[0.0, np.pi / 2],
+                           faces=[(Circle(0.006), Circle(0.009)), (Circle(0.0065), Circle(0.007))],
+                           tendon_angles=[0.0, np.pi / 2, np.pi, 3 * np.pi / 2], tendon_offsets=[0.003] * 4,
+                           tendon_end_disks=[1, 2, 2, 2])
+    phi, h = np.array([0.3, -0.2]), 1e-6
+    a, b = moment_arms(m, phi)
+    for k in range(2):
+        e = np.zeros(2)
+        e[k] = h
+        lp, lm = vnlkit.tendon_length_changes(m, phi + e), vnlkit.tendon_length_changes(m, phi - e)
+        np.testing.assert_allclose(a[:, k], (lp - lm) / (2 * h), rtol=0, atol=1e-10)
+        ap, am = moment_arms(m, phi + e)[0][:, k], moment_arms(m, phi - e)[0][:, k]
+        np.testing.assert_allclose(b[:, k], (ap - am) / (2 * h), rtol=0, atol=1e-9)
+    assert np.all(a[~m.crossing] == 0) and np.all(b[~m.crossing] == 0)  # tendon 0 ends below joint 2
