@@ -77,7 +77,7 @@ def _gauss_pieces(f, edges, order):
 
 
 def _face_sag_area(face, c, order=64):
-    """``integral of h(y) dA`` over a disk of radius c, for a face of depth ``h`` (a float: a circle's radius).
+    """``integral of h(y) dA`` over a disk of radius c, for a face (a :class:`~vnlkit.Face`) of depth ``h``.
 
     The chord weight is ``2 sqrt(c^2 - y^2) dy``; ``h`` is even, so only ``y >= 0`` is integrated (and
     doubled).  Where the face covers the disk (half-width ``w >= c``), ``y = c sin(t)`` makes the weight
@@ -88,8 +88,6 @@ def _face_sag_area(face, c, order=64):
     ``y = w sin(s)``, which also smooths the square-root end of a circle or an ellipse at ``y = w``.  A
     profile's spline is split at its knots too (its third derivative jumps there).
     """
-    if not isinstance(face, Face):
-        face = Circle(float(face))
     hw = float(face.half_width)
     knots = np.asarray(face.points)[1:-1, 0] if isinstance(face, Profile) else np.empty(0)
     if hw >= c:
@@ -416,7 +414,7 @@ class Manipulator:
                         f"joints[{k}]: the rim of disks[{i}] (radius {_mm(c)}) lies outside its {side} face "
                         f"(half-width {_mm(face.half_width)}{'; an ellipse needs a > c' if isinstance(face, Ellipse) else ''})")
         for note in self.geometry_notes(holes_only=True):
-            warnings.warn(note, GeometryWarning, stacklevel=3)
+            warnings.warn(note, GeometryWarning, stacklevel=4)  # _validate, __post_init__, __init__, the caller
         crossed = self.crossing.any(axis=0)
         for k in range(1, n + 1):
             if not crossed[k - 1]:

@@ -1,0 +1,350 @@
+"""Mutation survivors of ``vnlkit._inverse`` (scripts/mutation), each killed by a small check.
+
+Expected values: messages are the module's own wording; the joint-moment balance and stiffness rows
+(``a_jk = r sin(psi_jk + phi_k/2)``, ``b_jk = (r/2) cos(psi_jk + phi_k/2)``, docs/model.md) are evaluated
+by hand in the test from the geometry arrays; estimated wrenches are checked against the least-squares
+normal equations and the wrench that made the shape (a forward solve).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import vnlkit
+from vnlkit._inverse import moment_arms
+
+
+@pytest.fixture(scope="module")
+def p1():
+    return vnlkit.load("paper-1")  # 9 joints, r = 6 mm, tendons at 90 / 270 deg, d = 3.5 mm
+
+
+def test_angle_and_bound_messages(p1):
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `joint_angles` to have shape \(9,\), got \(8,\)$"):
+        vnlkit.tensions_for_angles(p1, np.zeros(8))
+    with pytest.raises(vnlkit.ShapeError, match=r"^`joint_angles` must be finite, got \[0.0, nan, 0.0"):
+        vnlkit.tensions_for_angles(p1, [0.0, np.nan] + [0.0] * 7)
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `joint_angles` to be real numbers, got str 'x'$"):
+        vnlkit.tensions_for_angles(p1, "x")
+    with pytest.raises(ValueError, match=r"^Expected `min_tension` >= 0, got -1$"):
+        vnlkit.tensions_for_angles(p1, np.zeros(9), min_tension=-1)
+    with pytest.raises(ValueError, match=r"^Expected `min_tension` >= 0, got nan$"):
+        vnlkit.tensions_for_angles(p1, np.zeros(9), min_tension=np.nan)
+    with pytest.raises(ValueError, match=r"^Expected `stiffness` > 0 and finite, got \[0.0\]$"):
+        vnlkit.tensions_for_angles(p1, np.zeros(9), stiffness=[0.0])
+    with pytest.raises(ValueError, match=r"^Expected `stiffness` > 0 and finite, got inf$"):
+        vnlkit.tensions_for_angles(p1, np.zeros(9), stiffness=np.inf)
+
+
+def test_moment_arms_by_hand(p1):
+    phi = np.radians(np.linspace(-20, 10, 9))
+    a, b = moment_arms(p1, phi)
+    # tendon 0 at tau = 90 deg: y = d sin(90 deg - 0) = 3.5 mm, psi = asin(y / r); tendon 1: y = -3.5 mm
+    psi = np.arcsin(np.array([0.0035, -0.0035]) / 0.006)[:, None]
+    np.testing.assert_allclose(a, 0.006 * np.sin(psi + phi / 2), rtol=1e-14, atol=0)
+    np.testing.assert_allclose(b, 0.003 * np.cos(psi + phi / 2), rtol=1e-14, atol=0)
+
+
+def test_stiffness_rows_hold(p1):
+    """With a wanted stiffness both the balance sum_j T_j a_jk = 0 and sum_j T_j b_jk = K hold (no loads)."""
+    phi = np.radians(np.full(9, -15.0))
+    T = vnlkit.tensions_for_angles(p1, phi, min_tension=0.1, stiffness=0.02)
+    a, b = moment_arms(p1, phi)
+    np.testing.assert_allclose(T @ a, 0.0, atol=1e-10)
+    np.testing.assert_allclose(T @ b, 0.02, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(vnlkit.solve(p1, T).joint_angles, phi, atol=1e-10)
+
+
+def test_unholdable_angles_message(p1):
+    phi = np.radians([10.0, -10.0] * 4 + [10.0])  # one segment of two tendons: every joint bends alike
+    with pytest.raises(vnlkit.InverseError) as info:
+        vnlkit.tensions_for_angles(p1, phi, min_tension=0.5)
+    e = info.value
+    msg = str(e)
+    assert msg.startswith("the tendon layout cannot hold these angles with every tension >= 0.5 N (smallest "
+                          "residual of the balance ")
+    near = vnlkit.solve(p1, e.tensions).joint_angles  # the nearest angles are the forward model's
+    np.testing.assert_allclose(e.nearest_angles, near, rtol=0, atol=1e-12)
+    assert msg.endswith(f"nearest reachable joint angles (deg): {np.round(np.degrees(near), 4).tolist()}")
+    assert np.all(e.tensions >= 0.5)
+    with pytest.raises(vnlkit.InverseError, match=r"^the tendon layout cannot hold these angles and stiffness "):
+        vnlkit.tensions_for_angles(p1, phi, min_tension=0.5, stiffness=0.01)
+
+
+def test_tip_target_messages(p1):
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `position` to be 3 finite numbers \(m\), got \[0.0, 0.1\]$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.1])
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `position` to be 3 finite numbers \(m\), got \[0.0, nan, 0.1\]$"):
+        vnlkit.tensions_for_tip(p1, [0.0, np.nan, 0.1])
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `position` within 10 m of the base \(m\), got \[0.0, 0.0, 10.5\]$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.0, 10.5])
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `orientation` to have shape \(3, 3\), got \(3,\)$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.0, 0.1], orientation=np.ones(3))
+    with pytest.raises(vnlkit.ShapeError, match=r"^`orientation` must be a rotation matrix$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.0, 0.1], orientation=2 * np.eye(3))
+    with pytest.raises(vnlkit.ShapeError, match=r"^`orientation` must be a rotation matrix$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.0, 0.1], orientation=-np.eye(3))  # orthogonal, det -1
+
+
+def test_estimate_messages_and_parts(p1):
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to be 2 finite numbers >= 0, got \[1.0, -1.0\]$"):
+        vnlkit.estimate_tip_force(p1, [1.0, -1.0], np.zeros(9))
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to be 2 finite numbers >= 0, got \[1.0\]$"):
+        vnlkit.estimate_tip_force(p1, [1.0], np.zeros(9))
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to be 2 finite numbers >= 0, got \[1.0, inf\]$"):
+        vnlkit.estimate_tip_force(p1, [1.0, np.inf], np.zeros(9))
+    T = np.array([1.5, 0.5])
+    F = np.array([0.0, 0.02, -0.01])
+    phi = vnlkit.solve(p1, T, loads=vnlkit.Loads(tip_force=tuple(F))).joint_angles
+    for moment in (False, True):
+        est = vnlkit.estimate_tip_force(p1, T, phi, moment=moment, moment_noise=1e-3)
+        J = vnlkit.tip_jacobian(p1, phi)
+        A = (J if moment else J[:3]).T  # joint moments per unit wrench
+        g = T @ moment_arms(p1, phi)[0]
+        w = est.force if not moment else np.concatenate([est.force, est.moment])
+        assert (est.moment is None) == (not moment)
+        np.testing.assert_allclose(A.T @ (A @ w), A.T @ g, atol=1e-12)  # the normal equations
+        np.testing.assert_allclose(A @ est.unobservable, 0.0, atol=1e-12)  # unobservable: no joint moment
+        k = 6 if moment else 3
+        assert est.observable.shape[0] == k and est.observable.shape[1] + est.unobservable.shape[1] == k
+        np.testing.assert_allclose(est.covariance, 1e-6 * np.linalg.pinv(A.T @ A, rcond=1e-12), rtol=1e-6,
+                                   atol=1e-12 * np.abs(est.covariance).max())
+        assert est.residual == pytest.approx(np.abs(A @ w - g).max(), abs=1e-15)
+        assert est.residual < 1e-10
+    est = vnlkit.estimate_tip_force(p1, T, phi, moment=False)
+    np.testing.assert_allclose(est.force @ est.observable, F @ est.observable, atol=1e-9)  # the seen part of F
+
+
+def test_estimate_defaults_and_input(p1):
+    T = np.array([1.0, 0.0])  # a slack tendon is a valid measurement
+    phi = vnlkit.solve(p1, [1.0, 0.2]).joint_angles
+    est = vnlkit.estimate_tip_force(p1, T, phi)  # defaults: a moment too, noise 1e-6 N m
+    assert est.moment is not None and est.moment.shape == (3,)
+    A = vnlkit.tip_jacobian(p1, phi).T
+    np.testing.assert_allclose(est.covariance, 1e-12 * np.linalg.pinv(A.T @ A, rcond=1e-12), rtol=1e-6,
+                               atol=1e-12 * np.abs(est.covariance).max())
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to be real numbers, got str 'x'$"):
+        vnlkit.estimate_tip_force(p1, "x", phi)
+
+
+def test_estimate_rank_follows_rcond(p1):
+    """The rank is the count of singular values of J^T above rcond times the largest (numpy's SVD in the
+    test): planar paper-1, force only, has singular values ~ 0.067, 0.036 and 0 m."""
+    T = np.array([1.5, 0.5])
+    phi = vnlkit.solve(p1, T).joint_angles
+    s = np.linalg.svd(vnlkit.tip_jacobian(p1, phi)[:3].T, compute_uv=False)
+    assert s[0] < 1 and s[1] > 0.3 * s[0] and s[2] < 1e-12  # the premise of the rcond values below
+    for rcond in (0.3, 0.6, 1e-9):
+        est = vnlkit.estimate_tip_force(p1, T, phi, moment=False, rcond=rcond)
+        r = int(np.sum(s > rcond * s[0]))
+        assert est.observable.shape == (3, r) and est.unobservable.shape == (3, 3 - r), rcond
+
+
+def test_estimate_with_fewer_joints_than_wrench_components():
+    """Two joints, a 3-component force: at most 2 directions seen, the third (at least) unobservable."""
+    m = vnlkit.Manipulator.from_segments([dict(joints=2, orientations=(0.0, np.pi / 2),
+                                               tendon_sets=[dict(count=4)])])
+    T = np.array([1.0, 0.5, 0.2, 0.7])
+    phi = vnlkit.solve(m, T).joint_angles
+    for moment, k in ((False, 3), (True, 6)):
+        est = vnlkit.estimate_tip_force(m, T, phi, moment=moment)
+        assert est.observable.shape == (k, 2) and est.unobservable.shape == (k, k - 2)
+        basis = np.hstack([est.observable, est.unobservable])
+        np.testing.assert_allclose(basis.T @ basis, np.eye(k), atol=1e-12)  # together an orthonormal basis
+
+
+def test_tip_target_names_and_limits(p1):
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `position` to be real numbers, got str 'x'$"):
+        vnlkit.tensions_for_tip(p1, "x")
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `orientation` to be real numbers, got str 'x'$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.0, 0.1], orientation="x")
+    R = np.eye(3)
+    R[0, 1] = 3e-9  # R R^T is off the identity by 3e-9 (off-diagonal): beyond the 1e-9 accepted
+    with pytest.raises(vnlkit.ShapeError, match=r"^`orientation` must be a rotation matrix$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.0, 0.1], orientation=R)
+    far = vnlkit.tensions_for_tip(p1, [0.0, 0.0, 10.0], starts=1)  # exactly 10 m: taken, and unreachable
+    assert not far.reachable and far.position_error == pytest.approx(10.0 - 0.12, abs=0.2)
+
+
+def test_orientation_tolerance_and_evaluation_count(p1, monkeypatch):
+    """Planar paper-1 cannot turn its tip about z: a target turned 0.05 rad about z from a reached pose is
+    reached in position (error ~ 0) but not in orientation (0.05 rad > the 1e-6 rad default tolerance); the
+    first start (equal tensions: straight) does not move, the second (random) does.
+    ``nfev`` counts the forward solves (counted here by wrapping vnlkit._statics.solve)."""
+    from scipy.spatial.transform import Rotation
+
+    import vnlkit._statics as statics
+
+    pose = vnlkit.solve(p1, [1.5, 0.5]).tip_pose
+    target = pose[:3, :3] @ Rotation.from_rotvec([0.0, 0.0, 0.05]).as_matrix()
+    calls = {"n": 0}
+    real = statics.solve
+
+    def counting(*a, **k):
+        calls["n"] += 1
+        return real(*a, **k)
+
+    monkeypatch.setattr(statics, "solve", counting)
+    sol = vnlkit.tensions_for_tip(p1, pose[:3, 3], orientation=target, starts=2)
+    assert sol.position_error < 1e-9 and sol.orientation_error == pytest.approx(0.05, abs=1e-9)
+    assert not sol.reachable
+    assert sol.nfev == calls["n"] > 1
+    assert vnlkit.tensions_for_tip(p1, pose[:3, 3], orientation=target, starts=2, orientation_tol=0.06).reachable
+
+
+def test_a_tension_cap_below_the_first_guess(p1):
+    """max_tension 0.8 N, below the first start's 1 N: starts are clipped into the bounds (scipy refuses
+    an infeasible start) and the answer respects the cap; the target comes from a forward solve at (0.8, 0.3) N."""
+    target = vnlkit.solve(p1, [0.8, 0.3]).tip_pose[:3, 3]
+    sol = vnlkit.tensions_for_tip(p1, target, min_tension=0.1, max_tension=0.8, starts=3)
+    assert np.all(sol.tensions <= 0.8 + 1e-12) and np.all(sol.tensions >= 0.1 - 1e-12)
+    assert sol.reachable and sol.position_error < 1e-7
+
+
+def test_tip_tensions_are_the_smallest_that_keep_the_shape(p1):
+    """Without loads the shape depends on tension ratios only: the answer is scaled so its smallest tension is
+    min_tension (and with min_tension 0 it is not scaled to nothing)."""
+    target = vnlkit.solve(p1, [1.5, 0.5]).tip_pose[:3, 3]
+    for lo in (0.1,):
+        sol = vnlkit.tensions_for_tip(p1, target, min_tension=lo)
+        assert sol.tensions.min() == pytest.approx(lo, rel=1e-12) and sol.reachable
+        assert sol.tensions[0] / sol.tensions[1] == pytest.approx(3.0, rel=1e-6)  # the ratio that made the target
+        assert sol.orientation_error == 0.0  # none asked
+    sol = vnlkit.tensions_for_tip(p1, target, min_tension=0.0)
+    assert sol.reachable and sol.tensions.max() > 0
+
+
+def test_no_start_converged(p1, monkeypatch):
+    import vnlkit._statics as statics
+
+    def failing(*a, **k):
+        raise vnlkit.SolveError("no equilibrium")
+
+    monkeypatch.setattr(statics, "solve", failing)
+    with pytest.raises(vnlkit.SolveError, match=r"^tensions_for_tip: no start converged$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.01, 0.11], starts=2)
+
+
+def test_starts_as_documented(p1, monkeypatch):
+    """The docstring's search: scipy's least_squares, trust-region reflective, with the analytic Jacobian,
+    from ``starts`` starting points -- equal tensions max(1, 2 min_tension) first, then that times
+    uniform(0.5, 3) draws of numpy's default_rng(seed) -- clipped into [min_tension, max_tension]."""
+    from types import SimpleNamespace
+
+    from scipy import optimize
+
+    seen = []
+
+    def spy(fun, x0, **kw):  # records the start; "fits" nothing (cost 1: never reached, so every start runs)
+        seen.append((np.array(x0), kw))
+        return SimpleNamespace(x=np.array(x0), cost=1.0)
+
+    monkeypatch.setattr(optimize, "least_squares", spy)
+    target = [0.0, 0.05, 0.1]
+    for lo, base, seed in ((0.1, 1.0, 0), (2.0, 4.0, 5)):
+        seen.clear()
+        vnlkit.tensions_for_tip(p1, target, min_tension=lo, starts=3, seed=seed)
+        assert len(seen) == 3
+        rng = np.random.default_rng(seed)
+        np.testing.assert_array_equal(seen[0][0], [base, base])
+        for x0, _ in seen[1:]:
+            np.testing.assert_array_equal(x0, np.maximum(base * rng.uniform(0.5, 3.0, 2), lo))
+        for _, kw in seen:
+            assert kw["method"] == "trf" and callable(kw["jac"]) and kw["bounds"][0].tolist() == [lo, lo]
+    seen.clear()
+    vnlkit.tensions_for_tip(p1, target, starts=1)
+    assert len(seen) == 1
+    seen.clear()
+    vnlkit.tensions_for_tip(p1, target)  # the default: 12 starts
+    assert len(seen) == 12 and seen[1][0].tolist() == (np.random.default_rng(0).uniform(0.5, 3.0, 2)).tolist()
+
+
+def test_a_failing_start_is_skipped(p1, monkeypatch):
+    import vnlkit._statics as statics
+
+    calls = {"n": 0}
+    real = statics.solve
+
+    def first_fails(*a, **k):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            raise vnlkit.SolveError("no equilibrium")
+        return real(*a, **k)
+
+    monkeypatch.setattr(statics, "solve", first_fails)
+    target = vnlkit.solve(p1, [1.5, 0.5]).tip_pose[:3, 3]
+    sol = vnlkit.tensions_for_tip(p1, target)  # the first start fails at once; the later ones reach the target
+    assert sol.reachable
+
+
+def _least_norm_by_enumeration(A, rhs, lo):
+    """min ||T|| subject to A T = rhs, T >= lo, by trying every set of tendons held at lo (2^m small least-squares
+    problems): the optimum's free tensions are the least-norm solution of the balance with the others at lo."""
+    import itertools
+
+    best = None
+    for mask in itertools.product([False, True], repeat=A.shape[1]):
+        S = np.array(mask)
+        x = np.where(S, lo, 0.0)
+        if (~S).any():
+            x[~S] = np.linalg.lstsq(A[:, ~S], rhs - A[:, S] @ x[S], rcond=None)[0]
+        if np.abs(A @ x - rhs).max() <= 1e-12 and np.all(x >= lo - 1e-12) and (best is None or x @ x < best @ best):
+            best = x
+    return best
+
+
+@pytest.mark.parametrize("loaded", [False, True], ids=["no loads", "gravity"])
+def test_least_norm_against_enumeration(loaded):
+    """paper-6 (two segments, eight tendons) at angles it reaches: the tensions are the least-norm ones >= 0.1 N
+    that hold them (agreement measured 4e-15 N)."""
+    from vnlkit._loads import generalized_forces
+
+    m = vnlkit.load("paper-6")
+    loads = vnlkit.Loads(gravity=(0.0, -9.81, 0.0)) if loaded else None
+    m = m.replace(disk_masses=[0.002] * 10) if loaded else m
+    T0 = np.array([1.0, 0.3, 0.8, 0.2, 0.5, 0.9, 0.4, 0.6])
+    phi = vnlkit.solve(m, T0, loads=loads if loaded else vnlkit.Loads()).joint_angles
+    T = vnlkit.tensions_for_angles(m, phi, min_tension=0.1, loads=loads)
+    A = moment_arms(m, phi)[0].T
+    rhs = generalized_forces(m, loads, phi, jacobian=False)[0] if loaded else np.zeros(m.n_joints)
+    np.testing.assert_allclose(T, _least_norm_by_enumeration(A, rhs, 0.1), rtol=0, atol=1e-11)
+
+
+def test_defaults_and_the_nearest_tensions_are_the_bounded_fit(p1):
+    phi = np.radians(np.full(9, -12.0))
+    assert vnlkit.tensions_for_angles(p1, phi).min() == pytest.approx(0.1, rel=1e-9)  # default min_tension 0.1 N
+    T0 = vnlkit.tensions_for_angles(p1, phi, min_tension=0.0)  # 0 is allowed (a slack tendon)
+    np.testing.assert_allclose(moment_arms(p1, phi)[0].T @ T0, 0.0, atol=1e-12)
+    bad = np.radians([10.0, -10.0] * 4 + [10.0])
+    with pytest.raises(vnlkit.InverseError) as info:
+        vnlkit.tensions_for_angles(p1, bad, min_tension=0.5)
+    Tn = info.value.tensions
+    A = moment_arms(p1, bad)[0].T / 0.006  # the balance per newton, scaled by r (as the fit is)
+    g = A.T @ (A @ Tn)  # gradient of |A T|^2 / 2: zero on free tensions, >= 0 on those at the bound (KKT)
+    free = Tn > 0.5 + 1e-9
+    assert np.all(Tn >= 0.5 - 1e-12) and np.all(np.abs(g[free]) < 1e-9) and np.all(g[~free] > -1e-9)
+    resid = float(info.value.args[0].split("smallest residual of the balance ")[1].split(")")[0])
+    assert resid == pytest.approx(np.abs(A @ Tn).max() * 0.006, rel=1e-2)  # printed to 3 digits
+
+
+def test_moment_arms_on_general_faces_are_length_rates():
+    """a_jk = d l_j / d phi_k and b_jk = d a_jk / d phi_k (docs/model.md), by central differences of
+    tendon_length_changes, on unequal circles (the general-face path)."""
+    from vnlkit._faces import Circle
+
+    m = vnlkit.Manipulator(disk_lengths=[0.014] * 3, disk_radii=[0.005] * 3, curve_radii=None,
+                           joint_orientations=[0.0, np.pi / 2],
+                           faces=[(Circle(0.006), Circle(0.009)), (Circle(0.0065), Circle(0.007))],
+                           tendon_angles=[0.0, np.pi / 2, np.pi, 3 * np.pi / 2], tendon_offsets=[0.003] * 4,
+                           tendon_end_disks=[1, 2, 2, 2])
+    phi, h = np.array([0.3, -0.2]), 1e-6
+    a, b = moment_arms(m, phi)
+    for k in range(2):
+        e = np.zeros(2)
+        e[k] = h
+        lp, lm = vnlkit.tendon_length_changes(m, phi + e), vnlkit.tendon_length_changes(m, phi - e)
+        np.testing.assert_allclose(a[:, k], (lp - lm) / (2 * h), rtol=0, atol=1e-10)
+        ap, am = moment_arms(m, phi + e)[0][:, k], moment_arms(m, phi - e)[0][:, k]
+        np.testing.assert_allclose(b[:, k], (ap - am) / (2 * h), rtol=0, atol=1e-9)
+    assert np.all(a[~m.crossing] == 0) and np.all(b[~m.crossing] == 0)  # tendon 0 ends below joint 2
