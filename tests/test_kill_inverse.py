@@ -171,10 +171,11 @@ def test_orientation_tolerance_and_evaluation_count(p1, monkeypatch):
     """Planar paper-1 cannot turn its tip about z: a target turned 0.05 rad about z from a reached pose is
     reached in position (error ~ 0) but not in orientation (0.05 rad > the 1e-6 rad default tolerance); the
     first start (equal tensions: straight) does not move, the second (random) does.
-    ``nfev`` counts the forward solves (counted here by wrapping vnlkit._statics.solve)."""
+    ``nfev`` counts the forward solves of the scipy path (counted here by wrapping vnlkit._solve.solve; the
+    compiled path counts its own model evaluations)."""
     from scipy.spatial.transform import Rotation
 
-    import vnlkit._statics as statics
+    import vnlkit._solve as statics
 
     pose = vnlkit.solve(p1, [1.5, 0.5]).tip_pose
     target = pose[:3, :3] @ Rotation.from_rotvec([0.0, 0.0, 0.05]).as_matrix()
@@ -186,7 +187,7 @@ def test_orientation_tolerance_and_evaluation_count(p1, monkeypatch):
         return real(*a, **k)
 
     monkeypatch.setattr(statics, "solve", counting)
-    sol = vnlkit.tensions_for_tip(p1, pose[:3, 3], orientation=target, starts=2)
+    sol = vnlkit.tensions_for_tip(p1, pose[:3, 3], orientation=target, starts=2, kernel="numpy")
     assert sol.position_error < 1e-9 and sol.orientation_error == pytest.approx(0.05, abs=1e-9)
     assert not sol.reachable
     assert sol.nfev == calls["n"] > 1
@@ -216,14 +217,14 @@ def test_tip_tensions_are_the_smallest_that_keep_the_shape(p1):
 
 
 def test_no_start_converged(p1, monkeypatch):
-    import vnlkit._statics as statics
+    import vnlkit._solve as statics
 
     def failing(*a, **k):
         raise vnlkit.SolveError("no equilibrium")
 
     monkeypatch.setattr(statics, "solve", failing)
     with pytest.raises(vnlkit.SolveError, match=r"^tensions_for_tip: no start converged$"):
-        vnlkit.tensions_for_tip(p1, [0.0, 0.01, 0.11], starts=2)
+        vnlkit.tensions_for_tip(p1, [0.0, 0.01, 0.11], starts=2, kernel="numpy")  # the scipy path
 
 
 def test_starts_as_documented(p1, monkeypatch):
@@ -244,7 +245,7 @@ def test_starts_as_documented(p1, monkeypatch):
     target = [0.0, 0.05, 0.1]
     for lo, base, seed in ((0.1, 1.0, 0), (2.0, 4.0, 5)):
         seen.clear()
-        vnlkit.tensions_for_tip(p1, target, min_tension=lo, starts=3, seed=seed)
+        vnlkit.tensions_for_tip(p1, target, min_tension=lo, starts=3, seed=seed, kernel="numpy")  # scipy's path
         assert len(seen) == 3
         rng = np.random.default_rng(seed)
         np.testing.assert_array_equal(seen[0][0], [base, base])
@@ -253,15 +254,15 @@ def test_starts_as_documented(p1, monkeypatch):
         for _, kw in seen:
             assert kw["method"] == "trf" and callable(kw["jac"]) and kw["bounds"][0].tolist() == [lo, lo]
     seen.clear()
-    vnlkit.tensions_for_tip(p1, target, starts=1)
+    vnlkit.tensions_for_tip(p1, target, starts=1, kernel="numpy")
     assert len(seen) == 1
     seen.clear()
-    vnlkit.tensions_for_tip(p1, target)  # the default: 12 starts
+    vnlkit.tensions_for_tip(p1, target, kernel="numpy")  # the default: 12 starts
     assert len(seen) == 12 and seen[1][0].tolist() == (np.random.default_rng(0).uniform(0.5, 3.0, 2)).tolist()
 
 
 def test_a_failing_start_is_skipped(p1, monkeypatch):
-    import vnlkit._statics as statics
+    import vnlkit._solve as statics
 
     calls = {"n": 0}
     real = statics.solve

@@ -153,21 +153,9 @@ def _rows(T, phi0, psi, Xf, r, ct, st, L, bodies, local, forces, moments, tol, m
     """Per row: ``state`` 0 done (lam = 1), 1 branch ended (numpy finishes it), 2 not finite (numpy decides)."""
     B, mt = T.shape
     n = phi0.shape[1]
-    nb = n + 1
     G1 = np.empty(n)
     K1 = np.empty((n, n))
-    sR = np.empty((nb, 3, 3))
-    sp = np.empty((nb, 3))
-    su = np.empty((n, 3))
-    sc_ = np.empty((n, 3))
-    sdc = np.empty((n, 3))
-    sF = np.empty((nb, 3))
-    sA = np.empty((nb, 3))
-    sS = np.empty((nb, 3, 3))
-    sM = np.empty((nb, 3))
-    sW = np.empty((n, 3))
-    sZ = np.empty((n, 3))
-    sV = np.empty((n, 3))
+    sR, sp, su, sc_, sdc, sF, sA, sS, sM, sW, sZ, sV = _scratch(n)
     Ks = np.empty((n, n))
     A = np.empty((n, n))
     Lw = np.empty((n, n))
@@ -280,6 +268,7 @@ def _compiled(name="rows"):
         _kernels._compiled("_closed_form_rows")  # compiles _joint and _cross into vnlkit._kernels' globals
         g["_cross"] = _kernels._cross
         g["_gk"] = numba.njit(inline="never")(types.FunctionType(_gk.__code__, g, "_gk"))
+        g["_scratch"] = numba.njit(inline="always")(_scratch)
         g["_joint"] = _kernels._joint  # compiled (inlined) by vnlkit._kernels._compiled above
         g.update(_kernels_common.compiled())  # _tip, _solve_small, _cholesky
         for key, fn in (("rows", _rows), ("terms", _terms_rows)):
@@ -287,22 +276,18 @@ def _compiled(name="rows"):
     return _JIT[name]
 
 
+def _scratch(n):  # pragma: no cover - compiled
+    """The scratch arrays of :func:`_gk` for n joints."""
+    nb = n + 1
+    return (np.empty((nb, 3, 3)), np.empty((nb, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
+            np.empty((nb, 3)), np.empty((nb, 3)), np.empty((nb, 3, 3)), np.empty((nb, 3)), np.empty((n, 3)),
+            np.empty((n, 3)), np.empty((n, 3)))
+
+
 def _terms_rows(T, phi, scale, psi, Xf, r, ct, st, L, bodies, local, forces, moments, G, K):  # pragma: no cover
     """:func:`_gk` for every row."""
     B, n = phi.shape
-    nb = n + 1
-    sR = np.empty((nb, 3, 3))
-    sp = np.empty((nb, 3))
-    su = np.empty((n, 3))
-    sc_ = np.empty((n, 3))
-    sdc = np.empty((n, 3))
-    sF = np.empty((nb, 3))
-    sA = np.empty((nb, 3))
-    sS = np.empty((nb, 3, 3))
-    sM = np.empty((nb, 3))
-    sW = np.empty((n, 3))
-    sZ = np.empty((n, 3))
-    sV = np.empty((n, 3))
+    sR, sp, su, sc_, sdc, sF, sA, sS, sM, sW, sZ, sV = _scratch(n)
     for b in range(B):
         _gk(T[b], phi[b], scale[b], psi, Xf, r, ct, st, L, bodies, local, forces, moments, G[b], K[b], sR, sp, su,
             sc_, sdc, sF, sA, sS, sM, sW, sZ, sV)
