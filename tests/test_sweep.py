@@ -378,3 +378,20 @@ def test_motor_space_sweep_and_its_conventions(tmp_path, capsys):
     for name in table.schema.names:  # the same rows, bit for bit (NaN where a joint is undefined)
         np.testing.assert_array_equal(again.column(name).to_numpy(zero_copy_only=False),
                                       table.column(name).to_numpy(zero_copy_only=False))
+
+
+def test_cli_sweep_with_friction(tmp_path, capsys):
+    # `sweep --friction MU`: every row on its monotone-loading branch, the coefficient in the dataset's manipulator
+    out = tmp_path / "f.parquet"
+    assert main(["sweep", "paper-1", "--random", "40", "--tension-range", "0.5,2", "--friction", "0.1", "-o",
+                 str(out), "--no-progress"]) == 0
+    table, m = vnlkit.read_sweep(out)
+    assert m.tendon_friction.tolist() == [0.1, 0.1]
+    T = np.stack([table.column(f"tension_{j}_N").to_numpy() for j in range(m.n_tendons)], axis=-1)
+    phi = np.stack([table.column(f"joint_angle_{k}_rad").to_numpy() for k in range(1, m.n_joints + 1)], axis=-1)
+    ref = vnlkit.solve(vnlkit.load("paper-1"), T, friction=0.1)
+    np.testing.assert_allclose(phi, ref.joint_angles, rtol=0, atol=1e-12)
+    assert np.abs(phi - vnlkit.solve(vnlkit.load("paper-1"), T).joint_angles).max() > 1e-3  # friction matters
+    assert main(["sweep", "paper-1", "--random", "4", "--tension-range", "0.5,2", "--friction", "-1", "-o",
+                 str(tmp_path / "g.parquet")]) == 2
+    assert capsys.readouterr().err.startswith("error: --friction")

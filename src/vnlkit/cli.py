@@ -741,6 +741,9 @@ def cmd_sweep(args):
     from .sweep import grid_spec, random_spec, sweep
 
     m = load(args.source)
+    if args.friction is not None:  # the coefficients become the swept manipulator's (its TOML in the metadata)
+        mu, _ = _friction_args(m, argparse.Namespace(friction=args.friction, sliding=None))
+        m = m.replace(tendon_friction=np.broadcast_to(np.asarray(mu, dtype=float), (m.n_tendons,)).copy())
     if args.displacement_range is not None or args.tension_range is None:
         return _sweep_displacements(m, args)
     lo, hi = _floats(args.tension_range, "--tension-range", 2)
@@ -960,6 +963,8 @@ def _build_parser() -> argparse.ArgumentParser:
     s.add_argument("--resume", action="store_true",
                    help="continue an interrupted sweep from its completed chunks (same parameters)")
     s.add_argument("--no-progress", action="store_true")
+    s.add_argument("--friction", metavar="MU", help="capstan coefficient at the hole edges: one, or one per tendon "
+                   "(overrides the file's; each row on its monotone-loading branch; recorded in the dataset)")
     s.set_defaults(func=cmd_sweep)
     s = sub.add_parser("plot", help="a 3D figure of the equilibrium shape (PNG, SVG or PDF; needs the viz extra)")
     s.add_argument("source", metavar="SOURCE")
