@@ -736,6 +736,20 @@ def cmd_validate(args):
     return 0 if ok else 1
 
 
+def _check_sweep_args(args):
+    """The checks every sweep shares: one of --random/--grid, chunk size, where it runs."""
+    if (args.random is None) == (args.grid is None):
+        raise _UsageError("give exactly one of --random N and --grid K")
+    if args.chunk < 1:
+        raise _UsageError(f"--chunk: must be >= 1, got {args.chunk}")
+    if args.dask is not None and args.workers is not None:
+        raise _UsageError("give --dask ADDRESS or --workers N, not both")
+    if args.workers is not None and args.workers < 1:
+        raise _UsageError(f"--workers: must be >= 1, got {args.workers}")
+    if args.random is not None and args.random < 1:
+        raise _UsageError(f"--random: must be >= 1, got {args.random}")
+
+
 def cmd_sweep(args):
     from ._io import load
     from .sweep import grid_spec, random_spec, sweep
@@ -747,17 +761,8 @@ def cmd_sweep(args):
     if args.displacement_range is not None or args.tension_range is None:
         return _sweep_displacements(m, args)
     lo, hi = _floats(args.tension_range, "--tension-range", 2)
-    if (args.random is None) == (args.grid is None):
-        raise _UsageError("give exactly one of --random N and --grid K")
-    if args.chunk < 1:
-        raise _UsageError(f"--chunk: must be >= 1, got {args.chunk}")
-    if args.dask is not None and args.workers is not None:
-        raise _UsageError("give --dask ADDRESS or --workers N, not both")
-    if args.workers is not None and args.workers < 1:
-        raise _UsageError(f"--workers: must be >= 1, got {args.workers}")
+    _check_sweep_args(args)
     if args.random is not None:
-        if args.random < 1:
-            raise _UsageError(f"--random: must be >= 1, got {args.random}")
         spec = random_spec(args.random, lo, hi, chunk=args.chunk, seed=args.seed)
     else:
         if args.grid < 1:
@@ -1197,17 +1202,8 @@ def _sweep_displacements(m, args):
     if not lo <= hi:
         raise _UsageError(f"--displacement-range: expected LO <= HI, got {args.displacement_range!r}")
     m = _elastic_manipulator(m, args)
-    if (args.random is None) == (args.grid is None):
-        raise _UsageError("give exactly one of --random N and --grid K")
-    if args.chunk < 1:
-        raise _UsageError(f"--chunk: must be >= 1, got {args.chunk}")
-    if args.dask is not None and args.workers is not None:
-        raise _UsageError("give --dask ADDRESS or --workers N, not both")
-    if args.workers is not None and args.workers < 1:
-        raise _UsageError(f"--workers: must be >= 1, got {args.workers}")
+    _check_sweep_args(args)
     if args.random is not None:
-        if args.random < 1:
-            raise _UsageError(f"--random: must be >= 1, got {args.random}")
         spec = random_spec(args.random, lo * 1e-3, hi * 1e-3, chunk=args.chunk, seed=args.seed,
                            quantity="displacement")
     else:
