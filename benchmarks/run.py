@@ -312,7 +312,7 @@ def bench_every_output(m, quick):
     (CPU time, best of repeats)."""
     forward = forward_call_s(m, quick)
     one = np.array(vnlkit.paper_cases("paper-6")[-1].tensions)
-    T = np.random.default_rng(2).uniform(0.2, 3.0, (100 if quick else 1000, m.n_tendons))
+    T = np.random.default_rng(2).uniform(0.2, 3.0, (10 if quick else 1000, m.n_tendons))  # (quick: checks the script)
     fwd_batch = _best_cpu(lambda: vnlkit.solve(m, T).tip_pose, 3, 5) / len(T)
     out = {}
     for key, names in (("outputs", OUTPUTS), ("outputs_feasibility", OUTPUTS + FEASIBILITY)):
@@ -321,7 +321,7 @@ def bench_every_output(m, quick):
             return [getattr(r, name) for name in names]
 
         read(one)
-        single = _best_cpu(lambda: read(one), 3, 5 if quick else 50)
+        single = _best_cpu(lambda: read(one), 2 if quick else 3, 2 if quick else 50)
         batch = _best_cpu(lambda: read(T), 2 if quick else 3, 1) / len(T)
         out.update({f"{key}_single_s": single, f"ratio_{key}_single": single / forward,
                     f"{key}_per_row_s": batch, f"ratio_{key}_per_row": batch / fwd_batch})
