@@ -643,9 +643,14 @@ def cmd_export_mjcf(args):
     print(f"wrote {args.output}: {m.n_disks} bodies, {2 * m.n_joints} hinges coupled in {m.n_joints} pairs, "
           f"{m.n_tendons} tendons with motors T0..T{m.n_tendons - 1} (ctrl = tension, N), site 'tip', "
           f"sensors t*_length, T*_tension, tip_pos, tip_quat, keyframe 'straight'"
-          + ("; mesh geoms, contacts between non-adjacent disks" if args.contacts
-             else "; mesh geoms" if args.meshes else ""))
+          + _mesh_note(args))
     return 0
+
+
+def _mesh_note(args) -> str:
+    """The export message's tail for ``--meshes`` / ``--contacts``."""
+    return ("; mesh geoms, contacts between non-adjacent disks" if args.contacts
+            else "; mesh geoms" if args.meshes else "")
 
 
 def cmd_export_urdf(args):
@@ -1246,8 +1251,7 @@ def _export_mjcf_displacements(m, args):
     print(f"wrote {args.output}: {m.n_disks} bodies, {2 * m.n_joints} hinges coupled in {m.n_joints} pairs, "
           f"{m.n_tendons} elastic tension-only tendons with actuators D0..D{m.n_tendons - 1} (ctrl = displacement, "
           f"m, + = pulled in), site 'tip', sensors t*_length, T*_tension, tip_pos, tip_quat, keyframe 'straight'"
-          + ("; mesh geoms, contacts between non-adjacent disks" if args.contacts
-             else "; mesh geoms" if args.meshes else ""))
+          + _mesh_note(args))
     return 0
 
 

@@ -44,6 +44,16 @@ from ._solve import solve
 __all__ = ["Viewer", "serve"]
 
 
+def _stiffness_text(C):
+    """The readout's tip stiffness range from the compliance ``C`` (its principal directions)."""
+    from ._stiffness import compliance_directions
+
+    d = compliance_directions(C)
+    nonzero = d.compliances[d.compliances > 0]
+    return (f"{1 / nonzero[0]:.4g} N/m (stiffest) .. {1 / nonzero[-1]:.4g} N/m (softest)"
+            if nonzero.size else "rigid")
+
+
 def _wxyz(R):
     from scipy.spatial.transform import Rotation
 
@@ -231,7 +241,7 @@ class Viewer:
 
     def update(self):
         """Solve for the GUI's current tensions and loads and move the scene."""
-        from ._stiffness import compliance_directions, tip_compliance
+        from ._stiffness import tip_compliance
 
         if self.displacement_mode is not None and self.displacement_mode.value:
             return self._update_displacements()
@@ -257,10 +267,7 @@ class Viewer:
             self._tip.wxyz = _wxyz(res.tip_pose[:3, :3])
             C = tip_compliance(m, T, loads=loads)
             self._draw_ellipsoid(C, res.tip_pose[:3, 3])
-        d = compliance_directions(C)
-        nonzero = d.compliances[d.compliances > 0]
-        stiff = (f"{1 / nonzero[0]:.4g} N/m (stiffest) .. {1 / nonzero[-1]:.4g} N/m (softest)"
-                 if nonzero.size else "rigid")
+        stiff = _stiffness_text(C)
         p = res.tip_pose[:3, 3] * 1e3
         bend = math.degrees(math.acos(max(-1.0, min(1.0, res.tip_pose[2, 2]))))
         angles = ", ".join(f"{math.degrees(a) + 0.0:.3f}".replace("-0.000", "0.000") for a in res.joint_angles)
@@ -392,7 +399,6 @@ class Viewer:
     def _update_displacements(self):
         """Displacement mode: solve :func:`vnlkit.solve_displacements`, set the tension sliders, move the scene."""
         from ._actuation import solve_displacements
-        from ._stiffness import compliance_directions
 
         m = self.m
         D = self.displacements()
@@ -431,10 +437,7 @@ class Viewer:
             self._tip.position = res.tip_pose[:3, 3]
             self._tip.wxyz = _wxyz(res.tip_pose[:3, :3])
             self._draw_ellipsoid(C, res.tip_pose[:3, 3])
-        d = compliance_directions(C)
-        nonzero = d.compliances[d.compliances > 0]
-        stiff = (f"{1 / nonzero[0]:.4g} N/m (stiffest) .. {1 / nonzero[-1]:.4g} N/m (softest)"
-                 if nonzero.size else "rigid")
+        stiff = _stiffness_text(C)
         p = res.tip_pose[:3, 3] * 1e3
         angles = ", ".join(f"{math.degrees(a) + 0.0:.3f}".replace("-0.000", "0.000") for a in phi)
         slack = ", ".join(str(j) for j in np.flatnonzero(res.slack)) or "none"
