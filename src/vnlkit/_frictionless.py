@@ -47,9 +47,10 @@ def solve_frictionless(manipulator, tensions, *, loads=None, method: str = "auto
     if (method in ("auto", "closed_form") and no_load and not options and kernel != "numpy"
             and _kernels.AVAILABLE and _kernels_faces.supported(m)):  # general faces, compiled
         return _solve_faces_kernel(m, tensions, loads)
+    continued = None
     if (method in ("auto", "loaded") and not no_load and kernel != "numpy" and _kernels.AVAILABLE
             and m.equal_circles and set(options) <= _LOADED_OPTIONS):  # loaded, compiled: the common case
-        result = solve_loaded_compiled(m, tensions, loads, **options)
+        result, continued = solve_loaded_compiled(m, tensions, loads, **options)
         if result is not None:
             return result
     raw = as_real_array(tensions, "tensions")
@@ -61,7 +62,7 @@ def solve_frictionless(manipulator, tensions, *, loads=None, method: str = "auto
         raise ValueError(f"method={method!r} is load-free (the paper's model); with loads use 'auto' or 'loaded', "
                          f"or pass loads=vnlkit.Loads() to solve without them")
     if method == "loaded" or (method == "auto" and not no_load):
-        result = solve_loaded(m, T, status, loads, kernel=kernel, **options)
+        result = solve_loaded(m, T, status, loads, kernel=kernel, continued=continued, **options)
     elif options:
         raise TypeError(f"options {sorted(options)} apply only to loaded solves")
     elif method == "recursion" and not m.equal_circles:

@@ -144,8 +144,11 @@ def _descend(manipulator, T, phi0, loads, scale, tol, *, max_iter=150, stall=40,
 
 def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter: int = 30,
                  ramp_steps: int = 1, max_jump: float = 0.35, min_step: float = 1.0 / 1024, max_snaps: int = 8,
-                 kernel: str = "auto"):
+                 kernel: str = "auto", continued=None):
     """Coupled equilibrium under tensions and loads (see :func:`vnlkit.solve`).
+
+    ``continued``: the compiled continuation of every row, already run by :func:`solve_loaded_compiled`
+    (which hands it over where it cannot finish a row), so that it is not run twice.
 
     Newton on all joint angles with the analytic Jacobian, from the load-free
     closed form (always stable), the load ramped from 0 to 1 in ``ramp_steps``
@@ -203,9 +206,11 @@ def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter:
     A = np.flatnonzero(active)
     if use_kernel and A.size:
         # the continuation compiled, row by row (same algorithm); rows whose branch ends come back here
-        x, lam[A], step[A], stable[A], total_iters[A], state, res_k, _ = _kernels_loaded.continuation(
-            manipulator, Tsafe[A], phi[A], _point_loads_cached(manipulator, loads), tol=tol, max_iter=max_iter,
-            ramp_steps=ramp_steps, max_jump=max_jump, min_step=min_step)
+        if continued is None or A.size != batch[0]:
+            continued = _kernels_loaded.continuation(
+                manipulator, Tsafe[A], phi[A], _point_loads_cached(manipulator, loads), tol=tol, max_iter=max_iter,
+                ramp_steps=ramp_steps, max_jump=max_jump, min_step=min_step)
+        x, lam[A], step[A], stable[A], total_iters[A], state, res_k, _ = continued
         phi[A] = x
         residual = np.full(batch, np.nan)
         residual[A] = res_k
@@ -282,28 +287,30 @@ def solve_loaded(manipulator, T, status, loads, *, tol: float = 1e-12, max_iter:
 def solve_loaded_compiled(manipulator, tensions, loads, *, tol: float = 1e-12, max_iter: int = 30,
                           ramp_steps: int = 1, max_jump: float = 0.35, min_step: float = 1.0 / 1024,
                           max_snaps: int = 8):
-    """The common case of :func:`solve_loaded` in one compiled pass, or None where it does not apply.
+    """The common case of :func:`solve_loaded` in one compiled pass: ``(result or None, continuation or None)``.
 
     It applies (equal circles, numba) when every row's tensions are valid and every row's continuation
-    finishes in the kernel within the contact range: then the answer is :func:`solve_loaded`'s (the same
-    algorithm, tests/test_kernels_loaded.py) with its tip pose filled in.  Otherwise None, and the caller
-    runs the general path, which checks and flags the rows and finishes the snap-throughs.
+    finishes in the kernel within the contact range: then the result is :func:`solve_loaded`'s (the same
+    algorithm, tests/test_kernels_loaded.py) with its tip pose filled in.  Otherwise the result is None, and
+    the caller runs the general path, which checks and flags the rows and finishes the snap-throughs; where
+    the continuation was run, it is returned for that path's ``continued``.
     """
     m = manipulator
     raw = as_real_array(tensions, "tensions")
     nt = m.n_tendons
     if raw.ndim == 0 or raw.shape[-1] != nt:
-        return None  # the general path raises the ShapeError
+        return None, None  # the general path raises the ShapeError
     shape = raw.shape[:-1]
     T = np.ascontiguousarray(raw.reshape(-1, nt))
     phi0, _, _, bad = _kernels.closed_form_batch(m, T)  # (its status is check_tensions': codes 1-4 and 7)
     if bad:
-        return None
-    phi, _, _, _, iters, state, resid, pose = _kernels_loaded.continuation(
+        return None, None
+    continued = _kernels_loaded.continuation(
         m, T, phi0, _point_loads_cached(m, loads), tol=tol, max_iter=max_iter, ramp_steps=ramp_steps,
         max_jump=max_jump, min_step=min_step)
+    phi, _, _, _, iters, state, resid, pose = continued
     if state.any() or not (np.abs(phi) <= m.contact_range).all():
-        return None
+        return None, continued
     phi = phi.reshape(shape + (m.n_joints,))
     out = object.__new__(Equilibrium)  # the hot path of single calls, as vnlkit._frictionless._solve_kernel
     out.__dict__.update(manipulator=m, tensions=raw, joint_angles=phi, status=np.zeros(shape, dtype=np.int8),
@@ -312,7 +319,7 @@ def solve_loaded_compiled(manipulator, tensions, loads, *, tol: float = 1e-12, m
                         _contacts=lambda: loaded_contacts(m, raw, phi, loads), input_tensions=None,
                         tip_pose=pose.reshape(shape + (4, 4)),
                         reason=np.full(shape, "", dtype=object) if shape else "")
-    return out
+    return out, continued
 
 
 def _no_equilibrium_reasons(manipulator, T, loads, lam, phi, res, left, tol, kernel="auto"):
