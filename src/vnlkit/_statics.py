@@ -27,15 +27,11 @@ from __future__ import annotations
 import numpy as np
 
 from . import _kernels, _kernels_faces
+from ._errors import ShapeError
 from ._faces import SCAN_POINTS as _SCAN
 
 __all__ = ["closed_form_angles", "decoupled_angles", "recursion", "general_recursion", "contact_loads",
            "span_forces"]
-
-
-def _sums(manipulator, T):
-    """Per-joint tension sums ``sum T y`` and ``sum T sqrt(r^2 - y^2)`` over crossing tendons, ``(..., n)``."""
-    return T @ manipulator.crossing_offsets, T @ manipulator.crossing_heights
 
 
 def closed_form_angles(manipulator, tensions, kernel: str = "auto") -> np.ndarray:
@@ -57,19 +53,16 @@ def closed_form_angles(manipulator, tensions, kernel: str = "auto") -> np.ndarra
     T = np.asarray(tensions, dtype=float)
     if not manipulator.equal_circles:
         return decoupled_angles(manipulator, T, kernel=kernel)[0]
-    if T.ndim >= 1 and T.shape[-1] == manipulator.n_tendons:
-        T2 = np.ascontiguousarray(T.reshape(-1, T.shape[-1]))
-        if kernel != "numpy" and _kernels.AVAILABLE:
-            phi = _kernels.closed_form_batch(manipulator, T2)[0]
-        else:  # numpy, in cache-sized chunks of rows (vnlkit._batch_numpy)
-            from . import _batch_numpy
+    if T.ndim == 0 or T.shape[-1] != manipulator.n_tendons:
+        raise ShapeError(f"Expected `tensions` to have shape (..., {manipulator.n_tendons}), got {T.shape}")
+    T2 = np.ascontiguousarray(T.reshape(-1, T.shape[-1]))
+    if kernel != "numpy" and _kernels.AVAILABLE:
+        phi = _kernels.closed_form_batch(manipulator, T2)[0]
+    else:  # numpy, in cache-sized chunks of rows (vnlkit._batch_numpy)
+        from . import _batch_numpy
 
-            phi = _batch_numpy.closed_form_batch(manipulator, T2, pose=False)[0]
-        return phi.reshape(T.shape[:-1] + (manipulator.n_joints,))
-    num, den = _sums(manipulator, T)
-    with np.errstate(invalid="ignore"):
-        phi = -2.0 * np.arctan2(num, den)
-    return np.where(den > 0, phi, np.nan)
+        phi = _batch_numpy.closed_form_batch(manipulator, T2, pose=False)[0]
+    return phi.reshape(T.shape[:-1] + (manipulator.n_joints,))
 
 
 def _joint_moment(js, y, T, phi):
