@@ -19,7 +19,7 @@ from ._errors import TensionError, as_real_array
 from ._geometry import Manipulator
 from ._loaded import solve_loaded, solve_loaded_compiled
 from ._loads import is_zero
-from ._statics import closed_form_angles, decoupled_angles, general_recursion, recursion
+from ._statics import decoupled_angles, general_recursion, recursion
 from ._tensions import Status, check_tensions, describe_row, raise_for_single
 
 __all__ = ["solve_frictionless"]
@@ -75,19 +75,11 @@ def solve_frictionless(manipulator, tensions, *, loads=None, method: str = "auto
         status = status.copy()
         status[(status == 0) & ~solvable.all(axis=-1)] = Status.NOT_SOLVABLE
         result = Equilibrium(m, T, phi, status, method="recursion", loads=loads, _contacts=(f, M))
-    elif not m.equal_circles:
+    else:  # load-free general faces on the numpy path (equal circles, load-free, took the kernel pass above)
         phi, in_range = decoupled_angles(m, T, kernel=kernel)
         status = status.copy()
         status[(status == 0) & ~in_range] = Status.OUT_OF_CONTACT_RANGE
         result = Equilibrium(m, T, phi, status, method="decoupled", loads=loads)
-    else:
-        phi = closed_form_angles(m, T, kernel="numpy")
-        # tensions so small (subnormal) that a joint's sums underflow to 0: slack, as the compiled kernel says
-        status = np.where((status == 0) & ~np.isfinite(phi).all(axis=-1), np.int8(Status.SLACK_JOINT), status)
-        status = np.asarray(status, dtype=np.int8)
-        if raw.ndim == 1 and status != 0:
-            raise TensionError(describe_row(m, raw, int(status)))
-        result = Equilibrium(m, T, phi, status, method="closed_form", loads=loads)
     if result.method not in ("closed_form", "decoupled"):
         # (the load-free closed form never leaves the range: r|sin(phi/2)| <= max|y| < d < c, see the docs)
         with np.errstate(invalid="ignore"):
