@@ -280,7 +280,8 @@ def tendon_capacity(manipulator, T, samples: int = 1441):
 
     ``max |sum_j T_j dg_jk/dphi_k|``, sampled (the tendon term of ``G_k``
     depends on ``phi_k`` alone); for two equal circles it is the amplitude
-    ``r_k |sum_j T_j exp(i psi_jk)|``, reached within the samples to 1e-6.
+    ``r_k |sum_j T_j exp(i psi_jk)|``, reached by the samples to within ``1 - cos(pi/1440)`` = 2.4e-6
+    (relative).
     """
     T = np.asarray(T, float)
     grid = np.linspace(-2 * np.pi, 2 * np.pi, samples)
