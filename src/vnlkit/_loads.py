@@ -46,7 +46,7 @@ def _vec3(v, name):
         raise ShapeError(f"Expected `{name}` to have shape (3,), got {a.shape}")
     if not np.all(np.isfinite(a)):
         raise SolveError(f"`{name}` must be finite, got {a.tolist()}")
-    limit = LOAD_LIMITS.get(name, 1e9)
+    limit = LOAD_LIMITS[name]
     if np.any(np.abs(a) > limit):
         raise SolveError(f"`{name}` {a.tolist()} is beyond vnlkit's limit of {limit:g} per component")
     return tuple(float(x) for x in a)
@@ -160,7 +160,7 @@ def _point_loads(manipulator, loads):
             forces.append(p.force)
     moments = np.zeros((n + 1, 3))
     moments[n] = loads.tip_moment
-    return (np.asarray(bodies, dtype=int), np.asarray(points, float).reshape(-1, 3),
+    return (np.asarray(bodies, dtype=np.int64), np.asarray(points, float).reshape(-1, 3),
             np.asarray(forces, float).reshape(-1, 3), moments)
 
 
@@ -253,7 +253,7 @@ def _point_loads_cached(manipulator, loads):
     key = ("points", loads)
     if key not in cache:
         b, loc, f, mo = _point_loads(manipulator, loads)
-        cache[key] = (np.ascontiguousarray(b, dtype=np.int64), np.ascontiguousarray(loc), np.ascontiguousarray(f),
+        cache[key] = (np.ascontiguousarray(b), np.ascontiguousarray(loc), np.ascontiguousarray(f),
                       np.ascontiguousarray(mo))
     return cache[key]
 
