@@ -228,7 +228,6 @@ def generalized_forces(manipulator, loads, joint_angles, jacobian: bool = True):
         return (np.einsum("...ab,...b->...a", s_idx_S, axis) - centre * np.sum(axis * s_F, -1)[..., None]
                 - axis * (s_tr - s_cF)[..., None])
 
-    D = np.zeros(batch + (n, n))
     # l < k: joint l turns joint k's axis and everything above it
     Sk = S[..., :, None, :, :]
     Fk = F[..., :, None, :]
