@@ -145,6 +145,46 @@ def random_loads(draw, m, T, fraction=0.3):
                                       for b, fo, p in pts])
 
 
+FRICTION_STYLES = ("uniform", "some_zero", "tiny", "large")
+
+
+@st.composite
+def frictions(draw, m, styles=FRICTION_STYLES):
+    """Capstan coefficients ``(n_tendons,)`` for ``m``, one of ``styles``: ``uniform`` 0.01-0.3; ``some_zero``
+    each tendon frictionless with probability 1/2 (at least one not); ``tiny`` 1e-9..1e-4 (the frictionless
+    limit); ``large`` 0.3-1.0 (losses of exp(-mu beta) down to a few percent over a bent manipulator)."""
+    style = draw(st.sampled_from(styles))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    n = m.n_tendons
+    if style == "tiny":
+        return 10.0 ** rng.uniform(-9, -4, n)
+    if style == "large":
+        return rng.uniform(0.3, 1.0, n)
+    mu = rng.uniform(0.01, 0.3, n)
+    if style == "some_zero":
+        mu *= rng.random(n) < 0.5
+        mu[int(rng.integers(0, n))] = rng.uniform(0.01, 0.3)
+    return mu
+
+
+@st.composite
+def elastic_manipulators_and_displacements(draw, batch=None, max_joints=8, max_tendons=6, styles=("typical",)):
+    """``(manipulator with stiffnesses and pretensions, displacements)``: stiffnesses log-uniform 1e2..1e5 N/m
+    (soft to steel-like), pretensions 0..3 N, each exactly 0 with probability 1/4; displacements with some
+    tendons paid out far enough to go slack (down to -5 mm) and others pulled in up to 2 mm, and tendon 0
+    (which crosses every joint) pulled so that no joint is left slack."""
+    m = draw(manipulators(max_joints, max_tendons, True, styles))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    n = m.n_tendons
+    k = 10.0 ** rng.uniform(2, 5, n)
+    T0 = rng.uniform(0.0, 3.0, n) * (rng.random(n) >= 0.25)
+    m = m.replace(tendon_stiffnesses=k, tendon_pretensions=T0)
+    shape = (n,) if batch is None else (batch, n)
+    d = rng.uniform(-5e-3, 2e-3, shape)
+    d[..., 0] = rng.uniform(0.2e-3, 2e-3, shape[:-1]) + 0.5 / k[0]  # tendon 0 taut: at least 0.5 N
+    return m, d
+
+
 def pytest_configure(config):
     """Every skip prints its reason in the summary (as ``-rs``), however pytest was started; scripts/test
     also fails a CI run (CI=true) that skipped anything."""
