@@ -165,3 +165,10 @@ def test_general_faces_beyond_the_contact_range_are_flagged_on_every_path():
         np.testing.assert_allclose(res.joint_angles, ref, rtol=0, atol=1e-10)
     one = solve_frictionless(m, T[1])  # a single row is flagged too (only bad tensions raise)
     assert int(one.status) == Status.OUT_OF_CONTACT_RANGE and np.isnan(one.joint_angles).all()
+
+
+def test_text_for_tensions_is_named_on_every_path():
+    for m in (vnlkit.load("paper-1"), _faces_manipulator()):
+        for kw in ({}, {"kernel": "numpy"}, {"method": "recursion"}):
+            with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to be real numbers, got str 'abc'$"):
+                solve_frictionless(m, "abc", **kw)

@@ -123,7 +123,7 @@ def _solve_faces_kernel(manipulator, tensions, loads):
     """:func:`vnlkit.solve` without loads for general faces, through the kernel: an ``Equilibrium`` as the numpy
     path makes it (``method="decoupled"``, the same status codes), its tip pose already filled in."""
     m = manipulator
-    raw = np.asarray(tensions, dtype=float)
+    raw = as_real_array(tensions, "tensions")
     T, status = check_tensions(m, raw)
     raise_for_single(m, raw, T, status)
     batch = T.shape[:-1]
