@@ -197,15 +197,6 @@ def _frames(manipulator):
     return hx, hy
 
 
-def _bottom_holes(manipulator):
-    """``r_tb`` of Eq. (2): ``(m, n, 3)`` bottom-hole positions in each disk's paper frame."""
-    hx, hy = _frames(manipulator)
-    r = manipulator.curve_radii[None, :]
-    L = manipulator.disk_lengths[None, 1:]
-    hz = -np.sqrt(np.maximum(r * r - hy * hy, 0.0)) + r - L / 2  # Eq. (2) (clipped: only crossings are used)
-    return np.stack([hx, hy, hz], axis=-1)
-
-
 def _rz_rx(a, b, v):
     """``Rz(a) Rx(b) v`` for batched v ``(..., 3)``; a scalar, b ``(...)``."""
     cb, sb = np.cos(b), np.sin(b)
@@ -237,18 +228,18 @@ def contact_loads(manipulator, tensions, joint_angles):
     phi = np.asarray(joint_angles, dtype=float)
     if not manipulator.equal_circles:
         return _contact_loads_general(manipulator, T, phi)
-    X = manipulator.crossing.astype(float)
-    holes = _bottom_holes(manipulator)  # (m, n, 3)
-    Tb = T @ X  # (..., n)
-    P = np.einsum("...j,jkc->...kc", T, holes * X[..., None])  # sum T r_tb, (..., n, 3)
+    X = manipulator.crossing
+    hx, _ = _frames(manipulator)
+    Tb = T @ X.astype(float)  # (..., n): the tension across joint k
+    Px = T @ np.where(X, hx, 0.0)  # (..., n): sum_j T_j x_jk, the holes' offsets along the rolling axis
     s, c = np.sin(phi / 2), np.cos(phi / 2)
-    r = manipulator.curve_radii
-    L = manipulator.disk_lengths[1:]
-    u = np.stack([np.zeros_like(s), -s, -c], axis=-1)  # Eq. (1) direction
-    rcb = np.stack([np.zeros_like(s), -r * s, -r * c + r - L / 2], axis=-1)  # Eq. (5)
-    forces = -Tb[..., None] * u
-    moments = -np.cross(P - Tb[..., None] * rcb, u)
-    moments[..., 0] = 0.0  # exactly zero by the joint's balance; drop round-off
+    zero = np.zeros_like(s)
+    # Eq. (1): every span at joint k pulls disk k along u = (0, -sin(phi/2), -cos(phi/2))
+    forces = np.stack([zero, Tb * s, Tb * c], axis=-1)
+    # Eqs. (2), (5): M = -sum_j T_j (r_tb,j - r_cb) x u.  The y, z parts of both points lie in the joint's plane
+    # with u, so they make moments along x only, which the joint's balance makes zero; the holes' x offsets
+    # give M = -(Px, 0, 0) x u = (0, Px u_z, -Px u_y)
+    moments = np.stack([zero, -Px * c, Px * s], axis=-1)
     return forces, moments
 
 
@@ -283,12 +274,14 @@ def span_forces(manipulator, joint_angles):
 
 
 def _contact_loads_general(manipulator, T, phi):
-    f, r_tb, r_cb = span_forces(manipulator, phi)
-    fT = T[..., :, None, None] * f  # (..., m, n, 3)
+    f, r_tb, _ = span_forces(manipulator, phi)
+    fT = T[..., :, None, None] * f  # (..., m, n, 3), in the joint's y-z plane (x = 0)
     forces = -fT.sum(axis=-3)
-    arm = r_tb - r_cb[..., None, :, :]
-    moments = -np.cross(arm, fT).sum(axis=-3)
-    moments[..., 0] = 0.0  # zero by the joint's balance; drop round-off
+    # -sum_j (r_tb - r_cb) x f: as for circles only the arms' x parts (the holes' offsets along the rolling
+    # axis; the contact point has none) make moments off the x axis, the x moment being zero by the balance
+    ax = r_tb[..., 0]
+    zero = np.zeros(forces.shape[:-1])
+    moments = np.stack([zero, (ax * fT[..., 2]).sum(axis=-2), -(ax * fT[..., 1]).sum(axis=-2)], axis=-1)
     return forces, moments
 
 
