@@ -98,8 +98,37 @@ class Equilibrium:
         return self._nan_flagged(kin.tip_pose(self.manipulator, self.joint_angles))
 
     @cached_property
+    def _compiled_outputs(self):
+        """Every geometric and contact output from one compiled pass over the rows, flagged rows NaN
+        (:func:`vnlkit._kernels_outputs.outputs_batch`), or None where the numpy paths serve: faces other than
+        two equal circles, or numba not installed."""
+        from . import _kernels_outputs
+
+        if not _kernels_outputs.supported(self.manipulator):
+            return None
+        out = _kernels_outputs.outputs_batch(self.manipulator, self.joint_angles, self.tensions, self.status)
+        # stored as the cached properties' values: later reads are plain attribute look-ups
+        for name in ("disk_poses", "hole_positions", "tendon_lengths"):
+            self.__dict__.setdefault(name, out[name])
+        if self._contacts is None:
+            for name in ("contact_forces", "contact_moments"):
+                self.__dict__.setdefault(name, out[name])
+        return out
+
+    def _compiled(self, name, contact=False):
+        """Output ``name`` of :attr:`_compiled_outputs`, or None (a contact output: also where the solver gave
+        the contacts)."""
+        if contact and self._contacts is not None:
+            return None
+        out = self._compiled_outputs
+        return None if out is None else out[name]
+
+    @cached_property
     def disk_poses(self) -> np.ndarray:
         """``world_T_disk`` for every disk, ``(..., n_disks, 4, 4)``, m."""
+        out = self._compiled("disk_poses")
+        if out is not None:
+            return out
         return self._nan_flagged(kin.disk_poses(self.manipulator, self.joint_angles))
 
     def _contact(self):
@@ -112,21 +141,33 @@ class Equilibrium:
     @cached_property
     def contact_forces(self) -> np.ndarray:
         """``(..., n_joints, 3)`` N: force on disk k from disk k-1, in disk k's paper frame."""
+        out = self._compiled("contact_forces", contact=True)
+        if out is not None:
+            return out
         return self._nan_flagged(self._contact()[0])
 
     @cached_property
     def contact_moments(self) -> np.ndarray:
         """``(..., n_joints, 3)`` N m: pure contact moment on disk k, about the contact line's centre."""
+        out = self._compiled("contact_moments", contact=True)
+        if out is not None:
+            return out
         return self._nan_flagged(self._contact()[1])
 
     @cached_property
     def hole_positions(self) -> np.ndarray:
         """World positions of the hole exits, ``(..., n_tendons, n_joints, 2, 3)``; see :func:`vnlkit.hole_positions`."""
+        out = self._compiled("hole_positions")
+        if out is not None:
+            return out
         return self._nan_flagged(kin.hole_positions(self.manipulator, self.joint_angles))
 
     @cached_property
     def tendon_lengths(self) -> np.ndarray:
         """``(..., n_tendons)`` m, base bottom face to knot."""
+        out = self._compiled("tendon_lengths")
+        if out is not None:
+            return out
         return self._nan_flagged(kin.tendon_lengths(self.manipulator, self.joint_angles))
 
     @cached_property
@@ -213,8 +254,12 @@ class Equilibrium:
 
     @cached_property
     def _contact_split(self):
-        from ._feasibility import contact_feasibility
+        from ._feasibility import contact_feasibility, required_friction
 
+        normal = self._compiled("contact_normal_forces", contact=True)
+        if normal is not None:
+            tangential = self._compiled("contact_tangential_forces", contact=True)
+            return normal, tangential, required_friction(normal, tangential)
         return contact_feasibility(self.manipulator, self.contact_forces, self.joint_angles)
 
     @property

@@ -39,7 +39,7 @@ from . import _kinematics as kin
 from ._faces import Circle, Ellipse
 
 __all__ = ["TOL", "TOL_DEPTH", "disk_pairs", "pair_clearances", "collision", "contact_normals", "contact_feasibility",
-           "colliding_disks", "capsule_bounds"]
+           "colliding_disks", "capsule_bounds", "required_friction"]
 
 #: duality-gap tolerance of the distance between two separated disks, m
 TOL = 1e-9
@@ -565,7 +565,11 @@ def contact_feasibility(manipulator, contact_forces, joint_angles):
     nrm = contact_normals(manipulator, joint_angles)
     normal = f[..., 1] * nrm[..., 1] + f[..., 2] * nrm[..., 2]
     tangential = -f[..., 1] * nrm[..., 2] + f[..., 2] * nrm[..., 1]
+    return normal, tangential, required_friction(normal, tangential)
+
+
+def required_friction(normal, tangential):
+    """``|tangential| / normal`` where ``normal > 0``, ``inf`` where not, NaN where either is NaN, ``(...)``."""
     with np.errstate(divide="ignore", invalid="ignore"):
         friction = np.where(normal > 0, np.abs(tangential) / normal, np.inf)
-    friction = np.where(np.isnan(normal) | np.isnan(tangential), np.nan, friction)
-    return normal, tangential, friction
+    return np.where(np.isnan(normal) | np.isnan(tangential), np.nan, friction)
