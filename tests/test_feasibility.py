@@ -134,7 +134,8 @@ def test_clearance_agrees_with_bounds_that_classify_for_sure(name):
         assert (pc[b] >= low - GAP).all()  # the capsules hold the solids: no deeper overlap than theirs
         seen[1] += int((cls == 1).sum())
         seen[-1] += int((cls == -1).sum())
-        assert float(res.clearance[b]) == pytest.approx(float(pc[b].min()), abs=1e-15)
+        # (the result's clearance is the compiled GJK's where it serves: the same value within TOL)
+        assert float(res.clearance[b]) == pytest.approx(float(pc[b].min()), abs=F.TOL)
         assert bool(res.collides[b]) == bool((pc[b] <= 0).any())
         mask = np.zeros(m.n_disks, bool)
         for (i, j), v in zip(F.disk_pairs(m), pc[b]):

@@ -94,3 +94,68 @@ def test_contacts_given_by_the_solver_and_general_faces_use_the_numpy_paths():
     rg = vnlkit.solve(g, T)
     assert rg._compiled_outputs is None
     np.testing.assert_array_equal(rg.tendon_lengths, kin.tendon_lengths(g, rg.joint_angles))
+
+
+# ------------------------------------------------------------------------------------ compiled clearance
+def test_the_kernel_uses_the_references_tolerances():
+    from vnlkit import _kernels_outputs as K
+
+    assert K._TOL == F.TOL and K._GJK_ITERS == F._GJK_ITERS
+    assert [tuple(r[1:1 + r[0]]) for r in K._SUBSETS] == F._SUBSETS
+
+
+def _ellipses():
+    m = vnlkit.load("paper-6")
+    faces = ([(vnlkit.Circle(0.006), vnlkit.Circle(0.009))] * 3 + [(vnlkit.Ellipse(0.0065, 0.005),
+                                                                    vnlkit.Circle(0.007))] * 6)
+    return m.replace(faces=faces, disk_lengths=np.full(10, 0.014))
+
+
+@pytest.mark.parametrize("name", ["paper-1", "paper-6", "ellipses"])
+def test_compiled_clearance_equals_the_numpy_gjk_epa_within_their_tolerances(name):
+    """Every pair the kernel computes equals the numpy GJK/EPA within TOL (TOL_DEPTH where they
+    overlap: both are certified brackets of the same value); every pair it skips is, by the reference, at
+    least the row's clearance less TOL and not colliding; the clearance and colliding disks are the same."""
+    m = _ellipses() if name == "ellipses" else vnlkit.load(name)
+    rng = np.random.default_rng(11)
+    T = rng.uniform(0.2, 1.0, (4, m.n_tendons))
+    T[:, 0] *= np.linspace(1, 12, 4)  # strong on one side: loops
+    if name == "paper-1":  # disk 9 through the base; the 308 degree loop (tests/test_feasibility.py)
+        T = np.array([[3.0, 1.0], [2.5, 1.0], [1.0, 1.0], [1.5, 1.0]])
+    res = vnlkit.solve(m, T)
+    phi = np.where(res.valid[:, None], res.joint_angles, np.nan)
+    phi[2] = np.nan  # a row with a non-finite angle
+    got = F.compiled_pair_clearances(m, phi)
+    ref = F.pair_clearances(m, phi)  # (NaN: pairs its capsule pruning proves neither nearest nor colliding)
+    assert np.isnan(got[2]).all() and np.isnan(ref[2]).all()
+    done = ~np.isnan(got)
+    assert not (done & np.isnan(ref)).any()  # the kernel computes no pair the capsules rule out
+    tol = np.where(ref <= 0, F.TOL_DEPTH, F.TOL)
+    assert (np.abs(got - ref)[done] <= tol[done]).all()
+    best = np.fmin.reduce(ref, axis=-1, initial=np.inf, keepdims=True)
+    rows = np.isfinite(phi).all(axis=-1)
+    skipped = ~done & rows[:, None] & ~np.isnan(ref)
+    assert skipped.any() and (ref[skipped] > 0).all()
+    assert (ref >= best - F.TOL)[skipped].all()
+    c_got, hit_got, disks_got = F.collision(m, phi)
+    c_ref = np.where(rows, best[:, 0], np.nan)  # as collision(kernel="numpy") makes them from the reference
+    disks_ref = np.zeros_like(disks_got)
+    for (i, j), hit in zip(F.disk_pairs(m), (ref <= 0).T):
+        disks_ref[hit, i] = disks_ref[hit, j] = True
+    np.testing.assert_allclose(c_got, c_ref, rtol=0, atol=F.TOL_DEPTH)
+    np.testing.assert_array_equal(hit_got, c_ref <= 0)
+    np.testing.assert_array_equal(disks_got, disks_ref)
+    if name == "paper-1":
+        assert hit_got[0] and tuple(np.flatnonzero(disks_got[0])) == (0, 9)
+        assert c_got[0] == pytest.approx(-0.010, abs=1e-8)  # the capsules' full overlap (test_feasibility)
+
+
+def test_equilibrium_feasibility_outputs_use_the_compiled_clearance():
+    m = vnlkit.load("paper-6")
+    res = vnlkit.solve(m, _rows(m, rows=8))
+    c_ref, hit_ref, _ = F.collision(m, np.where(res.valid[:, None], res.joint_angles, np.nan), kernel="numpy")
+    np.testing.assert_allclose(res.clearance, c_ref, rtol=0, atol=F.TOL)
+    assert np.isnan(res.clearance[[3, 7]]).all() and not res.feasible[[3, 7]].any()
+    np.testing.assert_array_equal(res.collides, hit_ref)
+    ok = res.valid & res.in_contact_range.all(-1) & ~hit_ref & ~(res.contact_normal_forces < 0).any(-1)
+    np.testing.assert_array_equal(res.feasible, ok)

@@ -239,7 +239,8 @@ class Equilibrium:
     def _collision(self):
         from ._feasibility import collision
 
-        return collision(self.manipulator, np.where(self.valid[..., None], self.joint_angles, np.nan))
+        return collision(self.manipulator, np.where(self.valid[..., None], self.joint_angles, np.nan),
+                         poses=self.disk_poses)
 
     @property
     def clearance(self) -> np.ndarray:

@@ -39,7 +39,8 @@ from . import _kinematics as kin
 from ._faces import Circle, Ellipse
 
 __all__ = ["TOL", "TOL_DEPTH", "disk_pairs", "pair_clearances", "collision", "contact_normals", "contact_feasibility",
-           "colliding_disks", "capsule_bounds", "required_friction"]
+           "colliding_disks", "capsule_bounds", "required_friction",
+           "compiled_pair_clearances"]
 
 #: duality-gap tolerance of the distance between two separated disks, m
 TOL = 1e-9
@@ -460,52 +461,103 @@ def pair_clearances(manipulator, joint_angles, *, prune: bool = True, return_gap
     res = np.full((B, pr.shape[0]), np.nan)
     gaps = np.full((B, pr.shape[0]), np.nan)
     if rows.size:
-        D = _Disks(m)
-        Rs, ps = _apex_frames(m, phi2)
-        ia, ib = pr[q, 0], pr[q, 1]
-        RA, oA, RB, oB = Rs[rows, ia], ps[rows, ia], Rs[rows, ib], ps[rows, ib]
-        L = m.disk_lengths
-        cA = oA + RA[:, :, 2] * (L[ia, None] / 2)
-        cB = oB + RB[:, :, 2] * (L[ib, None] / 2)
-        v0 = cA - cB
-        v0 = np.where(np.linalg.norm(v0, axis=-1, keepdims=True) > 0, v0, [[1e-6, 0, 0]])
-        ub, lb, overlap, tet = _gjk(D, ia, ib, RA, oA, RB, oB, v0)
-        val = ub.copy()
-        gap = ub - lb
-        if overlap.any():
-            o = np.flatnonzero(overlap)
-            depth, dgap = _penetration(D, ia[o], ib[o], RA[o], oA[o], RB[o], oB[o], tet[o])
-            val[o] = np.minimum(depth, 0.0)
-            gap[o] = dgap
-        # the solids lie in their capsules: never below the capsule bound (tightens EPA's last nanometres)
-        val = np.maximum(val, lo[rows, q])
-        res[rows, q] = val
-        gaps[rows, q] = gap
+        res[rows, q], gaps[rows, q] = _exact_pairs(m, phi2, rows, q, lo[rows, q])
     res = res.reshape(batch + (pr.shape[0],))
     return (res, gaps.reshape(res.shape)) if return_gap else res
 
 
-def collision(manipulator, joint_angles):
-    """Self-collision: ``clearance`` ``(...)`` m (smallest over the non-adjacent pairs; ``inf`` without pairs,
-    NaN where an angle is not finite), ``collides`` ``(...)`` bool and the colliding disks ``(..., n_disks)`` bool."""
+def _exact_pairs(m, phi2, rows, q, lo):
+    """GJK (and EPA where they overlap) for pairs ``q`` of rows ``rows`` of ``phi2`` ``(B, n_joints)``, their
+    capsule lower bounds ``lo``: the values and bracket widths of :func:`pair_clearances`, ``(N,)`` each."""
+    pr = disk_pairs(m)
+    D = _Disks(m)
+    Rs, ps = _apex_frames(m, phi2)
+    ia, ib = pr[q, 0], pr[q, 1]
+    RA, oA, RB, oB = Rs[rows, ia], ps[rows, ia], Rs[rows, ib], ps[rows, ib]
+    L = m.disk_lengths
+    cA = oA + RA[:, :, 2] * (L[ia, None] / 2)
+    cB = oB + RB[:, :, 2] * (L[ib, None] / 2)
+    v0 = cA - cB
+    v0 = np.where(np.linalg.norm(v0, axis=-1, keepdims=True) > 0, v0, [[1e-6, 0, 0]])
+    ub, lb, overlap, tet = _gjk(D, ia, ib, RA, oA, RB, oB, v0)
+    val = ub.copy()
+    gap = ub - lb
+    if overlap.any():
+        o = np.flatnonzero(overlap)
+        depth, dgap = _penetration(D, ia[o], ib[o], RA[o], oA[o], RB[o], oB[o], tet[o])
+        val[o] = np.minimum(depth, 0.0)
+        gap[o] = dgap
+    # the solids lie in their capsules: never below the capsule bound (tightens EPA's last nanometres)
+    return np.maximum(val, lo), gap
+
+
+def compiled_pair_clearances(manipulator, joint_angles, poses=None, *, return_steps=False):
+    """:func:`pair_clearances` by the compiled GJK (:func:`vnlkit._kernels_outputs.clearance_batch`), ``(..., P)``
+    m; EPA (numpy) for the pairs it finds overlapping.
+
+    The pairs of a row are taken best first and only as far as needed: a pair's value is NaN unless its lower
+    bound (capsule, or GJK's certified separation) could not prove it neither the nearest pair nor colliding.
+    So the row's smallest value is the clearance (within :data:`TOL`; every overlapping pair is computed) but
+    fewer pairs have a value than with :func:`pair_clearances`' capsule pruning.  ``poses``: the rows'
+    :func:`vnlkit.disk_poses`, if known.  With ``return_steps`` also the GJK steps taken per row ``(...)``.
+    """
+    from . import _kernels_outputs
+
     m = manipulator
     phi = np.asarray(joint_angles, float)
     batch = phi.shape[:-1]
-    pr = disk_pairs(m)
-    pc = pair_clearances(m, phi)
+    phi2 = phi.reshape(-1, m.n_joints)
+    good = np.isfinite(phi2).all(axis=-1)
+    if poses is None:
+        poses = kin.disk_poses(m, np.where(good[:, None], phi2, 0.0))
+    poses = np.asarray(poses, float).reshape(-1, m.n_disks, 4, 4)
+    vals, _, overlap, steps = _kernels_outputs.clearance_batch(m, poses, good)
+    if overlap.any():
+        rows, q = np.nonzero(overlap)
+        lo = capsule_bounds(m, phi2[rows])[0][np.arange(rows.size), q]
+        vals[rows, q] = _exact_pairs(m, phi2, rows, q, lo)[0]
+    vals = vals.reshape(batch + vals.shape[-1:])
+    return (vals, steps.reshape(batch)) if return_steps else vals
+
+
+def collision(manipulator, joint_angles, *, poses=None, kernel: str = "auto"):
+    """Self-collision: ``clearance`` ``(...)`` m (smallest over the non-adjacent pairs; ``inf`` without pairs,
+    NaN where an angle is not finite), ``collides`` ``(...)`` bool and the colliding disks ``(..., n_disks)`` bool.
+
+    By the compiled GJK (:func:`compiled_pair_clearances`) where it serves (numba, no sampled-profile face) and
+    ``kernel`` is not ``"numpy"``, else by :func:`pair_clearances`: the same clearance within :data:`TOL`
+    (:data:`TOL_DEPTH` for overlaps) and the same colliding disks.  ``poses``: the rows' disk poses, if known.
+    """
+    from . import _kernels_outputs
+
+    m = manipulator
+    phi = np.asarray(joint_angles, float)
+    pr = _incidence(m)  # one row per pair
+    if kernel != "numpy" and pr.shape[0] and _kernels_outputs.clearance_supported(m):
+        pc = compiled_pair_clearances(m, phi, poses)
+    else:
+        pc = pair_clearances(m, phi)
     good = np.isfinite(phi).all(axis=-1)
     if pr.shape[0] == 0:
         clearance = np.where(good, np.inf, np.nan)
-    else:
-        clearance = np.where(good, np.nanmin(np.where(np.isnan(pc), np.inf, pc), axis=-1), np.nan)
-    hit = pc <= 0  # NaN (skipped, bad rows) compares False
-    disks = np.zeros(batch + (m.n_disks,), bool)
-    for q, (i, j) in enumerate(pr):
-        disks[..., i] |= hit[..., q]
-        disks[..., j] |= hit[..., q]
+    else:  # fmin skips the NaN of pairs not computed
+        clearance = np.where(good, np.fmin.reduce(pc, axis=-1, initial=np.inf), np.nan)
+    disks = ((pc <= 0) @ _incidence(m)) > 0  # NaN (skipped, bad rows) compares False
     with np.errstate(invalid="ignore"):
         collides = clearance <= 0
     return clearance, collides, disks
+
+
+def _incidence(m):
+    """``(P, n_disks)``: 1 where disk i belongs to pair q (cached on the manipulator)."""
+    cache = m.__dict__.setdefault("_kernel_cache", {})
+    if "pair_incidence" not in cache:
+        pr = disk_pairs(m)
+        inc = np.zeros((pr.shape[0], m.n_disks))
+        inc[np.arange(pr.shape[0]), pr[:, 0]] = 1.0
+        inc[np.arange(pr.shape[0]), pr[:, 1]] = 1.0
+        cache["pair_incidence"] = inc
+    return cache["pair_incidence"]
 
 
 def colliding_disks(result, index=()) -> tuple:

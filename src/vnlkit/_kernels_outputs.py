@@ -166,7 +166,11 @@ def _compiled(name):
     if name not in _JIT:
         import numba
 
-        _JIT[name] = numba.njit(cache=True, nogil=True, error_model="numpy")(globals()[name])
+        g = globals()
+        if name == "_clearance_rows":  # the helpers it calls, compiled into its globals
+            for h in ("_face", "_support", "_min_norm", "_seg_distance"):
+                g[h] = numba.njit(cache=True, nogil=True, error_model="numpy")(getattr(g[h], "py_func", g[h]))
+        _JIT[name] = numba.njit(cache=True, nogil=True, error_model="numpy")(g[name])
     return _JIT[name]
 
 
@@ -231,3 +235,359 @@ def outputs_batch(manipulator, joint_angles, tensions, status):
 #: the outputs of :func:`outputs_batch`, in order
 NAMES = ("disk_poses", "hole_positions", "tendon_lengths", "contact_forces", "contact_moments",
          "contact_normal_forces", "contact_tangential_forces")
+
+
+# ------------------------------------------------------------------------------ self-collision: compiled GJK
+_TOL = 1e-9  # vnlkit._feasibility.TOL (a test keeps them equal)
+_GJK_ITERS = 80  # vnlkit._feasibility._GJK_ITERS
+# the subsets of a simplex of up to 4 points (size, indices), as vnlkit._feasibility._SUBSETS
+_SUBSETS = np.array([[1, 0, 0, 0, 0], [1, 1, 0, 0, 0], [1, 2, 0, 0, 0], [1, 3, 0, 0, 0],
+                     [2, 0, 1, 0, 0], [2, 0, 2, 0, 0], [2, 0, 3, 0, 0], [2, 1, 2, 0, 0], [2, 1, 3, 0, 0],
+                     [2, 2, 3, 0, 0], [3, 0, 1, 2, 0], [3, 0, 1, 3, 0], [3, 0, 2, 3, 0], [3, 1, 2, 3, 0],
+                     [4, 0, 1, 2, 3]], dtype=np.int64)
+
+
+def clearance_supported(manipulator) -> bool:
+    """The compiled clearance serves this manipulator: numba is installed and no face is a sampled profile."""
+    if not _kernels.AVAILABLE:
+        return False
+    return not any(type(f).__name__ == "Profile" for pair in manipulator.faces for f in pair)
+
+
+def _disk_constants(m):
+    """``D`` ``(n_disks, 2, 7)``: per disk and end face (0 bottom, 1 top) kind, three face parameters (as
+    ``_feasibility._face_params``), cos and sin of the face's joint orientation, and ``c``, ``L`` (cached)."""
+    cache = m.__dict__.setdefault("_kernel_cache", {})
+    if "disks" not in cache:
+        from ._feasibility import _Disks, disk_pairs
+
+        Dk = _Disks(m)
+        D = np.zeros((m.n_disks, 2, 8))
+        D[..., 0] = Dk.kind
+        D[..., 1:4] = Dk.par
+        D[..., 4] = np.cos(Dk.theta)
+        D[..., 5] = np.sin(Dk.theta)
+        D[..., 6] = Dk.c[:, None]
+        D[..., 7] = Dk.L[:, None]
+        cache["disks"] = (np.ascontiguousarray(D), np.ascontiguousarray(disk_pairs(m)))
+    return cache["disks"]
+
+
+def _face(kd, p1, p2, p3, y):  # pragma: no cover - compiled
+    """Depth ``h(|y|)``, signed slope ``dh/dy`` and curvature ``d2h/dy2`` of a face at lateral offset ``y`` (as
+    ``_feasibility._Faces``; kind 0 flat, 1 circle of radius p1 with the tangent beyond p2 of slope p3, 2 ellipse
+    of half-axes p1, p2)."""
+    a = abs(y)
+    sg = -1.0 if y < 0 else 1.0
+    if kd == 1:
+        R = p1
+        ai = min(a, p2)
+        q = math.sqrt(max(R * R - ai * ai, 1e-300))
+        if a > ai:
+            return R - q + p3 * (a - ai), sg * p3, 0.0
+        return R - q, sg * ai / q, R * R / (q * q * q)
+    if kd == 2:
+        st = min(a / p1, 1.0)
+        ct = math.sqrt(max(1.0 - st * st, 1e-300))
+        h2 = (p2 / (p1 * p1)) / (ct * ct * ct) if st < 1.0 else 0.0
+        return p2 * (1.0 - ct), sg * (p2 / p1) * st / ct, h2
+    return 0.0, 0.0, 0.0
+
+
+def _support(D, i, R, o, d0, d1, d2, t0):  # pragma: no cover - compiled
+    """Support point of disk ``i`` (rotation ``R`` (3, 3), bottom apex ``o`` (3,)) in world direction ``d``.
+
+    As ``_feasibility._support``: on the top rim for ``d_z >= 0`` (disk frame), else the bottom one, at the
+    across-offset ``y`` maximising the concave ``f(y) = |a| sqrt(c^2 - y^2) + b y - |d_z| h(y)``: the root of
+    ``f'`` by Newton's method on the rim angle ``t`` (``y = c sin t``), safeguarded by bisection (the numpy
+    reference bisects on ``y`` to ``2c / 2^44``; here ``|dt| <= 1e-13``: ``c |dt| < 1e-15`` m), from ``t0``
+    if it is finite (the last answer of a GJK), else from the answer for a flat face.  Returns the world
+    point and ``t``.
+    """
+    l0 = R[0, 0] * d0 + R[1, 0] * d1 + R[2, 0] * d2
+    l1 = R[0, 1] * d0 + R[1, 1] * d1 + R[2, 1] * d2
+    l2 = R[0, 2] * d0 + R[1, 2] * d1 + R[2, 2] * d2
+    side = 1 if l2 >= 0 else 0
+    F = D[i, side]
+    kd, p1, p2, p3, ct, st, c, L = int(F[0]), F[1], F[2], F[3], F[4], F[5], F[6], F[7]
+    a = l0 * ct + l1 * st
+    b = -l0 * st + l1 * ct
+    dz = abs(l2)
+    aa = abs(a)
+    # the rim at angle t: along |a|'s side c cos t, across y = c sin t; g = df/dt, decreasing on [-pi/2, pi/2]
+    lo, hi = -0.5 * math.pi, 0.5 * math.pi
+    t = t0 if -0.5 * math.pi < t0 < 0.5 * math.pi else math.atan2(b, aa)  # (atan2: the answer for a flat face)
+    for _ in range(100):
+        ct_, st_ = math.cos(t), math.sin(t)
+        y = c * st_
+        _, h1, h2 = _face(kd, p1, p2, p3, y)
+        g = c * (-aa * st_ + (b - dz * h1) * ct_)
+        if g > 0:
+            lo = t
+        elif g < 0:
+            hi = t
+        else:
+            break
+        gp = c * (-aa * ct_ - (b - dz * h1) * st_) - dz * h2 * (c * ct_) ** 2
+        if gp < 0 and abs(g) <= -1e-13 * gp:  # the Newton step is below 1e-13
+            t -= g / gp
+            break
+        tn = t - g / gp if gp < 0 else 0.5 * (lo + hi)
+        if not (lo < tn < hi):
+            tn = 0.5 * (lo + hi)
+        if hi - lo <= 1e-13:
+            t = tn
+            break
+        t = tn
+    y = c * math.sin(t)
+    h, _, _ = _face(kd, p1, p2, p3, y)
+    xa = c * math.cos(t)
+    if a < 0:
+        xa = -xa
+    elif a == 0:
+        xa = 0.0
+    z = L - h if side == 1 else h
+    x0, x1 = xa * ct - y * st, xa * st + y * ct
+    return (R[0, 0] * x0 + R[0, 1] * x1 + R[0, 2] * z + o[0], R[1, 0] * x0 + R[1, 1] * x1 + R[1, 2] * z + o[1],
+            R[2, 0] * x0 + R[2, 1] * x1 + R[2, 2] * z + o[2], t)
+
+
+def _min_norm(P, npts, S, v):  # pragma: no cover - compiled
+    """Nearest point ``v`` (3,) to the origin of the hull of ``P[:npts]`` (as ``_feasibility._min_norm``): every
+    face of the simplex tried, the nearest with all weights positive kept; the points kept are moved to the
+    front of ``P``.  Returns ``(number kept, inside)`` (inside: the origin is in a tetrahedron)."""
+    best = math.inf
+    bs = -1
+    inside = False
+    x0 = x1 = x2 = 0.0
+    for q in range(S.shape[0]):
+        k = S[q, 0]
+        if S[q, k] >= npts:
+            continue
+        i0 = S[q, 1]
+        p0, p1, p2 = P[i0, 0], P[i0, 1], P[i0, 2]
+        ok = True
+        if k == 1:
+            y0, y1, y2 = p0, p1, p2
+        elif k == 2:
+            e0, e1, e2 = P[S[q, 2], 0] - p0, P[S[q, 2], 1] - p1, P[S[q, 2], 2] - p2
+            ee = e0 * e0 + e1 * e1 + e2 * e2
+            ok = ee > 1e-30
+            t = -(e0 * p0 + e1 * p1 + e2 * p2) / (ee if ee > 0 else 1.0)
+            ok = ok and (1 - t > 0) and (t > 0)
+            y0, y1, y2 = p0 + t * e0, p1 + t * e1, p2 + t * e2
+        elif k == 3:
+            a0, a1, a2 = P[S[q, 2], 0] - p0, P[S[q, 2], 1] - p1, P[S[q, 2], 2] - p2
+            b0, b1, b2 = P[S[q, 3], 0] - p0, P[S[q, 3], 1] - p1, P[S[q, 3], 2] - p2
+            a11 = a0 * a0 + a1 * a1 + a2 * a2
+            a12 = a0 * b0 + a1 * b1 + a2 * b2
+            a22 = b0 * b0 + b1 * b1 + b2 * b2
+            r1 = -(a0 * p0 + a1 * p1 + a2 * p2)
+            r2 = -(b0 * p0 + b1 * p1 + b2 * p2)
+            det = a11 * a22 - a12 * a12
+            ok = det > 1e-12 * max(a11 * a22, 1e-300)
+            dd = det if det > 0 else 1.0
+            t1 = (r1 * a22 - r2 * a12) / dd
+            t2 = (a11 * r2 - a12 * r1) / dd
+            ok = ok and (1 - t1 - t2 > 0) and (t1 > 0) and (t2 > 0)
+            y0, y1, y2 = p0 + t1 * a0 + t2 * b0, p1 + t1 * a1 + t2 * b1, p2 + t1 * a2 + t2 * b2
+        else:
+            # columns e1, e2, e3; Cramer's rule for E t = -p0
+            a0, a1, a2 = P[1, 0] - p0, P[1, 1] - p1, P[1, 2] - p2
+            b0, b1, b2 = P[2, 0] - p0, P[2, 1] - p1, P[2, 2] - p2
+            c0, c1, c2 = P[3, 0] - p0, P[3, 1] - p1, P[3, 2] - p2
+            det = a0 * (b1 * c2 - b2 * c1) - b0 * (a1 * c2 - a2 * c1) + c0 * (a1 * b2 - a2 * b1)
+            scale = (math.sqrt(a0 * a0 + a1 * a1 + a2 * a2) * math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+                     * math.sqrt(c0 * c0 + c1 * c1 + c2 * c2))
+            ok = abs(det) > 1e-10 * max(scale, 1e-300)
+            if ok:
+                r0, r1, r2 = -p0, -p1, -p2
+                t1 = (r0 * (b1 * c2 - b2 * c1) - b0 * (r1 * c2 - r2 * c1) + c0 * (r1 * b2 - r2 * b1)) / det
+                t2 = (a0 * (r1 * c2 - r2 * c1) - r0 * (a1 * c2 - a2 * c1) + c0 * (a1 * r2 - a2 * r1)) / det
+                t3 = (a0 * (b1 * r2 - b2 * r1) - b0 * (a1 * r2 - a2 * r1) + r0 * (a1 * b2 - a2 * b1)) / det
+                ok = (1 - t1 - t2 - t3 > 0) and (t1 > 0) and (t2 > 0) and (t3 > 0)
+            y0, y1, y2 = 0.0, 0.0, 0.0
+        if not ok:
+            continue
+        d2 = y0 * y0 + y1 * y1 + y2 * y2
+        if d2 < best:
+            best = d2
+            bs = q
+            x0, x1, x2 = y0, y1, y2
+            inside = k == 4
+    v[0], v[1], v[2] = x0, x1, x2
+    if bs < 0:
+        return npts, False
+    k = S[bs, 0]
+    for e in range(k):  # the kept points to the front (indices ascending: a point never overwrites one unread)
+        j = S[bs, 1 + e]
+        for a in range(3):
+            P[e, a] = P[j, a]
+    return k, inside
+
+
+def _seg_distance(p0, d0, p1, d1, pts):  # pragma: no cover - compiled
+    """Distance between segments ``p0 + s d0`` and ``p1 + t d1`` (as ``_feasibility._segments_distance``); the
+    closest points into ``pts`` (6,)."""
+    r0, r1, r2 = p0[0] - p1[0], p0[1] - p1[1], p0[2] - p1[2]
+    a = d0[0] * d0[0] + d0[1] * d0[1] + d0[2] * d0[2]
+    e = d1[0] * d1[0] + d1[1] * d1[1] + d1[2] * d1[2]
+    f = d1[0] * r0 + d1[1] * r1 + d1[2] * r2
+    c = d0[0] * r0 + d0[1] * r1 + d0[2] * r2
+    b = d0[0] * d1[0] + d0[1] * d1[1] + d0[2] * d1[2]
+    den = a * e - b * b
+    s = min(max((b * f - c * e) / den, 0.0), 1.0) if den > 1e-20 * a * e else 0.0
+    t = (b * s + f) / e
+    if t < 0:
+        s = min(max(-c / a, 0.0), 1.0)
+    elif t > 1:
+        s = min(max((b - c) / a, 0.0), 1.0)
+    t = min(max(t, 0.0), 1.0)
+    q0 = p0[0] + s * d0[0] - p1[0] - t * d1[0]
+    q1 = p0[1] + s * d0[1] - p1[1] - t * d1[1]
+    q2 = p0[2] + s * d0[2] - p1[2] - t * d1[2]
+    for a in range(3):
+        pts[a] = p0[a] + s * d0[a]
+        pts[3 + a] = p1[a] + t * d1[a]
+    return math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
+
+
+def _clearance_rows(poses, good, D, pairs, S, vals, gaps, overlap, steps):  # pragma: no cover - compiled
+    """Pair clearances of rows of disk poses ``(B, n_disks, 4, 4)`` (centre frames), best first.
+
+    Per row: the capsule bounds of every pair (the clearance lies in ``[segment distance - c_i - c_j, segment
+    distance]``); then GJK steps, always on the open pair of smallest lower bound (its capsule bound or GJK's
+    certified separation, whichever is larger), until that bound exceeds both 0 and the smallest upper bound
+    of any pair: no open pair can then be the nearest or collide.  Finished pairs get their distance (GJK's
+    upper bound, at least the capsule bound) and gap in ``vals``/``gaps``, the rest NaN; pairs GJK found
+    overlapping are marked in ``overlap`` (their depth is the numpy EPA's).  ``steps[b]``: GJK steps taken.
+    """
+    B, nd = poses.shape[0], poses.shape[1]
+    NP = pairs.shape[0]
+    Rs = np.empty((nd, 3, 3))
+    os_ = np.empty((nd, 3))
+    ax = np.empty((nd, 3))
+    lo = np.empty(NP)
+    key = np.empty(NP)
+    ub = np.empty(NP)
+    glb = np.empty(NP)
+    state = np.zeros(NP, dtype=np.int64)  # 0 untouched, 1 running, 2 finished
+    its = np.zeros(NP, dtype=np.int64)
+    npts = np.zeros(NP, dtype=np.int64)
+    P = np.empty((NP, 4, 3))
+    V = np.empty((NP, 3))
+    vn = np.empty(3)
+    TA = np.empty(NP)  # the last rim angles of the pair's supports (warm starts)
+    TB = np.empty(NP)
+    SA = np.empty((NP, 6))  # per pair: the closest points of the axis segments, A's then B's
+    for b in range(B):
+        for q in range(NP):
+            vals[b, q] = math.nan
+            gaps[b, q] = math.nan
+            overlap[b, q] = False
+        steps[b] = 0
+        if not good[b]:
+            continue
+        for i in range(nd):
+            L = D[i, 0, 7]
+            for r in range(3):
+                for s in range(3):
+                    Rs[i, r, s] = poses[b, i, r, s]
+                ax[i, r] = poses[b, i, r, 2] * L
+                os_[i, r] = poses[b, i, r, 3] - 0.5 * ax[i, r]
+        umin = math.inf
+        for q in range(NP):
+            i, j = pairs[q, 0], pairs[q, 1]
+            seg = _seg_distance(os_[i], ax[i], os_[j], ax[j], SA[q])
+            lo[q] = seg - D[i, 0, 6] - D[j, 0, 6]
+            key[q] = lo[q]
+            ub[q] = seg
+            umin = min(umin, seg)
+            state[q] = 0
+        while True:
+            p = -1
+            kmin = math.inf
+            for q in range(NP):
+                if state[q] != 2 and key[q] < kmin:
+                    kmin = key[q]
+                    p = q
+            if p < 0 or kmin > max(umin, 0.0):
+                break
+            i, j = pairs[p, 0], pairs[p, 1]
+            if state[p] == 0:  # GJK from the axis segments' closest points (on the axes: a point of A - B)
+                v0, v1, v2 = SA[p, 0] - SA[p, 3], SA[p, 1] - SA[p, 4], SA[p, 2] - SA[p, 5]
+                if v0 * v0 + v1 * v1 + v2 * v2 == 0:
+                    v0 = 1e-6
+                TA[p] = math.nan
+                TB[p] = math.nan
+                P[p, 0, 0], P[p, 0, 1], P[p, 0, 2] = v0, v1, v2
+                V[p, 0], V[p, 1], V[p, 2] = v0, v1, v2
+                npts[p] = 1
+                ub[p] = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)  # GJK's own bound (umin keeps the capsule's too)
+                glb[p] = -math.inf
+                its[p] = 0
+                state[p] = 1
+            v0, v1, v2 = V[p, 0], V[p, 1], V[p, 2]
+            a0, a1, a2, TA[p] = _support(D, i, Rs[i], os_[i], -v0, -v1, -v2, TA[p])
+            c0, c1, c2, TB[p] = _support(D, j, Rs[j], os_[j], v0, v1, v2, TB[p])
+            w0, w1, w2 = a0 - c0, a1 - c1, a2 - c2
+            nv = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+            glb[p] = max(glb[p], (v0 * w0 + v1 * w1 + v2 * w2) / nv)
+            its[p] += 1
+            steps[b] += 1
+            finished = ub[p] - glb[p] <= _TOL
+            if not finished:
+                k = npts[p]
+                P[p, k, 0], P[p, k, 1], P[p, k, 2] = w0, w1, w2
+                kept, inside = _min_norm(P[p], k + 1, S, vn)
+                nn = math.sqrt(vn[0] * vn[0] + vn[1] * vn[1] + vn[2] * vn[2])
+                npts[p] = kept
+                V[p, 0], V[p, 1], V[p, 2] = vn[0], vn[1], vn[2]
+                ub[p] = min(ub[p], nn)
+                finished = ub[p] - glb[p] <= _TOL  # (the next step would stop at once)
+                if inside or nn <= 1e-15:
+                    overlap[b, p] = True
+                    finished = True
+            key[p] = max(lo[p], glb[p])
+            umin = min(umin, ub[p])
+            if finished or its[p] >= _GJK_ITERS:
+                state[p] = 2
+                gaps[b, p] = ub[p] - glb[p]
+                vals[b, p] = max(ub[p], lo[p])
+                if overlap[b, p]:
+                    vals[b, p] = 0.0
+                    umin = min(umin, 0.0)
+
+
+def clearance_batch(manipulator, poses, good):
+    """Compiled pair clearances of rows of disk poses: ``(values (B, P), gaps (B, P), overlap (B, P) bool,
+    GJK steps (B,))``; values NaN where a pair was not needed (see :func:`_clearance_rows`) or the row is not
+    ``good``; overlapping pairs hold 0 (their depth is EPA's, left to the caller).
+
+    ``poses`` ``(B, n_disks, 4, 4)``: ``world_T_disk`` (the disks' centre frames) of :func:`vnlkit.disk_poses`.
+    """
+    D, pairs = _disk_constants(manipulator)
+    poses = np.ascontiguousarray(poses, dtype=float)
+    good = np.ascontiguousarray(good, dtype=np.bool_)
+    B = poses.shape[0]
+    NP = pairs.shape[0]
+    vals, gaps = np.empty((B, NP)), np.empty((B, NP))
+    overlap = np.empty((B, NP), dtype=np.bool_)
+    steps = np.empty(B, dtype=np.int64)
+    kernel = _compiled("_clearance_rows")
+    threads = 1 if B < 2 * _MIN_CLEARANCE_ROWS else min(_kernels.num_threads(), B // _MIN_CLEARANCE_ROWS)
+    if threads <= 1:
+        kernel(poses, good, D, pairs, _SUBSETS, vals, gaps, overlap, steps)
+    else:
+        from concurrent.futures import ThreadPoolExecutor
+
+        edges = np.linspace(0, B, threads + 1).astype(int)
+        with ThreadPoolExecutor(threads) as pool:
+            parts = [pool.submit(kernel, poses[a:e], good[a:e], D, pairs, _SUBSETS, vals[a:e], gaps[a:e],
+                                 overlap[a:e], steps[a:e]) for a, e in zip(edges[:-1], edges[1:])]
+            for f in parts:
+                f.result()
+    return vals, gaps, overlap, steps
+
+
+_MIN_CLEARANCE_ROWS = 200
