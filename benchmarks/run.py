@@ -307,24 +307,32 @@ FEASIBILITY = ("contact_normal_forces", "required_contact_friction", "clearance"
 
 
 def bench_every_output(m, quick):
-    """Item 2, measured (not yet compiled): the geometric and contact outputs of one solve read, then those
-    and the feasibility outputs, single row and per row of a 1000-row batch, as ratios to the forward call
-    (CPU time, best of repeats)."""
+    """Item 2: the geometric and contact outputs of one solve read (compiled: vnlkit._kernels_outputs), then
+    those and the feasibility outputs (the clearance by the compiled GJK), single row and per row of a 1000-row
+    batch, as ratios to the forward call and to the forward batch's row (CPU time of this thread, best of
+    repeats; one thread, ``set_num_threads(1)``, so that no work runs on threads this clock does not see)."""
     forward = forward_call_s(m, quick)
     one = np.array(vnlkit.paper_cases("paper-6")[-1].tensions)
     T = np.random.default_rng(2).uniform(0.2, 3.0, (10 if quick else 1000, m.n_tendons))  # (quick: checks the script)
-    fwd_batch = _best_cpu(lambda: vnlkit.solve(m, T).tip_pose, 3, 5) / len(T)
-    out = {}
-    for key, names in (("outputs", OUTPUTS), ("outputs_feasibility", OUTPUTS + FEASIBILITY)):
-        def read(tensions, names=names):
-            r = vnlkit.solve(m, tensions)
-            return [getattr(r, name) for name in names]
+    old = vnlkit._kernels._THREADS
+    vnlkit.set_num_threads(1)
+    try:
+        fwd_batch = _best_cpu(lambda: vnlkit.solve(m, T).tip_pose, 3, 5) / len(T)
+        out = {"outputs_batch_rows": len(T), "forward_batch_row_s": fwd_batch}
+        for key, names in (("outputs", OUTPUTS), ("outputs_feasibility", OUTPUTS + FEASIBILITY)):
+            def read(tensions, names=names):
+                r = vnlkit.solve(m, tensions)
+                return [getattr(r, name) for name in names]
 
-        read(one)
-        single = _best_cpu(lambda: read(one), 2 if quick else 3, 2 if quick else 50)
-        batch = _best_cpu(lambda: read(T), 2 if quick else 3, 1) / len(T)
-        out.update({f"{key}_single_s": single, f"ratio_{key}_single": single / forward,
-                    f"{key}_per_row_s": batch, f"ratio_{key}_per_row": batch / fwd_batch})
+            read(one)
+            read(T[:2])
+            single = _best_cpu(lambda: read(one), 2 if quick else 5, 2 if quick else 200)
+            batch = _best_cpu(lambda: read(T), 2 if quick else 5, 1) / len(T)
+            out.update({f"{key}_single_s": single, f"ratio_{key}_single": single / forward,
+                        f"{key}_per_row_s": batch, f"ratio_{key}_per_row": batch / fwd_batch,
+                        f"ratio_{key}_per_row_vs_forward_call": batch / forward})
+    finally:
+        vnlkit.set_num_threads(old)
     return out
 
 def bench_loaded_ratio(m, quick):
@@ -373,10 +381,14 @@ def print_issue14(out):
           f"time ({out['forward_per_core_wall_per_s'] / 1e6:.2f} M/s wall), {out['forward_rows']} rows")
     print(f"  numpy path (kernel='numpy')    {out['numpy_batch_cpu_per_s'] / 1e6:8.2f} M configurations/s of CPU "
           f"time, {out['numpy_batch_memory_bytes'] / 2**20:.0f} MiB for {out['numpy_rows']} rows")
-    print(f"  every output read (item 2)     {out['ratio_outputs_single']:8.0f} x single row, "
-          f"{out['ratio_outputs_per_row']:.0f} x per batch row (poses, contacts, holes, lengths; with the "
-          f"feasibility outputs {out['ratio_outputs_feasibility_single']:.0f} x, "
-          f"{out['ratio_outputs_feasibility_per_row']:.0f} x; not yet compiled)")
+    print(f"  every output read (item 2)     {out['ratio_outputs_single']:8.1f} x single row, "
+          f"{out['ratio_outputs_per_row']:.1f} x the forward batch's row, "
+          f"{out['ratio_outputs_per_row_vs_forward_call']:.2f} x the call per batch row (poses, contacts, holes, "
+          f"lengths)")
+    print(f"  ... with the feasibility ones  {out['ratio_outputs_feasibility_single']:8.1f} x single row, "
+          f"{out['ratio_outputs_feasibility_per_row']:.0f} x the forward batch's row, "
+          f"{out['ratio_outputs_feasibility_per_row_vs_forward_call']:.2f} x the call per batch row "
+          f"(normal forces, friction, clearance, feasible)")
     print(f"  loaded solve (item 3)          {out['ratio_loaded_single']:8.1f} x single row, "
           f"{out['ratio_loaded_per_row']:.2f} x per batch row ({out['ratio_loaded_per_row_vs_forward_batch_row']:.0f} x "
           f"the forward batch's row)")

@@ -108,7 +108,7 @@ class Equilibrium:
             return None
         out = _kernels_outputs.outputs_batch(self.manipulator, self.joint_angles, self.tensions, self.status)
         # stored as the cached properties' values: later reads are plain attribute look-ups
-        for name in ("disk_poses", "hole_positions", "tendon_lengths"):
+        for name in ("disk_poses", "hole_positions", "tendon_lengths", "in_contact_range"):
             self.__dict__.setdefault(name, out[name])
         if self._contacts is None:
             for name in ("contact_forces", "contact_moments"):
@@ -255,12 +255,12 @@ class Equilibrium:
 
     @cached_property
     def _contact_split(self):
-        from ._feasibility import contact_feasibility, required_friction
+        from ._feasibility import contact_feasibility
 
         normal = self._compiled("contact_normal_forces", contact=True)
         if normal is not None:
-            tangential = self._compiled("contact_tangential_forces", contact=True)
-            return normal, tangential, required_friction(normal, tangential)
+            return (normal, self._compiled("contact_tangential_forces", contact=True),
+                    self._compiled("required_contact_friction", contact=True))
         return contact_feasibility(self.manipulator, self.contact_forces, self.joint_angles)
 
     @property
@@ -276,8 +276,7 @@ class Equilibrium:
     @property
     def contact_separates(self) -> np.ndarray:
         """``(..., n_joints)`` bool: the contact would have to pull (negative normal force): the disks lift off."""
-        with np.errstate(invalid="ignore"):
-            return self._contact_split[0] < 0
+        return self._contact_split[0] < 0  # (NaN compares False, without a warning)
 
     @property
     def required_contact_friction(self) -> np.ndarray:

@@ -501,9 +501,15 @@ def compiled_pair_clearances(manipulator, joint_angles, poses=None, *, return_st
     fewer pairs have a value than with :func:`pair_clearances`' capsule pruning.  ``poses``: the rows'
     :func:`vnlkit.disk_poses`, if known.  With ``return_steps`` also the GJK steps taken per row ``(...)``.
     """
+    vals, steps, _ = _compiled_pairs(manipulator, joint_angles, poses)
+    return (vals, steps) if return_steps else vals
+
+
+def _compiled_pairs(m, joint_angles, poses):
+    """:func:`compiled_pair_clearances` ``(..., P)``, the GJK steps ``(...)``, and where no pair overlaps (no
+    EPA) the kernel's ``(clearance, colliding disks)`` (else None)."""
     from . import _kernels_outputs
 
-    m = manipulator
     phi = np.asarray(joint_angles, float)
     batch = phi.shape[:-1]
     phi2 = phi.reshape(-1, m.n_joints)
@@ -511,13 +517,15 @@ def compiled_pair_clearances(manipulator, joint_angles, poses=None, *, return_st
     if poses is None:
         poses = kin.disk_poses(m, np.where(good[:, None], phi2, 0.0))
     poses = np.asarray(poses, float).reshape(-1, m.n_disks, 4, 4)
-    vals, _, overlap, steps = _kernels_outputs.clearance_batch(m, poses, good)
+    vals, _, overlap, steps, clear, disks = _kernels_outputs.clearance_batch(m, poses, good)
+    fast = None
     if overlap.any():
         rows, q = np.nonzero(overlap)
         lo = capsule_bounds(m, phi2[rows])[0][np.arange(rows.size), q]
         vals[rows, q] = _exact_pairs(m, phi2, rows, q, lo)[0]
-    vals = vals.reshape(batch + vals.shape[-1:])
-    return (vals, steps.reshape(batch)) if return_steps else vals
+    else:
+        fast = clear.reshape(batch), disks.reshape(batch + (m.n_disks,))
+    return vals.reshape(batch + vals.shape[-1:]), steps.reshape(batch), fast
 
 
 def collision(manipulator, joint_angles, *, poses=None, kernel: str = "auto"):
@@ -534,7 +542,9 @@ def collision(manipulator, joint_angles, *, poses=None, kernel: str = "auto"):
     phi = np.asarray(joint_angles, float)
     pr = _incidence(m)  # one row per pair
     if kernel != "numpy" and pr.shape[0] and _kernels_outputs.clearance_supported(m):
-        pc = compiled_pair_clearances(m, phi, poses)
+        pc, _, fast = _compiled_pairs(m, phi, poses)
+        if fast is not None:  # no pair overlaps: the kernel's clearance and disks (NaN compares False)
+            return fast[0], fast[0] <= 0, fast[1]
     else:
         pc = pair_clearances(m, phi)
     good = np.isfinite(phi).all(axis=-1)

@@ -43,7 +43,8 @@ def _constants(m):
         X = m.crossing
         n = m.n_joints
         th = m.joint_orientations
-        J = np.stack([np.cos(th), np.sin(th), m.curve_radii], axis=1)  # per joint: cos theta, sin theta, r
+        # per joint: cos theta, sin theta, r, the contact-range bound
+        J = np.stack([np.cos(th), np.sin(th), m.curve_radii, np.broadcast_to(m.contact_range, th.shape)], axis=1)
         tau, d = m.tendon_angles, m.tendon_offsets
         # per tendon and joint: hole x, y (apex frames), lower depth, upper depth, cos psi, bottom hole in disk k's
         # paper frame (x, y, z) (zero where the tendon does not cross), sin psi
@@ -67,7 +68,8 @@ def _straight(m):
     return straight_tendon_lengths(m)
 
 
-def _outputs_rows(phi, T, status, J, H, X, L, l0, poses, holes, lengths, forces, moments, normal, tangential):  # pragma: no cover - compiled
+def _outputs_rows(phi, T, status, J, H, X, L, l0, poses, holes, lengths, forces, moments, normal, tangential,
+                  friction, in_range):  # pragma: no cover - compiled
     """Every output of rows ``phi (B, n)``, ``T (B, m)`` into the arrays given (flagged rows: NaN)."""
     B, n = phi.shape
     mt = T.shape[1]
@@ -81,6 +83,8 @@ def _outputs_rows(phi, T, status, J, H, X, L, l0, poses, holes, lengths, forces,
             moments[b, :, :] = nan
             normal[b, :] = nan
             tangential[b, :] = nan
+            friction[b, :] = nan
+            in_range[b, :] = False
             continue
         R00, R01, R02, R10, R11, R12, R20, R21, R22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
         P0, P1, P2 = 0.0, 0.0, 0.0  # bottom apex of disk 0
@@ -155,6 +159,10 @@ def _outputs_rows(phi, T, status, J, H, X, L, l0, poses, holes, lengths, forces,
             # the common normal of two equal circles is the bisector (0, sin phi/2, cos phi/2)
             normal[b, k] = forces[b, k, 1] * sh + forces[b, k, 2] * ch
             tangential[b, k] = -forces[b, k, 1] * ch + forces[b, k, 2] * sh
+            # as vnlkit._feasibility.required_friction
+            nk, tk = normal[b, k], tangential[b, k]
+            friction[b, k] = (abs(tk) / nk if nk > 0 else math.inf) if nk == nk and tk == tk else nan
+            in_range[b, k] = abs(x) <= J[k, 3]
             R00, R01, R02, R10, R11, R12, R20, R21, R22 = N00, N01, N02, N10, N11, N12, N20, N21, N22
 
 
@@ -194,7 +202,8 @@ def outputs_batch(manipulator, joint_angles, tensions, status):
         ``disk_poses`` ``(..., n_disks, 4, 4)`` m, ``hole_positions`` ``(..., n_tendons, n_joints, 2, 3)`` m,
         ``tendon_lengths`` ``(..., n_tendons)`` m, ``contact_forces`` and ``contact_moments``
         ``(..., n_joints, 3)`` N and N m, ``contact_normal_forces`` and ``contact_tangential_forces``
-        ``(..., n_joints)`` N; as ``vnlkit.Equilibrium``'s attributes of those names.
+        ``(..., n_joints)`` N, ``required_contact_friction`` ``(..., n_joints)`` and ``in_contact_range``
+        ``(..., n_joints)`` bool; as ``vnlkit.Equilibrium``'s attributes of those names.
 
     Examples
     --------
@@ -214,7 +223,8 @@ def outputs_batch(manipulator, joint_angles, tensions, status):
     B = phi2.shape[0]
     st = np.ascontiguousarray(np.asarray(status).reshape(-1))
     out = (np.empty(batch + (n + 1, 4, 4)), np.empty(batch + (mt, n, 2, 3)), np.empty(batch + (mt,)),
-           np.empty(batch + (n, 3)), np.empty(batch + (n, 3)), np.empty(batch + (n,)), np.empty(batch + (n,)))
+           np.empty(batch + (n, 3)), np.empty(batch + (n, 3)), np.empty(batch + (n,)), np.empty(batch + (n,)),
+           np.empty(batch + (n,)), np.empty(batch + (n,), dtype=np.bool_))
     flat = [o.reshape((B,) + o.shape[len(batch):]) for o in out]  # views of the outputs
     kernel = _compiled("_outputs_rows")
     threads = 1 if B < 2 * _MIN_ROWS_PER_THREAD else min(_kernels.num_threads(), B // _MIN_ROWS_PER_THREAD)
@@ -234,7 +244,7 @@ def outputs_batch(manipulator, joint_angles, tensions, status):
 
 #: the outputs of :func:`outputs_batch`, in order
 NAMES = ("disk_poses", "hole_positions", "tendon_lengths", "contact_forces", "contact_moments",
-         "contact_normal_forces", "contact_tangential_forces")
+         "contact_normal_forces", "contact_tangential_forces", "required_contact_friction", "in_contact_range")
 
 
 # ------------------------------------------------------------------------------ self-collision: compiled GJK
@@ -251,7 +261,12 @@ def clearance_supported(manipulator) -> bool:
     """The compiled clearance serves this manipulator: numba is installed and no face is a sampled profile."""
     if not _kernels.AVAILABLE:
         return False
-    return not any(type(f).__name__ == "Profile" for pair in manipulator.faces for f in pair)
+    cache = manipulator.__dict__.setdefault("_kernel_cache", {})
+    if "clearance_supported" not in cache:
+        from ._faces import Profile
+
+        cache["clearance_supported"] = not any(isinstance(f, Profile) for pair in manipulator.faces for f in pair)
+    return cache["clearance_supported"]
 
 
 def _disk_constants(m):
@@ -354,15 +369,20 @@ def _support(D, i, R, o, d0, d1, d2, t0):  # pragma: no cover - compiled
 
 def _min_norm(P, npts, S, v):  # pragma: no cover - compiled
     """Nearest point ``v`` (3,) to the origin of the hull of ``P[:npts]`` (as ``_feasibility._min_norm``): every
-    face of the simplex tried, the nearest with all weights positive kept; the points kept are moved to the
-    front of ``P``.  Returns ``(number kept, inside)`` (inside: the origin is in a tetrahedron)."""
+    face of the simplex that holds the newest point ``P[npts - 1]`` tried, the nearest with all weights positive
+    kept; the points kept are moved to the front of ``P``.  Returns ``(number kept, inside)`` (inside: the
+    origin is in a tetrahedron).
+
+    (The numpy reference tries every face.  While GJK runs, the new support point ``w`` has ``v.w < |v|^2`` for
+    the last nearest point ``v`` of the kept points, so the segment from ``v`` to ``w`` comes nearer than every
+    face without ``w``: those cannot win.)"""
     best = math.inf
     bs = -1
     inside = False
     x0 = x1 = x2 = 0.0
     for q in range(S.shape[0]):
         k = S[q, 0]
-        if S[q, k] >= npts:
+        if S[q, k] != npts - 1:  # faces hold the newest point (indices ascend: it is the last)
             continue
         i0 = S[q, 1]
         p0, p1, p2 = P[i0, 0], P[i0, 1], P[i0, 2]
@@ -452,15 +472,18 @@ def _seg_distance(p0, d0, p1, d1, pts):  # pragma: no cover - compiled
     return math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
 
 
-def _clearance_rows(poses, good, D, pairs, S, vals, gaps, overlap, steps):  # pragma: no cover - compiled
+def _clearance_rows(poses, good, D, pairs, S, vals, gaps, overlap, steps, clear, disks):  # pragma: no cover - compiled
     """Pair clearances of rows of disk poses ``(B, n_disks, 4, 4)`` (centre frames), best first.
 
     Per row: the capsule bounds of every pair (the clearance lies in ``[segment distance - c_i - c_j, segment
     distance]``); then GJK steps, always on the open pair of smallest lower bound (its capsule bound or GJK's
     certified separation, whichever is larger), until that bound exceeds both 0 and the smallest upper bound
-    of any pair: no open pair can then be the nearest or collide.  Finished pairs get their distance (GJK's
+    of any pair less :data:`_TOL`: no open pair can then collide or be nearer than the best value by more than
+    the tolerance (and the pair holding that value is finished: its gap is at most :data:`_TOL`).  Finished pairs get their distance (GJK's
     upper bound, at least the capsule bound) and gap in ``vals``/``gaps``, the rest NaN; pairs GJK found
-    overlapping are marked in ``overlap`` (their depth is the numpy EPA's).  ``steps[b]``: GJK steps taken.
+    overlapping are marked in ``overlap`` (their depth is the numpy EPA's).  ``steps[b]``: GJK steps taken;
+    ``clear[b]`` the smallest value (NaN in rows not ``good``), ``disks[b, i]`` disk i is in a pair of value
+    ``<= 0`` (both before EPA: overlapping pairs count 0).
     """
     B, nd = poses.shape[0], poses.shape[1]
     NP = pairs.shape[0]
@@ -486,6 +509,9 @@ def _clearance_rows(poses, good, D, pairs, S, vals, gaps, overlap, steps):  # pr
             gaps[b, q] = math.nan
             overlap[b, q] = False
         steps[b] = 0
+        for i in range(nd):
+            disks[b, i] = False
+        clear[b] = math.nan
         if not good[b]:
             continue
         for i in range(nd):
@@ -511,7 +537,7 @@ def _clearance_rows(poses, good, D, pairs, S, vals, gaps, overlap, steps):  # pr
                 if state[q] != 2 and key[q] < kmin:
                     kmin = key[q]
                     p = q
-            if p < 0 or kmin > max(umin, 0.0):
+            if p < 0 or kmin > max(umin - _TOL, 0.0):
                 break
             i, j = pairs[p, 0], pairs[p, 1]
             if state[p] == 0:  # GJK from the axis segments' closest points (on the axes: a point of A - B)
@@ -557,12 +583,22 @@ def _clearance_rows(poses, good, D, pairs, S, vals, gaps, overlap, steps):  # pr
                 if overlap[b, p]:
                     vals[b, p] = 0.0
                     umin = min(umin, 0.0)
+        best = math.inf
+        for q in range(NP):
+            v = vals[b, q]
+            if v == v:
+                best = min(best, v)
+                if v <= 0:
+                    disks[b, pairs[q, 0]] = True
+                    disks[b, pairs[q, 1]] = True
+        clear[b] = best
 
 
 def clearance_batch(manipulator, poses, good):
     """Compiled pair clearances of rows of disk poses: ``(values (B, P), gaps (B, P), overlap (B, P) bool,
-    GJK steps (B,))``; values NaN where a pair was not needed (see :func:`_clearance_rows`) or the row is not
-    ``good``; overlapping pairs hold 0 (their depth is EPA's, left to the caller).
+    GJK steps (B,), clearance (B,), colliding disks (B, n_disks) bool)``; values NaN where a pair was not
+    needed (see :func:`_clearance_rows`) or the row is not ``good``; overlapping pairs hold 0 (their depth is
+    EPA's, left to the caller, as are the clearance of their rows).  A row without pairs: clearance inf.
 
     ``poses`` ``(B, n_disks, 4, 4)``: ``world_T_disk`` (the disks' centre frames) of :func:`vnlkit.disk_poses`.
     """
@@ -574,20 +610,23 @@ def clearance_batch(manipulator, poses, good):
     vals, gaps = np.empty((B, NP)), np.empty((B, NP))
     overlap = np.empty((B, NP), dtype=np.bool_)
     steps = np.empty(B, dtype=np.int64)
+    clear = np.empty(B)
+    disks = np.empty((B, poses.shape[1]), dtype=np.bool_)
     kernel = _compiled("_clearance_rows")
     threads = 1 if B < 2 * _MIN_CLEARANCE_ROWS else min(_kernels.num_threads(), B // _MIN_CLEARANCE_ROWS)
     if threads <= 1:
-        kernel(poses, good, D, pairs, _SUBSETS, vals, gaps, overlap, steps)
+        kernel(poses, good, D, pairs, _SUBSETS, vals, gaps, overlap, steps, clear, disks)
     else:
         from concurrent.futures import ThreadPoolExecutor
 
         edges = np.linspace(0, B, threads + 1).astype(int)
         with ThreadPoolExecutor(threads) as pool:
             parts = [pool.submit(kernel, poses[a:e], good[a:e], D, pairs, _SUBSETS, vals[a:e], gaps[a:e],
-                                 overlap[a:e], steps[a:e]) for a, e in zip(edges[:-1], edges[1:])]
+                                 overlap[a:e], steps[a:e], clear[a:e], disks[a:e])
+                     for a, e in zip(edges[:-1], edges[1:])]
             for f in parts:
                 f.result()
-    return vals, gaps, overlap, steps
+    return vals, gaps, overlap, steps, clear, disks
 
 
 _MIN_CLEARANCE_ROWS = 200
