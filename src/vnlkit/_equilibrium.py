@@ -239,8 +239,10 @@ class Equilibrium:
     def _collision(self):
         from ._feasibility import collision
 
-        return collision(self.manipulator, np.where(self.valid[..., None], self.joint_angles, np.nan),
-                         poses=self.disk_poses)
+        phi = self.joint_angles
+        if np.any(self.status):  # (flagged rows hold NaN already; made sure)
+            phi = np.where(self.valid[..., None], phi, np.nan)
+        return collision(self.manipulator, phi, poses=self.disk_poses)
 
     @property
     def clearance(self) -> np.ndarray:

@@ -17,6 +17,15 @@ but at the joints, and treats every rolling contact as able to push and hold):
   EPA on the same support functions, bracketed to :data:`TOL_DEPTH` (10 nm).  Pairs whose
   capsule bound (distance of the disks' axis segments less both radii) exceeds the row's
   smallest axis distance can be neither the closest pair nor colliding and are skipped.
+  This numpy code is the reference.  :func:`collision` (and so ``Equilibrium.clearance``)
+  uses the compiled GJK of :mod:`vnlkit._kernels_outputs` where it serves (numba installed,
+  no sampled-profile face): the same algorithm pair by pair, the support point by Newton's
+  method on the rim angle, and the pairs of a row **best first**: always a GJK step on the
+  open pair of smallest certified lower bound (its capsule bound or GJK's separation),
+  until that bound exceeds 0 and the smallest upper bound of any pair less :data:`TOL`.
+  Every colliding pair is then found, the row's clearance is within :data:`TOL` of the
+  reference's, and the pairs left open are NaN in :func:`compiled_pair_clearances` (more
+  of them than the capsule pruning leaves).  Overlapping pairs go to this module's EPA.
 * **Contact feasibility.**  At joint k the two faces touch at one line; the common
   normal there is the lower face's normal at its contact point (tangent angle
   ``beta_L = atan h_L'(y_L)``, on the ``-sign(phi)`` side).  The contact force on disk
@@ -513,11 +522,10 @@ def _compiled_pairs(m, joint_angles, poses):
     phi = np.asarray(joint_angles, float)
     batch = phi.shape[:-1]
     phi2 = phi.reshape(-1, m.n_joints)
-    good = np.isfinite(phi2).all(axis=-1)
     if poses is None:
-        poses = kin.disk_poses(m, np.where(good[:, None], phi2, 0.0))
+        poses = kin.disk_poses(m, phi2)  # (a row with a non-finite angle has non-finite poses: skipped)
     poses = np.asarray(poses, float).reshape(-1, m.n_disks, 4, 4)
-    vals, _, overlap, steps, clear, disks = _kernels_outputs.clearance_batch(m, poses, good)
+    vals, _, overlap, steps, clear, disks = _kernels_outputs.clearance_batch(m, poses)
     fast = None
     if overlap.any():
         rows, q = np.nonzero(overlap)

@@ -93,11 +93,10 @@ def _outputs_rows(phi, T, status, J, H, X, L, l0, poses, holes, lengths, forces,
         for i in range(n + 1):
             # disk i: pose at mid-length from its bottom apex
             h = 0.5 * L[i]
-            p = poses[b, i]
-            p[0, 0], p[0, 1], p[0, 2], p[0, 3] = R00, R01, R02, P0 + R02 * h
-            p[1, 0], p[1, 1], p[1, 2], p[1, 3] = R10, R11, R12, P1 + R12 * h
-            p[2, 0], p[2, 1], p[2, 2], p[2, 3] = R20, R21, R22, P2 + R22 * h
-            p[3, 0], p[3, 1], p[3, 2], p[3, 3] = 0.0, 0.0, 0.0, 1.0
+            poses[b, i, 0, 0], poses[b, i, 0, 1], poses[b, i, 0, 2], poses[b, i, 0, 3] = R00, R01, R02, P0 + R02 * h
+            poses[b, i, 1, 0], poses[b, i, 1, 1], poses[b, i, 1, 2], poses[b, i, 1, 3] = R10, R11, R12, P1 + R12 * h
+            poses[b, i, 2, 0], poses[b, i, 2, 1], poses[b, i, 2, 2], poses[b, i, 2, 3] = R20, R21, R22, P2 + R22 * h
+            poses[b, i, 3, 0], poses[b, i, 3, 1], poses[b, i, 3, 2], poses[b, i, 3, 3] = 0.0, 0.0, 0.0, 1.0
             if i == n:
                 break
             k = i  # joint k+1 (column k) above disk i
@@ -105,8 +104,8 @@ def _outputs_rows(phi, T, status, J, H, X, L, l0, poses, holes, lengths, forces,
             Q0, Q1, Q2 = P0 + R02 * L[i], P1 + R12 * L[i], P2 + R22 * L[i]
             x = phi[b, k]
             c, s, r = J[k, 0], J[k, 1], J[k, 2]
-            cp, sp = math.cos(x), math.sin(x)
             ch, sh = math.cos(0.5 * x), math.sin(0.5 * x)
+            cp, sp = ch * ch - sh * sh, 2.0 * sh * ch  # (double angles: within 1 ulp of cos/sin phi)
             one = 1.0 - cp
             a00, a01, a02 = cp + one * c * c, one * c * s, sp * s
             a10, a11, a12 = a01, cp + one * s * s, -sp * c
@@ -128,26 +127,25 @@ def _outputs_rows(phi, T, status, J, H, X, L, l0, poses, holes, lengths, forces,
             N22 = R20 * a02 + R21 * a12 + R22 * a22
             # holes of joint k+1: lower exits (top apex of disk i, rotation R), upper entries (bottom apex of
             # disk i+1, rotation N); the tendon sums of the contact loads
-            Tb, S0, S1, S2 = 0.0, 0.0, 0.0, 0.0
+            Tb, S0 = 0.0, 0.0
             for q in range(mt):
-                hq = holes[b, q, k]
                 if not X[q, k]:
-                    hq[:, :] = nan
+                    for e in range(2):
+                        for f in range(3):
+                            holes[b, q, k, e, f] = nan
                     continue
                 hx, hy, dl, du = H[q, k, 0], H[q, k, 1], H[q, k, 2], H[q, k, 3]
-                hq[0, 0] = R00 * hx + R01 * hy - R02 * dl + Q0
-                hq[0, 1] = R10 * hx + R11 * hy - R12 * dl + Q1
-                hq[0, 2] = R20 * hx + R21 * hy - R22 * dl + Q2
-                hq[1, 0] = N00 * hx + N01 * hy + N02 * du + P0
-                hq[1, 1] = N10 * hx + N11 * hy + N12 * du + P1
-                hq[1, 2] = N20 * hx + N21 * hy + N22 * du + P2
+                holes[b, q, k, 0, 0] = R00 * hx + R01 * hy - R02 * dl + Q0
+                holes[b, q, k, 0, 1] = R10 * hx + R11 * hy - R12 * dl + Q1
+                holes[b, q, k, 0, 2] = R20 * hx + R21 * hy - R22 * dl + Q2
+                holes[b, q, k, 1, 0] = N00 * hx + N01 * hy + N02 * du + P0
+                holes[b, q, k, 1, 1] = N10 * hx + N11 * hy + N12 * du + P1
+                holes[b, q, k, 1, 2] = N20 * hx + N21 * hy + N22 * du + P2
                 cpsi = H[q, k, 4]  # cos(psi + phi/2) = cos psi cos(phi/2) - sin psi sin(phi/2)
                 lengths[b, q] += 2.0 * r * (cpsi - (cpsi * ch - H[q, k, 8] * sh))
                 t = T[b, q]
                 Tb += t
                 S0 += t * H[q, k, 5]
-                S1 += t * H[q, k, 6]
-                S2 += t * H[q, k, 7]
             # contact loads (vnlkit._statics.contact_loads): f = Tb (0, sh, ch); M = -(S - Tb r_cb) x (0, -sh, -ch)
             # with its x component dropped, r_cb = (0, -r sh, -r ch + r - L/2): only (S - Tb r_cb)_x = S0 enters
             forces[b, k, 0] = 0.0
@@ -472,7 +470,7 @@ def _seg_distance(p0, d0, p1, d1, pts):  # pragma: no cover - compiled
     return math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
 
 
-def _clearance_rows(poses, good, D, pairs, S, vals, gaps, overlap, steps, clear, disks):  # pragma: no cover - compiled
+def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks):  # pragma: no cover - compiled
     """Pair clearances of rows of disk poses ``(B, n_disks, 4, 4)`` (centre frames), best first.
 
     Per row: the capsule bounds of every pair (the clearance lies in ``[segment distance - c_i - c_j, segment
@@ -482,7 +480,7 @@ def _clearance_rows(poses, good, D, pairs, S, vals, gaps, overlap, steps, clear,
     the tolerance (and the pair holding that value is finished: its gap is at most :data:`_TOL`).  Finished pairs get their distance (GJK's
     upper bound, at least the capsule bound) and gap in ``vals``/``gaps``, the rest NaN; pairs GJK found
     overlapping are marked in ``overlap`` (their depth is the numpy EPA's).  ``steps[b]``: GJK steps taken;
-    ``clear[b]`` the smallest value (NaN in rows not ``good``), ``disks[b, i]`` disk i is in a pair of value
+    ``clear[b]`` the smallest value (NaN in rows with a non-finite pose entry), ``disks[b, i]`` disk i is in a pair of value
     ``<= 0`` (both before EPA: overlapping pairs count 0).
     """
     B, nd = poses.shape[0], poses.shape[1]
@@ -512,7 +510,12 @@ def _clearance_rows(poses, good, D, pairs, S, vals, gaps, overlap, steps, clear,
         for i in range(nd):
             disks[b, i] = False
         clear[b] = math.nan
-        if not good[b]:
+        finite = True
+        for i in range(nd):
+            for r in range(3):
+                for s in range(4):
+                    finite = finite and abs(poses[b, i, r, s]) < math.inf
+        if not finite:
             continue
         for i in range(nd):
             L = D[i, 0, 7]
@@ -594,17 +597,16 @@ def _clearance_rows(poses, good, D, pairs, S, vals, gaps, overlap, steps, clear,
         clear[b] = best
 
 
-def clearance_batch(manipulator, poses, good):
+def clearance_batch(manipulator, poses):
     """Compiled pair clearances of rows of disk poses: ``(values (B, P), gaps (B, P), overlap (B, P) bool,
     GJK steps (B,), clearance (B,), colliding disks (B, n_disks) bool)``; values NaN where a pair was not
-    needed (see :func:`_clearance_rows`) or the row is not ``good``; overlapping pairs hold 0 (their depth is
+    needed (see :func:`_clearance_rows`) or a pose entry of the row is not finite; overlapping pairs hold 0 (their depth is
     EPA's, left to the caller, as are the clearance of their rows).  A row without pairs: clearance inf.
 
     ``poses`` ``(B, n_disks, 4, 4)``: ``world_T_disk`` (the disks' centre frames) of :func:`vnlkit.disk_poses`.
     """
     D, pairs = _disk_constants(manipulator)
     poses = np.ascontiguousarray(poses, dtype=float)
-    good = np.ascontiguousarray(good, dtype=np.bool_)
     B = poses.shape[0]
     NP = pairs.shape[0]
     vals, gaps = np.empty((B, NP)), np.empty((B, NP))
@@ -615,13 +617,13 @@ def clearance_batch(manipulator, poses, good):
     kernel = _compiled("_clearance_rows")
     threads = 1 if B < 2 * _MIN_CLEARANCE_ROWS else min(_kernels.num_threads(), B // _MIN_CLEARANCE_ROWS)
     if threads <= 1:
-        kernel(poses, good, D, pairs, _SUBSETS, vals, gaps, overlap, steps, clear, disks)
+        kernel(poses, D, pairs, _SUBSETS, vals, gaps, overlap, steps, clear, disks)
     else:
         from concurrent.futures import ThreadPoolExecutor
 
         edges = np.linspace(0, B, threads + 1).astype(int)
         with ThreadPoolExecutor(threads) as pool:
-            parts = [pool.submit(kernel, poses[a:e], good[a:e], D, pairs, _SUBSETS, vals[a:e], gaps[a:e],
+            parts = [pool.submit(kernel, poses[a:e], D, pairs, _SUBSETS, vals[a:e], gaps[a:e],
                                  overlap[a:e], steps[a:e], clear[a:e], disks[a:e])
                      for a, e in zip(edges[:-1], edges[1:])]
             for f in parts:
