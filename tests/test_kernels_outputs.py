@@ -56,13 +56,15 @@ def test_compiled_outputs_equal_the_numpy_paths_and_flagged_rows_are_nan():
         np.testing.assert_allclose(got, ref[name], rtol=0, atol=1e-12, err_msg=name)
         assert np.isnan(got[[3, 7]]).all(), name  # flagged rows: NaN everywhere
         assert np.isfinite(got[0]).all() or name == "hole_positions", name
+    np.testing.assert_array_equal(res.in_contact_range, np.abs(res.joint_angles) <= m.contact_range)
+    assert not res.in_contact_range[[3, 7]].any()
     # the holes of a joint a tendon does not cross are NaN, the rest finite
     crossing = np.broadcast_to(m.crossing[..., None, None], res.hole_positions.shape[1:])
     assert np.isfinite(res.hole_positions[0][crossing]).all() and np.isnan(res.hole_positions[0][~crossing]).all()
     # one pass: every output is stored by the first read
     fresh = vnlkit.solve(m, _rows(m))
     fresh.contact_moments
-    assert {"disk_poses", "hole_positions", "tendon_lengths", "contact_forces"} <= set(fresh.__dict__)
+    assert {"disk_poses", "hole_positions", "tendon_lengths", "contact_forces", "in_contact_range"} <= set(fresh.__dict__)
 
 
 def test_batch_rows_equal_single_calls_and_the_batch_shape_is_kept():
