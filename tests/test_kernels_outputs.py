@@ -161,3 +161,19 @@ def test_equilibrium_feasibility_outputs_use_the_compiled_clearance():
     np.testing.assert_array_equal(res.collides, hit_ref)
     ok = res.valid & res.in_contact_range.all(-1) & ~hit_ref & ~(res.contact_normal_forces < 0).any(-1)
     np.testing.assert_array_equal(res.feasible, ok)
+
+
+def test_each_kernel_keeps_one_signature():
+    """Read-only, strided or differently typed inputs are converted: no second compilation (numba's first
+    compile of a kernel costs seconds; the suite pays it once)."""
+    from vnlkit import _kernels_outputs as K
+
+    m = vnlkit.load("paper-6")
+    T = np.broadcast_to(np.array([1.0, 2.0, 1.0, 0.5, 1.0, 2.0, 0.3, 1.0]), (3, 8))  # read-only
+    res = vnlkit.solve(m, T[:, ::1])
+    res.disk_poses
+    res.clearance
+    K.outputs_batch(m, res.joint_angles[:, ::2].repeat(2, axis=1)[:, :9], T, res.status.astype(np.int64))
+    K.clearance_batch(m, np.asfortranarray(res.disk_poses))
+    for name in ("_outputs_rows", "_clearance_rows"):
+        assert len(K._compiled(name).signatures) == 1, name

@@ -240,7 +240,7 @@ class Equilibrium:
         from ._feasibility import collision
 
         phi = self.joint_angles
-        if np.any(self.status):  # (flagged rows hold NaN already; made sure)
+        if self.status.any():  # (flagged rows hold NaN already; made sure)
             phi = np.where(self.valid[..., None], phi, np.nan)
         return collision(self.manipulator, phi, poses=self.disk_poses)
 

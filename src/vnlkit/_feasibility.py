@@ -519,15 +519,15 @@ def _compiled_pairs(m, joint_angles, poses):
     EPA) the kernel's ``(clearance, colliding disks)`` (else None)."""
     from . import _kernels_outputs
 
-    phi = np.asarray(joint_angles, float)
-    batch = phi.shape[:-1]
-    phi2 = phi.reshape(-1, m.n_joints)
     if poses is None:
-        poses = kin.disk_poses(m, phi2)  # (a row with a non-finite angle has non-finite poses: skipped)
-    poses = np.asarray(poses, float).reshape(-1, m.n_disks, 4, 4)
-    vals, _, overlap, steps, clear, disks = _kernels_outputs.clearance_batch(m, poses)
+        poses = kin.disk_poses(m, joint_angles)  # (a row with a non-finite angle has non-finite poses: skipped)
+    poses = np.asarray(poses, float)
+    batch = poses.shape[:-3]
+    vals, _, overlap, steps, clear, disks, hits = _kernels_outputs.clearance_batch(m, poses.reshape(
+        (-1,) + poses.shape[-3:]))
     fast = None
-    if overlap.any():
+    if hits:
+        phi2 = np.asarray(joint_angles, float).reshape(-1, m.n_joints)
         rows, q = np.nonzero(overlap)
         lo = capsule_bounds(m, phi2[rows])[0][np.arange(rows.size), q]
         vals[rows, q] = _exact_pairs(m, phi2, rows, q, lo)[0]

@@ -34,6 +34,13 @@ def supported(manipulator) -> bool:
     return _kernels.AVAILABLE and bool(manipulator.equal_circles)
 
 
+def _c(a, dtype):
+    """``a`` as a C-contiguous, writeable array of ``dtype``: the one signature the kernels are compiled for
+    (a read-only or strided argument would compile them again)."""
+    a = np.ascontiguousarray(a, dtype=dtype)
+    return a if a.flags.writeable else a.copy()
+
+
 def _constants(m):
     """Per-manipulator arrays of :func:`_outputs_rows` (cached on the manipulator)."""
     cache = m.__dict__.setdefault("_kernel_cache", {})
@@ -216,10 +223,10 @@ def outputs_batch(manipulator, joint_angles, tensions, status):
     phi = np.asarray(joint_angles, float)
     batch = phi.shape[:-1]
     n, mt = m.n_joints, m.n_tendons
-    phi2 = np.ascontiguousarray(phi.reshape(-1, n))
-    T2 = np.ascontiguousarray(np.asarray(tensions, float).reshape(-1, mt))
+    phi2 = _c(phi.reshape(-1, n), np.float64)
+    T2 = _c(np.asarray(tensions).reshape(-1, mt), np.float64)
     B = phi2.shape[0]
-    st = np.ascontiguousarray(np.asarray(status).reshape(-1))
+    st = _c(np.asarray(status).reshape(-1), np.int8)
     out = (np.empty(batch + (n + 1, 4, 4)), np.empty(batch + (mt, n, 2, 3)), np.empty(batch + (mt,)),
            np.empty(batch + (n, 3)), np.empty(batch + (n, 3)), np.empty(batch + (n,)), np.empty(batch + (n,)),
            np.empty(batch + (n,)), np.empty(batch + (n,), dtype=np.bool_))
@@ -479,7 +486,7 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
     of any pair less :data:`_TOL`: no open pair can then collide or be nearer than the best value by more than
     the tolerance (and the pair holding that value is finished: its gap is at most :data:`_TOL`).  Finished pairs get their distance (GJK's
     upper bound, at least the capsule bound) and gap in ``vals``/``gaps``, the rest NaN; pairs GJK found
-    overlapping are marked in ``overlap`` (their depth is the numpy EPA's).  ``steps[b]``: GJK steps taken;
+    overlapping are marked in ``overlap`` (their depth is the numpy EPA's), and counted: the return value.  ``steps[b]``: GJK steps taken;
     ``clear[b]`` the smallest value (NaN in rows with a non-finite pose entry), ``disks[b, i]`` disk i is in a pair of value
     ``<= 0`` (both before EPA: overlapping pairs count 0).
     """
@@ -498,6 +505,7 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
     P = np.empty((NP, 4, 3))
     V = np.empty((NP, 3))
     vn = np.empty(3)
+    hits = 0
     TA = np.empty(NP)  # the last rim angles of the pair's supports (warm starts)
     TB = np.empty(NP)
     SA = np.empty((NP, 6))  # per pair: the closest points of the axis segments, A's then B's
@@ -576,6 +584,7 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
                 finished = ub[p] - glb[p] <= _TOL  # (the next step would stop at once)
                 if inside or nn <= 1e-15:
                     overlap[b, p] = True
+                    hits += 1
                     finished = True
             key[p] = max(lo[p], glb[p])
             umin = min(umin, ub[p])
@@ -595,18 +604,20 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
                     disks[b, pairs[q, 0]] = True
                     disks[b, pairs[q, 1]] = True
         clear[b] = best
+    return hits
 
 
 def clearance_batch(manipulator, poses):
     """Compiled pair clearances of rows of disk poses: ``(values (B, P), gaps (B, P), overlap (B, P) bool,
-    GJK steps (B,), clearance (B,), colliding disks (B, n_disks) bool)``; values NaN where a pair was not
-    needed (see :func:`_clearance_rows`) or a pose entry of the row is not finite; overlapping pairs hold 0 (their depth is
-    EPA's, left to the caller, as are the clearance of their rows).  A row without pairs: clearance inf.
+    GJK steps (B,), clearance (B,), colliding disks (B, n_disks) bool, number of overlapping pairs)``; values
+    NaN where a pair was not needed (see :func:`_clearance_rows`) or a pose entry of the row is not finite;
+    overlapping pairs hold 0 (their depth is EPA's, left to the caller, as are the clearances of their rows).
+    A row without pairs: clearance inf.
 
     ``poses`` ``(B, n_disks, 4, 4)``: ``world_T_disk`` (the disks' centre frames) of :func:`vnlkit.disk_poses`.
     """
     D, pairs = _disk_constants(manipulator)
-    poses = np.ascontiguousarray(poses, dtype=float)
+    poses = _c(poses, np.float64)
     B = poses.shape[0]
     NP = pairs.shape[0]
     vals, gaps = np.empty((B, NP)), np.empty((B, NP))
@@ -617,7 +628,7 @@ def clearance_batch(manipulator, poses):
     kernel = _compiled("_clearance_rows")
     threads = 1 if B < 2 * _MIN_CLEARANCE_ROWS else min(_kernels.num_threads(), B // _MIN_CLEARANCE_ROWS)
     if threads <= 1:
-        kernel(poses, D, pairs, _SUBSETS, vals, gaps, overlap, steps, clear, disks)
+        hits = kernel(poses, D, pairs, _SUBSETS, vals, gaps, overlap, steps, clear, disks)
     else:
         from concurrent.futures import ThreadPoolExecutor
 
@@ -626,9 +637,8 @@ def clearance_batch(manipulator, poses):
             parts = [pool.submit(kernel, poses[a:e], D, pairs, _SUBSETS, vals[a:e], gaps[a:e],
                                  overlap[a:e], steps[a:e], clear[a:e], disks[a:e])
                      for a, e in zip(edges[:-1], edges[1:])]
-            for f in parts:
-                f.result()
-    return vals, gaps, overlap, steps, clear, disks
+            hits = sum(f.result() for f in parts)
+    return vals, gaps, overlap, steps, clear, disks, hits
 
 
 _MIN_CLEARANCE_ROWS = 200
