@@ -124,8 +124,11 @@ def test_compiled_clearance_equals_the_numpy_gjk_epa_within_their_tolerances(nam
     T[:, 0] *= np.linspace(1, 12, 4)  # strong on one side: loops
     if name == "paper-1":  # disk 9 through the base; the 308 degree loop (tests/test_feasibility.py)
         T = np.array([[3.0, 1.0], [2.5, 1.0], [1.0, 1.0], [1.5, 1.0]])
-    res = vnlkit.solve(m, T)
-    phi = np.where(res.valid[:, None], res.joint_angles, np.nan)
+    if name == "ellipses":  # angles across the contact range (solving would first build the faces' tables)
+        phi = rng.uniform(-0.9, 0.9, (4, m.n_joints)) * m.contact_range
+    else:
+        res = vnlkit.solve(m, T)
+        phi = np.where(res.valid[:, None], res.joint_angles, np.nan)
     phi[2] = np.nan  # a row with a non-finite angle
     got = F.compiled_pair_clearances(m, phi)
     ref = F.pair_clearances(m, phi)  # (NaN: pairs its capsule pruning proves neither nearest nor colliding)
