@@ -46,7 +46,7 @@ def _numpy_reference(m, res):
 def test_compiled_outputs_equal_the_numpy_paths_and_flagged_rows_are_nan():
     m = vnlkit.load("paper-6")
     res = vnlkit.solve(m, _rows(m))
-    assert res._compiled_outputs is not None  # two equal circles: the compiled pass serves
+    assert res._compiled("disk_poses") is not None  # two equal circles: the compiled pass serves
     ref = _numpy_reference(m, res)
     for name in GEOMETRY + CONTACTS + ("contact_normal_forces", "contact_tangential_forces",
                                       "required_contact_friction"):
@@ -79,6 +79,29 @@ def test_batch_rows_equal_single_calls_and_the_batch_shape_is_kept():
             np.testing.assert_array_equal(getattr(one, name), getattr(res, name)[b, 0], err_msg=name)
 
 
+def test_a_batch_too_large_for_every_output_keeps_only_the_large_one_read(monkeypatch):
+    """Above the budget (here lowered to 8 rows' worth, chunks of 3 rows) reading the disk poses keeps them and
+    the small outputs, not the hole positions; those are computed when read, the same numbers."""
+    from vnlkit import _kernels_outputs as K
+
+    m = vnlkit.load("paper-6")
+    T = _rows(m, rows=10)
+    whole = vnlkit.solve(m, T)
+    ref = {name: getattr(whole, name) for name in GEOMETRY + CONTACTS}
+    monkeypatch.setattr(K, "OUTPUT_BUDGET", 8 * 8 * (16 * 10 + 6 * 8 * 9 + 2 * 8 + 10 * 9))
+    monkeypatch.setattr(K, "_CHUNK", 3)
+    res = vnlkit.solve(m, T)
+    res.disk_poses
+    assert "hole_positions" not in res.__dict__["_kernel_outputs"]
+    assert {"tendon_lengths", "contact_forces", "contact_moments"} <= set(res.__dict__)
+    for name in GEOMETRY + CONTACTS:
+        np.testing.assert_array_equal(getattr(res, name), ref[name], err_msg=name)
+    assert "hole_positions" in res.__dict__["_kernel_outputs"]
+    small = vnlkit.solve(m, T[:8])
+    small.tendon_lengths
+    assert {"disk_poses", "hole_positions"} <= set(small.__dict__)  # within the budget: everything at once
+
+
 def test_contacts_given_by_the_solver_and_general_faces_use_the_numpy_paths():
     m = vnlkit.load("paper-6")
     T = _rows(m, rows=4)[:3]
@@ -94,7 +117,7 @@ def test_contacts_given_by_the_solver_and_general_faces_use_the_numpy_paths():
     np.testing.assert_allclose(res.disk_poses, kin.disk_poses(m, res.joint_angles), rtol=0, atol=1e-12)
     g = m.replace(faces=[(vnlkit.Circle(0.006), vnlkit.Circle(0.008))] * m.n_joints)
     rg = vnlkit.solve(g, T)
-    assert rg._compiled_outputs is None
+    assert rg._compiled("disk_poses") is None
     np.testing.assert_array_equal(rg.tendon_lengths, kin.tendon_lengths(g, rg.joint_angles))
 
 

@@ -97,31 +97,33 @@ class Equilibrium:
         """``world_T_tip``, ``(..., 4, 4)``, m."""
         return self._nan_flagged(kin.tip_pose(self.manipulator, self.joint_angles))
 
-    @cached_property
-    def _compiled_outputs(self):
-        """Every geometric and contact output from one compiled pass over the rows, flagged rows NaN
-        (:func:`vnlkit._kernels_outputs.outputs_batch`), or None where the numpy paths serve: faces other than
-        two equal circles, or numba not installed."""
-        from . import _kernels_outputs
-
-        if not _kernels_outputs.supported(self.manipulator):
-            return None
-        out = _kernels_outputs.outputs_batch(self.manipulator, self.joint_angles, self.tensions, self.status)
-        # stored as the cached properties' values: later reads are plain attribute look-ups
-        for name in ("disk_poses", "hole_positions", "tendon_lengths", "in_contact_range"):
-            self.__dict__.setdefault(name, out[name])
-        if self._contacts is None:
-            for name in ("contact_forces", "contact_moments"):
-                self.__dict__.setdefault(name, out[name])
-        return out
-
     def _compiled(self, name, contact=False):
-        """Output ``name`` of :attr:`_compiled_outputs`, or None (a contact output: also where the solver gave
-        the contacts)."""
+        """Output ``name`` from the compiled pass over the rows (:func:`vnlkit._kernels_outputs.outputs_batch`,
+        flagged rows NaN), or None where the numpy paths serve: faces other than two equal circles, numba not
+        installed, or (a contact output, ``contact``) contacts the solver gave.
+
+        The first call fills every output at once, stored as the cached properties' values so that later
+        reads are attribute look-ups; for a batch too large for all of them (``OUTPUT_BUDGET``) it keeps only
+        the large output asked for (disk poses or hole positions) beside the small ones.
+        """
         if contact and self._contacts is not None:
             return None
-        out = self._compiled_outputs
-        return None if out is None else out[name]
+        done = self.__dict__.get("_kernel_outputs")
+        if done is None or name not in done:
+            from . import _kernels_outputs
+
+            m = self.manipulator
+            if not _kernels_outputs.supported(m):
+                return None
+            skip = _kernels_outputs.skipped(m, self.status.size, name)
+            new = _kernels_outputs.outputs_batch(m, self.joint_angles, self.tensions, self.status, skip=skip)
+            done = dict(done or {}, **new)
+            self.__dict__["_kernel_outputs"] = done
+            for key in ("disk_poses", "hole_positions", "tendon_lengths", "in_contact_range") + (
+                    ("contact_forces", "contact_moments") if self._contacts is None else ()):
+                if key in new:
+                    self.__dict__.setdefault(key, new[key])
+        return done[name]
 
     @cached_property
     def disk_poses(self) -> np.ndarray:

@@ -24,7 +24,7 @@ import numpy as np
 
 from . import _kernels
 
-__all__ = ["NAMES", "supported", "outputs_batch", "clearance_supported", "clearance_batch"]
+__all__ = ["NAMES", "OUTPUT_BUDGET", "supported", "skipped", "outputs_batch", "clearance_supported", "clearance_batch"]
 
 _MIN_ROWS_PER_THREAD = 4_000  # below this a thread costs more than it saves
 
@@ -187,7 +187,7 @@ def _compiled(name):
     return _JIT[name]
 
 
-def outputs_batch(manipulator, joint_angles, tensions, status):
+def outputs_batch(manipulator, joint_angles, tensions, status, skip=()):
     """Every geometric and contact output of a closed-form solve, flagged rows NaN.
 
     Parameters
@@ -200,6 +200,9 @@ def outputs_batch(manipulator, joint_angles, tensions, status):
         N.
     status : ndarray, shape (...)
         Rows with ``status != 0`` give NaN everywhere.
+    skip : collection of str, optional
+        Outputs not to keep (computed into scratch arrays a chunk of rows at a time): the large ones of a large
+        batch (see :func:`skipped`).
 
     Returns
     -------
@@ -227,24 +230,52 @@ def outputs_batch(manipulator, joint_angles, tensions, status):
     T2 = _c(np.asarray(tensions).reshape(-1, mt), np.float64)
     B = phi2.shape[0]
     st = _c(np.asarray(status).reshape(-1), np.int8)
-    out = (np.empty(batch + (n + 1, 4, 4)), np.empty(batch + (mt, n, 2, 3)), np.empty(batch + (mt,)),
-           np.empty(batch + (n, 3)), np.empty(batch + (n, 3)), np.empty(batch + (n,)), np.empty(batch + (n,)),
-           np.empty(batch + (n,)), np.empty(batch + (n,), dtype=np.bool_))
-    flat = [o.reshape((B,) + o.shape[len(batch):]) for o in out]  # views of the outputs
+    shapes = ((n + 1, 4, 4), (mt, n, 2, 3), (mt,), (n, 3), (n, 3), (n,), (n,), (n,), (n,))
+    kept = [name not in skip for name in NAMES]
+    out = [np.empty(batch + sh, dtype=np.bool_ if name == "in_contact_range" else float) if keep else None
+           for name, sh, keep in zip(NAMES, shapes, kept)]
+    flat = [o.reshape((B,) + o.shape[len(batch):]) if o is not None else None for o in out]  # views of the outputs
     kernel = _compiled("_outputs_rows")
+
+    def run(a, e):
+        """Rows ``a:e``; the outputs not kept go to scratch arrays of :data:`_CHUNK` rows, a chunk at a time."""
+        if all(kept):
+            kernel(phi2[a:e], T2[a:e], st[a:e], J, H, X, L, l0, *(o[a:e] for o in flat))
+            return
+        scratch = [np.empty((min(_CHUNK, e - a),) + sh) for sh in shapes]
+        for c in range(a, e, _CHUNK):
+            d = min(c + _CHUNK, e)
+            kernel(phi2[c:d], T2[c:d], st[c:d], J, H, X, L, l0,
+                   *(o[c:d] if o is not None else w[:d - c] for o, w in zip(flat, scratch)))
+
     threads = 1 if B < 2 * _MIN_ROWS_PER_THREAD else min(_kernels.num_threads(), B // _MIN_ROWS_PER_THREAD)
     if threads <= 1:
-        kernel(phi2, T2, st, J, H, X, L, l0, *flat)
+        run(0, B)
     else:  # nogil: contiguous row ranges on threads
         from concurrent.futures import ThreadPoolExecutor
 
         edges = np.linspace(0, B, threads + 1).astype(int)
         with ThreadPoolExecutor(threads) as pool:
-            parts = [pool.submit(kernel, phi2[a:e], T2[a:e], st[a:e], J, H, X, L, l0, *(o[a:e] for o in flat))
-                     for a, e in zip(edges[:-1], edges[1:])]
-            for f in parts:
+            for f in [pool.submit(run, a, e) for a, e in zip(edges[:-1], edges[1:])]:
                 f.result()
-    return dict(zip(NAMES, out))
+    return {name: o for name, o in zip(NAMES, out) if o is not None}
+
+
+_CHUNK = 4096  # rows of the scratch arrays of outputs not kept
+#: a batch whose outputs would take more than this many bytes keeps only the large output asked for
+OUTPUT_BUDGET = 64 * 2**20
+
+
+def skipped(manipulator, rows, name):
+    """The large outputs (disk poses, hole positions) :func:`outputs_batch` should not keep when output ``name``
+    of ``rows`` rows is asked for: none if every output fits :data:`OUTPUT_BUDGET`, else the large ones but
+    ``name`` (the small ones, ~100 numbers a row, are always kept)."""
+    m = manipulator
+    n, mt = m.n_joints, m.n_tendons
+    big = {"disk_poses": 16 * (n + 1), "hole_positions": 6 * mt * n}
+    if rows * 8 * (sum(big.values()) + 2 * mt + 10 * n) <= OUTPUT_BUDGET:
+        return ()
+    return tuple(k for k in big if k != name)
 
 
 #: the outputs of :func:`outputs_batch`, in order
