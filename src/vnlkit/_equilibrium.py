@@ -18,6 +18,10 @@ from ._tensions import STATUS_MESSAGES, Status, describe_row
 
 __all__ = ["Equilibrium"]
 
+# the compiled outputs stored as the cached properties' values (the contact loads last: not where the solver
+# gave the contacts)
+_STORED = ("disk_poses", "hole_positions", "tendon_lengths", "in_contact_range", "contact_forces", "contact_moments")
+
 
 @dataclass(frozen=True, eq=False)
 class Equilibrium:
@@ -117,10 +121,10 @@ class Equilibrium:
                 return None
             skip = _kernels_outputs.skipped(m, self.status.size, name)
             new = _kernels_outputs.outputs_batch(m, self.joint_angles, self.tensions, self.status, skip=skip)
-            done = dict(done or {}, **new)
-            self.__dict__["_kernel_outputs"] = done
-            for key in ("disk_poses", "hole_positions", "tendon_lengths", "in_contact_range") + (
-                    ("contact_forces", "contact_moments") if self._contacts is None else ()):
+            if done is not None:
+                new = dict(done, **new)
+            self.__dict__["_kernel_outputs"] = done = new
+            for key in _STORED if self._contacts is None else _STORED[:-2]:
                 if key in new:
                     self.__dict__.setdefault(key, new[key])
         return done[name]

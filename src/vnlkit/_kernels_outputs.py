@@ -272,10 +272,9 @@ def skipped(manipulator, rows, name):
     ``name`` (the small ones, ~100 numbers a row, are always kept)."""
     m = manipulator
     n, mt = m.n_joints, m.n_tendons
-    big = {"disk_poses": 16 * (n + 1), "hole_positions": 6 * mt * n}
-    if rows * 8 * (sum(big.values()) + 2 * mt + 10 * n) <= OUTPUT_BUDGET:
+    if rows * 8 * (16 * (n + 1) + 6 * mt * n + 2 * mt + 10 * n) <= OUTPUT_BUDGET:
         return ()
-    return tuple(k for k in big if k != name)
+    return tuple(k for k in ("disk_poses", "hole_positions") if k != name)
 
 
 #: the outputs of :func:`outputs_batch`, in order
