@@ -231,24 +231,27 @@ def outputs_batch(manipulator, joint_angles, tensions, status, skip=()):
     B = phi2.shape[0]
     st = _c(np.asarray(status).reshape(-1), np.int8)
     shapes = ((n + 1, 4, 4), (mt, n, 2, 3), (mt,), (n, 3), (n, 3), (n,), (n,), (n,), (n,))
-    kept = [name not in skip for name in NAMES]
-    out = [np.empty(batch + sh, dtype=np.bool_ if name == "in_contact_range" else float) if keep else None
-           for name, sh, keep in zip(NAMES, shapes, kept)]
-    flat = [o.reshape((B,) + o.shape[len(batch):]) if o is not None else None for o in out]  # views of the outputs
+    kept = [name not in skip for name in NAMES] if skip else None
+    flat = [np.empty((B,) + sh) for sh in shapes[:-1]] + [np.empty((B, n), dtype=np.bool_)]
+    if kept is not None:
+        flat = [o if keep else None for o, keep in zip(flat, kept)]
     kernel = _compiled("_outputs_rows")
+    threads = 1 if B < 2 * _MIN_ROWS_PER_THREAD else min(_kernels.num_threads(), B // _MIN_ROWS_PER_THREAD)
+    if kept is None and threads <= 1:  # (the common case, without the machinery below)
+        kernel(phi2, T2, st, J, H, X, L, l0, *flat)
+        return {name: o.reshape(batch + o.shape[1:]) for name, o in zip(NAMES, flat)}
 
     def run(a, e):
         """Rows ``a:e``; the outputs not kept go to scratch arrays of :data:`_CHUNK` rows, a chunk at a time."""
-        if all(kept):
+        if kept is None:
             kernel(phi2[a:e], T2[a:e], st[a:e], J, H, X, L, l0, *(o[a:e] for o in flat))
             return
-        scratch = [np.empty((min(_CHUNK, e - a),) + sh) for sh in shapes]
+        scratch = [np.empty((min(_CHUNK, e - a),) + sh) if o is None else None for o, sh in zip(flat, shapes)]
         for c in range(a, e, _CHUNK):
             d = min(c + _CHUNK, e)
             kernel(phi2[c:d], T2[c:d], st[c:d], J, H, X, L, l0,
                    *(o[c:d] if o is not None else w[:d - c] for o, w in zip(flat, scratch)))
 
-    threads = 1 if B < 2 * _MIN_ROWS_PER_THREAD else min(_kernels.num_threads(), B // _MIN_ROWS_PER_THREAD)
     if threads <= 1:
         run(0, B)
     else:  # nogil: contiguous row ranges on threads
@@ -258,7 +261,7 @@ def outputs_batch(manipulator, joint_angles, tensions, status, skip=()):
         with ThreadPoolExecutor(threads) as pool:
             for f in [pool.submit(run, a, e) for a, e in zip(edges[:-1], edges[1:])]:
                 f.result()
-    return {name: o for name, o in zip(NAMES, out) if o is not None}
+    return {name: o.reshape(batch + o.shape[1:]) for name, o in zip(NAMES, flat) if o is not None}
 
 
 _CHUNK = 4096  # rows of the scratch arrays of outputs not kept
