@@ -200,6 +200,6 @@ def test_each_kernel_keeps_one_signature():
     res.disk_poses
     res.clearance
     K.outputs_batch(m, res.joint_angles[:, ::2].repeat(2, axis=1)[:, :9], T, res.status.astype(np.int64))
-    K.clearance_batch(m, np.asfortranarray(res.disk_poses))
+    K.clearance_batch(*F._disk_table(m), np.asfortranarray(res.disk_poses))
     for name in ("_outputs_rows", "_clearance_rows"):
         assert len(K._compiled(name).signatures) == 1, name

@@ -523,7 +523,8 @@ def _compiled_pairs(m, joint_angles, poses):
         poses = kin.disk_poses(m, joint_angles)  # (a row with a non-finite angle has non-finite poses: skipped)
     poses = np.asarray(poses, float)
     batch = poses.shape[:-3]
-    vals, _, overlap, steps, clear, disks, hits = _kernels_outputs.clearance_batch(m, poses.reshape(
+    D, pairs = _disk_table(m)
+    vals, _, overlap, steps, clear, disks, hits = _kernels_outputs.clearance_batch(D, pairs, poses.reshape(
         (-1,) + poses.shape[-3:]))
     fast = None
     if hits:
@@ -564,6 +565,24 @@ def collision(manipulator, joint_angles, *, poses=None, kernel: str = "auto"):
     with np.errstate(invalid="ignore"):
         collides = clearance <= 0
     return clearance, collides, disks
+
+
+def _disk_table(m):
+    """The disks for the compiled clearance, ``(n_disks, 2, 8)``: per disk and end face (0 bottom, 1 top) kind,
+    three face parameters (as :func:`_face_params`), cos and sin of the face's joint orientation, ``c``, ``L``;
+    and :func:`disk_pairs` (cached on the manipulator)."""
+    cache = m.__dict__.setdefault("_kernel_cache", {})
+    if "disks" not in cache:
+        Dk = _Disks(m)
+        D = np.zeros((m.n_disks, 2, 8))
+        D[..., 0] = Dk.kind
+        D[..., 1:4] = Dk.par
+        D[..., 4] = np.cos(Dk.theta)
+        D[..., 5] = np.sin(Dk.theta)
+        D[..., 6] = Dk.c[:, None]
+        D[..., 7] = Dk.L[:, None]
+        cache["disks"] = (np.ascontiguousarray(D), np.ascontiguousarray(disk_pairs(m)))
+    return cache["disks"]
 
 
 def _incidence(m):

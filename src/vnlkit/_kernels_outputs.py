@@ -307,25 +307,6 @@ def clearance_supported(manipulator) -> bool:
     return cache["clearance_supported"]
 
 
-def _disk_constants(m):
-    """``D`` ``(n_disks, 2, 7)``: per disk and end face (0 bottom, 1 top) kind, three face parameters (as
-    ``_feasibility._face_params``), cos and sin of the face's joint orientation, and ``c``, ``L`` (cached)."""
-    cache = m.__dict__.setdefault("_kernel_cache", {})
-    if "disks" not in cache:
-        from ._feasibility import _Disks, disk_pairs
-
-        Dk = _Disks(m)
-        D = np.zeros((m.n_disks, 2, 8))
-        D[..., 0] = Dk.kind
-        D[..., 1:4] = Dk.par
-        D[..., 4] = np.cos(Dk.theta)
-        D[..., 5] = np.sin(Dk.theta)
-        D[..., 6] = Dk.c[:, None]
-        D[..., 7] = Dk.L[:, None]
-        cache["disks"] = (np.ascontiguousarray(D), np.ascontiguousarray(disk_pairs(m)))
-    return cache["disks"]
-
-
 def _face(kd, p1, p2, p3, y):  # pragma: no cover - compiled
     """Depth ``h(|y|)``, signed slope ``dh/dy`` and curvature ``d2h/dy2`` of a face at lateral offset ``y`` (as
     ``_feasibility._Faces``; kind 0 flat, 1 circle of radius p1 with the tangent beyond p2 of slope p3, 2 ellipse
@@ -640,16 +621,18 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
     return hits
 
 
-def clearance_batch(manipulator, poses):
+def clearance_batch(D, pairs, poses):
     """Compiled pair clearances of rows of disk poses: ``(values (B, P), gaps (B, P), overlap (B, P) bool,
     GJK steps (B,), clearance (B,), colliding disks (B, n_disks) bool, number of overlapping pairs)``; values
     NaN where a pair was not needed (see :func:`_clearance_rows`) or a pose entry of the row is not finite;
     overlapping pairs hold 0 (their depth is EPA's, left to the caller, as are the clearances of their rows).
     A row without pairs: clearance inf.
 
-    ``poses`` ``(B, n_disks, 4, 4)``: ``world_T_disk`` (the disks' centre frames) of :func:`vnlkit.disk_poses`.
+    ``D`` ``(n_disks, 2, 8)``: per disk and end face (0 bottom, 1 top) the face's kind and three parameters (as
+    ``vnlkit._feasibility._face_params``), cos and sin of its joint's orientation, the disk's radius and length
+    (``_feasibility._disk_table``); ``pairs`` ``(P, 2)`` int64 (``_feasibility.disk_pairs``); ``poses``
+    ``(B, n_disks, 4, 4)``: ``world_T_disk`` (the disks' centre frames) of :func:`vnlkit.disk_poses`.
     """
-    D, pairs = _disk_constants(manipulator)
     poses = _c(poses, np.float64)
     B = poses.shape[0]
     NP = pairs.shape[0]
