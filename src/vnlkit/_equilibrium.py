@@ -18,6 +18,10 @@ from ._tensions import STATUS_MESSAGES, Status, describe_row
 
 __all__ = ["Equilibrium"]
 
+# the compiled outputs stored as the cached properties' values (the contact loads last: not where the solver
+# gave the contacts)
+_STORED = ("disk_poses", "hole_positions", "tendon_lengths", "in_contact_range", "contact_forces", "contact_moments")
+
 
 @dataclass(frozen=True, eq=False)
 class Equilibrium:
@@ -97,9 +101,40 @@ class Equilibrium:
         """``world_T_tip``, ``(..., 4, 4)``, m."""
         return self._nan_flagged(kin.tip_pose(self.manipulator, self.joint_angles))
 
+    def _compiled(self, name, contact=False):
+        """Output ``name`` from the compiled pass over the rows (:func:`vnlkit._kernels_outputs.outputs_batch`,
+        flagged rows NaN), or None where the numpy paths serve: faces other than two equal circles, numba not
+        installed, or (a contact output, ``contact``) contacts the solver gave.
+
+        The first call fills every output at once, stored as the cached properties' values so that later
+        reads are attribute look-ups; for a batch too large for all of them (``OUTPUT_BUDGET``) it keeps only
+        the large output asked for (disk poses or hole positions) beside the small ones.
+        """
+        if contact and self._contacts is not None:
+            return None
+        done = self.__dict__.get("_kernel_outputs")
+        if done is None or name not in done:
+            from . import _kernels_outputs
+
+            m = self.manipulator
+            if not _kernels_outputs.supported(m):
+                return None
+            skip = _kernels_outputs.skipped(m, self.status.size, name)
+            new = _kernels_outputs.outputs_batch(m, self.joint_angles, self.tensions, self.status, skip=skip)
+            if done is not None:
+                new = dict(done, **new)
+            self.__dict__["_kernel_outputs"] = done = new
+            for key in _STORED if self._contacts is None else _STORED[:-2]:
+                if key in new:
+                    self.__dict__.setdefault(key, new[key])
+        return done[name]
+
     @cached_property
     def disk_poses(self) -> np.ndarray:
         """``world_T_disk`` for every disk, ``(..., n_disks, 4, 4)``, m."""
+        out = self._compiled("disk_poses")
+        if out is not None:
+            return out
         return self._nan_flagged(kin.disk_poses(self.manipulator, self.joint_angles))
 
     def _contact(self):
@@ -112,21 +147,33 @@ class Equilibrium:
     @cached_property
     def contact_forces(self) -> np.ndarray:
         """``(..., n_joints, 3)`` N: force on disk k from disk k-1, in disk k's paper frame."""
+        out = self._compiled("contact_forces", contact=True)
+        if out is not None:
+            return out
         return self._nan_flagged(self._contact()[0])
 
     @cached_property
     def contact_moments(self) -> np.ndarray:
         """``(..., n_joints, 3)`` N m: pure contact moment on disk k, about the contact line's centre."""
+        out = self._compiled("contact_moments", contact=True)
+        if out is not None:
+            return out
         return self._nan_flagged(self._contact()[1])
 
     @cached_property
     def hole_positions(self) -> np.ndarray:
         """World positions of the hole exits, ``(..., n_tendons, n_joints, 2, 3)``; see :func:`vnlkit.hole_positions`."""
+        out = self._compiled("hole_positions")
+        if out is not None:
+            return out
         return self._nan_flagged(kin.hole_positions(self.manipulator, self.joint_angles))
 
     @cached_property
     def tendon_lengths(self) -> np.ndarray:
         """``(..., n_tendons)`` m, base bottom face to knot."""
+        out = self._compiled("tendon_lengths")
+        if out is not None:
+            return out
         return self._nan_flagged(kin.tendon_lengths(self.manipulator, self.joint_angles))
 
     @cached_property
@@ -198,7 +245,10 @@ class Equilibrium:
     def _collision(self):
         from ._feasibility import collision
 
-        return collision(self.manipulator, np.where(self.valid[..., None], self.joint_angles, np.nan))
+        phi = self.joint_angles
+        if self.status.any():  # (flagged rows hold NaN already; made sure)
+            phi = np.where(self.valid[..., None], phi, np.nan)
+        return collision(self.manipulator, phi, poses=self.disk_poses)
 
     @property
     def clearance(self) -> np.ndarray:
@@ -215,6 +265,10 @@ class Equilibrium:
     def _contact_split(self):
         from ._feasibility import contact_feasibility
 
+        normal = self._compiled("contact_normal_forces", contact=True)
+        if normal is not None:
+            return (normal, self._compiled("contact_tangential_forces", contact=True),
+                    self._compiled("required_contact_friction", contact=True))
         return contact_feasibility(self.manipulator, self.contact_forces, self.joint_angles)
 
     @property
@@ -230,8 +284,7 @@ class Equilibrium:
     @property
     def contact_separates(self) -> np.ndarray:
         """``(..., n_joints)`` bool: the contact would have to pull (negative normal force): the disks lift off."""
-        with np.errstate(invalid="ignore"):
-            return self._contact_split[0] < 0
+        return self._contact_split[0] < 0  # (NaN compares False, without a warning)
 
     @property
     def required_contact_friction(self) -> np.ndarray:

@@ -17,6 +17,15 @@ but at the joints, and treats every rolling contact as able to push and hold):
   EPA on the same support functions, bracketed to :data:`TOL_DEPTH` (10 nm).  Pairs whose
   capsule bound (distance of the disks' axis segments less both radii) exceeds the row's
   smallest axis distance can be neither the closest pair nor colliding and are skipped.
+  This numpy code is the reference.  :func:`collision` (and so ``Equilibrium.clearance``)
+  uses the compiled GJK of :mod:`vnlkit._kernels_outputs` where it serves (numba installed,
+  no sampled-profile face): the same algorithm pair by pair, the support point by Newton's
+  method on the rim angle, and the pairs of a row **best first**: always a GJK step on the
+  open pair of smallest certified lower bound (its capsule bound or GJK's separation),
+  until that bound exceeds 0 and the smallest upper bound of any pair less :data:`TOL`.
+  Every colliding pair is then found, the row's clearance is within :data:`TOL` of the
+  reference's, and the pairs left open are NaN in :func:`compiled_pair_clearances` (more
+  of them than the capsule pruning leaves).  Overlapping pairs go to this module's EPA.
 * **Contact feasibility.**  At joint k the two faces touch at one line; the common
   normal there is the lower face's normal at its contact point (tangent angle
   ``beta_L = atan h_L'(y_L)``, on the ``-sign(phi)`` side).  The contact force on disk
@@ -39,7 +48,8 @@ from . import _kinematics as kin
 from ._faces import Circle, Ellipse
 
 __all__ = ["TOL", "TOL_DEPTH", "disk_pairs", "pair_clearances", "collision", "contact_normals", "contact_feasibility",
-           "colliding_disks", "capsule_bounds"]
+           "colliding_disks", "capsule_bounds", "required_friction",
+           "compiled_pair_clearances"]
 
 #: duality-gap tolerance of the distance between two separated disks, m
 TOL = 1e-9
@@ -460,52 +470,131 @@ def pair_clearances(manipulator, joint_angles, *, prune: bool = True, return_gap
     res = np.full((B, pr.shape[0]), np.nan)
     gaps = np.full((B, pr.shape[0]), np.nan)
     if rows.size:
-        D = _Disks(m)
-        Rs, ps = _apex_frames(m, phi2)
-        ia, ib = pr[q, 0], pr[q, 1]
-        RA, oA, RB, oB = Rs[rows, ia], ps[rows, ia], Rs[rows, ib], ps[rows, ib]
-        L = m.disk_lengths
-        cA = oA + RA[:, :, 2] * (L[ia, None] / 2)
-        cB = oB + RB[:, :, 2] * (L[ib, None] / 2)
-        v0 = cA - cB
-        v0 = np.where(np.linalg.norm(v0, axis=-1, keepdims=True) > 0, v0, [[1e-6, 0, 0]])
-        ub, lb, overlap, tet = _gjk(D, ia, ib, RA, oA, RB, oB, v0)
-        val = ub.copy()
-        gap = ub - lb
-        if overlap.any():
-            o = np.flatnonzero(overlap)
-            depth, dgap = _penetration(D, ia[o], ib[o], RA[o], oA[o], RB[o], oB[o], tet[o])
-            val[o] = np.minimum(depth, 0.0)
-            gap[o] = dgap
-        # the solids lie in their capsules: never below the capsule bound (tightens EPA's last nanometres)
-        val = np.maximum(val, lo[rows, q])
-        res[rows, q] = val
-        gaps[rows, q] = gap
+        res[rows, q], gaps[rows, q] = _exact_pairs(m, phi2, rows, q, lo[rows, q])
     res = res.reshape(batch + (pr.shape[0],))
     return (res, gaps.reshape(res.shape)) if return_gap else res
 
 
-def collision(manipulator, joint_angles):
+def _exact_pairs(m, phi2, rows, q, lo):
+    """GJK (and EPA where they overlap) for pairs ``q`` of rows ``rows`` of ``phi2`` ``(B, n_joints)``, their
+    capsule lower bounds ``lo``: the values and bracket widths of :func:`pair_clearances`, ``(N,)`` each."""
+    pr = disk_pairs(m)
+    D = _Disks(m)
+    Rs, ps = _apex_frames(m, phi2)
+    ia, ib = pr[q, 0], pr[q, 1]
+    RA, oA, RB, oB = Rs[rows, ia], ps[rows, ia], Rs[rows, ib], ps[rows, ib]
+    L = m.disk_lengths
+    cA = oA + RA[:, :, 2] * (L[ia, None] / 2)
+    cB = oB + RB[:, :, 2] * (L[ib, None] / 2)
+    v0 = cA - cB
+    v0 = np.where(np.linalg.norm(v0, axis=-1, keepdims=True) > 0, v0, [[1e-6, 0, 0]])
+    ub, lb, overlap, tet = _gjk(D, ia, ib, RA, oA, RB, oB, v0)
+    val = ub.copy()
+    gap = ub - lb
+    if overlap.any():
+        o = np.flatnonzero(overlap)
+        depth, dgap = _penetration(D, ia[o], ib[o], RA[o], oA[o], RB[o], oB[o], tet[o])
+        val[o] = np.minimum(depth, 0.0)
+        gap[o] = dgap
+    # the solids lie in their capsules: never below the capsule bound (tightens EPA's last nanometres)
+    return np.maximum(val, lo), gap
+
+
+def compiled_pair_clearances(manipulator, joint_angles, poses=None, *, return_steps=False):
+    """:func:`pair_clearances` by the compiled GJK (:func:`vnlkit._kernels_outputs.clearance_batch`), ``(..., P)``
+    m; EPA (numpy) for the pairs it finds overlapping.
+
+    The pairs of a row are taken best first and only as far as needed: a pair's value is NaN unless its lower
+    bound (capsule, or GJK's certified separation) could not prove it neither the nearest pair nor colliding.
+    So the row's smallest value is the clearance (within :data:`TOL`; every overlapping pair is computed) but
+    fewer pairs have a value than with :func:`pair_clearances`' capsule pruning.  ``poses``: the rows'
+    :func:`vnlkit.disk_poses`, if known.  With ``return_steps`` also the GJK steps taken per row ``(...)``.
+    """
+    vals, steps, _ = _compiled_pairs(manipulator, joint_angles, poses)
+    return (vals, steps) if return_steps else vals
+
+
+def _compiled_pairs(m, joint_angles, poses):
+    """:func:`compiled_pair_clearances` ``(..., P)``, the GJK steps ``(...)``, and where no pair overlaps (no
+    EPA) the kernel's ``(clearance, colliding disks)`` (else None)."""
+    from . import _kernels_outputs
+
+    if poses is None:
+        poses = kin.disk_poses(m, joint_angles)  # (a row with a non-finite angle has non-finite poses: skipped)
+    poses = np.asarray(poses, float)
+    batch = poses.shape[:-3]
+    D, pairs = _disk_table(m)
+    vals, _, overlap, steps, clear, disks, hits = _kernels_outputs.clearance_batch(D, pairs, poses.reshape(
+        (-1,) + poses.shape[-3:]))
+    fast = None
+    if hits:
+        phi2 = np.asarray(joint_angles, float).reshape(-1, m.n_joints)
+        rows, q = np.nonzero(overlap)
+        lo = capsule_bounds(m, phi2[rows])[0][np.arange(rows.size), q]
+        vals[rows, q] = _exact_pairs(m, phi2, rows, q, lo)[0]
+    else:
+        fast = clear.reshape(batch), disks.reshape(batch + (m.n_disks,))
+    return vals.reshape(batch + vals.shape[-1:]), steps.reshape(batch), fast
+
+
+def collision(manipulator, joint_angles, *, poses=None, kernel: str = "auto"):
     """Self-collision: ``clearance`` ``(...)`` m (smallest over the non-adjacent pairs; ``inf`` without pairs,
-    NaN where an angle is not finite), ``collides`` ``(...)`` bool and the colliding disks ``(..., n_disks)`` bool."""
+    NaN where an angle is not finite), ``collides`` ``(...)`` bool and the colliding disks ``(..., n_disks)`` bool.
+
+    By the compiled GJK (:func:`compiled_pair_clearances`) where it serves (numba, no sampled-profile face) and
+    ``kernel`` is not ``"numpy"``, else by :func:`pair_clearances`: the same clearance within :data:`TOL`
+    (:data:`TOL_DEPTH` for overlaps) and the same colliding disks.  ``poses``: the rows' disk poses, if known.
+    """
+    from . import _kernels_outputs
+
     m = manipulator
     phi = np.asarray(joint_angles, float)
-    batch = phi.shape[:-1]
-    pr = disk_pairs(m)
-    pc = pair_clearances(m, phi)
+    pr = _incidence(m)  # one row per pair
+    if kernel != "numpy" and pr.shape[0] and _kernels_outputs.clearance_supported(m):
+        pc, _, fast = _compiled_pairs(m, phi, poses)
+        if fast is not None:  # no pair overlaps: the kernel's clearance and disks (NaN compares False)
+            return fast[0], fast[0] <= 0, fast[1]
+    else:
+        pc = pair_clearances(m, phi)
     good = np.isfinite(phi).all(axis=-1)
     if pr.shape[0] == 0:
         clearance = np.where(good, np.inf, np.nan)
-    else:
-        clearance = np.where(good, np.nanmin(np.where(np.isnan(pc), np.inf, pc), axis=-1), np.nan)
-    hit = pc <= 0  # NaN (skipped, bad rows) compares False
-    disks = np.zeros(batch + (m.n_disks,), bool)
-    for q, (i, j) in enumerate(pr):
-        disks[..., i] |= hit[..., q]
-        disks[..., j] |= hit[..., q]
+    else:  # fmin skips the NaN of pairs not computed
+        clearance = np.where(good, np.fmin.reduce(pc, axis=-1, initial=np.inf), np.nan)
+    disks = ((pc <= 0) @ _incidence(m)) > 0  # NaN (skipped, bad rows) compares False
     with np.errstate(invalid="ignore"):
         collides = clearance <= 0
     return clearance, collides, disks
+
+
+def _disk_table(m):
+    """The disks for the compiled clearance, ``(n_disks, 2, 8)``: per disk and end face (0 bottom, 1 top) kind,
+    three face parameters (as :func:`_face_params`), cos and sin of the face's joint orientation, ``c``, ``L``;
+    and :func:`disk_pairs` (cached on the manipulator)."""
+    cache = m.__dict__.setdefault("_kernel_cache", {})
+    if "disks" not in cache:
+        Dk = _Disks(m)
+        D = np.zeros((m.n_disks, 2, 8))
+        D[..., 0] = Dk.kind
+        D[..., 1:4] = Dk.par
+        D[..., 4] = np.cos(Dk.theta)
+        D[..., 5] = np.sin(Dk.theta)
+        D[..., 6] = Dk.c[:, None]
+        D[..., 7] = Dk.L[:, None]
+        cache["disks"] = (np.ascontiguousarray(D), np.ascontiguousarray(disk_pairs(m)))
+    return cache["disks"]
+
+
+def _incidence(m):
+    """``(P, n_disks)``: 1 where disk i belongs to pair q (cached on the manipulator)."""
+    cache = m.__dict__.setdefault("_kernel_cache", {})
+    if "pair_incidence" not in cache:
+        pr = disk_pairs(m)
+        inc = np.zeros((pr.shape[0], m.n_disks))
+        inc[np.arange(pr.shape[0]), pr[:, 0]] = 1.0
+        inc[np.arange(pr.shape[0]), pr[:, 1]] = 1.0
+        cache["pair_incidence"] = inc
+    return cache["pair_incidence"]
 
 
 def colliding_disks(result, index=()) -> tuple:
@@ -565,7 +654,11 @@ def contact_feasibility(manipulator, contact_forces, joint_angles):
     nrm = contact_normals(manipulator, joint_angles)
     normal = f[..., 1] * nrm[..., 1] + f[..., 2] * nrm[..., 2]
     tangential = -f[..., 1] * nrm[..., 2] + f[..., 2] * nrm[..., 1]
+    return normal, tangential, required_friction(normal, tangential)
+
+
+def required_friction(normal, tangential):
+    """``|tangential| / normal`` where ``normal > 0``, ``inf`` where not, NaN where either is NaN, ``(...)``."""
     with np.errstate(divide="ignore", invalid="ignore"):
         friction = np.where(normal > 0, np.abs(tangential) / normal, np.inf)
-    friction = np.where(np.isnan(normal) | np.isnan(tangential), np.nan, friction)
-    return normal, tangential, friction
+    return np.where(np.isnan(normal) | np.isnan(tangential), np.nan, friction)

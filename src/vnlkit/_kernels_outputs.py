@@ -1,0 +1,660 @@
+"""Compiled outputs of a solve (numba): every geometric and contact output in one pass, and the disks' clearance.
+
+* :func:`outputs_batch` -- for two equal circles at every joint (the closed-form case): per row the disk
+  poses, hole positions, tendon lengths, contact forces and moments, and the contacts' normal and in-plane
+  tangential forces, in one compiled pass over the rows (threads as :func:`vnlkit.set_num_threads`).  The
+  numpy reference is ``vnlkit._kinematics`` (``disk_poses``, ``hole_positions``, ``tendon_lengths``) and
+  ``vnlkit._statics.contact_loads`` / ``vnlkit._feasibility.contact_feasibility``; the results agree to
+  1e-12 (tests/test_kernels_outputs.py).  Other faces, and contacts given by a solver (loaded, friction,
+  displacement solves), use the numpy paths.
+* :func:`clearance_batch` -- the self-collision check of ``vnlkit._feasibility`` compiled: GJK on the disks'
+  support functions, pair by pair, the pairs of a row in increasing order of a rigorous lower bound and
+  skipped once the bound proves them neither the nearest pair nor colliding.  Overlapping pairs are handed
+  back to the numpy EPA (``_feasibility._penetration``) with GJK's last simplex.  Faces: flat, circles and
+  ellipses (a sampled profile uses the numpy path).
+
+``AVAILABLE`` (from ``vnlkit._kernels``) is False without numba; callers then use numpy.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import _kernels
+
+__all__ = ["NAMES", "OUTPUT_BUDGET", "supported", "skipped", "outputs_batch", "clearance_supported", "clearance_batch"]
+
+_MIN_ROWS_PER_THREAD = 4_000  # below this a thread costs more than it saves
+
+
+def supported(manipulator) -> bool:
+    """The compiled outputs serve this manipulator: numba is installed and every joint is two equal circles."""
+    return _kernels.AVAILABLE and bool(manipulator.equal_circles)
+
+
+def _c(a, dtype):
+    """``a`` as a C-contiguous, writeable array of ``dtype``: the one signature the kernels are compiled for
+    (a read-only or strided argument would compile them again)."""
+    a = np.ascontiguousarray(a, dtype=dtype)
+    return a if a.flags.writeable else a.copy()
+
+
+def _constants(m):
+    """Per-manipulator arrays of :func:`_outputs_rows` (cached on the manipulator)."""
+    cache = m.__dict__.setdefault("_kernel_cache", {})
+    if "outputs" not in cache:
+        from ._statics import _bottom_holes
+
+        X = m.crossing
+        n = m.n_joints
+        th = m.joint_orientations
+        # per joint: cos theta, sin theta, r, the contact-range bound
+        J = np.stack([np.cos(th), np.sin(th), m.curve_radii, np.broadcast_to(m.contact_range, th.shape)], axis=1)
+        tau, d = m.tendon_angles, m.tendon_offsets
+        # per tendon and joint: hole x, y (apex frames), lower depth, upper depth, cos psi, bottom hole in disk k's
+        # paper frame (x, y, z) (zero where the tendon does not cross), sin psi
+        H = np.zeros((m.n_tendons, n, 9))
+        H[..., 0] = (d * np.cos(tau))[:, None]
+        H[..., 1] = (d * np.sin(tau))[:, None]
+        H[..., 2] = m.face_depths[..., 0]
+        H[..., 3] = m.face_depths[..., 1]
+        H[..., 4] = np.cos(m.span_angles)
+        H[..., 8] = np.sin(m.span_angles)
+        H[..., 5:8] = _bottom_holes(m) * X[..., None]
+        cache["outputs"] = (np.ascontiguousarray(J), np.ascontiguousarray(H), np.ascontiguousarray(X),
+                            np.ascontiguousarray(m.disk_lengths, dtype=float),
+                            np.ascontiguousarray(_straight(m)))
+    return cache["outputs"]
+
+
+def _straight(m):
+    from ._kinematics import straight_tendon_lengths
+
+    return straight_tendon_lengths(m)
+
+
+def _outputs_rows(phi, T, status, J, H, X, L, l0, poses, holes, lengths, forces, moments, normal, tangential,
+                  friction, in_range):  # pragma: no cover - compiled
+    """Every output of rows ``phi (B, n)``, ``T (B, m)`` into the arrays given (flagged rows: NaN)."""
+    B, n = phi.shape
+    mt = T.shape[1]
+    nan = math.nan
+    for b in range(B):
+        if status[b] != 0:
+            poses[b, :, :, :] = nan
+            holes[b, :, :, :, :] = nan
+            lengths[b, :] = nan
+            forces[b, :, :] = nan
+            moments[b, :, :] = nan
+            normal[b, :] = nan
+            tangential[b, :] = nan
+            friction[b, :] = nan
+            in_range[b, :] = False
+            continue
+        R00, R01, R02, R10, R11, R12, R20, R21, R22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+        P0, P1, P2 = 0.0, 0.0, 0.0  # bottom apex of disk 0
+        for q in range(mt):
+            lengths[b, q] = l0[q]
+        for i in range(n + 1):
+            # disk i: pose at mid-length from its bottom apex
+            h = 0.5 * L[i]
+            poses[b, i, 0, 0], poses[b, i, 0, 1], poses[b, i, 0, 2], poses[b, i, 0, 3] = R00, R01, R02, P0 + R02 * h
+            poses[b, i, 1, 0], poses[b, i, 1, 1], poses[b, i, 1, 2], poses[b, i, 1, 3] = R10, R11, R12, P1 + R12 * h
+            poses[b, i, 2, 0], poses[b, i, 2, 1], poses[b, i, 2, 2], poses[b, i, 2, 3] = R20, R21, R22, P2 + R22 * h
+            poses[b, i, 3, 0], poses[b, i, 3, 1], poses[b, i, 3, 2], poses[b, i, 3, 3] = 0.0, 0.0, 0.0, 1.0
+            if i == n:
+                break
+            k = i  # joint k+1 (column k) above disk i
+            # top apex of disk i (the frame of joint k+1's lower holes)
+            Q0, Q1, Q2 = P0 + R02 * L[i], P1 + R12 * L[i], P2 + R22 * L[i]
+            x = phi[b, k]
+            c, s, r = J[k, 0], J[k, 1], J[k, 2]
+            ch, sh = math.cos(0.5 * x), math.sin(0.5 * x)
+            cp, sp = ch * ch - sh * sh, 2.0 * sh * ch  # (double angles: within 1 ulp of cos/sin phi)
+            one = 1.0 - cp
+            a00, a01, a02 = cp + one * c * c, one * c * s, sp * s
+            a10, a11, a12 = a01, cp + one * s * s, -sp * c
+            a20, a21, a22 = -a02, -a12, cp
+            w = r * (2.0 * sh - sp)
+            tx, ty, tz = s * w, -c * w, r * (2.0 * ch - cp - 1.0)
+            # bottom apex of disk i+1
+            P0 = Q0 + R00 * tx + R01 * ty + R02 * tz
+            P1 = Q1 + R10 * tx + R11 * ty + R12 * tz
+            P2 = Q2 + R20 * tx + R21 * ty + R22 * tz
+            N00 = R00 * a00 + R01 * a10 + R02 * a20
+            N01 = R00 * a01 + R01 * a11 + R02 * a21
+            N02 = R00 * a02 + R01 * a12 + R02 * a22
+            N10 = R10 * a00 + R11 * a10 + R12 * a20
+            N11 = R10 * a01 + R11 * a11 + R12 * a21
+            N12 = R10 * a02 + R11 * a12 + R12 * a22
+            N20 = R20 * a00 + R21 * a10 + R22 * a20
+            N21 = R20 * a01 + R21 * a11 + R22 * a21
+            N22 = R20 * a02 + R21 * a12 + R22 * a22
+            # holes of joint k+1: lower exits (top apex of disk i, rotation R), upper entries (bottom apex of
+            # disk i+1, rotation N); the tendon sums of the contact loads
+            Tb, S0 = 0.0, 0.0
+            for q in range(mt):
+                if not X[q, k]:
+                    for e in range(2):
+                        for f in range(3):
+                            holes[b, q, k, e, f] = nan
+                    continue
+                hx, hy, dl, du = H[q, k, 0], H[q, k, 1], H[q, k, 2], H[q, k, 3]
+                holes[b, q, k, 0, 0] = R00 * hx + R01 * hy - R02 * dl + Q0
+                holes[b, q, k, 0, 1] = R10 * hx + R11 * hy - R12 * dl + Q1
+                holes[b, q, k, 0, 2] = R20 * hx + R21 * hy - R22 * dl + Q2
+                holes[b, q, k, 1, 0] = N00 * hx + N01 * hy + N02 * du + P0
+                holes[b, q, k, 1, 1] = N10 * hx + N11 * hy + N12 * du + P1
+                holes[b, q, k, 1, 2] = N20 * hx + N21 * hy + N22 * du + P2
+                cpsi = H[q, k, 4]  # cos(psi + phi/2) = cos psi cos(phi/2) - sin psi sin(phi/2)
+                lengths[b, q] += 2.0 * r * (cpsi - (cpsi * ch - H[q, k, 8] * sh))
+                t = T[b, q]
+                Tb += t
+                S0 += t * H[q, k, 5]
+            # contact loads (vnlkit._statics.contact_loads): f = Tb (0, sh, ch); M = -(S - Tb r_cb) x (0, -sh, -ch)
+            # with its x component dropped, r_cb = (0, -r sh, -r ch + r - L/2): only (S - Tb r_cb)_x = S0 enters
+            forces[b, k, 0] = 0.0
+            forces[b, k, 1] = Tb * sh
+            forces[b, k, 2] = Tb * ch
+            moments[b, k, 0] = 0.0
+            moments[b, k, 1] = -S0 * ch
+            moments[b, k, 2] = S0 * sh
+            # the common normal of two equal circles is the bisector (0, sin phi/2, cos phi/2)
+            normal[b, k] = forces[b, k, 1] * sh + forces[b, k, 2] * ch
+            tangential[b, k] = -forces[b, k, 1] * ch + forces[b, k, 2] * sh
+            # as vnlkit._feasibility.required_friction
+            nk, tk = normal[b, k], tangential[b, k]
+            friction[b, k] = (abs(tk) / nk if nk > 0 else math.inf) if nk == nk and tk == tk else nan
+            in_range[b, k] = abs(x) <= J[k, 3]
+            R00, R01, R02, R10, R11, R12, R20, R21, R22 = N00, N01, N02, N10, N11, N12, N20, N21, N22
+
+
+_JIT = {}
+
+
+def _compiled(name):
+    """The numba-compiled kernel ``name`` (compiled, or loaded from numba's cache, on first use)."""
+    if name not in _JIT:
+        import numba
+
+        g = globals()
+        if name == "_clearance_rows":  # the helpers it calls, compiled into its globals
+            for h in ("_face", "_support", "_min_norm", "_seg_distance"):
+                g[h] = numba.njit(cache=True, nogil=True, error_model="numpy")(getattr(g[h], "py_func", g[h]))
+        _JIT[name] = numba.njit(cache=True, nogil=True, error_model="numpy")(g[name])
+    return _JIT[name]
+
+
+def outputs_batch(manipulator, joint_angles, tensions, status, skip=()):
+    """Every geometric and contact output of a closed-form solve, flagged rows NaN.
+
+    Parameters
+    ----------
+    manipulator : Manipulator
+        Two equal circles at every joint (:func:`supported`).
+    joint_angles : ndarray, shape (..., n_joints)
+        rad.
+    tensions : ndarray, shape (..., n_tendons)
+        N.
+    status : ndarray, shape (...)
+        Rows with ``status != 0`` give NaN everywhere.
+    skip : collection of str, optional
+        Outputs not to keep (computed into scratch arrays a chunk of rows at a time): the large ones of a large
+        batch (see :func:`skipped`).
+
+    Returns
+    -------
+    dict
+        ``disk_poses`` ``(..., n_disks, 4, 4)`` m, ``hole_positions`` ``(..., n_tendons, n_joints, 2, 3)`` m,
+        ``tendon_lengths`` ``(..., n_tendons)`` m, ``contact_forces`` and ``contact_moments``
+        ``(..., n_joints, 3)`` N and N m, ``contact_normal_forces`` and ``contact_tangential_forces``
+        ``(..., n_joints)`` N, ``required_contact_friction`` ``(..., n_joints)`` and ``in_contact_range``
+        ``(..., n_joints)`` bool; as ``vnlkit.Equilibrium``'s attributes of those names.
+
+    Examples
+    --------
+    >>> import numpy as np, vnlkit
+    >>> m = vnlkit.load("paper-1")
+    >>> out = outputs_batch(m, np.zeros(9), np.array([1.0, 1.0]), np.int8(0))
+    >>> round(float(out["disk_poses"][1, 2, 3]) * 1e3, 6), out["hole_positions"].shape
+    (18.0, (2, 9, 2, 3))
+    """
+    m = manipulator
+    J, H, X, L, l0 = _constants(m)
+    phi = np.asarray(joint_angles, float)
+    batch = phi.shape[:-1]
+    n, mt = m.n_joints, m.n_tendons
+    phi2 = _c(phi.reshape(-1, n), np.float64)
+    T2 = _c(np.asarray(tensions).reshape(-1, mt), np.float64)
+    B = phi2.shape[0]
+    st = _c(np.asarray(status).reshape(-1), np.int8)
+    shapes = ((n + 1, 4, 4), (mt, n, 2, 3), (mt,), (n, 3), (n, 3), (n,), (n,), (n,), (n,))
+    kept = [name not in skip for name in NAMES] if skip else None
+    flat = [np.empty((B,) + sh) for sh in shapes[:-1]] + [np.empty((B, n), dtype=np.bool_)]
+    if kept is not None:
+        flat = [o if keep else None for o, keep in zip(flat, kept)]
+    kernel = _compiled("_outputs_rows")
+    threads = 1 if B < 2 * _MIN_ROWS_PER_THREAD else min(_kernels.num_threads(), B // _MIN_ROWS_PER_THREAD)
+    if kept is None and threads <= 1:  # (the common case, without the machinery below)
+        kernel(phi2, T2, st, J, H, X, L, l0, *flat)
+        return {name: o.reshape(batch + o.shape[1:]) for name, o in zip(NAMES, flat)}
+
+    def run(a, e):
+        """Rows ``a:e``; the outputs not kept go to scratch arrays of :data:`_CHUNK` rows, a chunk at a time."""
+        if kept is None:
+            kernel(phi2[a:e], T2[a:e], st[a:e], J, H, X, L, l0, *(o[a:e] for o in flat))
+            return
+        scratch = [np.empty((min(_CHUNK, e - a),) + sh) if o is None else None for o, sh in zip(flat, shapes)]
+        for c in range(a, e, _CHUNK):
+            d = min(c + _CHUNK, e)
+            kernel(phi2[c:d], T2[c:d], st[c:d], J, H, X, L, l0,
+                   *(o[c:d] if o is not None else w[:d - c] for o, w in zip(flat, scratch)))
+
+    if threads <= 1:
+        run(0, B)
+    else:  # nogil: contiguous row ranges on threads
+        from concurrent.futures import ThreadPoolExecutor
+
+        edges = np.linspace(0, B, threads + 1).astype(int)
+        with ThreadPoolExecutor(threads) as pool:
+            for f in [pool.submit(run, a, e) for a, e in zip(edges[:-1], edges[1:])]:
+                f.result()
+    return {name: o.reshape(batch + o.shape[1:]) for name, o in zip(NAMES, flat) if o is not None}
+
+
+_CHUNK = 4096  # rows of the scratch arrays of outputs not kept
+#: a batch whose outputs would take more than this many bytes keeps only the large output asked for
+OUTPUT_BUDGET = 64 * 2**20
+
+
+def skipped(manipulator, rows, name):
+    """The large outputs (disk poses, hole positions) :func:`outputs_batch` should not keep when output ``name``
+    of ``rows`` rows is asked for: none if every output fits :data:`OUTPUT_BUDGET`, else the large ones but
+    ``name`` (the small ones, ~100 numbers a row, are always kept)."""
+    m = manipulator
+    n, mt = m.n_joints, m.n_tendons
+    if rows * 8 * (16 * (n + 1) + 6 * mt * n + 2 * mt + 10 * n) <= OUTPUT_BUDGET:
+        return ()
+    return tuple(k for k in ("disk_poses", "hole_positions") if k != name)
+
+
+#: the outputs of :func:`outputs_batch`, in order
+NAMES = ("disk_poses", "hole_positions", "tendon_lengths", "contact_forces", "contact_moments",
+         "contact_normal_forces", "contact_tangential_forces", "required_contact_friction", "in_contact_range")
+
+
+# ------------------------------------------------------------------------------ self-collision: compiled GJK
+_TOL = 1e-9  # vnlkit._feasibility.TOL (a test keeps them equal)
+_GJK_ITERS = 80  # vnlkit._feasibility._GJK_ITERS
+# the subsets of a simplex of up to 4 points (size, indices), as vnlkit._feasibility._SUBSETS
+_SUBSETS = np.array([[1, 0, 0, 0, 0], [1, 1, 0, 0, 0], [1, 2, 0, 0, 0], [1, 3, 0, 0, 0],
+                     [2, 0, 1, 0, 0], [2, 0, 2, 0, 0], [2, 0, 3, 0, 0], [2, 1, 2, 0, 0], [2, 1, 3, 0, 0],
+                     [2, 2, 3, 0, 0], [3, 0, 1, 2, 0], [3, 0, 1, 3, 0], [3, 0, 2, 3, 0], [3, 1, 2, 3, 0],
+                     [4, 0, 1, 2, 3]], dtype=np.int64)
+
+
+def clearance_supported(manipulator) -> bool:
+    """The compiled clearance serves this manipulator: numba is installed and no face is a sampled profile."""
+    if not _kernels.AVAILABLE:
+        return False
+    cache = manipulator.__dict__.setdefault("_kernel_cache", {})
+    if "clearance_supported" not in cache:
+        from ._faces import Profile
+
+        cache["clearance_supported"] = not any(isinstance(f, Profile) for pair in manipulator.faces for f in pair)
+    return cache["clearance_supported"]
+
+
+def _face(kd, p1, p2, p3, y):  # pragma: no cover - compiled
+    """Depth ``h(|y|)``, signed slope ``dh/dy`` and curvature ``d2h/dy2`` of a face at lateral offset ``y`` (as
+    ``_feasibility._Faces``; kind 0 flat, 1 circle of radius p1 with the tangent beyond p2 of slope p3, 2 ellipse
+    of half-axes p1, p2)."""
+    a = abs(y)
+    sg = -1.0 if y < 0 else 1.0
+    if kd == 1:
+        R = p1
+        ai = min(a, p2)
+        q = math.sqrt(max(R * R - ai * ai, 1e-300))
+        if a > ai:
+            return R - q + p3 * (a - ai), sg * p3, 0.0
+        return R - q, sg * ai / q, R * R / (q * q * q)
+    if kd == 2:
+        st = min(a / p1, 1.0)
+        ct = math.sqrt(max(1.0 - st * st, 1e-300))
+        h2 = (p2 / (p1 * p1)) / (ct * ct * ct) if st < 1.0 else 0.0
+        return p2 * (1.0 - ct), sg * (p2 / p1) * st / ct, h2
+    return 0.0, 0.0, 0.0
+
+
+def _support(D, i, R, o, d0, d1, d2, t0):  # pragma: no cover - compiled
+    """Support point of disk ``i`` (rotation ``R`` (3, 3), bottom apex ``o`` (3,)) in world direction ``d``.
+
+    As ``_feasibility._support``: on the top rim for ``d_z >= 0`` (disk frame), else the bottom one, at the
+    across-offset ``y`` maximising the concave ``f(y) = |a| sqrt(c^2 - y^2) + b y - |d_z| h(y)``: the root of
+    ``f'`` by Newton's method on the rim angle ``t`` (``y = c sin t``), safeguarded by bisection (the numpy
+    reference bisects on ``y`` to ``2c / 2^44``; here ``|dt| <= 1e-13``: ``c |dt| < 1e-15`` m), from ``t0``
+    if it is finite (the last answer of a GJK), else from the answer for a flat face.  Returns the world
+    point and ``t``.
+    """
+    l0 = R[0, 0] * d0 + R[1, 0] * d1 + R[2, 0] * d2
+    l1 = R[0, 1] * d0 + R[1, 1] * d1 + R[2, 1] * d2
+    l2 = R[0, 2] * d0 + R[1, 2] * d1 + R[2, 2] * d2
+    side = 1 if l2 >= 0 else 0
+    F = D[i, side]
+    kd, p1, p2, p3, ct, st, c, L = int(F[0]), F[1], F[2], F[3], F[4], F[5], F[6], F[7]
+    a = l0 * ct + l1 * st
+    b = -l0 * st + l1 * ct
+    dz = abs(l2)
+    aa = abs(a)
+    # the rim at angle t: along |a|'s side c cos t, across y = c sin t; g = df/dt, decreasing on [-pi/2, pi/2]
+    lo, hi = -0.5 * math.pi, 0.5 * math.pi
+    t = t0 if -0.5 * math.pi < t0 < 0.5 * math.pi else math.atan2(b, aa)  # (atan2: the answer for a flat face)
+    for _ in range(100):
+        ct_, st_ = math.cos(t), math.sin(t)
+        y = c * st_
+        _, h1, h2 = _face(kd, p1, p2, p3, y)
+        g = c * (-aa * st_ + (b - dz * h1) * ct_)
+        if g > 0:
+            lo = t
+        elif g < 0:
+            hi = t
+        else:
+            break
+        gp = c * (-aa * ct_ - (b - dz * h1) * st_) - dz * h2 * (c * ct_) ** 2
+        if gp < 0 and abs(g) <= -1e-13 * gp:  # the Newton step is below 1e-13
+            t -= g / gp
+            break
+        tn = t - g / gp if gp < 0 else 0.5 * (lo + hi)
+        if not (lo < tn < hi):
+            tn = 0.5 * (lo + hi)
+        if hi - lo <= 1e-13:
+            t = tn
+            break
+        t = tn
+    y = c * math.sin(t)
+    h, _, _ = _face(kd, p1, p2, p3, y)
+    xa = c * math.cos(t)
+    if a < 0:
+        xa = -xa
+    elif a == 0:
+        xa = 0.0
+    z = L - h if side == 1 else h
+    x0, x1 = xa * ct - y * st, xa * st + y * ct
+    return (R[0, 0] * x0 + R[0, 1] * x1 + R[0, 2] * z + o[0], R[1, 0] * x0 + R[1, 1] * x1 + R[1, 2] * z + o[1],
+            R[2, 0] * x0 + R[2, 1] * x1 + R[2, 2] * z + o[2], t)
+
+
+def _min_norm(P, npts, S, v):  # pragma: no cover - compiled
+    """Nearest point ``v`` (3,) to the origin of the hull of ``P[:npts]`` (as ``_feasibility._min_norm``): every
+    face of the simplex that holds the newest point ``P[npts - 1]`` tried, the nearest with all weights positive
+    kept; the points kept are moved to the front of ``P``.  Returns ``(number kept, inside)`` (inside: the
+    origin is in a tetrahedron).
+
+    (The numpy reference tries every face.  While GJK runs, the new support point ``w`` has ``v.w < |v|^2`` for
+    the last nearest point ``v`` of the kept points, so the segment from ``v`` to ``w`` comes nearer than every
+    face without ``w``: those cannot win.)"""
+    best = math.inf
+    bs = -1
+    inside = False
+    x0 = x1 = x2 = 0.0
+    for q in range(S.shape[0]):
+        k = S[q, 0]
+        if S[q, k] != npts - 1:  # faces hold the newest point (indices ascend: it is the last)
+            continue
+        i0 = S[q, 1]
+        p0, p1, p2 = P[i0, 0], P[i0, 1], P[i0, 2]
+        ok = True
+        if k == 1:
+            y0, y1, y2 = p0, p1, p2
+        elif k == 2:
+            e0, e1, e2 = P[S[q, 2], 0] - p0, P[S[q, 2], 1] - p1, P[S[q, 2], 2] - p2
+            ee = e0 * e0 + e1 * e1 + e2 * e2
+            ok = ee > 1e-30
+            t = -(e0 * p0 + e1 * p1 + e2 * p2) / (ee if ee > 0 else 1.0)
+            ok = ok and (1 - t > 0) and (t > 0)
+            y0, y1, y2 = p0 + t * e0, p1 + t * e1, p2 + t * e2
+        elif k == 3:
+            a0, a1, a2 = P[S[q, 2], 0] - p0, P[S[q, 2], 1] - p1, P[S[q, 2], 2] - p2
+            b0, b1, b2 = P[S[q, 3], 0] - p0, P[S[q, 3], 1] - p1, P[S[q, 3], 2] - p2
+            a11 = a0 * a0 + a1 * a1 + a2 * a2
+            a12 = a0 * b0 + a1 * b1 + a2 * b2
+            a22 = b0 * b0 + b1 * b1 + b2 * b2
+            r1 = -(a0 * p0 + a1 * p1 + a2 * p2)
+            r2 = -(b0 * p0 + b1 * p1 + b2 * p2)
+            det = a11 * a22 - a12 * a12
+            ok = det > 1e-12 * max(a11 * a22, 1e-300)
+            dd = det if det > 0 else 1.0
+            t1 = (r1 * a22 - r2 * a12) / dd
+            t2 = (a11 * r2 - a12 * r1) / dd
+            ok = ok and (1 - t1 - t2 > 0) and (t1 > 0) and (t2 > 0)
+            y0, y1, y2 = p0 + t1 * a0 + t2 * b0, p1 + t1 * a1 + t2 * b1, p2 + t1 * a2 + t2 * b2
+        else:
+            # columns e1, e2, e3; Cramer's rule for E t = -p0
+            a0, a1, a2 = P[1, 0] - p0, P[1, 1] - p1, P[1, 2] - p2
+            b0, b1, b2 = P[2, 0] - p0, P[2, 1] - p1, P[2, 2] - p2
+            c0, c1, c2 = P[3, 0] - p0, P[3, 1] - p1, P[3, 2] - p2
+            det = a0 * (b1 * c2 - b2 * c1) - b0 * (a1 * c2 - a2 * c1) + c0 * (a1 * b2 - a2 * b1)
+            scale = (math.sqrt(a0 * a0 + a1 * a1 + a2 * a2) * math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+                     * math.sqrt(c0 * c0 + c1 * c1 + c2 * c2))
+            ok = abs(det) > 1e-10 * max(scale, 1e-300)
+            if ok:
+                r0, r1, r2 = -p0, -p1, -p2
+                t1 = (r0 * (b1 * c2 - b2 * c1) - b0 * (r1 * c2 - r2 * c1) + c0 * (r1 * b2 - r2 * b1)) / det
+                t2 = (a0 * (r1 * c2 - r2 * c1) - r0 * (a1 * c2 - a2 * c1) + c0 * (a1 * r2 - a2 * r1)) / det
+                t3 = (a0 * (b1 * r2 - b2 * r1) - b0 * (a1 * r2 - a2 * r1) + r0 * (a1 * b2 - a2 * b1)) / det
+                ok = (1 - t1 - t2 - t3 > 0) and (t1 > 0) and (t2 > 0) and (t3 > 0)
+            y0, y1, y2 = 0.0, 0.0, 0.0
+        if not ok:
+            continue
+        d2 = y0 * y0 + y1 * y1 + y2 * y2
+        if d2 < best:
+            best = d2
+            bs = q
+            x0, x1, x2 = y0, y1, y2
+            inside = k == 4
+    v[0], v[1], v[2] = x0, x1, x2
+    if bs < 0:
+        return npts, False
+    k = S[bs, 0]
+    for e in range(k):  # the kept points to the front (indices ascending: a point never overwrites one unread)
+        j = S[bs, 1 + e]
+        for a in range(3):
+            P[e, a] = P[j, a]
+    return k, inside
+
+
+def _seg_distance(p0, d0, p1, d1, pts):  # pragma: no cover - compiled
+    """Distance between segments ``p0 + s d0`` and ``p1 + t d1`` (as ``_feasibility._segments_distance``); the
+    closest points into ``pts`` (6,)."""
+    r0, r1, r2 = p0[0] - p1[0], p0[1] - p1[1], p0[2] - p1[2]
+    a = d0[0] * d0[0] + d0[1] * d0[1] + d0[2] * d0[2]
+    e = d1[0] * d1[0] + d1[1] * d1[1] + d1[2] * d1[2]
+    f = d1[0] * r0 + d1[1] * r1 + d1[2] * r2
+    c = d0[0] * r0 + d0[1] * r1 + d0[2] * r2
+    b = d0[0] * d1[0] + d0[1] * d1[1] + d0[2] * d1[2]
+    den = a * e - b * b
+    s = min(max((b * f - c * e) / den, 0.0), 1.0) if den > 1e-20 * a * e else 0.0
+    t = (b * s + f) / e
+    if t < 0:
+        s = min(max(-c / a, 0.0), 1.0)
+    elif t > 1:
+        s = min(max((b - c) / a, 0.0), 1.0)
+    t = min(max(t, 0.0), 1.0)
+    q0 = p0[0] + s * d0[0] - p1[0] - t * d1[0]
+    q1 = p0[1] + s * d0[1] - p1[1] - t * d1[1]
+    q2 = p0[2] + s * d0[2] - p1[2] - t * d1[2]
+    for a in range(3):
+        pts[a] = p0[a] + s * d0[a]
+        pts[3 + a] = p1[a] + t * d1[a]
+    return math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
+
+
+def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks):  # pragma: no cover - compiled
+    """Pair clearances of rows of disk poses ``(B, n_disks, 4, 4)`` (centre frames), best first.
+
+    Per row: the capsule bounds of every pair (the clearance lies in ``[segment distance - c_i - c_j, segment
+    distance]``); then GJK steps, always on the open pair of smallest lower bound (its capsule bound or GJK's
+    certified separation, whichever is larger), until that bound exceeds both 0 and the smallest upper bound
+    of any pair less :data:`_TOL`: no open pair can then collide or be nearer than the best value by more than
+    the tolerance (and the pair holding that value is finished: its gap is at most :data:`_TOL`).  Finished pairs get their distance (GJK's
+    upper bound, at least the capsule bound) and gap in ``vals``/``gaps``, the rest NaN; pairs GJK found
+    overlapping are marked in ``overlap`` (their depth is the numpy EPA's), and counted: the return value.  ``steps[b]``: GJK steps taken;
+    ``clear[b]`` the smallest value (NaN in rows with a non-finite pose entry), ``disks[b, i]`` disk i is in a pair of value
+    ``<= 0`` (both before EPA: overlapping pairs count 0).
+    """
+    B, nd = poses.shape[0], poses.shape[1]
+    NP = pairs.shape[0]
+    Rs = np.empty((nd, 3, 3))
+    os_ = np.empty((nd, 3))
+    ax = np.empty((nd, 3))
+    lo = np.empty(NP)
+    key = np.empty(NP)
+    ub = np.empty(NP)
+    glb = np.empty(NP)
+    state = np.zeros(NP, dtype=np.int64)  # 0 untouched, 1 running, 2 finished
+    its = np.zeros(NP, dtype=np.int64)
+    npts = np.zeros(NP, dtype=np.int64)
+    P = np.empty((NP, 4, 3))
+    V = np.empty((NP, 3))
+    vn = np.empty(3)
+    hits = 0
+    TA = np.empty(NP)  # the last rim angles of the pair's supports (warm starts)
+    TB = np.empty(NP)
+    SA = np.empty((NP, 6))  # per pair: the closest points of the axis segments, A's then B's
+    for b in range(B):
+        for q in range(NP):
+            vals[b, q] = math.nan
+            gaps[b, q] = math.nan
+            overlap[b, q] = False
+        steps[b] = 0
+        for i in range(nd):
+            disks[b, i] = False
+        clear[b] = math.nan
+        finite = True
+        for i in range(nd):
+            for r in range(3):
+                for s in range(4):
+                    finite = finite and abs(poses[b, i, r, s]) < math.inf
+        if not finite:
+            continue
+        for i in range(nd):
+            L = D[i, 0, 7]
+            for r in range(3):
+                for s in range(3):
+                    Rs[i, r, s] = poses[b, i, r, s]
+                ax[i, r] = poses[b, i, r, 2] * L
+                os_[i, r] = poses[b, i, r, 3] - 0.5 * ax[i, r]
+        umin = math.inf
+        for q in range(NP):
+            i, j = pairs[q, 0], pairs[q, 1]
+            seg = _seg_distance(os_[i], ax[i], os_[j], ax[j], SA[q])
+            lo[q] = seg - D[i, 0, 6] - D[j, 0, 6]
+            key[q] = lo[q]
+            ub[q] = seg
+            umin = min(umin, seg)
+            state[q] = 0
+        while True:
+            p = -1
+            kmin = math.inf
+            for q in range(NP):
+                if state[q] != 2 and key[q] < kmin:
+                    kmin = key[q]
+                    p = q
+            if p < 0 or kmin > max(umin - _TOL, 0.0):
+                break
+            i, j = pairs[p, 0], pairs[p, 1]
+            if state[p] == 0:  # GJK from the axis segments' closest points (on the axes: a point of A - B)
+                v0, v1, v2 = SA[p, 0] - SA[p, 3], SA[p, 1] - SA[p, 4], SA[p, 2] - SA[p, 5]
+                if v0 * v0 + v1 * v1 + v2 * v2 == 0:
+                    v0 = 1e-6
+                TA[p] = math.nan
+                TB[p] = math.nan
+                P[p, 0, 0], P[p, 0, 1], P[p, 0, 2] = v0, v1, v2
+                V[p, 0], V[p, 1], V[p, 2] = v0, v1, v2
+                npts[p] = 1
+                ub[p] = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)  # GJK's own bound (umin keeps the capsule's too)
+                glb[p] = -math.inf
+                its[p] = 0
+                state[p] = 1
+            v0, v1, v2 = V[p, 0], V[p, 1], V[p, 2]
+            a0, a1, a2, TA[p] = _support(D, i, Rs[i], os_[i], -v0, -v1, -v2, TA[p])
+            c0, c1, c2, TB[p] = _support(D, j, Rs[j], os_[j], v0, v1, v2, TB[p])
+            w0, w1, w2 = a0 - c0, a1 - c1, a2 - c2
+            nv = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+            glb[p] = max(glb[p], (v0 * w0 + v1 * w1 + v2 * w2) / nv)
+            its[p] += 1
+            steps[b] += 1
+            finished = ub[p] - glb[p] <= _TOL
+            if not finished:
+                k = npts[p]
+                P[p, k, 0], P[p, k, 1], P[p, k, 2] = w0, w1, w2
+                kept, inside = _min_norm(P[p], k + 1, S, vn)
+                nn = math.sqrt(vn[0] * vn[0] + vn[1] * vn[1] + vn[2] * vn[2])
+                npts[p] = kept
+                V[p, 0], V[p, 1], V[p, 2] = vn[0], vn[1], vn[2]
+                ub[p] = min(ub[p], nn)
+                finished = ub[p] - glb[p] <= _TOL  # (the next step would stop at once)
+                if inside or nn <= 1e-15:
+                    overlap[b, p] = True
+                    hits += 1
+                    finished = True
+            key[p] = max(lo[p], glb[p])
+            umin = min(umin, ub[p])
+            if finished or its[p] >= _GJK_ITERS:
+                state[p] = 2
+                gaps[b, p] = ub[p] - glb[p]
+                vals[b, p] = max(ub[p], lo[p])
+                if overlap[b, p]:
+                    vals[b, p] = 0.0
+                    umin = min(umin, 0.0)
+        best = math.inf
+        for q in range(NP):
+            v = vals[b, q]
+            if v == v:
+                best = min(best, v)
+                if v <= 0:
+                    disks[b, pairs[q, 0]] = True
+                    disks[b, pairs[q, 1]] = True
+        clear[b] = best
+    return hits
+
+
+def clearance_batch(D, pairs, poses):
+    """Compiled pair clearances of rows of disk poses: ``(values (B, P), gaps (B, P), overlap (B, P) bool,
+    GJK steps (B,), clearance (B,), colliding disks (B, n_disks) bool, number of overlapping pairs)``; values
+    NaN where a pair was not needed (see :func:`_clearance_rows`) or a pose entry of the row is not finite;
+    overlapping pairs hold 0 (their depth is EPA's, left to the caller, as are the clearances of their rows).
+    A row without pairs: clearance inf.
+
+    ``D`` ``(n_disks, 2, 8)``: per disk and end face (0 bottom, 1 top) the face's kind and three parameters (as
+    ``vnlkit._feasibility._face_params``), cos and sin of its joint's orientation, the disk's radius and length
+    (``_feasibility._disk_table``); ``pairs`` ``(P, 2)`` int64 (``_feasibility.disk_pairs``); ``poses``
+    ``(B, n_disks, 4, 4)``: ``world_T_disk`` (the disks' centre frames) of :func:`vnlkit.disk_poses`.
+    """
+    poses = _c(poses, np.float64)
+    B = poses.shape[0]
+    NP = pairs.shape[0]
+    vals, gaps = np.empty((B, NP)), np.empty((B, NP))
+    overlap = np.empty((B, NP), dtype=np.bool_)
+    steps = np.empty(B, dtype=np.int64)
+    clear = np.empty(B)
+    disks = np.empty((B, poses.shape[1]), dtype=np.bool_)
+    kernel = _compiled("_clearance_rows")
+    threads = 1 if B < 2 * _MIN_CLEARANCE_ROWS else min(_kernels.num_threads(), B // _MIN_CLEARANCE_ROWS)
+    if threads <= 1:
+        hits = kernel(poses, D, pairs, _SUBSETS, vals, gaps, overlap, steps, clear, disks)
+    else:
+        from concurrent.futures import ThreadPoolExecutor
+
+        edges = np.linspace(0, B, threads + 1).astype(int)
+        with ThreadPoolExecutor(threads) as pool:
+            parts = [pool.submit(kernel, poses[a:e], D, pairs, _SUBSETS, vals[a:e], gaps[a:e],
+                                 overlap[a:e], steps[a:e], clear[a:e], disks[a:e])
+                     for a, e in zip(edges[:-1], edges[1:])]
+            hits = sum(f.result() for f in parts)
+    return vals, gaps, overlap, steps, clear, disks, hits
+
+
+_MIN_CLEARANCE_ROWS = 200
