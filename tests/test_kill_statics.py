@@ -212,3 +212,38 @@ def test_closed_form_names_a_wrong_tension_shape():
         with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to have shape \(\.\.\., 2\), got "
                            + shape.replace("(", r"\(").replace(")", r"\)") + "$"):
             closed_form_angles(m, bad, kernel="numpy")
+
+
+def test_span_forces_are_the_world_spans_seen_from_disk_k():
+    """The points and directions of ``span_forces`` (disk k's paper frame: the disk frame turned by theta_k
+    about its axis) mapped to the world equal the hole exits of the kinematics and the unit vector from the
+    upper hole to the lower one; the contact point is the contact line's centre of ``_contact_frames``."""
+    from vnlkit._kinematics import _contact_frames
+
+    for m in (_mixed(), random_manipulator(np.random.default_rng(12), n_joints=4, n_tendons=3)):
+        phi = np.random.default_rng(13).uniform(-0.4, 0.4, m.n_joints)
+        f, r_tb, r_cb = span_forces(m, phi)
+        D = vnlkit.disk_poses(m, phi)[1:]  # disk k = 1..n
+        th = m.joint_orientations
+        Rz = np.zeros((m.n_joints, 3, 3))
+        Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = (np.cos(th), -np.sin(th), np.sin(th),
+                                                                            np.cos(th), 1.0)
+        R = D[:, :3, :3] @ Rz
+        holes = vnlkit.hole_positions(m, phi)  # (m, n, 2, 3): [.., 0] on disk k-1's top, [.., 1] on disk k
+        for j, k in zip(*np.nonzero(m.crossing)):
+            np.testing.assert_allclose(R[k] @ r_tb[j, k] + D[k, :3, 3], holes[j, k, 1], rtol=0, atol=1e-15)
+            span = holes[j, k, 0] - holes[j, k, 1]
+            g = np.linalg.norm(span)  # a short span: its direction from two points each known to ~1e-15 m
+            np.testing.assert_allclose(R[k] @ f[j, k], span / g, rtol=0, atol=1e-12 + 1e-14 / g)
+        c = _contact_frames(m, phi)[5]
+        np.testing.assert_allclose(np.einsum("kab,kb->ka", R, r_cb) + D[:, :3, 3], c, rtol=0, atol=1e-15)
+
+
+def test_numpy_face_roots_converge_like_newton():
+    """From the scan's cell (about range/128 wide), Newton converges quadratically: 6 iterations reach the
+    root to round-off, where bisection alone would still be 1e-4 rad off."""
+    m = _mixed()
+    T = np.array([[2.0, 0.7, 0.4], [0.3, 0.2, 1.9]])
+    full = decoupled_angles(m, T, kernel="numpy")[0]
+    six = decoupled_angles(m, T, kernel="numpy", max_iter=6)[0]
+    np.testing.assert_allclose(six, full, rtol=0, atol=1e-13)
