@@ -45,7 +45,7 @@ def _constants(m):
     """Per-manipulator arrays of :func:`_outputs_rows` (cached on the manipulator)."""
     cache = m.__dict__.setdefault("_kernel_cache", {})
     if "outputs" not in cache:
-        from ._statics import _bottom_holes
+        from ._statics import _frames
 
         X = m.crossing
         n = m.n_joints
@@ -53,8 +53,9 @@ def _constants(m):
         # per joint: cos theta, sin theta, r, the contact-range bound
         J = np.stack([np.cos(th), np.sin(th), m.curve_radii, np.broadcast_to(m.contact_range, th.shape)], axis=1)
         tau, d = m.tendon_angles, m.tendon_offsets
-        # per tendon and joint: hole x, y (apex frames), lower depth, upper depth, cos psi, bottom hole in disk k's
-        # paper frame (x, y, z) (zero where the tendon does not cross), sin psi
+        # per tendon and joint: hole x, y (apex frames), lower depth, upper depth, cos psi, the hole's offset along
+        # joint k's rolling axis (x in disk k's paper frame; zero where the tendon does not cross: the contact
+        # moment's arm, vnlkit._statics.contact_loads), two unused slots, sin psi
         H = np.zeros((m.n_tendons, n, 9))
         H[..., 0] = (d * np.cos(tau))[:, None]
         H[..., 1] = (d * np.sin(tau))[:, None]
@@ -62,7 +63,7 @@ def _constants(m):
         H[..., 3] = m.face_depths[..., 1]
         H[..., 4] = np.cos(m.span_angles)
         H[..., 8] = np.sin(m.span_angles)
-        H[..., 5:8] = _bottom_holes(m) * X[..., None]
+        H[..., 5] = _frames(m)[0] * X
         cache["outputs"] = (np.ascontiguousarray(J), np.ascontiguousarray(H), np.ascontiguousarray(X),
                             np.ascontiguousarray(m.disk_lengths, dtype=float),
                             np.ascontiguousarray(_straight(m)))
