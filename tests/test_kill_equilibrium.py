@@ -1,0 +1,146 @@
+"""Mutation survivors of ``vnlkit._equilibrium`` (scripts/mutation): every output of a result against the
+free functions that compute it, in any reading order, with the flagged-row rule.
+
+Expected values: the kinematics (``vnlkit.disk_poses``, ``hole_positions``, ``tendon_lengths``, ...), the
+contact loads (``_statics.contact_loads``, ``_loads.loaded_contacts``), the contact split of
+``_feasibility.contact_feasibility`` and ``_loads.stability`` -- numpy paths, separate from the compiled pass
+that serves the result; the flagged-row rule of docs/conventions.md; the repr's wording is the module's.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import vnlkit
+from vnlkit import Circle, Ellipse, Loads, Status
+from vnlkit._feasibility import contact_feasibility
+from vnlkit._loads import loaded_contacts, stability
+from vnlkit._statics import contact_loads
+from vnlkit._tensions import STATUS_MESSAGES
+
+ORDERS = [("disk_poses", "hole_positions", "tendon_lengths", "contact_forces", "contact_moments"),
+          ("contact_moments", "tendon_lengths", "contact_forces", "hole_positions", "disk_poses"),
+          ("contact_normal_forces", "required_contact_friction", "disk_poses", "contact_forces")]
+
+
+def _faces(m):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", vnlkit.GeometryWarning)
+        return m.replace(faces=[(Ellipse(0.0065, 0.005), Circle(0.007))] * m.n_joints,
+                         disk_lengths=m.disk_lengths + 0.004)
+
+
+def _reference(m, T, phi, bad, contacts=None):
+    good = np.where(bad[..., None], np.nan, phi)
+    f, M = contact_loads(m, np.nan_to_num(T), np.nan_to_num(phi)) if contacts is None else contacts
+    f, M = np.where(bad[..., None, None], np.nan, f), np.where(bad[..., None, None], np.nan, M)
+    n, t, mu = contact_feasibility(m, f, good)
+    out = {"disk_poses": vnlkit.disk_poses(m, good), "hole_positions": vnlkit.hole_positions(m, good),
+            "tendon_lengths": vnlkit.tendon_lengths(m, good), "contact_forces": f, "contact_moments": M,
+            "tendon_length_changes": vnlkit.tendon_length_changes(m, good), "tip_pose": vnlkit.tip_pose(m, good),
+            "contact_normal_forces": n, "contact_tangential_forces": t, "required_contact_friction": mu}
+    for v in out.values():  # the rule: NaN in every float output of a flagged row (the base disk's pose too)
+        v[bad] = np.nan
+    return out
+
+
+@pytest.mark.parametrize("order", ORDERS)
+@pytest.mark.parametrize("faces", [False, True])
+def test_every_output_equals_its_free_function_in_any_order(order, faces):
+    m = vnlkit.load("paper-6")
+    m = _faces(m) if faces else m
+    T = np.random.default_rng(4).uniform(0.2, 3.0, (2, 3, 8))
+    T[0, 1, 2] = -1.0
+    T[1, 2] = 0.0
+    res = vnlkit.solve(m, T)
+    bad = res.status != 0
+    assert bad.tolist() == [[False, True, False], [False, False, True]]
+    ref = _reference(m, T, res.joint_angles, bad)
+    for name in order + tuple(ref):
+        got = getattr(res, name)
+        assert got.shape == ref[name].shape, name
+        # round-off of sums of it: the contact outputs are combinations of the contact forces (up to 14 N here)
+        of = ref["contact_forces"] if name.startswith("contact") else ref[name]
+        scale = np.nanmax(np.abs(of[np.isfinite(of)]), initial=1.0)
+        np.testing.assert_allclose(got, ref[name], rtol=0, atol=1e-13 * scale, err_msg=name)
+        assert np.isnan(got[bad]).all(), name
+        assert getattr(res, name) is got  # stored: the second read is the same array
+    assert res.in_contact_range.shape == (2, 3, 9) and not res.in_contact_range[bad].any()
+    np.testing.assert_array_equal(res.in_contact_range[~bad], np.abs(res.joint_angles[~bad]) <= m.contact_range)
+    sep = res.contact_separates
+    np.testing.assert_array_equal(sep, ref["contact_normal_forces"] < 0)
+    assert not sep[bad].any()
+    np.testing.assert_array_equal(res.feasible, res.valid & res.in_contact_range.all(-1) & ~res.collides
+                                  & ~sep.any(-1))
+    assert res.feasible[~bad].all() and not res.feasible[bad].any()
+    assert res.shape == (2, 3) and res.valid.tolist() == (~bad).tolist()
+
+
+def test_solver_given_contacts_are_used_and_the_geometry_is_still_compiled():
+    m = vnlkit.load("paper-6")
+    T = np.random.default_rng(5).uniform(0.2, 3.0, (3, 8))
+    loads = Loads(tip_force=(0.02, 0.0, -0.01))
+    res = vnlkit.solve(m, T, loads=loads)
+    f, M = loaded_contacts(m, T, res.joint_angles, loads)
+    ref = _reference(m, T, res.joint_angles, res.status != 0, contacts=(f, M))
+    for name in ("contact_forces", "contact_moments", "contact_normal_forces", "required_contact_friction",
+                 "disk_poses", "tendon_lengths"):
+        of = ref["contact_forces"] if name.startswith("contact") else ref[name]
+        scale = np.nanmax(np.abs(of[np.isfinite(of)]), initial=1.0)
+        np.testing.assert_allclose(getattr(res, name), ref[name], rtol=0, atol=1e-13 * scale, err_msg=name)
+    # the tendons-only contact loads differ: the result used the loaded ones
+    assert np.abs(res.contact_forces - contact_loads(m, T, res.joint_angles)[0]).max() > 1e-3
+    st, ev = stability(m, T, res.joint_angles, loads)
+    np.testing.assert_array_equal(res.stable, st)
+    np.testing.assert_allclose(res.min_eigenvalue, ev, rtol=1e-12)
+
+
+def test_stability_uses_the_loads_only_when_there_are_some():
+    m = vnlkit.load("paper-6")
+    T = np.random.default_rng(6).uniform(0.2, 3.0, 8)
+    res = vnlkit.solve(m, T, loads=Loads())
+    st, ev = stability(m, T, res.joint_angles, None)
+    assert bool(res.stable) == bool(st) and float(res.min_eigenvalue) == pytest.approx(float(ev), rel=1e-12)
+    bad = vnlkit.solve(m, np.stack([T, -T]))
+    assert bad.stable.tolist() == [True, False] and np.isnan(bad.min_eigenvalue[1])
+
+
+def test_frictionless_results_have_no_friction_fields():
+    m = vnlkit.load("paper-6")
+    T = np.random.default_rng(7).uniform(0.2, 3.0, (2, 8))
+    res = vnlkit.solve(m, T)
+    assert res.friction is None and res.sliding is None
+    np.testing.assert_array_equal(res.span_tensions, np.where(m.crossing, T[..., None], 0.0))
+    for name in ("slip", "actuator_work", "dissipation"):
+        with pytest.raises(AttributeError, match=rf"^`{name}` belongs to vnlkit.solve_path results$"):
+            getattr(res, name)
+    fr = vnlkit.solve(m, T, friction=0.2)
+    np.testing.assert_allclose(fr.friction, 0.2)
+    assert fr.sliding.shape == (2, 8) and fr.span_tensions.shape == (2, 8, 9)
+
+
+def test_repr_says_what_the_result_is():
+    m = vnlkit.load("paper-1")
+    one = vnlkit.solve(m, [2.0, 1.0])
+    deg = np.array2string(np.degrees(one.joint_angles), precision=3)
+    assert repr(one) == f"Equilibrium(paper-1, closed_form, valid, joint angles (deg) {deg})"
+    batch = vnlkit.solve(m, [[2.0, 1.0], [-1.0, 1.0], [1.0, 1.0]])
+    assert repr(batch) == "Equilibrium(paper-1, closed_form, batch (3,), 2 of 3 rows valid)"
+    loaded = vnlkit.solve(m, [[2.0, 1.0]], loads=Loads(tip_force=(0.0, 0.01, 0.0)))
+    assert repr(loaded) == (f"Equilibrium(paper-1, loaded, batch (1,), 1 of 1 rows valid, converged True, "
+                            f"residual <= {np.nanmax(loaded.residual):.1e} N m)")
+    c = 0.00535
+    narrow = vnlkit.Manipulator(disk_lengths=np.array([0.0085, 0.0137]) + 4 * c, disk_radii=np.array([0.0053, c]),
+                                joint_orientations=np.array([0.0]), curve_radii=np.array([0.00645]),
+                                tendon_angles=np.array([np.pi / 2, -np.pi / 2]),
+                                tendon_offsets=np.array([0.0025, 0.005]), tendon_end_disks=np.array([1, 1]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", vnlkit.GeometryWarning)
+        narrow = narrow.replace(faces=[(Ellipse(0.0125, 0.0238), Ellipse(0.0101, 0.0246))])
+    out = vnlkit.solve(narrow, [0.0, 3.0])  # beyond the contact range (tests/test_kill_frictionless.py)
+    assert int(out.status) == Status.OUT_OF_CONTACT_RANGE
+    assert repr(out) == (f"Equilibrium(manipulator, decoupled, invalid "
+                         f"({STATUS_MESSAGES[Status.OUT_OF_CONTACT_RANGE]}))")
