@@ -124,3 +124,16 @@ def test_errors_name_the_slack_joint_its_tendons_and_other_codes_by_their_messag
     res = vnlkit.solve_displacements(m, D, kernel="numpy", max_iter=1)
     assert res.status.tolist() == [Status.SLACK_JOINT, Status.OK, Status.NOT_CONVERGED]
     assert res.errors() == [((0,), msg), ((2,), STATUS_MESSAGES[Status.NOT_CONVERGED])]
+
+
+def test_round_off_slack_under_zero_loads_is_the_load_free_rule():
+    # tests/test_actuation_roundoff.py's case (paper-4, k = 2 N/mm, T0 = 0.5 N, the MuJoCo cross-check): every
+    # tendon ends at its round-off floor. `Loads()` applies nothing, so the load-free rule holds (docs/model.md
+    # section 7, "Slack"): the slack tensions are 0 N, not NaN as under real loads
+    m = vnlkit.load("paper-4")
+    m = m.replace(tendon_stiffnesses=np.full(8, 2e3), tendon_pretensions=np.full(8, 0.5))
+    D = np.array([1, -1, -1, -1, -2, -2, -2, -2]) * 1e-3
+    for kernel in ("auto", "numpy"):
+        res = vnlkit.solve_displacements(m, D[None], loads=vnlkit.Loads(), kernel=kernel)
+        assert res.status.tolist() == [Status.SLACK_JOINT]
+        assert (res.tensions[0] == 0).all() and res.slack[0].all()
