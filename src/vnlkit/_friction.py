@@ -506,45 +506,31 @@ class _PathStep:
         return np.where(taut, self.k * e, 0.0), np.where(taut, self.k, 0.0)
 
     def terms(self, phi, T, ell_p, D_p):
+        """The return mapping at ``phi``: span tensions, log ratios, slip states, distal lengths, actuator tensions."""
         m, mu = self.m, self.mu
         X = m.crossing
         A, dA = edge_turns(m, phi)
-        b, d_bot, d_top = _disk_turns(A, dA)
-        g, g1, g2 = _faces.span_terms(m, phi)
+        b = _disk_turns(A, dA)[0]
+        g, g1, _ = _faces.span_terms(m, phi)
         D = _distal(m, g)
         u = ell_p + (D - D_p) / self.eta
         lo, hi = -mu[:, None] * b, mu[:, None] * b
         ell = np.where(X, np.clip(u, lo, hi), 0.0)
         # sliding where the trial ratio passes a bound by more than round-off (a slide of ~1e-15 eta / 1e-6 m)
         state = np.where(X, np.where(u < lo - 1e-9, 1, np.where(u > hi + 1e-9, -1, 0)), 0).astype(np.int8)
-        Ta, kt = self.actuator(T, g)
-        ratio = np.where(X, np.exp(np.cumsum(ell, axis=-1)), 0.0)
-        t = Ta[:, None] * ratio
-        return dict(A=A, dA=dA, b=b, d_bot=d_bot, d_top=d_top, g=g, g1=g1, g2=g2, D=D, u=u, ell=ell,
-                    state=state, t=t, Tact=Ta, kt=kt, ratio=ratio)
+        Ta, _ = self.actuator(T, g)
+        t = Ta[:, None] * np.where(X, np.exp(np.cumsum(ell, axis=-1)), 0.0)
+        return dict(g1=g1, D=D, ell=ell, state=state, t=t, Tact=Ta)
 
     def residual(self, phi, T, ell_p, D_p):
-        m, n = self.m, self.m.n_joints
+        """The joints' balance ``G (n,)`` at the return-mapped ratios, and the step's terms (the state read out
+        after a solve; the Newton system is :meth:`system`)."""
+        m = self.m
         q = self.terms(phi, T, ell_p, D_p)
-        t, g1, g2, st = q["t"], q["g1"], q["g2"], q["state"]
-        # d ell_ji / d phi_l: stuck -> (1/eta) dD_ji/dphi_l = g'_jl / eta (l >= i); at a bound -> -+ mu db_ji/dphi_l
-        stuck = (st == 0) & m.crossing & (q["b"] > 0) & (self.mu[:, None] > 0)
-        dl = stuck[..., None] * (g1[:, None, :] * self.upper[None]) / self.eta  # (m, i, l)
-        sgn = np.where(st == 1, -1.0, np.where(st == -1, 1.0, 0.0)) * self.mu[:, None]
-        idx = np.arange(n)
-        dl[:, idx, idx] += sgn * q["d_top"]
-        dl[:, idx[1:], idx[:-1]] += (sgn * q["d_bot"])[:, 1:]
-        dL = np.cumsum(dl, axis=1)  # d log t_jk / d phi_l
-        G = np.einsum("jk,jk->k", t, g1)
-        J = np.einsum("jk,jkl->kl", t * g1, dL)
-        J[idx, idx] += np.einsum("jk,jk->k", t, g2)
-        if q["kt"] is not None:  # elastic: d T_j / d phi_l = k_j g'_jl where taut
-            J += np.einsum("jk,jl->kl", q["ratio"] * g1 * q["kt"][:, None], g1)
+        G = np.einsum("jk,jk->k", q["t"], q["g1"])
         if self.loads is not None:
-            Q, DQ, _, _ = _loads.generalized_forces(m, self.loads, phi)
-            G = G - Q
-            J = J - DQ
-        return G, J, q
+            G = G - _loads.generalized_forces(m, self.loads, phi, jacobian=False)[0]
+        return G, q
 
     def system(self, z, T, ell_p, D_p, scale):
         """The step as a mixed complementarity problem in ``z = (phi, l)``, scaled, and its Jacobian.
@@ -710,7 +696,7 @@ def solve_path(manipulator, tensions=None, displacements=None, *, loads=None, fr
         z0 = np.concatenate([phi0, ell0.ravel()])
         z, c, it, rr = _newton(fun, z0[None], np.array([tl]), max_iter=max_iter)
         x = z[0, :n]
-        G, _, q = step.residual(x, In, ell0, D0)
+        G, q = step.residual(x, In, ell0, D0)
         return x, bool(c[0]), int(it[0]), float(np.max(np.abs(G))), q
 
     def restart(In):
