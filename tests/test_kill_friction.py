@@ -1,0 +1,60 @@
+"""Mutation survivors of ``vnlkit._friction`` (scripts/mutation), each killed by a small check.
+
+Expected values: docs/model.md section 8 -- the capstan law on a sliding branch ``t_jk = T_j exp(-s_j mu_j beta_jk)``
+with, for two equal circles, ``beta_jk = sum_{i<k} |phi_i| + |phi_k|/2`` (computed by hand here), and disk i's
+capstan turn ``b_ji = a_U(joint i) + a_L(joint i+1)`` from the edge turns.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import vnlkit
+from vnlkit import _friction
+
+
+def test_branch_span_tensions_are_the_capstan_law_by_hand():
+    m = vnlkit.load("paper-2")  # equal circles; tendons 0-3 cross every joint
+    rng = np.random.default_rng(4)
+    phi = rng.uniform(-0.3, 0.3, (3, m.n_joints))  # a batch of 3 shapes
+    T = rng.uniform(0.5, 3.0, (3, m.n_tendons))
+    mu = np.array([0.1, 0.2, 0.05, 0.3])
+    s = np.array([1.0, -1.0, 1.0, -1.0])
+    t = _friction.branch_span_tensions(m, T, phi, mu, s)
+    a = np.abs(phi)
+    beta = np.cumsum(a, axis=-1) - a / 2  # sum_{i<k} |phi_i| + |phi_k| / 2
+    want = T[..., None] * np.exp(-(s * mu)[:, None] * beta[:, None, :])
+    np.testing.assert_allclose(t, np.where(m.crossing, want, 0.0), rtol=1e-13)
+    # one coefficient and one direction for every tendon broadcast the same way
+    np.testing.assert_allclose(_friction.branch_span_tensions(m, T, phi, 0.2, -1.0),
+                               T[..., None] * np.exp(0.2 * beta[:, None, :]) * m.crossing, rtol=1e-13)
+    # a tendon that stops early carries nothing beyond its knot
+    p6 = vnlkit.load("paper-6")
+    t6 = _friction.branch_span_tensions(p6, np.ones(8), np.full(p6.n_joints, 0.1), 0.1, 1.0)
+    assert (t6[~p6.crossing] == 0).all() and (t6[p6.crossing] > 0).all()
+
+
+def test_disk_turns_are_the_upper_edge_below_plus_the_lower_edge_above():
+    # mixed faces: the lower and upper edge turns (and rates) of one joint differ
+    m = vnlkit.load("paper-2")
+    m = m.replace(faces=tuple((vnlkit.Ellipse(6.5e-3, 4e-3), vnlkit.Circle(7e-3)) for _ in range(m.n_joints)))
+    phi = np.linspace(-0.25, 0.3, m.n_joints)
+    A, dA = vnlkit.edge_turns(m, phi)
+    assert np.abs(A[..., 0] - A[..., 1]).max() > 1e-3 and np.abs(dA[..., 0] - dA[..., 1]).max() > 1e-3
+    b, d_bottom, d_top = _friction._disk_turns(A, dA)
+    n = m.n_joints
+    for i in range(n):  # disk i: the upper edge of joint i (none for the base, i = 0), the lower edge of joint i+1
+        np.testing.assert_array_equal(b[:, i], A[:, i, 0] + (A[:, i - 1, 1] if i else 0.0))
+        np.testing.assert_array_equal(d_bottom[:, i], dA[:, i - 1, 1] if i else 0.0)
+        np.testing.assert_array_equal(d_top[:, i], dA[:, i, 0])
+
+
+def test_the_private_path_with_displacements_is_the_public_one():
+    # _friction.solve_path hands displacements to vnlkit.solve_path (which checks them and knows the tendons)
+    m = vnlkit.load("paper-1").replace(tendon_stiffnesses=[5e3, 5e3], tendon_pretensions=[1.0, 1.0])
+    d = np.stack([np.linspace(0, 2e-4, 3), np.zeros(3)], axis=-1)
+    a = _friction.solve_path(m, displacements=d, friction=0.1, kernel="numpy")  # (numpy: no compile)
+    b = vnlkit.solve_path(m, displacements=d, friction=0.1, kernel="numpy")
+    assert type(a) is type(b)
+    np.testing.assert_array_equal(a.joint_angles, b.joint_angles)
+    np.testing.assert_array_equal(a.tensions, b.tensions)
