@@ -58,3 +58,34 @@ def test_the_private_path_with_displacements_is_the_public_one():
     assert type(a) is type(b)
     np.testing.assert_array_equal(a.joint_angles, b.joint_angles)
     np.testing.assert_array_equal(a.tensions, b.tensions)
+    # and the actuator tensions follow the law, max(0, T0 + k (delta + dl(phi))) (docs/model.md section 7)
+    want = np.maximum(0.0, 1.0 + 5e3 * (d + vnlkit.tendon_length_changes(m, b.joint_angles)))
+    np.testing.assert_allclose(b.tensions, want, rtol=1e-12)
+
+
+def test_the_numpy_paths_slip_states_sit_at_their_capstan_bounds():
+    # paper-6: tendons 1, 3, 5, 7 end on disk 6 (no ratio, no slip beyond it); tendon 0 pulled 1 -> 2 N and back,
+    # so holes slide both ways and stick at the reversal. docs/model.md section 8: disk i's log ratio l_ji lies in
+    # [-mu b_ji, mu b_ji], at the lower bound where the hole slides toward the actuator (+1), at the upper where
+    # it slides away (-1); for equal circles b_ji = |phi_i|/2 + |phi_(i+1)|/2 (by hand here, phi_0 = 0)
+    m = vnlkit.load("paper-6")
+    mu = 0.1
+    up = np.linspace(1.0, 2.0, 4)
+    T = np.ones((7, 8))
+    T[:, 0] = np.r_[up, up[::-1][1:]]
+    res = vnlkit.solve_path(m, T, friction=mu, kernel="numpy")
+    ell, slip = res._extra["path"].log_ratios, res.slip
+    assert {-1, 0, 1} <= set(np.unique(slip).tolist())
+    X = m.crossing
+    half = np.abs(res.joint_angles) / 2
+    b = half + np.concatenate([np.zeros((7, 1)), half[:, :-1]], axis=-1)  # (steps, disks 0..n-1)
+    lo, hi = -mu * b[:, None, :], mu * b[:, None, :]
+    state = slip[..., 0]  # disk i's capstan, seen at the lower edge of joint i+1
+    np.testing.assert_array_equal(slip[:, :, :-1, 1], np.where(X[:, 1:], state[:, :, 1:], 0))
+    assert (ell[:, ~X] == 0).all() and (state[:, ~X] == 0).all()
+    tol = 1e-12
+    assert (np.abs(np.where(state == 1, ell - lo, 0)) <= tol).all()
+    assert (np.abs(np.where(state == -1, ell - hi, 0)) <= tol).all()
+    inside = (ell >= lo - tol) & (ell <= hi + tol)
+    assert inside[:, X].all()
+    assert ((state == 1) | (state == -1))[:, X].any() and (state == 0)[:, X].any()
