@@ -85,10 +85,10 @@ def test_displacements_for_tip_are_the_inverse_law_at_the_tip_solution():
     pose = vnlkit.tip_pose(m, phi)
     k, T0 = np.array([3e3, 1.5e3]), np.array([0.7, 1.3])
     for R in (None, pose[:3, :3]):
-        sol = vnlkit.displacements_for_tip(m, pose[:3, 3], R, stiffnesses=k, pretensions=T0)  # min_tension 0.1
-        ref = vnlkit.tensions_for_tip(m, pose[:3, 3], R, min_tension=0.1)
+        sol = vnlkit.displacements_for_tip(m, pose[:3, 3], R, 0.25, stiffnesses=k, pretensions=T0)
+        ref = vnlkit.tensions_for_tip(m, pose[:3, 3], R, min_tension=0.25)
         np.testing.assert_allclose(sol.tensions, ref.tensions, rtol=1e-12)
-        assert sol.tensions.min() == pytest.approx(0.1, abs=1e-12)
+        assert sol.tensions.min() == pytest.approx(0.25, abs=1e-12)
         np.testing.assert_allclose(sol.joint_angles, ref.joint_angles, rtol=0, atol=1e-15)
         np.testing.assert_allclose(sol.displacements, (ref.tensions - T0) / k
                                    - vnlkit.tendon_length_changes(m, ref.joint_angles), rtol=1e-12)
@@ -96,6 +96,11 @@ def test_displacements_for_tip_are_the_inverse_law_at_the_tip_solution():
         assert (sol.position_error, sol.orientation_error, sol.reachable) == (
             ref.position_error, ref.orientation_error, ref.reachable)
         assert sol.reachable and sol.position_error < 1e-9
+    # the options go to tensions_for_tip: a cap below the tensions the pose needs
+    capped = vnlkit.displacements_for_tip(m, pose[:3, 3], None, 0.25, max_tension=0.26)
+    ref = vnlkit.tensions_for_tip(m, pose[:3, 3], None, 0.25, max_tension=0.26)
+    np.testing.assert_allclose(capped.tensions, ref.tensions, rtol=1e-12)
+    assert capped.tensions.max() <= 0.26 + 1e-12 and sol.tensions.max() > 0.26
     # the file's parameters by default; its loads too, `Loads()` for none (one joint: any angle is held)
     m = planar(1)
     pose = vnlkit.tip_pose(m, [-0.1])
