@@ -89,3 +89,14 @@ def test_the_numpy_paths_slip_states_sit_at_their_capstan_bounds():
     inside = (ell >= lo - tol) & (ell <= hi + tol)
     assert inside[:, X].all()
     assert ((state == 1) | (state == -1))[:, X].any() and (state == 0)[:, X].any()
+
+
+def test_the_numpy_paths_reported_residual_is_the_balance_with_loads():
+    # each step solves sum_j t_jk g'_jk = Q_k (docs/model.md section 8): the reported residual of that balance is
+    # at the solver's tolerance (1e-12 of the scale), with a tip force (Q != 0) as without
+    m = vnlkit.load("paper-1")
+    T = np.stack([np.linspace(1.0, 1.6, 3), np.ones(3)], axis=-1)
+    for loads in (None, vnlkit.Loads(tip_force=(0.0, 0.05, 0.0))):
+        res = vnlkit.solve_path(m, T, loads=loads, friction=0.1, kernel="numpy")
+        assert res.status.tolist() == [0, 0, 0]
+        assert np.max(res.residual) < 1e-9 * float(np.max(m.tendon_offsets)) * T.sum(axis=-1).max()
