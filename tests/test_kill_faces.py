@@ -120,3 +120,46 @@ def test_circle_and_ellipse_closed_forms():
     assert E.half_width == a and E.apex_radius == pytest.approx(a * a / b, rel=1e-15)
     # beyond the face: the depth at its edge (a shoulder)
     assert float(E.depth(0.01)) == pytest.approx(b, rel=1e-15) and float(Circle(r).depth(0.01)) == r
+
+
+# ------------------------------------------------------------------ tension spline coefficients
+@pytest.mark.parametrize("dx, p", [(1e-3, 0.9), (2e-3, 0.25), (1e-3, 0.05), (1e-3, 0.0)])
+def test_tension_coefficients_small_z_are_the_taylor_series(dx, p):
+    # e = dx (z coth z - 1) / z^2, f = dx (1 - z / sinh z) / z^2 (z = p dx < 1e-3): the Taylor series of
+    # z coth z = 1 + z^2/3 - z^4/45 + 2 z^6/945 and z / sinh z = 1 - z^2/6 + 7 z^4/360 - 31 z^6/15120
+    # (Abramowitz & Stegun 4.5.64, 4.5.62), to one more term than the code keeps
+    from vnlkit._faces import _tension_coeffs
+
+    z = p * dx
+    e, f = _tension_coeffs(dx, p)
+    assert e == pytest.approx(dx * (1 / 3 - z * z / 45 + 2 * z ** 4 / 945), rel=1e-15)
+    assert f == pytest.approx(dx * (1 / 6 - 7 * z * z / 360 + 31 * z ** 4 / 15120), rel=1e-15)
+
+
+@pytest.mark.parametrize("dx, p", [(1e-3, 500.0), (2e-3, 1500.0), (1e-3, 5e4), (1e-3, 1e6)])
+def test_tension_coefficients_large_z_are_the_hyperbolic_forms(dx, p):
+    # the definitions e = coth(z)/p - 1/(p^2 dx), f = 1/(p^2 dx) - 1/(p sinh z), with math.cosh / sinh where
+    # they do not overflow (z <= 10) and their limits coth -> 1, 1/sinh -> 0 beyond; z >= 0.5, where the
+    # difference cancels little (near z = 1e-3 both forms lose ~1e-8 to it)
+    from vnlkit._faces import _tension_coeffs
+
+    z = p * dx
+    coth, csch = (math.cosh(z) / math.sinh(z), 1 / math.sinh(z)) if z <= 10 else (1.0, 0.0)
+    e, f = _tension_coeffs(dx, p)
+    assert e == pytest.approx(coth / p - 1 / (p * p * dx), rel=1e-13)
+    assert f == pytest.approx(1 / (p * p * dx) - csch / p, rel=1e-13, abs=1e-300)
+
+
+# ------------------------------------------------------------------ the general arc inverse
+@pytest.mark.parametrize("face", [Ellipse(0.007, 0.004), Ellipse(0.004, 0.01),
+                                  Profile([[0.0, 0.0], [0.002, 0.0004], [0.004, 0.0017], [0.0055, 0.004]])],
+                         ids=["flat-ellipse", "tall-ellipse", "profile"])
+def test_arc_inverse_inverts_the_arc_length(face):
+    # Face.arc_inverse (Newton from a circle guess) against the face's own arc length eval(y)[3]: the round
+    # trip y -> s -> y, to 1e-13 of the half-width, from the apex to the last 1 % of the face
+    y = np.linspace(0.0, 0.99, 12) * face.half_width
+    s = face.eval(y)[3]
+    np.testing.assert_allclose(face.arc_inverse(s), y, rtol=0, atol=1e-13 * face.half_width)
+    # an arc beyond the face's end: its edge, just inside (the eval range 0 <= y < half_width)
+    edge = float(face.arc_inverse(np.array(1.5 * s[-1] / 0.99 + face.half_width)))
+    assert edge == face.half_width * (1 - 1e-12)

@@ -199,7 +199,7 @@ def _tension_coeffs(dx, p):
     """``e = coth(p dx)/p - 1/(p^2 dx)`` and ``f = 1/(p^2 dx) - 1/(p sinh(p dx))`` (cubic limits dx/3, dx/6)."""
     z = p * dx
     if z < 1e-3:
-        return dx / 3 - dx * z * z / 45, dx / 6 + 7 * dx * z * z / 360
+        return dx / 3 - dx * z * z / 45, dx / 6 - 7 * dx * z * z / 360
     q = math.exp(-2 * z)  # coth z = (1 + q)/(1 - q), 1/sinh z = 2 sqrt(q)/(1 - q): no overflow at any tension
     return (1 + q) / ((1 - q) * p) - 1 / (p * z), 1 / (p * z) - 2 * math.exp(-z) / ((1 - q) * p)
 
