@@ -14,7 +14,7 @@ import pytest
 from scipy.integrate import quad
 
 import vnlkit
-from vnlkit._faces import Circle, Ellipse, Profile, face_from_mapping, face_to_mapping
+from vnlkit._faces import Circle, Ellipse, JointShape, Profile, face_from_mapping, face_to_mapping
 
 
 @pytest.mark.parametrize("make, message", [
@@ -163,3 +163,143 @@ def test_arc_inverse_inverts_the_arc_length(face):
     # an arc beyond the face's end: its edge, just inside (the eval range 0 <= y < half_width)
     edge = float(face.arc_inverse(np.array(1.5 * s[-1] / 0.99 + face.half_width)))
     assert edge == face.half_width * (1 - 1e-12)
+
+
+# ------------------------------------------------------------------ rolling range and contact, independently
+def _ellipse_arc(a, b, t):
+    """Arc length from the apex of the ellipse (a sin t, b (1 - cos t)) to parameter t: quadrature of
+    sqrt(a^2 cos^2 + b^2 sin^2) (smooth in t, unlike the integrand in y at the edge)."""
+    return quad(lambda u: math.sqrt((a * math.cos(u)) ** 2 + (b * math.sin(u)) ** 2), 0.0, t, epsabs=0,
+                epsrel=1e-13)[0]
+
+
+def _ellipse_t_of_arc(a, b, s):
+    from scipy.optimize import brentq
+
+    return brentq(lambda t: _ellipse_arc(a, b, t) - s, 0.0, math.pi / 2, xtol=1e-18, rtol=1e-15)
+
+
+def _ellipse_tangent_angle(a, b, t):
+    return math.atan((b / a) * math.tan(t))  # h' = (b/a) tan t at y = a sin t
+
+
+@pytest.mark.parametrize("c_lower, c_upper", [(0.005, 0.006), (0.006, 0.003), (0.01, 0.01), (0.0068, 0.02)])
+def test_range_of_two_ellipses_independently(c_lower, c_upper):
+    # the largest |phi| keeping the contact within both disk radii (and within each face: the code stops a
+    # relative 1e-12 inside the edge, where the slope is finite): equal arcs s = min(arc_L(l_L), arc_U(l_U)),
+    # phi = beta_L(s) + beta_U(s), with the arcs by quadrature in the ellipse parameter
+    (aL, bL), (aU, bU) = (0.007, 0.004), (0.0065, 0.009)
+    js = JointShape(Ellipse(aL, bL), Ellipse(aU, bU))
+    tL = math.asin(min(c_lower, aL) * (1 - 1e-12) / aL)
+    tU = math.asin(min(c_upper, aU) * (1 - 1e-12) / aU)
+    s = min(_ellipse_arc(aL, bL, tL), _ellipse_arc(aU, bU, tU))
+    want = (_ellipse_tangent_angle(aL, bL, _ellipse_t_of_arc(aL, bL, s))
+            + _ellipse_tangent_angle(aU, bU, _ellipse_t_of_arc(aU, bU, s)))
+    assert js.range(c_lower, c_upper) == pytest.approx(want, rel=1e-12)  # achieved 2e-16
+
+
+@pytest.mark.parametrize("c_lower, c_upper", [(0.005, 0.006), (0.006, 0.003), (0.01, 0.01), (0.0055, 0.02)])
+def test_range_of_two_unequal_circles_is_the_closed_form(c_lower, c_upper):
+    # circles of radii R: the contact at arc s sits at R sin(s/R) and turns the joint by s/R_L + s/R_U; the arc
+    # to a disk radius c is R asin(c/R) (pi R / 2 once c >= R: the circle's edge)
+    RL, RU = 0.006, 0.009
+    sL = RL * (math.asin(c_lower / RL) if c_lower < RL else math.pi / 2)
+    sU = RU * (math.asin(c_upper / RU) if c_upper < RU else math.pi / 2)
+    s = min(sL, sU)
+    assert JointShape(Circle(RL), Circle(RU)).range(c_lower, c_upper) == pytest.approx(s / RL + s / RU, rel=1e-14)
+
+
+@pytest.mark.parametrize("phi", [0.3, -0.9, 1.6])
+def test_contact_of_two_ellipses_independently(phi):
+    # rolling by equal arcs: the contact at the same arc s from both apexes with tangent angles adding up to
+    # |phi|; solved here for (t_L, t_U) in the ellipse parameters with the quadrature arcs; the rates
+    # dy/d|phi| against central differences of the contact itself
+    from scipy.optimize import fsolve
+
+    (aL, bL), (aU, bU) = (0.007, 0.004), (0.0065, 0.009)
+    js = JointShape(Ellipse(aL, bL), Ellipse(aU, bU))
+    a = abs(phi)
+
+    def eqs(t):
+        return [(_ellipse_arc(aL, bL, t[0]) - _ellipse_arc(aU, bU, t[1])) / aL,
+                _ellipse_tangent_angle(aL, bL, t[0]) + _ellipse_tangent_angle(aU, bU, t[1]) - a]
+
+    tL, tU = fsolve(eqs, [a / 2, a / 2], xtol=1e-13)
+    yL, yU, s, dyL, dyU = js.contact(phi)
+    assert float(yL) == pytest.approx(aL * math.sin(tL), rel=1e-10)
+    assert float(yU) == pytest.approx(aU * math.sin(tU), rel=1e-10)
+    assert float(s) == pytest.approx(_ellipse_arc(aL, bL, tL), rel=1e-10)
+    h = 1e-6
+    up, dn = js.contact(a + h), js.contact(a - h)
+    assert float(dyL) == pytest.approx((up[0] - dn[0]) / (2 * h), rel=1e-7)
+    assert float(dyU) == pytest.approx((up[1] - dn[1]) / (2 * h), rel=1e-7)
+
+
+# ------------------------------------------------------------------ the tension spline itself
+def test_sinh_and_cosh_ratios():
+    # sinh(x)/sinh(z), cosh(x)/sinh(z) written without overflow; against numpy's where it does not overflow
+    from vnlkit._faces import _cosh_ratio, _sinh_ratio
+
+    x = np.array([0.0, 0.3, 1.7, 4.0])
+    z = 4.0
+    np.testing.assert_allclose(_sinh_ratio(x, z), np.sinh(x) / np.sinh(z), rtol=1e-14, atol=0)
+    np.testing.assert_allclose(_cosh_ratio(x, z), np.cosh(x) / np.sinh(z), rtol=1e-14, atol=0)
+    assert float(_sinh_ratio(np.array(900.0), 1000.0)) == pytest.approx(math.exp(-100.0), rel=1e-13)
+
+
+# uneven knots (a cubic spline, p = 0: sampled from the ellipse 7 x 5 mm) and points that need a tension
+# (p dx from 1.6 to 4.8 on the intervals)
+CUBIC = [[0.0, 0.0]] + [[v, 0.005 * (1 - math.sqrt(1 - (v / 0.007) ** 2))] for v in (8e-4, 2e-3, 3.1e-3, 4.5e-3, 5.2e-3)]
+TENSE = [[0.0, 0.0], [1e-3, 2e-5], [1.5e-3, 4.1e-5], [3e-3, 3e-4], [3.6e-3, 9e-4]]
+
+
+@pytest.mark.parametrize("pts", [CUBIC, TENSE], ids=["cubic", "tension"])
+def test_profile_spline_conditions(pts):
+    # the interpolant's defining conditions, each checked on its own: through every point, h'(0) = 0 at the
+    # apex, h, h', h'' continuous at the inner knots (one-sided values from the two intervals), the last
+    # interval's curvature carried on (h'' equal at its two ends), h'''' = p^2 h'' inside every interval
+    # (a tension spline; h'''' = 0 for the cubic), h' and h'' the derivatives of h (central differences)
+    f = Profile(pts)
+    P = np.array(pts)
+    n = len(P) - 1
+    assert (f._p > 0) == (pts is TENSE)
+    np.testing.assert_allclose(f.depth(P[:, 0]), P[:, 1], rtol=1e-13, atol=1e-19)
+    assert abs(float(f._local(0, np.array(0.0))[1])) <= 1e-15
+    for k in range(1, n):
+        left = np.array(f._local(k - 1, np.array(P[k, 0])))
+        right = np.array(f._local(k, np.array(P[k, 0])))
+        np.testing.assert_allclose(left, right, rtol=1e-9, atol=1e-17)
+    last = f._local(n - 1, np.array([P[n - 1, 0], P[n, 0]]))[2]
+    assert last[1] == pytest.approx(last[0], rel=1e-9)
+    for k in range(n):
+        y = (P[k, 0] + P[k + 1, 0]) / 2
+        h, h1, h2 = (float(v) for v in f._local(k, np.array(y)))
+        d = (P[k + 1, 0] - P[k, 0]) * 1e-4
+        hp, h1p, _ = f._local(k, np.array(y + d))
+        hm, h1m, _ = f._local(k, np.array(y - d))
+        assert (hp - hm) / (2 * d) == pytest.approx(h1, rel=1e-7)
+        assert (h1p - h1m) / (2 * d) == pytest.approx(h2, rel=1e-7)
+        d = (P[k + 1, 0] - P[k, 0]) * 1e-2
+        h2p, h2m = f._local(k, np.array(y + d))[2], f._local(k, np.array(y - d))[2]
+        assert (h2p - 2 * h2 + h2m) / d ** 2 == pytest.approx(f._p ** 2 * h2, rel=1e-3, abs=1e-9 * h2 / d ** 2)  # (p d)^2/12 <= 2e-4
+
+
+# ------------------------------------------------------------------ span terms of a whole manipulator
+def test_span_terms_closed_form_equals_the_general_joint_code():
+    # equal circles take the closed form 2 r (1 - cos(psi + phi/2)) and its derivatives in span_terms; each
+    # joint against JointShape.spans (the rolling-contact construction, not the closed form) on the tendons
+    # that cross it, zero elsewhere; one pose (phi 1-D: results (n_tendons, n_joints)) and a batch of 2 x 3
+    from vnlkit._faces import span_terms
+
+    m = vnlkit.load("paper-6")  # 8 tendons, 9 joints; joints 7-9 crossed by 4 only
+    rng = np.random.default_rng(3)
+    for phi in (rng.uniform(-0.5, 0.5, m.n_joints), rng.uniform(-0.5, 0.5, (2, 3, m.n_joints))):
+        g, g1, g2 = span_terms(m, phi)
+        assert g.shape == g1.shape == g2.shape == phi.shape[:-1] + (m.n_tendons, m.n_joints)
+        for k in range(m.n_joints):
+            sel = m.crossing[:, k]
+            r = m.curve_radii[k]
+            want = JointShape(Circle(r), Circle(r)).spans(m.lateral_offsets[sel, k], phi[..., k])
+            for got, w in zip((g, g1, g2), want):
+                np.testing.assert_allclose(got[..., sel, k], w, rtol=0, atol=1e-15)
+                assert np.all(got[..., ~sel, k] == 0.0)
