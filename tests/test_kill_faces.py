@@ -132,8 +132,8 @@ def test_tension_coefficients_small_z_are_the_taylor_series(dx, p):
 
     z = p * dx
     e, f = _tension_coeffs(dx, p)
-    assert e == pytest.approx(dx * (1 / 3 - z * z / 45 + 2 * z ** 4 / 945), rel=1e-15)
-    assert f == pytest.approx(dx * (1 / 6 - 7 * z * z / 360 + 31 * z ** 4 / 15120), rel=1e-15)
+    assert e == pytest.approx(dx * (1 / 3 - z * z / 45 + 2 * z ** 4 / 945), rel=1e-14, abs=0)  # the code keeps 2 terms: 4e-15 at z = 9e-4
+    assert f == pytest.approx(dx * (1 / 6 - 7 * z * z / 360 + 31 * z ** 4 / 15120), rel=1e-14, abs=0)
 
 
 @pytest.mark.parametrize("dx, p", [(1e-3, 500.0), (2e-3, 1500.0), (1e-3, 5e4), (1e-3, 1e6)])
@@ -146,7 +146,7 @@ def test_tension_coefficients_large_z_are_the_hyperbolic_forms(dx, p):
     z = p * dx
     coth, csch = (math.cosh(z) / math.sinh(z), 1 / math.sinh(z)) if z <= 10 else (1.0, 0.0)
     e, f = _tension_coeffs(dx, p)
-    assert e == pytest.approx(coth / p - 1 / (p * p * dx), rel=1e-13)
+    assert e == pytest.approx(coth / p - 1 / (p * p * dx), rel=1e-13, abs=0)
     assert f == pytest.approx(1 / (p * p * dx) - csch / p, rel=1e-13, abs=1e-300)
 
 
@@ -195,7 +195,7 @@ def test_range_of_two_ellipses_independently(c_lower, c_upper):
     s = min(_ellipse_arc(aL, bL, tL), _ellipse_arc(aU, bU, tU))
     want = (_ellipse_tangent_angle(aL, bL, _ellipse_t_of_arc(aL, bL, s))
             + _ellipse_tangent_angle(aU, bU, _ellipse_t_of_arc(aU, bU, s)))
-    assert js.range(c_lower, c_upper) == pytest.approx(want, rel=1e-12)  # achieved 2e-16
+    assert js.range(c_lower, c_upper) == pytest.approx(want, rel=1e-12, abs=0)  # achieved 2e-16
 
 
 @pytest.mark.parametrize("c_lower, c_upper", [(0.005, 0.006), (0.006, 0.003), (0.01, 0.01), (0.0055, 0.02)])
@@ -206,7 +206,7 @@ def test_range_of_two_unequal_circles_is_the_closed_form(c_lower, c_upper):
     sL = RL * (math.asin(c_lower / RL) if c_lower < RL else math.pi / 2)
     sU = RU * (math.asin(c_upper / RU) if c_upper < RU else math.pi / 2)
     s = min(sL, sU)
-    assert JointShape(Circle(RL), Circle(RU)).range(c_lower, c_upper) == pytest.approx(s / RL + s / RU, rel=1e-14)
+    assert JointShape(Circle(RL), Circle(RU)).range(c_lower, c_upper) == pytest.approx(s / RL + s / RU, rel=1e-14, abs=0)
 
 
 @pytest.mark.parametrize("phi", [0.3, -0.9, 1.6])
@@ -226,13 +226,13 @@ def test_contact_of_two_ellipses_independently(phi):
 
     tL, tU = fsolve(eqs, [a / 2, a / 2], xtol=1e-13)
     yL, yU, s, dyL, dyU = js.contact(phi)
-    assert float(yL) == pytest.approx(aL * math.sin(tL), rel=1e-10)
-    assert float(yU) == pytest.approx(aU * math.sin(tU), rel=1e-10)
-    assert float(s) == pytest.approx(_ellipse_arc(aL, bL, tL), rel=1e-10)
+    assert float(yL) == pytest.approx(aL * math.sin(tL), rel=1e-10, abs=0)
+    assert float(yU) == pytest.approx(aU * math.sin(tU), rel=1e-10, abs=0)
+    assert float(s) == pytest.approx(_ellipse_arc(aL, bL, tL), rel=1e-10, abs=0)
     h = 1e-6
     up, dn = js.contact(a + h), js.contact(a - h)
-    assert float(dyL) == pytest.approx((up[0] - dn[0]) / (2 * h), rel=1e-7)
-    assert float(dyU) == pytest.approx((up[1] - dn[1]) / (2 * h), rel=1e-7)
+    assert float(dyL) == pytest.approx((up[0] - dn[0]) / (2 * h), rel=1e-7, abs=0)
+    assert float(dyU) == pytest.approx((up[1] - dn[1]) / (2 * h), rel=1e-7, abs=0)
 
 
 # ------------------------------------------------------------------ the tension spline itself
@@ -244,16 +244,17 @@ def test_sinh_and_cosh_ratios():
     z = 4.0
     np.testing.assert_allclose(_sinh_ratio(x, z), np.sinh(x) / np.sinh(z), rtol=1e-14, atol=0)
     np.testing.assert_allclose(_cosh_ratio(x, z), np.cosh(x) / np.sinh(z), rtol=1e-14, atol=0)
-    assert float(_sinh_ratio(np.array(900.0), 1000.0)) == pytest.approx(math.exp(-100.0), rel=1e-13)
+    assert float(_sinh_ratio(np.array(900.0), 1000.0)) == pytest.approx(math.exp(-100.0), rel=1e-13, abs=0)
 
 
 # uneven knots (a cubic spline, p = 0: sampled from the ellipse 7 x 5 mm) and points that need a tension
 # (p dx from 1.6 to 4.8 on the intervals)
 CUBIC = [[0.0, 0.0]] + [[v, 0.005 * (1 - math.sqrt(1 - (v / 0.007) ** 2))] for v in (8e-4, 2e-3, 3.1e-3, 4.5e-3, 5.2e-3)]
 TENSE = [[0.0, 0.0], [1e-3, 2e-5], [1.5e-3, 4.1e-5], [3e-3, 3e-4], [3.6e-3, 9e-4]]
+MILD = [[0.0, 0.0], [1e-3, 5e-5], [2e-3, 2.35e-4], [3e-3, 9e-4], [4e-3, 1.8e-3]]  # a small tension: p dx = 0.85
 
 
-@pytest.mark.parametrize("pts", [CUBIC, TENSE], ids=["cubic", "tension"])
+@pytest.mark.parametrize("pts", [CUBIC, TENSE, MILD], ids=["cubic", "tension", "mild-tension"])
 def test_profile_spline_conditions(pts):
     # the interpolant's defining conditions, each checked on its own: through every point, h'(0) = 0 at the
     # apex, h, h', h'' continuous at the inner knots (one-sided values from the two intervals), the last
@@ -262,7 +263,7 @@ def test_profile_spline_conditions(pts):
     f = Profile(pts)
     P = np.array(pts)
     n = len(P) - 1
-    assert (f._p > 0) == (pts is TENSE)
+    assert (f._p > 0) == (pts is not CUBIC)
     np.testing.assert_allclose(f.depth(P[:, 0]), P[:, 1], rtol=1e-13, atol=1e-19)
     assert abs(float(f._local(0, np.array(0.0))[1])) <= 1e-15
     for k in range(1, n):
@@ -270,15 +271,15 @@ def test_profile_spline_conditions(pts):
         right = np.array(f._local(k, np.array(P[k, 0])))
         np.testing.assert_allclose(left, right, rtol=1e-9, atol=1e-17)
     last = f._local(n - 1, np.array([P[n - 1, 0], P[n, 0]]))[2]
-    assert last[1] == pytest.approx(last[0], rel=1e-9)
+    assert last[1] == pytest.approx(last[0], rel=1e-9, abs=0)
     for k in range(n):
         y = (P[k, 0] + P[k + 1, 0]) / 2
         h, h1, h2 = (float(v) for v in f._local(k, np.array(y)))
         d = (P[k + 1, 0] - P[k, 0]) * 1e-4
         hp, h1p, _ = f._local(k, np.array(y + d))
         hm, h1m, _ = f._local(k, np.array(y - d))
-        assert (hp - hm) / (2 * d) == pytest.approx(h1, rel=1e-7)
-        assert (h1p - h1m) / (2 * d) == pytest.approx(h2, rel=1e-7)
+        assert (hp - hm) / (2 * d) == pytest.approx(h1, rel=1e-7, abs=0)
+        assert (h1p - h1m) / (2 * d) == pytest.approx(h2, rel=1e-7, abs=0)
         d = (P[k + 1, 0] - P[k, 0]) * 1e-2
         h2p, h2m = f._local(k, np.array(y + d))[2], f._local(k, np.array(y - d))[2]
         assert (h2p - 2 * h2 + h2m) / d ** 2 == pytest.approx(f._p ** 2 * h2, rel=1e-3, abs=1e-9 * h2 / d ** 2)  # (p d)^2/12 <= 2e-4
@@ -303,3 +304,111 @@ def test_span_terms_closed_form_equals_the_general_joint_code():
             for got, w in zip((g, g1, g2), want):
                 np.testing.assert_allclose(got[..., sel, k], w, rtol=0, atol=1e-15)
                 assert np.all(got[..., ~sel, k] == 0.0)
+
+
+@pytest.mark.parametrize("pts", [TENSE, MILD], ids=["tension", "mild-tension"])
+def test_profile_tension_is_the_smallest_that_makes_it_convex(pts):
+    # the docstring's "smallest tension that makes it convex": the smallest p with every M_i >= 0, found here
+    # by bisection on the spline system itself; the search steps by 1.5, so it lands in [p*, 1.5 p*)
+    f = Profile(pts)
+    P = np.array(pts, float)
+    lo, hi = 0.0, f._p
+    for _ in range(60):
+        mid = (lo + hi) / 2
+        lo, hi = (lo, mid) if np.all(Profile._solve_M(P[:, 0], P[:, 1], mid) >= 0) else (mid, hi)
+    assert hi <= f._p < 1.5 * hi
+
+
+def test_a_nearly_flat_profile_is_a_cubic_spline():
+    # sampled from a circle of radius 5 m: the cubic spline (no tension) is already convex, its curvature
+    # about 1/R = 0.2 per m everywhere, so the apex radius is R (to 1e-6 with 6 points)
+    R = 5.0
+    y = np.linspace(0.0, 0.005, 6)
+    f = Profile(list(zip(y, R - np.sqrt(R * R - y * y))))
+    assert f._p == 0.0 and f.apex_radius == pytest.approx(R, rel=1e-6, abs=0)
+
+
+def test_profile_points_equality_and_messages():
+    # the points are kept as a tuple of float pairs (hashable; equal profiles are equal and hash alike)
+    f = Profile([[0, 0], [0.001, 0.0005], [0.002, 0.0015]])
+    assert f.points == ((0.0, 0.0), (0.001, 0.0005), (0.002, 0.0015))
+    assert all(type(v) is float for pt in f.points for v in pt)
+    g = Profile(np.array(f.points))
+    assert f == g and hash(f) == hash(g) and len({f, g}) == 1
+    assert f != Profile([[0.0, 0.0], [0.001, 0.0005], [0.002, 0.0016]])
+    assert f != Circle(0.002) and (f == "profile") is False
+    with pytest.raises(vnlkit.GeometryError) as info:  # the depth of points[1] in mm (the module's wording)
+        Profile([[0.0, 0.0], [0.002, -0.0015]])
+    assert str(info.value) == ("profile points[1]: depth must be > 0 (a convex face drops away from its apex), "
+                               "got -1.5 mm")
+
+
+def test_circle_radius_is_a_float_and_its_arc_inverse_the_closed_form():
+    c = Circle(np.float32(0.005))
+    assert type(c.radius) is float and type(Ellipse(1, 2).a) is float
+    R = 0.006
+    s = np.array([0.0, 0.002, 0.009, math.pi / 2 * R, 0.5])  # y = R sin(s / R), up to the quarter circle
+    np.testing.assert_allclose(Circle(R).arc_inverse(s), R * np.sin(np.minimum(s / R, math.pi / 2)), rtol=1e-15,
+                               atol=0)
+    assert Circle(R).arc_inverse(0.5) == R
+
+
+@pytest.mark.parametrize("face", [Circle(0.006), Ellipse(0.006, 0.004)], ids=["circle", "ellipse"])
+def test_the_face_edge_evaluates_without_warnings(face):
+    # at the edge y = half-width the slope and curvature are infinite (h' = y / sqrt(R^2 - y^2)): inf, silently
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        h, h1, h2, s = face.eval(np.array([face.half_width]))
+    assert h1[0] == np.inf and h2[0] == np.inf and np.isfinite(h[0]) and np.isfinite(s[0])
+
+
+def test_unequal_circles_contact_rates_and_the_contact_beyond_the_range():
+    # two circles: s = |phi| RL RU / (RL + RU), y = R sin(s / R), dy/d|phi| = cos(s / R) ds/d|phi| (differentiated
+    # by hand); beyond a joint's range (general faces) the contact stays on both faces (|y| <= half-width)
+    RL, RU = 0.006, 0.009
+    phi = np.array([-0.7, 0.2, 1.1])
+    yL, yU, s, dyL, dyU = JointShape(Circle(RL), Circle(RU)).contact(phi)
+    k = RL * RU / (RL + RU)
+    np.testing.assert_allclose(s, np.abs(phi) * k, rtol=1e-15)
+    np.testing.assert_allclose(yU, RU * np.sin(np.abs(phi) * k / RU), rtol=1e-15)
+    np.testing.assert_allclose(dyL, np.cos(np.abs(phi) * k / RL) * k, rtol=1e-15)
+    np.testing.assert_allclose(dyU, np.cos(np.abs(phi) * k / RU) * k, rtol=1e-15)
+    for pair in ((Ellipse(0.007, 0.004), Ellipse(0.0065, 0.009)), (Ellipse(0.0065, 0.009), Ellipse(0.007, 0.004))):
+        js = JointShape(*pair)
+        yL, yU, *_ = js.contact(np.array([2.9, -3.1]))  # the range is 2.85 rad
+        assert np.all(yL <= pair[0].half_width) and np.all(yU <= pair[1].half_width)
+
+
+@pytest.mark.parametrize("face", [Ellipse(0.006, 0.006), Ellipse(0.007, 0.004)], ids=["circle", "ellipse"])
+def test_a_shut_span_and_its_neighbourhood(face):
+    # two equal faces (the general code): a tendon at y = 3.5 mm shuts (both holes at the contact) where the
+    # contact reaches it, phi0 = -2 atan h'(y).  There g = 0, g' = 0 and g'' is the second central difference
+    # of g (for the circle, the closed form r/2 of 2 r (1 - cos(asin(y/r) + phi/2))); 1e-6 rad away the span is
+    # open: g' against the closed form r sin(asin(y/r) + phi/2) (circle) or a central difference (ellipse).
+    # span_vectors: |v| = g where open, and at the shut span the docstring's limit -(w + J dc), J(a, b) = (-b, a)
+    js = JointShape(face, face)
+    y = np.array([0.0035, -0.002])
+    phi0 = -2 * math.atan(float(face.eval(np.array([0.0035]))[1][0]))
+    g, g1, g2 = (v[0] for v in js.spans(y, np.array([phi0])))
+    assert g[0] <= 1e-17 and g1[0] == 0.0
+    h = 1e-4
+    gp, gm = js.spans(y, np.array([phi0 + h]))[0][0], js.spans(y, np.array([phi0 - h]))[0][0]
+    np.testing.assert_allclose(g2, (gp + gm - 2 * g) / h ** 2, rtol=1e-6)
+    if face.a == face.b:
+        assert g2[0] == pytest.approx(face.a / 2, rel=1e-9, abs=0)
+    d = 1e-6
+    go, g1o, _ = (v[0] for v in js.spans(y, np.array([phi0 + d])))
+    if face.a == face.b:
+        want = face.a * np.sin(np.arcsin(y / face.a) + (phi0 + d) / 2)
+    else:
+        e = 1e-8
+        want = (js.spans(y, np.array([phi0 + d + e]))[0][0] - js.spans(y, np.array([phi0 + d - e]))[0][0]) / (2 * e)
+    np.testing.assert_allclose(g1o, want, rtol=1e-3, atol=1e-12)
+    hL = hU = face.depth(y)
+    (v0, v1), _, _, _, _ = js.span_vectors(y, hL, hU, np.array([phi0 + d]))
+    np.testing.assert_allclose(np.hypot(v0, v1)[0], go, rtol=1e-6)
+    (v0, v1), (w0, w1), _, dc, _ = js.span_vectors(y, hL, hU, np.array([phi0]))
+    assert v0[0, 0] == -(w0[0, 0] - dc[0, 1]) and v1[0, 0] == -(w1[0, 0] + dc[0, 0])
+    assert np.hypot(v0[0, 0], v1[0, 0]) == pytest.approx(g2[0], rel=1e-6, abs=0)  # |J dc| with w = 0: the g'' above
