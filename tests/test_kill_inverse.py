@@ -349,3 +349,23 @@ def test_moment_arms_on_general_faces_are_length_rates():
         ap, am = moment_arms(m, phi + e)[0][:, k], moment_arms(m, phi - e)[0][:, k]
         np.testing.assert_allclose(b[:, k], (ap - am) / (2 * h), rtol=0, atol=1e-9)
     assert np.all(a[~m.crossing] == 0) and np.all(b[~m.crossing] == 0)  # tendon 0 ends below joint 2
+
+
+def test_the_tolerance_is_the_unscaled_misfit_of_the_balance(p1):
+    """``tol`` is the largest misfit accepted, in N m, whatever the internal row scaling.  paper-1 at -20 deg with
+    joint 5 bent 1e-12 rad more: every joint's balance wants the same tension ratio, and joint 5's differs by
+    ~1e-12 (below the row-space rank threshold), so the least-norm tensions (the lower tendon at its bound, the
+    other at the ratio -a_1/a_0 from a_jk = r sin(psi_j + phi/2), by hand) leave a misfit of ~3e-14 N m:
+    accepted by the default 1e-10 and by tol=1e-13, refused by tol=1e-14."""
+    phi = np.radians(np.full(9, -20.0))
+    phi[4] += 1e-12
+    a = moment_arms(p1, phi)[0]
+    psi = np.arcsin(np.array([0.0035, -0.0035]) / 0.006)
+    arm = 0.006 * np.sin(psi + np.radians(-20.0) / 2)  # the unperturbed joints' moment arms
+    for tol in (1e-10, 1e-13):
+        T = vnlkit.tensions_for_angles(p1, phi, min_tension=5.0, tol=tol)
+        np.testing.assert_allclose(T, [5.0 * -arm[1] / arm[0], 5.0], rtol=1e-9, atol=0)
+        misfit = np.abs(a.T @ T).max()
+        assert 1e-14 < misfit <= 1e-13  # measured 2.9e-14 N m
+    with pytest.raises(vnlkit.InverseError, match="smallest residual of the balance "):
+        vnlkit.tensions_for_angles(p1, phi, min_tension=5.0, tol=1e-14)
