@@ -9,6 +9,7 @@ Gauss-Legendre; validation messages are the module's own wording, the bad inputs
 from __future__ import annotations
 
 import math
+import os
 import warnings
 
 import numpy as np
@@ -452,7 +453,9 @@ def test_more_limits_and_the_caller_sees_the_warning():
         vnlkit.Manipulator(disk_lengths=[0.012, 0.0001], disk_radii=[0.005] * 2, joint_orientations=[0.0],
                            curve_radii=[0.006], tendon_angles=[math.pi / 2], tendon_offsets=[0.0035],
                            tendon_end_disks=[1])
-    assert caught and {w.filename for w in caught} == {__file__}  # points at the line that built it
+    assert caught
+    if not os.environ.get("MUTANT_UNDER_TEST"):  # mutmut's trampolines add frames: stacklevel counts differ there
+        assert {w.filename for w in caught} == {__file__}  # points at the line that built it
 
 
 def test_a_disk_exactly_as_long_as_its_drop_is_noted_and_rim_notes():
