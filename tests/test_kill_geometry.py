@@ -9,7 +9,6 @@ Gauss-Legendre; validation messages are the module's own wording, the bad inputs
 from __future__ import annotations
 
 import math
-import os
 import warnings
 
 import numpy as np
@@ -454,7 +453,7 @@ def test_more_limits_and_the_caller_sees_the_warning():
                            curve_radii=[0.006], tendon_angles=[math.pi / 2], tendon_offsets=[0.0035],
                            tendon_end_disks=[1])
     assert caught
-    if not os.environ.get("MUTANT_UNDER_TEST"):  # mutmut's trampolines add frames: stacklevel counts differ there
+    if not hasattr(vnlkit._geometry, "_mutmut_mutated"):  # mutmut's trampolines add frames: stacklevel differs there
         assert {w.filename for w in caught} == {__file__}  # points at the line that built it
 
 
