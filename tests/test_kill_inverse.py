@@ -369,3 +369,97 @@ def test_the_tolerance_is_the_unscaled_misfit_of_the_balance(p1):
         assert 1e-14 < misfit <= 1e-13  # measured 2.9e-14 N m
     with pytest.raises(vnlkit.InverseError, match="smallest residual of the balance "):
         vnlkit.tensions_for_angles(p1, phi, min_tension=5.0, tol=1e-14)
+
+
+def test_tip_argument_messages(p1):
+    # the module's own wording; a rotation whose determinant rounds below 1 (Rodrigues' formula in floating
+    # point: det - 1 = -3.3e-16) is a rotation; kernel "numba" is a documented choice
+    from scipy.spatial.transform import Rotation
+
+    target = vnlkit.solve(p1, [1.5, 0.5]).tip_pose
+    with pytest.raises(ValueError, match=r"^Expected `kernel` to be one of 'auto', 'numba', 'numpy', got 'x'$"):
+        vnlkit.tensions_for_tip(p1, target[:3, 3], kernel="x")
+    for bad in (-1.0, np.inf):
+        with pytest.raises(ValueError, match=rf"^Expected `min_tension` >= 0 and finite, got {bad}$"):
+            vnlkit.tensions_for_tip(p1, target[:3, 3], min_tension=bad)
+    with pytest.raises(ValueError, match=r"^Expected `max_tension` > `min_tension` \(0.5 N\), got 0.5$"):
+        vnlkit.tensions_for_tip(p1, target[:3, 3], min_tension=0.5, max_tension=0.5)
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `initial` to be 2 finite tensions \(N\), got \[1.0\]$"):
+        vnlkit.tensions_for_tip(p1, target[:3, 3], initial=[1.0])
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `initial` to be 2 finite tensions \(N\), got \[1.0, nan\]$"):
+        vnlkit.tensions_for_tip(p1, target[:3, 3], initial=[1.0, np.nan])
+    R = Rotation.from_rotvec([0.3, 0.2, 0.1]).as_matrix()
+    assert np.linalg.det(R) < 1.0
+    vnlkit.tensions_for_tip(p1, target[:3, 3], orientation=R, starts=1, orientation_tol=10.0, position_tol=1.0)
+    assert vnlkit.tensions_for_tip(p1, target[:3, 3], kernel="numba").reachable
+
+
+def test_warm_start_and_count_on_the_compiled_path(p1, monkeypatch):
+    """The docstring: ``initial`` (a solution or tensions) is tried first, clipped into the bounds, with little
+    damping (a warm start); the other starts follow only if it does not reach, each clipped into the bounds;
+    ``nfev`` counts the model evaluations the compiled solver reports, plus the final forward solve; the
+    orientation target is passed on, and its error reported.  Recorded by wrapping vnlkit._kernels.tip_inverse."""
+    import vnlkit._kernels as kernels
+
+    real = kernels.tip_inverse
+    seen = []
+    fail_first = {"on": False}
+
+    def spy(m, x0, lo, hi, p, R, length, rescale, stop, lam0=1e-3):
+        out = real(m, x0, lo, hi, p, R, length, rescale, stop, lam0=lam0)
+        seen.append(dict(x0=np.array(x0), lam0=lam0, R=R, nfev=out[2]))
+        if fail_first["on"] and len(seen) == 1:
+            out = out[:5] + (1,)  # report the warm start as failed: the search goes on
+        return out
+
+    monkeypatch.setattr(kernels, "tip_inverse", spy)
+    target = vnlkit.solve(p1, [1.5, 0.5]).tip_pose[:3, 3]
+    cold = vnlkit.tensions_for_tip(p1, target)
+    assert cold.nfev == sum(s["nfev"] for s in seen) + 1 and cold.reachable
+    cold_lam0 = seen[0]["lam0"]
+    for initial in (cold, cold.tensions):
+        seen.clear()
+        warm = vnlkit.tensions_for_tip(p1, target, initial=initial)
+        assert len(seen) == 1 and warm.reachable  # reached from the warm start alone
+        np.testing.assert_array_equal(seen[0]["x0"], cold.tensions)
+        assert seen[0]["lam0"] < cold_lam0
+        assert warm.nfev == seen[0]["nfev"] + 1
+    seen.clear()
+    fail_first["on"] = True
+    vnlkit.tensions_for_tip(p1, target, initial=[5.0, 0.01], min_tension=0.1, max_tension=1.5, starts=4)
+    np.testing.assert_array_equal(seen[0]["x0"], [1.5, 0.1])  # clipped into [min_tension, max_tension]
+    assert len(seen) >= 2 and all(s["lam0"] == cold_lam0 for s in seen[1:])
+    assert all(np.all((s["x0"] >= 0.1) & (s["x0"] <= 1.5)) for s in seen)
+    fail_first["on"] = False
+    # an orientation target reaches the kernel; planar paper-1 cannot turn about z: the error is reported
+    from scipy.spatial.transform import Rotation
+
+    pose = vnlkit.solve(p1, [1.5, 0.5]).tip_pose
+    turned = pose[:3, :3] @ Rotation.from_rotvec([0.0, 0.0, 0.05]).as_matrix()
+    seen.clear()
+    sol = vnlkit.tensions_for_tip(p1, pose[:3, 3], orientation=turned, starts=2)
+    assert all(s["R"] is not None and np.array_equal(s["R"], turned) for s in seen)
+    assert sol.orientation_error == pytest.approx(0.05, abs=1e-6) and not sol.reachable
+
+
+def test_no_start_converged_on_the_compiled_path(p1, monkeypatch):
+    import vnlkit._kernels as kernels
+
+    real = kernels.tip_inverse
+    monkeypatch.setattr(kernels, "tip_inverse", lambda *a, **k: real(*a, **k)[:5] + (1,))  # every start fails
+    with pytest.raises(vnlkit.SolveError, match=r"^tensions_for_tip: no start converged$"):
+        vnlkit.tensions_for_tip(p1, [0.0, 0.01, 0.11], starts=2)
+
+
+def test_scipy_path_result_is_the_smallest_tensions_and_their_shape(p1):
+    """kernel="numpy": the answer is scaled so its smallest tension is min_tension (the shape depends on tension
+    ratios only), not scaled with min_tension 0; its joint angles and pose are the forward solve's."""
+    target = vnlkit.solve(p1, [1.5, 0.5]).tip_pose[:3, 3]
+    for lo in (0.5, 0.0):
+        sol = vnlkit.tensions_for_tip(p1, target, min_tension=lo, kernel="numpy")
+        assert sol.reachable and sol.tensions.max() > 0
+        if lo:
+            assert sol.tensions.min() == pytest.approx(lo, rel=1e-12, abs=0)
+        res = vnlkit.solve(p1, sol.tensions)
+        np.testing.assert_array_equal(sol.joint_angles, res.joint_angles)
+        np.testing.assert_array_equal(sol.tip_pose, res.tip_pose)
