@@ -463,3 +463,19 @@ def test_scipy_path_result_is_the_smallest_tensions_and_their_shape(p1):
         res = vnlkit.solve(p1, sol.tensions)
         np.testing.assert_array_equal(sol.joint_angles, res.joint_angles)
         np.testing.assert_array_equal(sol.tip_pose, res.tip_pose)
+
+
+def test_tensions_for_angles_on_general_faces():
+    """Unequal circles (the general-face path, rows scaled by the disk radius): the angles that tensions make
+    (a forward solve) are held by the tensions found, the balance sum_j T_j a_jk = 0 to 1e-10 N m."""
+    from vnlkit._faces import Circle
+
+    m = vnlkit.Manipulator(disk_lengths=[0.014] * 3, disk_radii=[0.005] * 3, curve_radii=None,
+                           joint_orientations=[0.0, np.pi / 2],
+                           faces=[(Circle(0.006), Circle(0.009)), (Circle(0.0065), Circle(0.007))],
+                           tendon_angles=[0.0, np.pi / 2, np.pi, 3 * np.pi / 2], tendon_offsets=[0.003] * 4,
+                           tendon_end_disks=[2, 2, 2, 2])
+    phi = vnlkit.solve(m, [1.0, 0.4, 0.3, 0.6]).joint_angles
+    T = vnlkit.tensions_for_angles(m, phi, min_tension=0.2)
+    assert T.min() >= 0.2 - 1e-12
+    np.testing.assert_allclose(moment_arms(m, phi)[0].T @ T, 0.0, rtol=0, atol=1e-10)
