@@ -132,7 +132,8 @@ def test_tension_coefficients_small_z_are_the_taylor_series(dx, p):
 
     z = p * dx
     e, f = _tension_coeffs(dx, p)
-    assert e == pytest.approx(dx * (1 / 3 - z * z / 45 + 2 * z ** 4 / 945), rel=1e-14, abs=0)  # the code keeps 2 terms: 4e-15 at z = 9e-4
+    # the code keeps 2 terms: 4e-15 relative at z = 9e-4
+    assert e == pytest.approx(dx * (1 / 3 - z * z / 45 + 2 * z ** 4 / 945), rel=1e-14, abs=0)
     assert f == pytest.approx(dx * (1 / 6 - 7 * z * z / 360 + 31 * z ** 4 / 15120), rel=1e-14, abs=0)
 
 
@@ -206,7 +207,8 @@ def test_range_of_two_unequal_circles_is_the_closed_form(c_lower, c_upper):
     sL = RL * (math.asin(c_lower / RL) if c_lower < RL else math.pi / 2)
     sU = RU * (math.asin(c_upper / RU) if c_upper < RU else math.pi / 2)
     s = min(sL, sU)
-    assert JointShape(Circle(RL), Circle(RU)).range(c_lower, c_upper) == pytest.approx(s / RL + s / RU, rel=1e-14, abs=0)
+    got = JointShape(Circle(RL), Circle(RU)).range(c_lower, c_upper)
+    assert got == pytest.approx(s / RL + s / RU, rel=1e-14, abs=0)
 
 
 @pytest.mark.parametrize("phi", [0.3, -0.9, 1.6])
@@ -249,7 +251,8 @@ def test_sinh_and_cosh_ratios():
 
 # uneven knots (a cubic spline, p = 0: sampled from the ellipse 7 x 5 mm) and points that need a tension
 # (p dx from 1.6 to 4.8 on the intervals)
-CUBIC = [[0.0, 0.0]] + [[v, 0.005 * (1 - math.sqrt(1 - (v / 0.007) ** 2))] for v in (8e-4, 2e-3, 3.1e-3, 4.5e-3, 5.2e-3)]
+CUBIC = [[0.0, 0.0]] + [[v, 0.005 * (1 - math.sqrt(1 - (v / 0.007) ** 2))]
+                        for v in (8e-4, 2e-3, 3.1e-3, 4.5e-3, 5.2e-3)]
 TENSE = [[0.0, 0.0], [1e-3, 2e-5], [1.5e-3, 4.1e-5], [3e-3, 3e-4], [3.6e-3, 9e-4]]
 MILD = [[0.0, 0.0], [1e-3, 5e-5], [2e-3, 2.35e-4], [3e-3, 9e-4], [4e-3, 1.8e-3]]  # a small tension: p dx = 0.85
 
@@ -282,7 +285,8 @@ def test_profile_spline_conditions(pts):
         assert (h1p - h1m) / (2 * d) == pytest.approx(h2, rel=1e-7, abs=0)
         d = (P[k + 1, 0] - P[k, 0]) * 1e-2
         h2p, h2m = f._local(k, np.array(y + d))[2], f._local(k, np.array(y - d))[2]
-        assert (h2p - 2 * h2 + h2m) / d ** 2 == pytest.approx(f._p ** 2 * h2, rel=1e-3, abs=1e-9 * h2 / d ** 2)  # (p d)^2/12 <= 2e-4
+        fourth = (h2p - 2 * h2 + h2m) / d ** 2  # truncation (p d)^2 / 12 <= 2e-4
+        assert fourth == pytest.approx(f._p ** 2 * h2, rel=1e-3, abs=1e-9 * h2 / d ** 2)
 
 
 # ------------------------------------------------------------------ span terms of a whole manipulator

@@ -386,7 +386,8 @@ def test_tip_argument_messages(p1):
         vnlkit.tensions_for_tip(p1, target[:3, 3], min_tension=0.5, max_tension=0.5)
     with pytest.raises(vnlkit.ShapeError, match=r"^Expected `initial` to be 2 finite tensions \(N\), got \[1.0\]$"):
         vnlkit.tensions_for_tip(p1, target[:3, 3], initial=[1.0])
-    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `initial` to be 2 finite tensions \(N\), got \[1.0, nan\]$"):
+    with pytest.raises(vnlkit.ShapeError,
+                       match=r"^Expected `initial` to be 2 finite tensions \(N\), got \[1.0, nan\]$"):
         vnlkit.tensions_for_tip(p1, target[:3, 3], initial=[1.0, np.nan])
     R = Rotation.from_rotvec([0.3, 0.2, 0.1]).as_matrix()
     assert np.linalg.det(R) < 1.0
