@@ -310,7 +310,10 @@ def test_span_terms_closed_form_equals_the_general_joint_code():
                 assert np.all(got[..., ~sel, k] == 0.0)
 
 
-@pytest.mark.parametrize("pts", [TENSE, MILD], ids=["tension", "mild-tension"])
+SLIGHT = [[0.0, 0.0], [1e-3, 5e-5], [2e-3, 2.37e-4], [3e-3, 9e-4], [4e-3, 1.8e-3]]  # needs p ~ 380 per m only
+
+
+@pytest.mark.parametrize("pts", [TENSE, MILD, SLIGHT], ids=["tension", "mild-tension", "slight-tension"])
 def test_profile_tension_is_the_smallest_that_makes_it_convex(pts):
     # the docstring's "smallest tension that makes it convex": the smallest p with every M_i >= 0, found here
     # by bisection on the spline system itself; the search steps by 1.5, so it lands in [p*, 1.5 p*)
