@@ -452,7 +452,9 @@ def test_more_limits_and_the_caller_sees_the_warning():
         vnlkit.Manipulator(disk_lengths=[0.012, 0.0001], disk_radii=[0.005] * 2, joint_orientations=[0.0],
                            curve_radii=[0.006], tendon_angles=[math.pi / 2], tendon_offsets=[0.0035],
                            tendon_end_disks=[1])
-    assert caught and {w.filename for w in caught} == {__file__}  # points at the line that built it
+    assert caught
+    if not hasattr(vnlkit._geometry, "_mutmut_mutated"):  # mutmut's trampolines add frames: stacklevel differs there
+        assert {w.filename for w in caught} == {__file__}  # points at the line that built it
 
 
 def test_a_disk_exactly_as_long_as_its_drop_is_noted_and_rim_notes():
