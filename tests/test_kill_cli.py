@@ -1,0 +1,677 @@
+"""Small in-process tests of ``vnlkit.cli`` written to kill mutation-testing survivors (scripts/mutation cli).
+
+Every command runs through ``vnlkit.cli.main([...])`` in this process (a subprocess would run unmutated code).
+Commands that drive a heavy backend (MuJoCo, Parquet sweeps, the browser viewer, meshes, figures) are run
+against a recording fake of that backend: what is tested is the CLI's own job -- the flags' checks, the mm/deg
+to SI conversion of what it passes on, and what it prints.  Expected numbers come from the Python API called in
+the test (in SI; the CLI's mm is 1e3 x the API's m); messages are compared with the wording the code means.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import vnlkit
+from vnlkit.cli import main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def ok(capsys, *argv):
+    code, out, err = run(capsys, *argv)
+    assert code == 0, err
+    return out
+
+
+def bad(capsys, *argv):
+    """The one ``error: ...`` line of a command that must exit 2."""
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and err.startswith("error: ") and err.count("\n") == 1, (code, err)
+    return err[len("error: "):].rstrip("\n")
+
+
+def _elastic_file(tmp_path, name="e"):
+    # 4 joints, 4 tendons crossing all of them, k = 2 N/mm, T0 = 1 N (as test_cli_values.py's)
+    path = tmp_path / f"{name}.toml"
+    path.write_text(f'name = "{name}"\n[[segments]]\njoints = 4\norientations_deg = [0.0, 90.0]\n'
+                    "[[segments.tendon_sets]]\ncount = 4\nstiffness_N_per_mm = 2.0\npretension_N = 1.0\n")
+    return path
+
+
+# ---------------------------------------------------------------------------------------------- validate
+def _fake_validate(monkeypatch, dphi=0.0, dtip=0.0, settled=True, residual=1e-12, dT=0.0, slack_mj=None):
+    """Replace MuJoCo: vnlkit's own solve is "ours", MuJoCo's answer differs by the given amounts."""
+    import vnlkit.sim
+
+    calls = []
+
+    def fake(m, T, loads, method="static", sim_time=10.0, displacements=None, stiffnesses=None, pretensions=None):
+        calls.append(dict(m=m, T=T, loads=loads, method=method, sim_time=sim_time, D=displacements, k=stiffnesses,
+                          T0=pretensions))
+        if displacements is None:
+            ours = vnlkit.solve(m, T, loads=loads, kernel="numpy")
+            tensions = None
+            d = dphi
+        else:
+            ours = vnlkit.solve_displacements(m, displacements, loads=loads, stiffnesses=stiffnesses,
+                                              pretensions=pretensions, kernel="numpy")
+            tensions = np.where(ours.slack, 0.0, np.nan_to_num(ours.tensions) + dT)
+            if slack_mj is not None:
+                tensions = np.where(slack_mj, 0.0, np.maximum(tensions, 0.5))
+            defined = np.isfinite(ours.joint_angles)
+            d = dphi if defined.any() else math.nan
+        theirs = SimpleNamespace(settled=settled, residual=residual, joint_angles=ours.joint_angles + dphi,
+                                 tensions=tensions)
+        return d, dtip, ours, theirs
+
+    monkeypatch.setattr(vnlkit.sim, "validate_against_mujoco", fake)
+    return calls
+
+
+def test_validate_source_json_passes_the_tensions_and_reports_the_deviations(capsys, monkeypatch):
+    calls = _fake_validate(monkeypatch, dphi=math.radians(0.0005), dtip=0.4e-6, residual=3e-11)
+    d = json.loads(ok(capsys, "validate", "paper-1", "--tensions", "2,1", "--json"))
+    (c,) = calls
+    np.testing.assert_array_equal(c["T"], [2.0, 1.0])
+    assert c["method"] == "static" and c["sim_time"] == 10.0 and vnlkit.Loads() == c["loads"]
+    assert d["method"] == "static" and d["pass"] is True and d["settled"] is True
+    assert d["settled_criterion"] == "MuJoCo's generalised-force residual <= 1e-9 N m"
+    (case,) = d["cases"]
+    assert case["manipulator"] == "paper-1" and case["case"] == 1 and case["tensions_N"] == [2.0, 1.0]
+    assert case["max_joint_angle_deviation_deg"] == pytest.approx(0.0005, rel=1e-12)
+    assert case["tip_deviation_mm"] == pytest.approx(0.4e-3, rel=1e-12)  # m -> mm
+    assert case["mujoco_residual"] == 3e-11 and case["settled"] is True
+    assert case["adams_angle_error_deg"] is None and case["adams_tip_error_mm"] is None
+    assert d["max_angle_deviation_deg"] == pytest.approx(0.0005, rel=1e-12)
+    assert d["max_tip_deviation_mm"] == pytest.approx(0.4e-3, rel=1e-12)
+
+
+def test_validate_table_pass_and_fail_at_the_targets(capsys, monkeypatch):
+    # no loads: <= 0.001 deg and <= 0.001 mm
+    _fake_validate(monkeypatch, dphi=math.radians(0.0009), dtip=0.9e-6, residual=2e-12)
+    out = ok(capsys, "validate", "paper-1", "--tensions", "2,1")
+    lines = out.splitlines()
+    assert lines[0] == "vnlkit vs MuJoCo (static solve on generalised forces)"
+    assert lines[1].split() == ["manipulator", "case", "tensions", "(N)", "max", "angle", "dev.", "(deg)", "tip",
+                                "dev.", "(mm)", "MuJoCo", "residual", "paper's", "Adams", "dev.", "(deg", "/", "mm)"]
+    assert lines[3].split() == ["paper-1", "1", "2,1", "9.00e-04", "9.00e-04", "2.0e-12"]
+    assert lines[-1] == "worst: 9.00e-04 deg, 9.00e-04 mm; target <= 0.001 deg and <= 0.001 mm: PASS"
+    _fake_validate(monkeypatch, dphi=math.radians(0.0011))
+    code, out, _ = run(capsys, "validate", "paper-1", "--tensions", "2,1")
+    assert code == 1 and out.splitlines()[-1].endswith(": FAIL")
+    _fake_validate(monkeypatch, dtip=1.1e-6)  # the tip alone fails it
+    code, out, _ = run(capsys, "validate", "paper-1", "--tensions", "2,1", "--json")
+    assert code == 1 and json.loads(out)["pass"] is False
+    # with loads: <= 0.01 deg, the tip not compared
+    calls = _fake_validate(monkeypatch, dphi=math.radians(0.009), dtip=1e-3)
+    code, out, _ = run(capsys, "validate", "paper-1", "--tensions", "2,1", "--gravity", "0,0,-9.81")
+    assert code == 0 and calls[0]["loads"] == vnlkit.Loads(gravity=(0.0, 0.0, -9.81))
+    assert out.splitlines()[0] == "vnlkit vs MuJoCo (static solve on generalised forces) with loads"
+    assert out.splitlines()[-1] == "worst: 9.00e-03 deg, 1.00e+00 mm; target <= 0.01 deg: PASS"
+    _fake_validate(monkeypatch, dphi=math.radians(0.011))
+    code, out, _ = run(capsys, "validate", "paper-1", "--tensions", "2,1", "--gravity", "0,0,-9.81")
+    assert code == 1 and out.splitlines()[-1].endswith(": FAIL")
+
+
+def test_validate_simulate_that_does_not_settle_fails_and_says_why(capsys, monkeypatch):
+    import vnlkit.sim
+
+    calls = _fake_validate(monkeypatch, settled=False, residual=0.5)
+    code, out, _ = run(capsys, "validate", "paper-1", "--tensions", "2,1", "--method", "simulate", "--sim-time", "0.5")
+    assert code == 1 and calls[0]["method"] == "simulate" and calls[0]["sim_time"] == 0.5
+    rest = f"max |qvel| <= {vnlkit.sim.SETTLE_SPEED:g} rad/s over the last 0.5 s of 0.5 s"  # min(window 1 s, 0.5 s)
+    lines = out.splitlines()
+    assert lines[0] == "vnlkit vs MuJoCo (damped simulation to rest)"
+    assert lines[3].split()[-3:] == ["5.0e-01", "(not", "settled)"]
+    assert lines[-1] == f"FAIL: MuJoCo did not settle ({rest}) in 1 case(s): paper-1 case 1"
+    code, out, _ = run(capsys, "validate", "paper-1", "--tensions", "2,1", "--method", "simulate", "--sim-time", "3",
+                       "--json")
+    d = json.loads(out)
+    assert code == 1 and d["settled"] is False and d["pass"] is False and d["cases"][0]["settled"] is False
+    assert d["settled_criterion"] == f"max |qvel| <= {vnlkit.sim.SETTLE_SPEED:g} rad/s over the last 1 s of 3 s"
+
+
+def test_validate_without_source_runs_every_table_i_case(capsys, monkeypatch):
+    calls = _fake_validate(monkeypatch)
+    d = json.loads(ok(capsys, "validate", "--json"))
+    cases = [(n, c) for n in vnlkit.builtin_names() for c in vnlkit.paper_cases(n)]
+    assert len(d["cases"]) == len(calls) == len(cases) == 17  # the paper's Table I
+    for rec, call, (name, c) in zip(d["cases"], calls, cases):
+        assert rec["manipulator"] == call["m"].name == name and rec["case"] == c.case
+        np.testing.assert_array_equal(call["T"], c.tensions)
+        assert rec["adams_angle_error_deg"] == c.adams_angle_error_deg
+        assert rec["adams_tip_error_mm"] == c.adams_tip_error_mm
+    out = ok(capsys, "validate")
+    c = vnlkit.paper_cases("paper-1")[0]
+    assert out.splitlines()[3].rstrip().endswith(f"{c.adams_angle_error_deg} / {c.adams_tip_error_mm}")
+
+
+def test_validate_bad_input(capsys, monkeypatch, tmp_path):
+    _fake_validate(monkeypatch)
+    assert bad(capsys, "validate", "paper-1") == "with SOURCE, give --tensions"
+    assert bad(capsys, "validate", "paper-1", "--tensions", "2,1", "--sim-time", "0") == \
+        "--sim-time must be > 0 s, got 0"
+    e = _elastic_file(tmp_path)
+    assert bad(capsys, "validate", "--displacements-mm", "1,1,1,1") == \
+        "--displacements-mm needs SOURCE (a manipulator with tendon stiffnesses)"
+    assert bad(capsys, "validate", str(e), "--pretension-N", "1,1,1,1") == \
+        "--stiffness-N-per-mm and --pretension-N apply only with --displacements-mm"
+    assert bad(capsys, "validate", str(e), "--stiffness-N-per-mm", "1,1,1,1") == \
+        "--stiffness-N-per-mm and --pretension-N apply only with --displacements-mm"
+    assert bad(capsys, "validate", str(e), "--displacements-mm", "1,1,1,1", "--tensions", "1,1,1,1") == \
+        "give --tensions or --displacements-mm, not both"
+    assert bad(capsys, "validate", str(e), "--displacements-mm", "1,1,1,1", "--sim-time", "-1") == \
+        "--sim-time must be > 0 s, got -1"
+    assert bad(capsys, "validate", str(e), "--displacements-mm", "1,1,1") == \
+        "--displacements-mm: e has 4 tendons, got 3 displacements ('1,1,1')"
+
+
+def test_validate_displacements_json(capsys, monkeypatch, tmp_path):
+    e = _elastic_file(tmp_path)
+    calls = _fake_validate(monkeypatch, dphi=math.radians(0.0005), dtip=0.5e-6, residual=1e-12)
+    d = json.loads(ok(capsys, "validate", str(e), "--displacements-mm", "1,-1,-0.8,-1", "--json"))
+    (c,) = calls
+    np.testing.assert_allclose(c["D"], [1e-3, -1e-3, -0.8e-3, -1e-3], rtol=1e-15)  # mm -> m
+    assert c["T"] is None and c["k"] is None and c["T0"] is None and c["method"] == "static"
+    ref = vnlkit.solve_displacements(e, [1e-3, -1e-3, -0.8e-3, -1e-3], kernel="numpy")
+    assert d["method"] == "static" and d["manipulator"] == "e" and d["pass"] is True
+    assert d["displacements_mm"] == pytest.approx([1, -1, -0.8, -1], rel=1e-15)
+    assert d["tendon_stiffnesses_N_per_mm"] == pytest.approx([2.0] * 4, rel=1e-15)  # N/m -> N/mm
+    assert d["pretensions_N"] == [1.0] * 4 and d["status"] == int(ref.status)
+    assert d["defined_joints"] == [True] * 4 and d["slack"] == ref.slack.tolist() == d["mujoco_slack"]
+    np.testing.assert_allclose(d["tensions_N"], ref.tensions, rtol=1e-12)
+    np.testing.assert_allclose(d["joint_angles_deg"], np.degrees(ref.joint_angles), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(d["mujoco_joint_angles_deg"], np.degrees(ref.joint_angles + math.radians(0.0005)),
+                               rtol=1e-12, atol=1e-12)
+    assert d["max_angle_deviation_deg"] == pytest.approx(0.0005, rel=1e-12)
+    assert d["tip_deviation_mm"] == pytest.approx(0.5e-3, rel=1e-12)
+    assert d["max_tension_deviation_N"] == 0.0 and d["mujoco_residual"] == 1e-12 and d["settled"] is True
+    assert d["settled_criterion"] == "MuJoCo's generalised-force residual <= 1e-9 N m"
+    # the command line's stiffness (N/mm) and pretension reach the comparison in N/m and N
+    calls = _fake_validate(monkeypatch)
+    ok(capsys, "validate", str(e), "--displacements-mm", "1,-1,-0.8,-1", "--stiffness-N-per-mm", "3,3,3,3",
+       "--pretension-N", "0.5,0.5,0.5,0.5", "--gravity", "0,0,-9.81", "--method", "simulate", "--sim-time", "2",
+       "--json")
+    np.testing.assert_allclose(calls[0]["k"], [3e3] * 4, rtol=1e-15)
+    np.testing.assert_allclose(calls[0]["T0"], [0.5] * 4, rtol=1e-15)
+    assert calls[0]["loads"] == vnlkit.Loads(gravity=(0, 0, -9.81)) and calls[0]["method"] == "simulate"
+    assert calls[0]["sim_time"] == 2.0
+
+
+@pytest.mark.parametrize("fault, passes", [
+    (dict(), True),
+    (dict(dphi=math.radians(0.0011)), False),  # angles: <= 0.001 deg without loads
+    (dict(dtip=1.1e-6), False),  # the tip: <= 0.001 mm without loads
+    (dict(dT=1.1e-6 * 2.0), False),  # tensions: to 1e-6 relative (the largest MuJoCo tension, ~2 N)
+    (dict(dT=0.9e-6), True),
+    (dict(settled=False), False),
+    (dict(slack_mj=[True, True, True, True]), False),  # MuJoCo's slack tendons must be vnlkit's
+])
+def test_validate_displacements_pass_criteria(capsys, monkeypatch, tmp_path, fault, passes):
+    e = _elastic_file(tmp_path)
+    _fake_validate(monkeypatch, **fault)
+    code, out, _ = run(capsys, "validate", str(e), "--displacements-mm", "1,-1,-0.8,-1", "--json")
+    assert json.loads(out)["pass"] is passes and code == (0 if passes else 1)
+
+
+def test_validate_displacements_table(capsys, monkeypatch, tmp_path):
+    e = _elastic_file(tmp_path)
+    _fake_validate(monkeypatch, dphi=math.radians(0.0005), dtip=0.5e-6, residual=1e-12)
+    out = ok(capsys, "validate", str(e), "--displacements-mm", "1,-1,-0.8,-1")
+    ref = vnlkit.solve_displacements(e, [1e-3, -1e-3, -0.8e-3, -1e-3], kernel="numpy")
+    lines = out.splitlines()
+    assert lines[0] == ("vnlkit.solve_displacements vs MuJoCo (elastic tension-only actuators; static solve on "
+                        "generalised forces)")
+    assert lines[1] == "e: displacements (mm) 1, -1, -0.8, -1; stiffness (N/mm) 2, 2, 2, 2; pretension (N) 1, 1, 1, 1"
+    assert lines[2].split() == ["tendon", "vnlkit", "tension", "(N)", "MuJoCo", "tension", "(N)", "vnlkit", "slack",
+                                "MuJoCo", "slack"]
+    for j in range(4):
+        yes = "yes" if ref.slack[j] else "no"
+        assert lines[4 + j].split() == [str(j), format(ref.tensions[j], ".9g"), format(ref.tensions[j], ".9g"), yes, yes]
+    assert lines[-2] == "max angle dev. 5.00e-04 deg, tip dev. 5.00e-04 mm, max tension dev. 0.00e+00 N, MuJoCo residual 1.0e-12"
+    assert lines[-1] == "target <= 0.001 deg and <= 0.001 mm, tensions to 1e-6 relative, the same slack tendons: PASS"
+    # with loads and a simulation that does not settle
+    _fake_validate(monkeypatch, settled=False, residual=0.25)
+    code, out, _ = run(capsys, "validate", str(e), "--displacements-mm", "1,-1,-0.8,-1", "--method", "simulate",
+                       "--gravity", "0,0,-9.81")
+    lines = out.splitlines()
+    assert code == 1 and lines[0] == ("vnlkit.solve_displacements vs MuJoCo (elastic tension-only actuators; damped "
+                                      "simulation to rest) with loads")
+    assert lines[-2].endswith("MuJoCo residual 2.5e-01 (not settled)")
+    assert lines[-1] == "target <= 0.01 deg, tensions to 1e-6 relative, the same slack tendons: FAIL"
+
+
+def test_validate_displacements_slack_joints_are_not_compared(capsys, monkeypatch, tmp_path):
+    """Every tendon pushed out (-1 mm against 1 N / 2 N/mm = 0.5 mm of pretension stretch): every joint slack."""
+    e = _elastic_file(tmp_path)
+    _fake_validate(monkeypatch)
+    D = [-1e-3] * 4
+    ref = vnlkit.solve_displacements(e, D, kernel="numpy")
+    assert ref.slack.all() and not np.isfinite(ref.joint_angles).any()
+    code, out, _ = run(capsys, "validate", str(e), "--displacements-mm", "-1,-1,-1,-1")
+    lines = out.splitlines()
+    assert code == 1  # nothing compared: the angle deviation is undefined, never a pass
+    assert lines[-3] == "joints 1, 2, 3, 4 undefined in vnlkit (every crossing tendon slack): not compared"
+    assert lines[-2].startswith("max angle dev. undefined deg, tip dev. 0.00e+00 mm")
+    assert all(ln.split()[1:] == ["0", "0", "yes", "yes"] for ln in lines[4:8])
+    code, out, _ = run(capsys, "validate", str(e), "--displacements-mm", "-1,-1,-1,-1", "--json")
+    d = json.loads(out)
+    assert d["defined_joints"] == [False] * 4 and d["max_angle_deviation_deg"] is None and d["pass"] is False
+
+
+# ---------------------------------------------------------------------------------------------- hysteresis
+def test_hysteresis_json_is_the_api(capsys, tmp_path):
+    m = vnlkit.load("paper-1")
+    c = vnlkit.hysteresis_cycle(m, 1, (0.5, 2.0), tensions=[1.5, 0.5], friction=[0.1, 0.2], steps=3)
+    d = json.loads(ok(capsys, "hysteresis", "paper-1", "--tendon", "1", "--range", "0.5,2", "--tensions", "1.5",
+                      "--friction", "0.1,0.2", "--steps", "3", "--json"))
+    assert d["manipulator"] == "paper-1" and d["tendon"] == 1 and d["tension_range_N"] == [0.5, 2.0]
+    assert d["fixed_tensions_N"] == [1.5, None] and d["friction"] == [0.1, 0.2]
+    assert d["steps_per_branch"] == 3 and d["n_steps"] == 5 and d["tension_N"] == c.tension.tolist()
+    assert d["branch"] == c.branch and d["status"] == np.asarray(c.path.status).tolist()
+    np.testing.assert_allclose(d["joint_angles_deg"], np.degrees(c.path.joint_angles), atol=1e-12)
+    np.testing.assert_allclose(d["tip_position_mm"], c.path.tip_pose[:, :3, 3] * 1e3, atol=1e-12)
+    np.testing.assert_allclose(d["actuator_work_J"], c.path.actuator_work, rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(d["dissipation_J"], c.path.dissipation, rtol=1e-12, atol=1e-18)
+    assert d["cycle_actuator_work_J"] == pytest.approx(c.actuator_work, rel=1e-12)
+    assert d["cycle_dissipation_J"] == pytest.approx(c.dissipation, rel=1e-12)
+    assert d["tip_band_mm"] == pytest.approx(c.tip_band() * 1e3, rel=1e-12)
+    np.testing.assert_allclose(d["frictionless"]["joint_angles_deg"], np.degrees(c.frictionless.joint_angles),
+                               atol=1e-12)
+    np.testing.assert_allclose(d["frictionless"]["tip_position_mm"], c.frictionless.tip_pose[:, :3, 3] * 1e3,
+                               atol=1e-12)
+    assert "loads" not in d and "figure" not in d
+    # loads: recorded; the others default to LO (a 2-joint file: a loaded cycle of paper-1 takes 1.6 s)
+    small = tmp_path / "small.toml"
+    small.write_text("[[segments]]\njoints = 2\n[[segments.tendon_sets]]\ncount = 2\n")
+    d = json.loads(ok(capsys, "hysteresis", str(small), "--tendon", "0", "--range", "1,2", "--steps", "2",
+                      "--gravity", "0,-9.81,0", "--json"))
+    assert d["fixed_tensions_N"] == [None, 1.0] and d["friction"] == [0.0, 0.0]
+    assert d["loads"] == {"gravity_m_s2": [0.0, -9.81, 0.0], "tip_force_N": [0, 0, 0], "tip_moment_Nm": [0, 0, 0]}
+    c = vnlkit.hysteresis_cycle(small, 0, (1, 2), steps=2, loads=vnlkit.Loads(gravity=(0, -9.81, 0)))
+    np.testing.assert_allclose(d["joint_angles_deg"], np.degrees(c.path.joint_angles), atol=1e-12)
+
+
+def test_hysteresis_table_is_the_api(capsys):
+    m = vnlkit.load("paper-1")
+    c = vnlkit.hysteresis_cycle(m, 0, (1.0, 2.0), tensions=[1.0, 0.5], friction=0.1, steps=3)
+    out = ok(capsys, "hysteresis", "paper-1", "--tendon", "0", "--range", "1,2", "--tensions", "0.5",
+             "--friction", "0.1", "--steps", "3")
+    lines = out.splitlines()
+    assert lines[0] == "paper-1: tendon 0 cycled 1 -> 2 -> 1 N in 3 steps per branch (T1 0.5 N); friction 0.1"
+    assert lines[1].split()[:3] == ["step", "branch", "T0"]
+    tip, tip0 = c.path.tip_pose[:, :3, 3] * 1e3, c.frictionless.tip_pose[:, :3, 3] * 1e3
+    for s in range(5):
+        row = lines[3 + s].split()
+        assert row[:3] == [str(s), c.branch[s], f"{c.tension[s]:.4g}"]
+        np.testing.assert_allclose([float(x) for x in row[3:6]], tip[s], atol=5e-4)  # 3 decimals, mm
+        assert float(row[6]) == pytest.approx(np.linalg.norm(tip[s] - tip0[s]), abs=5e-4)
+        assert float(row[7]) == pytest.approx(c.path.dissipation[s] * 1e3, rel=5e-4)  # mJ, 4 digits
+    assert lines[8] == (f"over the cycle: dissipated {c.dissipation * 1e3:.6g} mJ, actuators' net work "
+                        f"{c.actuator_work * 1e3:.6g} mJ (equal without loads and, with conservative loads, over a "
+                        f"closed cycle); widest tip band {c.tip_band() * 1e3:.4g} mm")
+    end = np.degrees(np.abs(c.path.joint_angles[-1] - c.path.joint_angles[0])).max()
+    assert end > 1e-3  # friction holds it away from the start
+    assert lines[9] == (f"note: the cycle ends {end:.3g} deg (largest joint) away from where it started: friction "
+                        f"holds the shape (docs/model.md, section 8)")
+    assert len(lines) == 10
+    # per-tendon friction prints every coefficient; a cycle that comes back prints no note
+    out = ok(capsys, "hysteresis", "paper-1", "--tendon", "1", "--range", "1,2", "--friction", "0.1,0", "--steps", "2")
+    assert out.splitlines()[0].endswith("(T0 1 N); friction 0.1, 0")
+
+
+def test_hysteresis_figure_is_written_by_save_hysteresis(capsys, monkeypatch, tmp_path):
+    import vnlkit.viz
+
+    seen = []
+    monkeypatch.setattr(vnlkit.viz, "save_hysteresis", lambda c, path: seen.append((c, path)))
+    target = str(tmp_path / "loop.PDF")  # the suffix in any case
+    out = ok(capsys, "hysteresis", "paper-1", "--tendon", "0", "--range", "1,2", "--steps", "2", "-o", target)
+    assert out.splitlines()[-1] == f"wrote {target}" and seen[0][1] == target and seen[0][0].tendon == 0
+    d = json.loads(ok(capsys, "hysteresis", "paper-1", "--tendon", "0", "--range", "1,2", "--steps", "2", "-o",
+                      target, "--json"))
+    assert d["figure"] == target
+
+
+def test_hysteresis_bad_input(capsys, monkeypatch):
+    h = ["hysteresis", "paper-1", "--tendon", "0", "--range", "1,2"]
+    assert bad(capsys, "hysteresis", "paper-1", "--tendon", "x", "--range", "1,2") == \
+        "--tendon: expected a tendon number 0..1, got 'x'"
+    assert bad(capsys, "hysteresis", "paper-1", "--tendon", "2", "--range", "1,2") == \
+        "--tendon: paper-1 has tendons 0..1, got 2"
+    assert bad(capsys, "hysteresis", "paper-1", "--tendon", "0", "--range", "1,-2") == \
+        "--range: tensions must be >= 0 N, got '1,-2'"
+    assert bad(capsys, *h, "--steps", "x") == "--steps: expected an integer >= 2, got 'x'"
+    assert bad(capsys, *h, "--steps", "1") == "--steps: tensions per branch must be >= 2, got 1"
+    assert bad(capsys, *h, "--steps", "2001") == "--steps: at most 2000 tensions per branch, got 2001"
+    assert bad(capsys, *h, "--tensions", "1,1") == \
+        "--tensions: give the other tendons' tensions, one value or 1 (tendon 0's is the cycle), got 2 ('1,1')"
+    assert bad(capsys, *h, "--tensions", "-1") == "--tensions: tensions must be >= 0 N, got '-1'"
+    assert bad(capsys, *h, "--friction", "0.1,0.1,0.1") == \
+        "--friction: give one coefficient or 2 (one per tendon), got 3 ('0.1,0.1,0.1')"
+    assert bad(capsys, *h, "--friction", "0.1,-0.1") == "--friction: coefficients must be >= 0, got '0.1,-0.1'"
+    assert bad(capsys, *h, "-o", "loop.txt") == "-o: the figure's suffix must be .png, .svg or .pdf, got 'loop.txt'"
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda n, *a: None if n == "matplotlib" else real(n, *a))
+    assert bad(capsys, *h, "-o", "loop.png") == ("No module named 'matplotlib' (vnlkit hysteresis -o draws with it) "
+                                                 "(pip install 'vnlkit[viz]')")
+
+
+# ---------------------------------------------------------------------------------------------- sweep
+def _fake_sweep(monkeypatch, **info):
+    import vnlkit.sweep
+
+    calls = []
+
+    def fake(m, spec, output, **kw):
+        calls.append(dict(m=m, spec=spec, output=output, **kw))
+        return {"rows": spec.n_rows, "invalid_rows": 0, "chunks": spec.n_chunks, "resumed_chunks": 0,
+                "path": str(output), "files": [str(output)], **info}
+
+    monkeypatch.setattr(vnlkit.sweep, "sweep", fake)
+    return calls
+
+
+def test_sweep_random_and_grid_pass_the_spec_and_the_command(capsys, monkeypatch, tmp_path):
+    from vnlkit.sweep import grid_spec, random_spec
+
+    out = str(tmp_path / "d.parquet")
+    calls = _fake_sweep(monkeypatch)
+    text = ok(capsys, "sweep", "paper-2", "--random", "500", "--tension-range", "0.5,2", "-o", out)
+    (c,) = calls
+    assert c["spec"] == random_spec(500, 0.5, 2.0, chunk=100_000, seed=0) and c["output"] == out
+    assert c["m"] == vnlkit.load("paper-2")
+    assert c["dask_address"] is None and c["workers"] is None and c["overwrite"] is False and c["resume"] is False
+    assert c["progress"] is False  # stderr is not a terminal here
+    assert c["command"] == f"vnlkit sweep paper-2 --random 500 --tension-range 0.5,2 --chunk 100000 --seed 0 -o {out}"
+    assert text == f"wrote 500 rows (0 flagged invalid) in 1 chunks to {out}\n"
+    calls.clear()
+    ok(capsys, "sweep", "paper-2", "--grid", "3", "--tension-range", "0.5,2", "--chunk", "7", "-o", out,
+       "--overwrite", "--workers", "2")
+    (c,) = calls
+    assert c["spec"] == grid_spec(4, 3, 0.5, 2.0, chunk=7) and c["workers"] == 2 and c["overwrite"] is True
+    assert c["command"] == f"vnlkit sweep paper-2 --grid 3 --tension-range 0.5,2 --chunk 7 -o {out} --workers 2"
+    calls.clear()
+    ok(capsys, "sweep", "paper-2", "--random", "5", "--seed", "4", "--tension-range", "1,2", "-o", out, "--resume",
+       "--dask", "tcp://h:1")
+    (c,) = calls
+    assert c["spec"] == random_spec(5, 1.0, 2.0, seed=4) and c["dask_address"] == "tcp://h:1" and c["resume"] is True
+    assert c["command"].endswith(f"--chunk 100000 --seed 4 -o {out} --dask tcp://h:1")
+
+
+def test_sweep_progress_on_a_terminal_unless_no_progress(capsys, monkeypatch, tmp_path):
+    import sys
+
+    calls = _fake_sweep(monkeypatch)
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    ok(capsys, "sweep", "paper-1", "--random", "5", "--tension-range", "1,2", "-o", str(tmp_path / "a.parquet"))
+    ok(capsys, "sweep", "paper-1", "--random", "5", "--tension-range", "1,2", "-o", str(tmp_path / "a.parquet"),
+       "--no-progress")
+    assert [c["progress"] for c in calls] == [True, False]
+
+
+def test_sweep_messages(capsys, monkeypatch, tmp_path):
+    out = str(tmp_path / "d")
+    _fake_sweep(monkeypatch, already_complete=True, rows=5)
+    assert ok(capsys, "sweep", "paper-1", "--random", "5", "--tension-range", "1,2", "-o", out, "--resume") == \
+        f"{out}: already complete (5 rows); nothing to resume\n"
+    _fake_sweep(monkeypatch, resumed_chunks=2, chunks=3, invalid_rows=1, files=["a", "b", "c"])
+    assert ok(capsys, "sweep", "paper-1", "--random", "5", "--tension-range", "1,2", "-o", out, "--workers", "2") == \
+        f"wrote 5 rows (1 flagged invalid) in 3 chunks (2 resumed) to {out} (3 partition files)\n"
+    _fake_sweep(monkeypatch)  # one partition, but on a cluster: still counted
+    assert ok(capsys, "sweep", "paper-1", "--random", "5", "--tension-range", "1,2", "-o", out, "--dask", "x") == \
+        f"wrote 5 rows (0 flagged invalid) in 1 chunks to {out} (1 partition files)\n"
+
+
+def test_sweep_friction_becomes_the_swept_manipulators(capsys, monkeypatch, tmp_path):
+    calls = _fake_sweep(monkeypatch)
+    ok(capsys, "sweep", "paper-1", "--random", "5", "--tension-range", "1,2", "-o", str(tmp_path / "a"),
+       "--friction", "0.1")
+    ok(capsys, "sweep", "paper-1", "--random", "5", "--tension-range", "1,2", "-o", str(tmp_path / "a"),
+       "--friction", "0.1,0.3")
+    np.testing.assert_array_equal(calls[0]["m"].tendon_friction, [0.1, 0.1])
+    np.testing.assert_array_equal(calls[1]["m"].tendon_friction, [0.1, 0.3])
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--random", "5", "--grid", "2"], "give exactly one of --random N and --grid K"),
+    ([], "give exactly one of --random N and --grid K"),
+    (["--random", "5", "--chunk", "0"], "--chunk: must be >= 1, got 0"),
+    (["--random", "5", "--dask", "x", "--workers", "2"], "give --dask ADDRESS or --workers N, not both"),
+    (["--random", "5", "--workers", "0"], "--workers: must be >= 1, got 0"),
+    (["--random", "0"], "--random: must be >= 1, got 0"),
+    (["--grid", "0"], "--grid: must be >= 1, got 0"),
+    (["--random", "5", "--overwrite", "--resume"], "give --overwrite or --resume, not both"),
+])
+def test_sweep_bad_input(capsys, monkeypatch, tmp_path, args, message):
+    calls = _fake_sweep(monkeypatch)
+    out = str(tmp_path / "a")
+    assert bad(capsys, "sweep", "paper-1", "--tension-range", "1,2", "-o", out, *args) == message
+    assert bad(capsys, "sweep", str(_elastic_file(tmp_path)), "--displacement-range", "-1,1", "-o", out,
+               *args) == message
+    assert not calls
+
+
+def test_sweep_displacements_pass_the_spec_in_metres(capsys, monkeypatch, tmp_path):
+    from vnlkit.sweep import grid_spec, random_spec
+
+    e = _elastic_file(tmp_path)
+    out = str(tmp_path / "m.parquet")
+    calls = _fake_sweep(monkeypatch)
+    text = ok(capsys, "sweep", str(e), "--random", "10", "--displacement-range=-1.5,1", "-o", out)
+    (c,) = calls
+    assert c["spec"] == random_spec(10, -1.5e-3, 1e-3, seed=0, quantity="displacement")  # mm -> m
+    assert c["m"] == vnlkit.load(e) and c["overwrite"] is False and c["resume"] is False and c["progress"] is False
+    assert c["dask_address"] is None and c["workers"] is None
+    assert c["command"] == f"vnlkit sweep {e} --random 10 --displacement-range -1.5,1 --chunk 100000 --seed 0 -o {out}"
+    assert text == f"wrote 10 rows of actuator displacements (0 flagged invalid) in 1 chunks to {out}\n"
+    calls.clear()
+    ok(capsys, "sweep", "paper-1", "--grid", "2", "--displacement-range", "0,1", "--chunk", "3", "-o", out,
+       "--stiffness-N-per-mm", "2,3", "--pretension-N", "1,0.5", "--workers", "2", "--overwrite")
+    (c,) = calls
+    assert c["spec"] == grid_spec(2, 2, 0.0, 1e-3, chunk=3, quantity="displacement")
+    np.testing.assert_allclose(c["m"].tendon_stiffnesses, [2e3, 3e3], rtol=1e-15)  # N/mm -> N/m
+    np.testing.assert_array_equal(c["m"].tendon_pretensions, [1.0, 0.5])
+    assert c["workers"] == 2 and c["overwrite"] is True
+    assert c["command"] == (f"vnlkit sweep paper-1 --grid 2 --displacement-range 0,1 --stiffness-N-per-mm 2,3 "
+                            f"--pretension-N 1,0.5 --chunk 3 -o {out} --workers 2")
+    calls.clear()
+    ok(capsys, "sweep", str(e), "--random", "3", "--seed", "5", "--displacement-range", "0,1", "-o", out,
+       "--dask", "tcp://h:1", "--resume")
+    (c,) = calls
+    assert c["spec"] == random_spec(3, 0.0, 1e-3, seed=5, quantity="displacement")
+    assert c["dask_address"] == "tcp://h:1" and c["resume"] is True
+    assert c["command"].endswith(f"--seed 5 -o {out} --dask tcp://h:1")
+
+
+def test_sweep_displacement_messages(capsys, monkeypatch, tmp_path):
+    e = str(_elastic_file(tmp_path))
+    out = str(tmp_path / "d")
+    _fake_sweep(monkeypatch, already_complete=True, rows=5)
+    assert ok(capsys, "sweep", e, "--random", "5", "--displacement-range", "0,1", "-o", out, "--resume") == \
+        f"{out}: already complete (5 rows); nothing to resume\n"
+    _fake_sweep(monkeypatch, resumed_chunks=2, chunks=3, invalid_rows=1, files=["a", "b"])
+    assert ok(capsys, "sweep", e, "--random", "5", "--displacement-range", "0,1", "-o", out) == \
+        f"wrote 5 rows of actuator displacements (1 flagged invalid) in 3 chunks (2 resumed) to {out} (2 partition files)\n"
+    _fake_sweep(monkeypatch)
+    assert ok(capsys, "sweep", e, "--random", "5", "--displacement-range", "0,1", "-o", out, "--workers", "1") == \
+        f"wrote 5 rows of actuator displacements (0 flagged invalid) in 1 chunks to {out} (1 partition files)\n"
+    assert ok(capsys, "sweep", e, "--random", "5", "--displacement-range", "0,1", "-o", out, "--dask", "x").endswith(
+        "(1 partition files)\n")
+    assert bad(capsys, "sweep", e, "--random", "5", "--displacement-range", "0,1", "-o", out,
+               "--stiffness-N-per-mm", "1,1,1,0") == "--stiffness-N-per-mm: every stiffness must be positive, got '1,1,1,0'"
+    assert bad(capsys, "sweep", e, "--random", "5", "--displacement-range", "0,1", "-o", out,
+               "--pretension-N", "1,1,1,-1") == "--pretension-N: every pretension must be >= 0, got '1,1,1,-1'"
+    calls = _fake_sweep(monkeypatch)
+    ok(capsys, "sweep", e, "--random", "5", "--displacement-range", "0.5,0.5", "-o", out)  # LO == HI: one value
+    assert calls[0]["spec"].low == calls[0]["spec"].high == 0.5e-3
+
+
+# ---------------------------------------------------------------------------------------------- plot, view
+def test_plot_passes_every_state_loads_and_angles(capsys, monkeypatch, tmp_path):
+    import vnlkit.viz
+
+    seen = {}
+
+    def fake(m, T, path, loads=None, angles=False):
+        seen.update(m=m, T=T, path=path, loads=loads, angles=angles)
+        return tmp_path / "x.png"
+
+    monkeypatch.setattr(vnlkit.viz, "save_shape", fake)
+    out = ok(capsys, "plot", "paper-1", "--tensions", "2,1", "--tensions", "1,2", "-o", "s.png", "--angles",
+             "--tip-force", "0,0.01,0")
+    assert out == f"wrote {tmp_path / 'x.png'}\n" and seen["path"] == "s.png" and seen["angles"] is True
+    np.testing.assert_array_equal(seen["T"], [[2.0, 1.0], [1.0, 2.0]])
+    assert seen["loads"] == vnlkit.Loads(tip_force=(0, 0.01, 0)) and seen["m"].name == "paper-1"
+    ok(capsys, "plot", "paper-1", "--tensions", "2,1", "-o", "s.png")
+    assert seen["angles"] is False and seen["loads"] == vnlkit.Loads()
+
+
+def _fake_serve(monkeypatch):
+    import vnlkit.view
+
+    seen = []
+    monkeypatch.setattr(vnlkit.view, "serve", lambda m, T, **kw: seen.append(dict(m=m, T=T, **kw)))
+    return seen
+
+
+def test_view_passes_its_flags(capsys, monkeypatch, tmp_path):
+    seen = _fake_serve(monkeypatch)
+    ok(capsys, "view", "paper-1")
+    ok(capsys, "view", "paper-1", "--tensions", "2,1", "--port", "65535", "--host", "0.0.0.0", "--max-tension", "3")
+    assert seen[0]["T"] is None and seen[0]["port"] == 8080 and seen[0]["host"] == "127.0.0.1"
+    assert seen[0]["max_tension"] == 5.0 and set(seen[0]) == {"m", "T", "port", "host", "max_tension"}
+    np.testing.assert_array_equal(seen[1]["T"], [2.0, 1.0])
+    assert seen[1]["port"] == 65535 and seen[1]["host"] == "0.0.0.0" and seen[1]["max_tension"] == 3.0
+    ok(capsys, "view", "paper-1", "--port", "1")
+    assert bad(capsys, "view", "paper-1", "--port", "0") == "--port: must be in 1..65535, got 0"
+    assert bad(capsys, "view", "paper-1", "--port", "65536") == "--port: must be in 1..65535, got 65536"
+    assert bad(capsys, "view", "paper-1", "--max-tension", "0") == "--max-tension: must be positive, got 0"
+    assert bad(capsys, "view", "paper-1", "--max-tension", "inf") == "--max-tension: must be positive, got inf"
+    # displacement mode: the stiffnesses from the flags, displacements and their range in m
+    e = _elastic_file(tmp_path)
+    ok(capsys, "view", str(e))
+    ok(capsys, "view", str(e), "--displacements-mm", "1,-1,0.5,0", "--max-displacement-mm", "1.5", "--port", "9000",
+       "--host", "h", "--max-tension", "4", "--tensions", "1,1,1,1")
+    ok(capsys, "view", "paper-1", "--stiffness-N-per-mm", "2,3", "--pretension-N", "1,0.5")
+    assert "displacements" not in seen[3]  # a file with stiffnesses, no displacement flag: tension mode
+    d = seen[4]
+    np.testing.assert_allclose(d["displacements"], [1e-3, -1e-3, 0.5e-3, 0.0], rtol=1e-15)
+    assert d["max_displacement"] == pytest.approx(1.5e-3, rel=1e-15) and d["port"] == 9000 and d["host"] == "h"
+    assert d["max_tension"] == 4.0
+    np.testing.assert_array_equal(d["T"], [1.0] * 4)
+    d = seen[5]
+    assert d["displacements"] is None and d["max_displacement"] == pytest.approx(2e-3, rel=1e-15) and d["T"] is None
+    assert d["port"] == 8080 and d["host"] == "127.0.0.1" and d["max_tension"] == 5.0
+    np.testing.assert_allclose(d["m"].tendon_stiffnesses, [2e3, 3e3], rtol=1e-15)
+    np.testing.assert_array_equal(d["m"].tendon_pretensions, [1.0, 0.5])
+    v = ["view", str(e), "--displacements-mm", "1,1,1,1"]
+    assert bad(capsys, *v, "--max-displacement-mm", "0") == "--max-displacement-mm: must be positive, got 0"
+    assert bad(capsys, *v, "--max-displacement-mm", "nan") == "--max-displacement-mm: must be positive, got nan"
+    ok(capsys, *v, "--max-displacement-mm", "1")  # exactly at the range: allowed
+    assert bad(capsys, *v, "--max-displacement-mm", "0.99") == \
+        "--displacements-mm: every value must be within +/- --max-displacement-mm (0.99), got '1,1,1,1'"
+    assert bad(capsys, *v, "--port", "0") == "--port: must be in 1..65535, got 0"
+    assert bad(capsys, *v, "--port", "65536") == "--port: must be in 1..65535, got 65536"
+    assert bad(capsys, *v, "--max-tension", "-1") == "--max-tension: must be positive, got -1"
+    assert bad(capsys, *v, "--max-tension", "inf") == "--max-tension: must be positive, got inf"
+    assert bad(capsys, *v, "--tensions", "1,1") == "--tensions: e has 4 tendons, got 2 tensions ('1,1')"
+    ok(capsys, "view", str(e), "--port", "65535", "--stiffness-N-per-mm", "1,1,1,1")
+    assert seen[-1]["port"] == 65535
+
+
+# ---------------------------------------------------------------------------------------------- exports, cad
+def test_export_mjcf_passes_loads_meshes_and_actuation(capsys, monkeypatch, tmp_path):
+    import vnlkit.sim
+
+    seen = []
+    monkeypatch.setattr(vnlkit.sim, "export_mjcf", lambda m, path, loads, **kw: seen.append(dict(m=m, path=path,
+                                                                                                   loads=loads, **kw)))
+    out = ok(capsys, "export-mjcf", "paper-1", "-o", "m.xml", "--gravity", "0,0,-9.81")
+    assert seen[0]["path"] == "m.xml" and seen[0]["loads"] == vnlkit.Loads(gravity=(0, 0, -9.81))
+    assert seen[0]["meshes"] is False and seen[0]["contacts"] is False and "actuation" not in seen[0]
+    m = vnlkit.load("paper-1")  # 10 disks, 9 joints, 2 tendons
+    assert out == ("wrote m.xml: 10 bodies, 18 hinges coupled in 9 pairs, 2 tendons with motors T0..T1 (ctrl = "
+                   "tension, N), site 'tip', sensors t*_length, T*_tension, tip_pos, tip_quat, keyframe 'straight'\n")
+    assert (m.n_disks, m.n_joints, m.n_tendons) == (10, 9, 2)
+    out = ok(capsys, "export-mjcf", "paper-1", "-o", "m.xml", "--meshes")
+    assert seen[1]["meshes"] is True and seen[1]["contacts"] is False and out.endswith("keyframe 'straight'; mesh geoms\n")
+    out = ok(capsys, "export-mjcf", "paper-1", "-o", "m.xml", "--contacts")
+    assert seen[2]["contacts"] is True and out.endswith("; mesh geoms, contacts between non-adjacent disks\n")
+    e = _elastic_file(tmp_path)
+    out = ok(capsys, "export-mjcf", str(e), "-o", "e.xml", "--actuation", "displacement", "--meshes")
+    d = seen[3]
+    assert d["actuation"] == "displacement" and d["stiffnesses"] is None and d["pretensions"] is None
+    assert d["meshes"] is True and d["contacts"] is False and d["loads"] == vnlkit.Loads()
+    assert out == ("wrote e.xml: 5 bodies, 8 hinges coupled in 4 pairs, 4 elastic tension-only tendons with actuators "
+                   "D0..D3 (ctrl = displacement, m, + = pulled in), site 'tip', sensors t*_length, T*_tension, "
+                   "tip_pos, tip_quat, keyframe 'straight'; mesh geoms\n")
+    ok(capsys, "export-mjcf", "paper-1", "-o", "e.xml", "--actuation", "displacement", "--stiffness-N-per-mm", "2,3",
+       "--pretension-N", "1,0.5", "--contacts", "--gravity", "0,-9.81,0")
+    d = seen[4]
+    np.testing.assert_allclose(d["stiffnesses"], [2e3, 3e3], rtol=1e-15)  # N/mm -> N/m
+    np.testing.assert_array_equal(d["pretensions"], [1.0, 0.5])
+    assert d["contacts"] is True and d["loads"] == vnlkit.Loads(gravity=(0, -9.81, 0))
+    assert bad(capsys, "export-mjcf", "paper-1", "-o", "e.xml", "--stiffness-N-per-mm", "2,3") == \
+        "--stiffness-N-per-mm and --pretension-N apply only with --actuation displacement"
+
+
+def test_export_urdf_and_ros_pass_their_options(capsys, monkeypatch):
+    import vnlkit.ros
+    import vnlkit.sim
+
+    seen = []
+    monkeypatch.setattr(vnlkit.sim, "export_urdf", lambda m, path: seen.append((m.name, path)))
+    m = vnlkit.load("paper-6")
+    assert ok(capsys, "export-urdf", "paper-6", "-o", "r.urdf") == \
+        f"wrote r.urdf: {m.n_disks} disk links, {m.n_joints} rolling joints as revolute + mimic pairs\n"
+    assert seen == [("paper-6", "r.urdf")]
+    info = {"package": "pk", "files": ["a", "b", "c"], "links": 11, "mass_kg": 0.0123456789}
+    calls = []
+    monkeypatch.setattr(vnlkit.ros, "export_ros", lambda m, out, **kw: calls.append(dict(m=m, out=out, **kw)) or info)
+    out = ok(capsys, "export-ros", "paper-6", "-o", "pkg")
+    assert calls[0]["out"] == "pkg" and calls[0]["m"].name == "paper-6"
+    assert {k: v for k, v in calls[0].items() if k not in ("m", "out")} == dict(
+        package_name=None, hole_diameter=pytest.approx(0.8e-3, rel=1e-15), overwrite=False, maintainer="vnlkit",
+        email="vnlkit@localhost", license="MIT")  # the defaults of vnlkit.ros.export_ros, hole 0.8 mm
+    assert out.splitlines() == [
+        f"wrote pkg: ROS 2 package pk (3 files), 11 links with inertials (12.3457 g), {m.n_joints} rolling joints "
+        f"as j{{k}}a + j{{k}}b (mimic), q(j{{k}}a) + q(j{{k}}b) = phi_k",
+        "  colcon build --packages-select pk && ros2 launch pk display.launch.py"]
+    ok(capsys, "export-ros", "paper-6", "-o", "pkg", "--package-name", "snake", "--hole-mm", "1.5", "--overwrite",
+       "--maintainer", "me", "--email", "me@x", "--license", "BSD-3-Clause")
+    assert {k: v for k, v in calls[1].items() if k not in ("m", "out")} == dict(
+        package_name="snake", hole_diameter=pytest.approx(1.5e-3, rel=1e-15), overwrite=True, maintainer="me",
+        email="me@x", license="BSD-3-Clause")
+    assert bad(capsys, "export-ros", "paper-6", "-o", "pkg", "--hole-mm", "0") == "--hole-mm: must be positive, got 0"
+    assert bad(capsys, "export-ros", "paper-6", "-o", "pkg", "--hole-mm", "nan") == \
+        "--hole-mm: must be positive, got nan"
+
+
+def test_cad_reports_every_file(capsys, monkeypatch):
+    import vnlkit.cad
+
+    seen = []
+    report = [{"file": "disk-0.stl", "disks": [0], "watertight": True, "volume_mm3": 123.456, "extents_mm": [10, 10, 6]},
+              {"file": "disk-1.stl", "disks": [1, 2], "watertight": False, "volume_mm3": 7.0,
+               "extents_mm": [1.23456, 2, 3]}]
+    monkeypatch.setattr(vnlkit.cad, "write_disks", lambda m, out, hole_diameter: seen.append(hole_diameter) or report)
+    assert ok(capsys, "cad", "paper-1", "-o", "d").splitlines() == [
+        "wrote d/disk-0.stl: disks [0], watertight True, 123.46 mm^3, extents 10.000, 10.000, 6.000 mm",
+        "wrote d/disk-1.stl: disks [1, 2], watertight False, 7.00 mm^3, extents 1.235, 2.000, 3.000 mm",
+        "wrote d/disks.json"]
+    assert seen == [pytest.approx(0.8e-3, rel=1e-15)]  # the default 0.8 mm, in m
+    assert bad(capsys, "cad", "paper-1", "-o", "d", "--hole-mm", "0") == "--hole-mm: must be positive, got 0"
+    assert bad(capsys, "cad", "paper-1", "-o", "d", "--hole-mm", "nan") == "--hole-mm: must be positive, got nan"
