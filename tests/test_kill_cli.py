@@ -675,3 +675,142 @@ def test_cad_reports_every_file(capsys, monkeypatch):
     assert seen == [pytest.approx(0.8e-3, rel=1e-15)]  # the default 0.8 mm, in m
     assert bad(capsys, "cad", "paper-1", "-o", "d", "--hole-mm", "0") == "--hole-mm: must be positive, got 0"
     assert bad(capsys, "cad", "paper-1", "-o", "d", "--hole-mm", "nan") == "--hole-mm: must be positive, got nan"
+
+
+# ---------------------------------------------------------------------------------------------- solve's table
+T6 = [2.5, 2, 1.5, 1, 1, 2.5, 2, 1.5]  # paper-6, Table I case 3
+
+
+def _expected_table(m, T, res):
+    """The readable form of ``solve`` built from the API's result: the digits each column states."""
+    lines = [f"{m.name or 'manipulator'}: {m.n_disks} disks, {m.n_joints} joints, {m.n_tendons} tendons",
+             "tensions (N): " + ", ".join(f"{t:g}" for t in T)]
+    rows = []
+    for k in range(m.n_joints):
+        n, mu = res.contact_normal_forces[k], res.required_contact_friction[k]
+        angle = f"{math.degrees(res.joint_angles[k]):.4f}"
+        rows.append([str(k + 1), f"{math.degrees(m.joint_orientations[k]):.1f}",
+                     "0.0000" if angle == "-0.0000" else angle, f"{math.degrees(m.contact_range[k]):.1f}",
+                     f"{np.linalg.norm(res.contact_forces[k]):.4f}",
+                     f"{np.linalg.norm(res.contact_moments[k]) * 1e3:.4f}",
+                     "0.0000" if f"{n:.4f}" == "-0.0000" else f"{n:.4f}",
+                     "lift-off" if n < 0 else ("-" if not np.isfinite(mu) else f"{mu:.4f}")])
+    return lines, rows
+
+
+def _check_solve_table(out, m, T, res):
+    lines, rows = _expected_table(m, T, res)
+    got = out.splitlines()
+    assert got[:2] == lines
+    i = next(q for q, ln in enumerate(got) if ln.startswith("joint  theta"))
+    assert re.split(r"\s{2,}", got[i].strip()) == ["joint", "theta (deg)", "angle (deg)", "range +/- (deg)",
+                                                  "|contact force| (N)", "|contact moment| (N mm)",
+                                                  "normal force (N)", "friction needed"]
+    assert set(got[i + 1].replace(" ", "")) == {"-"}
+    assert [ln.split() for ln in got[i + 2:i + 2 + m.n_joints]] == rows
+    return got[2:i], got[i + 2 + m.n_joints:]  # the lines before the table, and after it
+
+
+def _check_pose(after, res):
+    p, R = res.tip_pose[:3, 3] * 1e3, res.tip_pose[:3, :3]
+    words = after[0].split()
+    x, y, z = words[4::2]
+    assert after[0].startswith("tip position (mm): x ") and words[5] == "y" and words[7] == "z"
+    np.testing.assert_allclose([float(x), float(y), float(z)], p, atol=5e-5)  # 4 decimals, mm
+    from scipy.spatial.transform import Rotation
+
+    rpy = Rotation.from_matrix(R).as_euler("xyz", degrees=True)  # R = Rz(yaw) Ry(pitch) Rx(roll)
+    words = after[1].split()
+    assert words[:3] == ["tip", "orientation:", "roll"] and words[4] == "pitch" and words[6] == "yaw"
+    np.testing.assert_allclose([float(words[3]), float(words[5]), float(words[7])], rpy, atol=5e-5)
+    assert after[1].endswith(f"deg (R = Rz(yaw) Ry(pitch) Rx(roll)); tip axis "
+                             f"{math.degrees(math.acos(R[2, 2])):.4f} deg from world z")
+    for q in range(3):
+        assert after[2 + q].startswith("  [") and after[2 + q].endswith("]")
+        np.testing.assert_allclose([float(v) for v in after[2 + q][3:-1].split()], R[q], atol=5e-7)  # 6 decimals
+    assert after[5] == f"clearance between non-adjacent disks (mm): {res.clearance * 1e3:.4f}"
+    return after[6:]
+
+
+def test_solve_table_is_the_api_in_3d(capsys):
+    m = vnlkit.load("paper-6")
+    res = vnlkit.solve(m, T6, kernel="numpy")
+    before, after = _check_solve_table(ok(capsys, "solve", "paper-6", "--tensions", ",".join(map(str, T6))), m, T6, res)
+    assert before == [] and np.ptp(m.joint_orientations) > 1 and np.abs(res.joint_angles).min() > 1e-3
+    assert _check_pose(after, res) == []  # no warning: valid, no collision, no lift-off, stable
+
+
+def test_solve_table_with_loads(capsys):
+    m = vnlkit.load("paper-1")
+    g = vnlkit.Loads(gravity=(0, -9.81, 0))
+    res = vnlkit.solve(m, [1, 1], loads=g, kernel="numpy")
+    before, after = _check_solve_table(ok(capsys, "solve", "paper-1", "--tensions", "1,1", "--gravity", "0,-9.81,0"),
+                                       m, [1, 1], res)
+    assert before == [f"loads: gravity [0.0, -9.81, 0.0] m/s^2, tip force [0.0, 0.0, 0.0] N, tip moment [0.0, 0.0, "
+                      f"0.0] N m; Newton: {int(res.iterations)} iterations, residual {float(res.residual):.2e} N m"]
+    assert res.iterations > 0 and _check_pose(after, res) == []
+
+
+def test_solve_table_with_friction(capsys):
+    """The coefficients, the sliding directions and every span's tension."""
+    m = vnlkit.load("paper-1")
+    res = vnlkit.solve(m, [2, 1], friction=0.1, kernel="numpy")
+    before, after = _check_solve_table(ok(capsys, "solve", "paper-1", "--tensions", "2,1", "--friction", "0.1"),
+                                       m, [2, 1], res)
+    assert before[0] == "friction: 0.1, 0.1; sliding (+1 toward the actuator): " + ", ".join(
+        f"{int(s):+d}" for s in res.sliding)
+    assert res.sliding.tolist() == [1, -1]
+    for j in range(2):
+        e = int(m.tendon_end_disks[j])
+        assert before[1 + j].startswith(f"  tendon {j}: span tensions (N) joint 1 .. {e}: ")
+        np.testing.assert_allclose([float(v) for v in before[1 + j].split(":")[-1].split()], res.span_tensions[j, :e],
+                                   rtol=5e-4)  # 4 significant digits
+    assert len(before) == 3 and _check_pose(after, res) == []
+
+
+def test_solve_table_warnings(capsys):
+    m = vnlkit.load("paper-1")
+    # a self-collision (paper-1 at (3, 1) N: disks 0 and 9 meet, test_feasibility.py)
+    res = vnlkit.solve(m, [3, 1], kernel="numpy")
+    _, after = _check_solve_table(ok(capsys, "solve", "paper-1", "--tensions", "3,1"), m, [3, 1], res)
+    assert _check_pose(after, res) == [f"warning: self-collision: disks 0, 9 overlap a non-adjacent disk (clearance "
+                                       f"{res.clearance * 1e3:.4f} mm)"]
+    # lift-off: a tip force pulling along the axis, 3 N > the tensions' 2 N
+    tf = vnlkit.Loads(tip_force=(0, 0, 3))
+    res = vnlkit.solve(m, [1, 1], loads=tf, kernel="numpy")
+    _, after = _check_solve_table(ok(capsys, "solve", "paper-1", "--tensions", "1,1", "--tip-force", "0,0,3"),
+                                  m, [1, 1], res)
+    assert _check_pose(after, res) == ["warning: contact separation at joint(s) 1, 2, 3, 4, 5, 6, 7, 8, 9: the contact "
+                                       "force would pull the disks apart (negative normal force)"]
+    # unstable: 3 N pushing the straight shape down its axis (it buckles)
+    res = vnlkit.solve(m, [1, 1], loads=vnlkit.Loads(tip_force=(0, 0, -3)), kernel="numpy")
+    _, after = _check_solve_table(ok(capsys, "solve", "paper-1", "--tensions", "1,1", "--tip-force", "0,0,-3"),
+                                  m, [1, 1], res)
+    assert not res.stable and _check_pose(after, res) == [
+        f"warning: unstable equilibrium (smallest stiffness eigenvalue {float(res.min_eigenvalue):.3g} N m/rad)"]
+
+
+def test_solve_table_of_a_flagged_row_says_why_and_prints_no_pose(capsys, tmp_path):
+    # 5 N across a 2-joint arm held by 1 N each: bent beyond the contact range (flagged, NaN), in 76 iterations
+    p = tmp_path / "two.toml"
+    p.write_text('name = "two"\n[[segments]]\njoints = 2\n[[segments.tendon_sets]]\ncount = 2\nfirst_angle_deg = 90\n')
+    m = vnlkit.load(p)
+    res = vnlkit.solve(m, [1, 1], loads=vnlkit.Loads(tip_force=(0, 5, 0)), kernel="numpy")
+    assert not res.valid
+    _, after = _check_solve_table(ok(capsys, "solve", str(p), "--tensions", "1,1", "--tip-force", "0,5,0"),
+                                  m, [1, 1], res)
+    assert after == ["warning: " + "; ".join(msg for _, msg in res.errors())]
+    d = json.loads(ok(capsys, "solve", str(p), "--tensions", "1,1", "--tip-force", "0,5,0", "--json"))
+    assert d["valid"] is False and d["status"] == int(res.status) != 0
+    assert d["tip_rotation_vector_rad"] == [None] * 3 and d["tip_rpy_deg"] == [None] * 3
+    assert d["joint_angles_rad"] == [None] * 2
+
+
+def test_solve_table_of_a_nameless_file(capsys, tmp_path):
+    p = tmp_path / "noname.toml"
+    p.write_text("[[segments]]\njoints = 2\n[[segments.tendon_sets]]\ncount = 2\nfirst_angle_deg = 90\n")
+    m = vnlkit.load(p)
+    assert m.name == ""
+    res = vnlkit.solve(m, [2, 1], kernel="numpy")
+    _, after = _check_solve_table(ok(capsys, "solve", str(p), "--tensions", "2,1"), m, [2, 1], res)
+    assert _check_pose(after, res) == []
