@@ -40,6 +40,10 @@ def bad(capsys, *argv):
     return err[len("error: "):].rstrip("\n")
 
 
+def _csv(values):
+    return ",".join(repr(float(v)) for v in values)
+
+
 def _elastic_file(tmp_path, name="e"):
     # 4 joints, 4 tendons crossing all of them, k = 2 N/mm, T0 = 1 N (as test_cli_values.py's)
     path = tmp_path / f"{name}.toml"
@@ -814,3 +818,84 @@ def test_solve_table_of_a_nameless_file(capsys, tmp_path):
     res = vnlkit.solve(m, [2, 1], kernel="numpy")
     _, after = _check_solve_table(ok(capsys, "solve", str(p), "--tensions", "2,1"), m, [2, 1], res)
     assert _check_pose(after, res) == []
+
+
+# ---------------------------------------------------------------------------------------------- solve --displacements-mm
+D_MM = [1, -1, -0.8, -1]  # tendons 1 and 3 pushed out past their pretension stretch (1 N / 2 N/mm): slack
+
+
+def test_solve_displacements_json_is_the_api(capsys, tmp_path):
+    e = _elastic_file(tmp_path)
+    ref = vnlkit.solve_displacements(e, np.array(D_MM) * 1e-3)
+    d = json.loads(ok(capsys, "solve", str(e), "--displacements-mm", _csv(D_MM), "--json"))
+    assert d["schema"] == "vnlkit.solve" and d["manipulator"] == "e" and d["valid"] is True
+    np.testing.assert_allclose(d["tensions_N"], ref.tensions, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(d["joint_angles_rad"], ref.joint_angles, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(d["tip_position_mm"], ref.tip_pose[:3, 3] * 1e3, rtol=1e-12)
+    assert d["displacements_mm"] == pytest.approx(D_MM, rel=1e-15) and d["slack"] == [False, True, False, True]
+    assert d["tendon_stiffnesses_N_per_mm"] == pytest.approx([2.0] * 4, rel=1e-15) and d["pretensions_N"] == [1.0] * 4
+    assert d["converged"] is True and d["iterations"] == int(ref.iterations) > 0
+    assert d["residual_Nm"] == pytest.approx(float(ref.residual), abs=1e-15)
+    assert d["loads"] == {"gravity_m_s2": [0, 0, 0], "tip_force_N": [0, 0, 0], "tip_moment_Nm": [0, 0, 0]}
+    # flags: the stiffness N/mm -> N/m, the pretension and the loads reach solve_displacements
+    L = vnlkit.Loads(gravity=(0, 0, -9.81), tip_force=(0.01, 0, 0))
+    ref = vnlkit.solve_displacements("paper-1", [0.5e-3, -0.2e-3], stiffnesses=[3e3, 1e3], pretensions=[1.0, 0.5],
+                                     loads=L)
+    d = json.loads(ok(capsys, "solve", "paper-1", "--displacements-mm", "0.5,-0.2", "--stiffness-N-per-mm", "3,1",
+                      "--pretension-N", "1,0.5", "--gravity", "0,0,-9.81", "--tip-force", "0.01,0,0", "--json"))
+    np.testing.assert_allclose(d["joint_angles_rad"], ref.joint_angles, rtol=1e-10, atol=1e-13)
+    assert d["tendon_stiffnesses_N_per_mm"] == pytest.approx([3.0, 1.0], rel=1e-15)
+    assert d["pretensions_N"] == [1.0, 0.5]
+    assert d["loads"] == {"gravity_m_s2": [0, 0, -9.81], "tip_force_N": [0.01, 0, 0], "tip_moment_Nm": [0, 0, 0]}
+
+
+def test_solve_displacements_table_is_the_api(capsys, tmp_path):
+    e = _elastic_file(tmp_path)
+    m = vnlkit.load(e)
+    ref = vnlkit.solve_displacements(m, np.array(D_MM) * 1e-3)
+    out = ok(capsys, "solve", str(e), "--displacements-mm", _csv(D_MM))
+    first, rest = out.split("\n", 1)
+    assert first == (f"displacements (mm): 1, -1, -0.8, -1; slack tendons: 1, 3; Newton: {int(ref.iterations)} "
+                     f"iterations, residual {float(ref.residual):.2e} N m")
+    T = [float(f"{t:g}") for t in ref.tensions]  # the table prints %g of the solved tensions
+    lines, rows = _expected_table(m, ref.tensions, ref)
+    assert rest.splitlines()[:2] == lines and "tip position (mm)" in rest and T[1] == T[3] == 0.0
+    out = ok(capsys, "solve", str(e), "--displacements-mm", "1,1,1,1")
+    assert out.startswith("displacements (mm): 1, 1, 1, 1; slack tendons: none; Newton: ")
+
+
+def test_solve_displacements_undefined_angles(capsys, tmp_path):
+    e = _elastic_file(tmp_path)
+    ref = vnlkit.solve_displacements(e, [-1e-3] * 4)
+    assert not ref.valid and ref.slack.all()
+    msg = "; ".join(m for _, m in ref.errors())
+    assert ok(capsys, "solve", str(e), "--displacements-mm", "-1,-1,-1,-1").splitlines() == [
+        "e: 5 disks, 4 joints, 4 tendons", "displacements (mm): -1, -1, -1, -1",
+        "tensions (N): 0, 0, 0, 0; slack: 0, 1, 2, 3",
+        "joint angles (deg): undefined, undefined, undefined, undefined", f"warning: {msg}"]
+    d = json.loads(ok(capsys, "solve", str(e), "--displacements-mm", "-1,-1,-1,-1", "--json"))
+    assert list(d)[3:] == ["manipulator", "tensions_N", "joint_angles_deg", "joint_angles_rad", "status", "valid",
+                           "error", "method", "displacements_mm", "slack", "tendon_stiffnesses_N_per_mm",
+                           "pretensions_N", "converged", "iterations", "residual_Nm", "loads"]
+    assert d["manipulator"] == "e" and d["tensions_N"] == [0.0] * 4 and d["joint_angles_deg"] == [None] * 4
+    assert d["joint_angles_rad"] == [None] * 4 and d["status"] == int(ref.status) and d["valid"] is False
+    assert d["error"] == msg and d["method"] == ref.method == "displacement" and d["slack"] == [True] * 4
+    assert d["displacements_mm"] == [-1.0] * 4 and d["converged"] is bool(ref.converged)
+    assert d["iterations"] == int(ref.iterations) and d["residual_Nm"] == float(ref.residual)
+    assert d["tendon_stiffnesses_N_per_mm"] == pytest.approx([2.0] * 4, rel=1e-15)
+
+
+def test_solve_displacements_bad_input(capsys, tmp_path):
+    e = str(_elastic_file(tmp_path))
+    assert bad(capsys, "solve", e, "--displacements-mm", "1,1") == \
+        "--displacements-mm: e has 4 tendons, got 2 displacements ('1,1')"
+    assert bad(capsys, "solve", e, "--displacements-mm", "1,1,1,1", "--stiffness-N-per-mm", "1") == \
+        "--stiffness-N-per-mm: e has 4 tendons, got 1 stiffnesses ('1')"
+    assert bad(capsys, "solve", e, "--displacements-mm", "1,1,1,1", "--pretension-N", "1,2") == \
+        "--pretension-N: e has 4 tendons, got 2 pretensions ('1,2')"
+    assert bad(capsys, "solve", e, "--tensions", "1,1,1,1", "--stiffness-N-per-mm", "1,1,1,1") == \
+        "--stiffness-N-per-mm and --pretension-N apply only with --displacements-mm"
+    assert bad(capsys, "solve", e, "--tensions", "1,1,1,1", "--pretension-N", "1,1,1,1") == \
+        "--stiffness-N-per-mm and --pretension-N apply only with --displacements-mm"
+    assert bad(capsys, "solve", e, "--displacements-mm", "1,1,1,1", "--friction", "-1") == \
+        "--friction: coefficients must be >= 0, got '-1'"
