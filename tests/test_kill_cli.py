@@ -899,3 +899,120 @@ def test_solve_displacements_bad_input(capsys, tmp_path):
         "--stiffness-N-per-mm and --pretension-N apply only with --displacements-mm"
     assert bad(capsys, "solve", e, "--displacements-mm", "1,1,1,1", "--friction", "-1") == \
         "--friction: coefficients must be >= 0, got '-1'"
+
+
+# ---------------------------------------------------------------------------------------------- show
+FACED = """name = "faced"
+[base]
+mass_g = 2.0
+[[segments]]
+joints = 2
+disk_length_mm = 2.0
+orientations_deg = [30.0, 120.0]
+lower_face = { ellipse_mm = [6.5, 5.0] }
+upper_face = { radius_mm = 7.0 }
+disk_mass_g = 1.5
+[[segments.tendon_sets]]
+count = 3
+friction = 0.15
+[loads]
+gravity_m_s2 = [0.0, 0.0, -9.81]
+tip_force_N = [0.0, 0.01, 0.0]
+"""
+
+
+def _cells(line):
+    return re.split(r"\s{2,}", line.strip())
+
+
+def test_show_json_is_the_manipulator(capsys, tmp_path):
+    for src in ("paper-6", "faced"):
+        if src == "faced":
+            src = tmp_path / "faced.toml"
+            src.write_text(FACED)
+        m = vnlkit.load(src)
+        d = json.loads(ok(capsys, "show", str(src), "--json"))
+        assert (d["name"], d["n_disks"], d["n_joints"], d["n_tendons"]) == (m.name, m.n_disks, m.n_joints, m.n_tendons)
+        assert d["straight_length_mm"] == pytest.approx(m.straight_length * 1e3, rel=1e-15)
+        assert d["mass_source"] == m.mass_note
+        np.testing.assert_allclose([x["length_mm"] for x in d["disks"]], m.disk_lengths * 1e3, rtol=1e-15)
+        np.testing.assert_allclose([x["radius_mm"] for x in d["disks"]], m.disk_radii * 1e3, rtol=1e-15)
+        np.testing.assert_allclose([x["mass_g"] for x in d["disks"]], m.masses * 1e3, rtol=1e-15)
+        np.testing.assert_allclose([x["orientation_deg"] for x in d["joints"]], np.degrees(m.joint_orientations),
+                                   rtol=1e-15, atol=1e-15)
+        np.testing.assert_allclose([x["contact_range_deg"] for x in d["joints"]], np.degrees(m.contact_range),
+                                   rtol=1e-15)
+        for x, js, r in zip(d["joints"], m.joint_shapes, m.curve_radii):
+            assert x["lower_face"] == json.loads(json.dumps(js.lower.mapping()))
+            assert x["upper_face"] == json.loads(json.dumps(js.upper.mapping()))
+            assert x["curve_radius_mm"] == (pytest.approx(r * 1e3, rel=1e-15) if js.equal_circles else None)
+        np.testing.assert_allclose([x["angle_deg"] for x in d["tendons"]], np.degrees(m.tendon_angles), atol=1e-13)
+        np.testing.assert_allclose([x["offset_mm"] for x in d["tendons"]], m.tendon_offsets * 1e3, rtol=1e-15)
+        assert [x["end_disk"] for x in d["tendons"]] == m.tendon_end_disks.tolist()
+        assert [x["joints_crossed"] for x in d["tendons"]] == [list(range(1, e + 1)) for e in m.tendon_end_disks]
+        if m.tendon_friction is None:
+            assert all("friction" not in x for x in d["tendons"])
+        else:
+            assert [x["friction"] for x in d["tendons"]] == m.tendon_friction.tolist()
+    assert d["joints"][0]["curve_radius_mm"] is None and d["tendons"][0]["friction"] == 0.15
+
+
+def test_show_table_of_equal_circles(capsys):
+    m = vnlkit.load("paper-6")
+    lines = ok(capsys, "show", "paper-6").splitlines()
+    assert lines[0] == (f"paper-6: {m.n_disks} disks (base = disk 0, fixed), {m.n_joints} rolling joints, "
+                        f"{m.n_tendons} tendons; straight length {m.straight_length * 1e3:g} mm")
+    assert lines[1] == "" and _cells(lines[2]) == ["disk", "length (mm)", "radius (mm)", "mass (g)"]
+    for i in range(m.n_disks):
+        assert _cells(lines[4 + i]) == [str(i), f"{m.disk_lengths[i] * 1e3:g}", f"{m.disk_radii[i] * 1e3:g}",
+                                        f"{m.masses[i] * 1e3:.4g}"]
+    q = 4 + m.n_disks
+    assert lines[q] == f"masses: {m.mass_note}" and lines[q + 1] == ""
+    assert _cells(lines[q + 2]) == ["joint", "between disks", "theta (deg)", "curve radius (mm)",
+                                    "contact range +/- (deg)", "tendons"]
+    for k in range(m.n_joints):
+        crossing = ",".join(str(j) for j in range(m.n_tendons) if m.tendon_end_disks[j] > k)
+        assert _cells(lines[q + 4 + k]) == [str(k + 1), f"{k}/{k + 1}", f"{math.degrees(m.joint_orientations[k]):g}",
+                                            f"{m.curve_radii[k] * 1e3:g}", f"{math.degrees(m.contact_range[k]):.2f}",
+                                            crossing]
+    q += 4 + m.n_joints
+    assert lines[q] == "contact range: |phi| <= 2 asin(min(1, c/r)), c the smaller disk radius at the joint"
+    assert lines[q + 1] == "" and _cells(lines[q + 2]) == ["tendon", "angle (deg)", "offset (mm)", "knotted on disk",
+                                                          "crosses joints"]
+    for j in range(m.n_tendons):
+        e = int(m.tendon_end_disks[j])
+        assert _cells(lines[q + 4 + j]) == [str(j), f"{math.degrees(m.tendon_angles[j]):g}",
+                                            f"{m.tendon_offsets[j] * 1e3:g}", str(e), f"1-{e}"]
+    assert len(lines) == q + 4 + m.n_tendons  # no loads in the file: no loads line
+
+
+def test_show_table_of_faces_friction_notes_and_loads(capsys, tmp_path):
+    p = tmp_path / "faced.toml"
+    p.write_text(FACED)
+    m = vnlkit.load(p)
+    lines = ok(capsys, "show", str(p)).splitlines()
+    q = 4 + m.n_disks
+    assert lines[q] == "masses: file (mass_g)" == f"masses: {m.mass_note}"
+    notes = m.geometry_notes()
+    assert notes and lines[q + 1:q + 1 + len(notes)] == [f"note: {n}" for n in notes]
+    q += 1 + len(notes)
+    assert _cells(lines[q + 1])[3] == "faces (mm): lower / upper"
+    for k in range(m.n_joints):
+        js = m.joint_shapes[k]
+        cells = _cells(lines[q + 3 + k])
+        assert cells[2] == f"{math.degrees(m.joint_orientations[k]):g}" and cells[2] in ("30", "120")
+        assert cells[3] == f"{js.lower.describe()} / {js.upper.describe()}" == "ellipse 6.5 x 5 / circle r 7"
+    q += 3 + m.n_joints
+    assert lines[q] == ("contact range: where the rolling contact (equal arcs from the two apexes) reaches either "
+                        "disk's rim")
+    assert _cells(lines[q + 2])[-1] == "friction"
+    assert [_cells(lines[q + 4 + j])[-1] for j in range(m.n_tendons)] == [f"{v:g}" for v in m.tendon_friction]
+    assert lines[-2] == ""
+    assert lines[-1] == ("loads (file): gravity [0.0, 0.0, -9.81] m/s^2, tip force [0.0, 0.01, 0.0] N, tip moment "
+                         "[0.0, 0.0, 0.0] N m, 0 point forces")
+
+
+def test_show_of_a_nameless_file_names_the_source(capsys, tmp_path):
+    p = tmp_path / "noname.toml"
+    p.write_text("[[segments]]\njoints = 2\n[[segments.tendon_sets]]\ncount = 2\n")
+    assert ok(capsys, "show", str(p)).splitlines()[0].startswith(f"{p}: 3 disks (base = disk 0, fixed)")
