@@ -1016,3 +1016,109 @@ def test_show_of_a_nameless_file_names_the_source(capsys, tmp_path):
     p = tmp_path / "noname.toml"
     p.write_text("[[segments]]\njoints = 2\n[[segments.tendon_sets]]\ncount = 2\n")
     assert ok(capsys, "show", str(p)).splitlines()[0].startswith(f"{p}: 3 disks (base = disk 0, fixed)")
+
+
+# ---------------------------------------------------------------------------------------------- reproduce
+# the paper's Section IV: 10 disks of 12 mm (paper-1..3, 6), 9 disks (paper-4, 5)
+PAPER_LENGTHS = {"paper-1": 120.0, "paper-2": 120.0, "paper-3": 120.0, "paper-4": 108.0, "paper-5": 108.0,
+                 "paper-6": 120.0}
+
+
+def _reproduced(name):
+    from vnlkit._paper import TABLE_II
+
+    m = vnlkit.load(name)
+    cases = vnlkit.paper_cases(name)
+    T = np.array([c.tensions for c in cases])
+    res, rec = vnlkit.solve(m, T), vnlkit.solve(m, T, method="recursion")
+    straight = float(vnlkit.solve(m, np.ones(m.n_tendons)).tip_pose[2, 3]) * 1e3
+    dev = (float(np.max(np.abs(np.degrees(res.joint_angles[-1]) - np.array(TABLE_II[name]))))
+           if name in TABLE_II else None)
+    return m, cases, res, float(np.max(np.abs(res.joint_angles - rec.joint_angles))), straight, dev
+
+
+def test_reproduce_json_is_the_api(capsys):
+    d = json.loads(ok(capsys, "reproduce", "--json"))
+    assert d["failures"] == 0 and [x["name"] for x in d["manipulators"]] == list(PAPER_LENGTHS)
+    for rec in d["manipulators"]:
+        m, cases, res, agree, straight, dev = _reproduced(rec["name"])
+        assert rec["straight_length_mm"] == pytest.approx(straight, rel=1e-15)
+        assert rec["paper_length_mm"] == PAPER_LENGTHS[rec["name"]]
+        assert rec["closed_form_vs_recursion_rad"] == pytest.approx(agree, abs=1e-15)
+        assert rec["table_ii_max_deviation_deg"] == (None if dev is None else pytest.approx(dev, rel=1e-12))
+        assert len(rec["cases"]) == len(cases)
+        for c, x, phi, pose in zip(cases, rec["cases"], res.joint_angles, res.tip_pose):
+            assert x["case"] == c.case and x["tensions_N"] == list(c.tensions)
+            np.testing.assert_allclose(x["joint_angles_deg"], np.degrees(phi), atol=1e-12)
+            np.testing.assert_allclose(x["tip_position_mm"], pose[:3, 3] * 1e3, atol=1e-12)
+            assert x["adams_angle_error_deg"] == c.adams_angle_error_deg
+            assert x["adams_tip_error_mm"] == c.adams_tip_error_mm
+    assert [x["table_ii_max_deviation_deg"] is None for x in d["manipulators"]] == [False] * 3 + [True] * 3
+
+
+def test_reproduce_table_is_the_api(capsys):
+    lines = ok(capsys, "reproduce").splitlines()
+    assert lines[0] == ("Reproducing Huang et al., 'A Static Model for a Stiffness-Adjustable Snake-Like Robot' "
+                        "(Tables I and II)")
+    assert lines[1] == "" and lines[-1] == "all checks passed" and lines[-2] == ""
+    q = 2
+    for name in PAPER_LENGTHS:
+        m, cases, res, agree, straight, dev = _reproduced(name)
+        assert lines[q] == (f"{name}: {m.n_joints} joints, {m.n_tendons} tendons; straight length {straight:.6f} mm "
+                            f"(paper: {PAPER_LENGTHS[name]:g} mm)")
+        assert lines[q + 1] == "joint angles (deg), Table II layout:"
+        assert lines[q + 2].split() == (["case", "tensions", "(N)"] + [str(k) for k in range(1, m.n_joints + 1)]
+                                        + ["tip", "x", "(mm)", "y", "z", "Adams", "dev.", "(deg/mm)"])
+        for i, (c, phi, pose) in enumerate(zip(cases, res.joint_angles, res.tip_pose)):
+            row = lines[q + 4 + i].split()
+            assert row[:2] == [str(c.case), ",".join(f"{t:g}" for t in c.tensions)]
+            np.testing.assert_allclose([float(v) for v in row[2:-1]],
+                                       np.r_[np.degrees(phi), pose[:3, 3] * 1e3], atol=0.005 + 1e-9)  # 2 decimals
+            assert "-0.00" not in row and row[-1] == f"{c.adams_angle_error_deg}/{c.adams_tip_error_mm}"
+        q += 4 + len(cases)
+        assert lines[q] == f"closed form vs recursion: max |difference| {agree:.1e} rad"
+        if dev is not None:
+            q += 1
+            assert lines[q] == (f"Table II row {name[-1]} (last case): max deviation {dev:.4f} deg PASS "
+                                f"(printed to 0.01 deg)")
+        assert lines[q + 1] == ""
+        q += 2
+
+
+def test_reproduce_counts_every_failed_check(capsys, monkeypatch):
+    import vnlkit._paper
+    import vnlkit._solve
+
+    real = vnlkit._solve.solve
+
+    def off(m, T, method="auto", **kw):  # recursion off by 2e-12 rad (> 1e-12); the straight tip 2e-12 m = 2e-9 mm long
+        res = real(m, T, method=method, **kw)
+        if method == "recursion":
+            return SimpleNamespace(joint_angles=res.joint_angles + 2e-12)  # all the command reads of it
+        if np.ndim(T) == 1:
+            pose = res.tip_pose.copy()
+            pose[2, 3] += 2e-12
+            return SimpleNamespace(tip_pose=pose)
+        return res
+
+    monkeypatch.setattr(vnlkit._solve, "solve", off)
+    code, out, _ = run(capsys, "reproduce")
+    assert code == 1 and out.splitlines()[-1] == "12 check(s) FAILED"  # 6 lengths, 6 comparisons
+    monkeypatch.setattr(vnlkit._solve, "solve", real)
+    table = dict(vnlkit._paper.TABLE_II)
+    table["paper-2"] = tuple(v + 0.0051 for v in table["paper-2"])  # past the printed 0.005 deg
+    monkeypatch.setattr(vnlkit._paper, "TABLE_II", table)
+    code, out, _ = run(capsys, "reproduce")
+    assert code == 1 and out.splitlines()[-1] == "1 check(s) FAILED"
+    assert "Table II row 2 (last case): max deviation " in out and " deg FAIL (printed to 0.01 deg)" in out
+    code, out, _ = run(capsys, "reproduce", "--json")
+    assert code == 1 and json.loads(out)["failures"] == 1
+
+
+def test_reproduce_plots(capsys, monkeypatch, tmp_path):
+    import vnlkit.viz
+
+    seen = []
+    monkeypatch.setattr(vnlkit.viz, "reproduce_plots", lambda d: seen.append(d) or [tmp_path / "a.png", "b.png"])
+    out = ok(capsys, "reproduce", "--plots", "figs")
+    assert seen == ["figs"] and out.splitlines()[-2:] == [f"wrote {tmp_path / 'a.png'}", "wrote b.png"]
