@@ -1122,3 +1122,83 @@ def test_reproduce_plots(capsys, monkeypatch, tmp_path):
     monkeypatch.setattr(vnlkit.viz, "reproduce_plots", lambda d: seen.append(d) or [tmp_path / "a.png", "b.png"])
     out = ok(capsys, "reproduce", "--plots", "figs")
     assert seen == ["figs"] and out.splitlines()[-2:] == [f"wrote {tmp_path / 'a.png'}", "wrote b.png"]
+
+
+# ---------------------------------------------------------------------------------------------- stiffness, estimate
+def _floats_in(line):
+    return [float(x) for x in re.findall(r"[-+]?\d+\.?\d*(?:e[-+]?\d+)?", line)]
+
+
+def _check_stiffness_table(out, name, T, loads=None):
+    K = vnlkit.joint_stiffness(name, T, loads=loads)
+    C = vnlkit.tip_compliance(name, T, loads=loads)
+    dirs = vnlkit.compliance_directions(C)
+    lines = out.splitlines()
+    assert lines[0] == f"{name}: tensions (N) " + ", ".join(f"{t:g}" for t in T)
+    assert lines[1] == "joint stiffness K (N m/rad), the potential's Hessian:"
+    n = K.shape[0]
+    if loads is None:
+        assert lines[2].startswith("  diagonal (joints decouple without loads): ")
+        np.testing.assert_allclose(_floats_in(lines[2].split(":")[1]), np.diag(K), rtol=5e-6)
+        q = 3
+    else:
+        assert np.abs(K - np.diag(np.diag(K))).max() > 1e-6  # loads couple the joints: the whole matrix
+        # the same call as the command's: the same doubles, so the same text (4 significant decimals, sign column)
+        assert lines[2:2 + n] == ["  [" + "  ".join(f"{v: .4e}" for v in row) + "]" for row in K]
+        q = 2 + n
+    assert lines[q] == "tip compliance C, [force N; moment N m] -> [displacement m; rotation rad], world frame:"
+    assert lines[q + 1:q + 7] == ["  [" + "  ".join(f"{v: .4e}" for v in row) + "]" for row in C]
+    q += 7
+    assert lines[q] == "principal directions of the tip's force -> displacement compliance (world frame):"
+    for i, (lam, v) in enumerate(zip(dirs.compliances, dirs.directions.T)):
+        head = f"  [{v[0]: .4f} {v[1]: .4f} {v[2]: .4f}]  "
+        tag = "rigid" if lam == 0 else f"{lam * 1e3:.6g} mm/N  (stiffness {1 / lam:.6g} N/m)"
+        assert lines[q + 1 + i] == head + tag
+    q += 4
+    assert lines[q] == (f"stiffest compliant direction: {np.round(dirs.stiffest, 4).tolist()}; softest: "
+                        f"{np.round(dirs.softest, 4).tolist()}")
+    return lines[q + 1:], dirs
+
+
+def test_stiffness_table_of_a_planar_arm_names_the_rigid_direction(capsys):
+    rest, dirs = _check_stiffness_table(ok(capsys, "stiffness", "paper-1", "--tensions", "2,1"), "paper-1", [2, 1])
+    assert dirs.rigid.shape[1] == 1 and dirs.compliances[0] == 0  # x: paper-1 bends in the y-z plane only
+    assert rest == ["directions no tension can stiffen or soften (carried by the rigid contacts, rigid in this model): "
+                    + "; ".join(str(np.round(v, 4).tolist()) for v in dirs.rigid.T)]
+
+
+def test_stiffness_table_with_loads_prints_the_whole_matrix(capsys):
+    g = vnlkit.Loads(gravity=(0, 0, -9.81))
+    rest, dirs = _check_stiffness_table(ok(capsys, "stiffness", "paper-6", "--tensions", _csv(T6), "--gravity",
+                                           "0,0,-9.81"), "paper-6", T6, g)
+    assert dirs.rigid.shape[1] == 0 and rest == [
+        "directions no tension can stiffen: none -- every tip direction is compliant, and scaling every tension by s "
+        "divides the compliance by s"]
+    d = json.loads(ok(capsys, "stiffness", "paper-1", "--tensions", "2,1", "--json"))
+    assert d["tensions_N"] == [2.0, 1.0] and d["tip_compliance_units"] == (
+        "rows/cols [force N (3); moment N m (3)] -> [displacement m (3); rotation rad (3)]")
+    np.testing.assert_allclose(d["rigid_directions"], [[1.0, 0.0, 0.0]], atol=1e-12)
+
+
+def test_estimate_table_with_moment_and_unobservable_directions(capsys):
+    phi = np.radians([-5.0] * 9)
+    est = vnlkit.estimate_tip_force("paper-1", [1, 1], phi)  # planar: x forces make no joint moment
+    lines = ok(capsys, "estimate", "paper-1", "--tensions", "1,1", "--angles-deg=-5,-5,-5,-5,-5,-5,-5,-5,-5").splitlines()
+    assert lines[0] == "tip force (N, world): " + ", ".join(f"{v:.6g}" for v in est.force)
+    assert lines[1] == "tip moment (N m, world): " + ", ".join(f"{v:.6g}" for v in est.moment)
+    assert est.unobservable.shape[1] > 0
+    assert lines[2] == ("unobservable wrench directions (make no joint moment): "
+                        + "; ".join(str(np.round(v, 4).tolist()) for v in est.unobservable.T))
+    assert lines[3] == f"joint-moment residual {est.residual:.3e} N m" and len(lines) == 4
+    d = json.loads(ok(capsys, "estimate", "paper-1", "--tensions", "1,1", "--angles-deg=-5,-5,-5,-5,-5,-5,-5,-5,-5",
+                      "--json"))
+    np.testing.assert_allclose(d["tip_moment_Nm"], est.moment, rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(d["unobservable_directions"], est.unobservable.T, atol=1e-12)
+    assert d["residual_Nm"] == pytest.approx(est.residual, abs=1e-15)
+    est = vnlkit.estimate_tip_force("paper-6", T6, np.radians(np.full(9, 3.0)), moment=False)
+    lines = ok(capsys, "estimate", "paper-6", "--tensions", _csv(T6), "--angles-deg", "3,3,3,3,3,3,3,3,3",
+               "--force-only").splitlines()
+    assert est.unobservable.shape[1] == 0 and len(lines) == 2  # 3D: every force seen; no moment line
+    assert lines[1] == f"joint-moment residual {est.residual:.3e} N m"
+    assert bad(capsys, "estimate", "paper-1", "--tensions", "1,1", "--angles-deg", "1,2") == \
+        "--angles-deg: expected 9 numbers, got 2 ('1,2')"
