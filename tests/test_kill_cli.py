@@ -1202,3 +1202,124 @@ def test_estimate_table_with_moment_and_unobservable_directions(capsys):
     assert lines[1] == f"joint-moment residual {est.residual:.3e} N m"
     assert bad(capsys, "estimate", "paper-1", "--tensions", "1,1", "--angles-deg", "1,2") == \
         "--angles-deg: expected 9 numbers, got 2 ('1,2')"
+
+
+# ---------------------------------------------------------------------------------------------- inverse
+ANGLES = "--angles-deg=-5,-5,-5,-5,-5,-5,-5,-5,-5"
+
+
+def _p1_target():
+    return vnlkit.solve("paper-1", [1.0, 0.5]).tip_pose[:3, 3]  # reachable: a planar arm's own tip (m)
+
+
+def test_inverse_angles_table(capsys):
+    phi = np.radians([-5.0] * 9)
+    T = vnlkit.tensions_for_angles("paper-1", phi, min_tension=0.1)
+    res = vnlkit.solve("paper-1", T)
+    lines = ok(capsys, "inverse", "paper-1", ANGLES).splitlines()
+    assert lines[0] == "paper-1: tensions (N) " + ", ".join(f"{t:.6g}" for t in T)
+    assert lines[1] == "joint angles (deg): " + ", ".join(["-5.0000"] * 9)
+    np.testing.assert_allclose(_floats_in(lines[2].split(":")[1]), res.tip_pose[:3, 3] * 1e3, atol=5e-5)
+    assert lines[2].startswith("tip position (mm): 0.0000, ")
+    err = float(np.abs(res.joint_angles - phi).max())
+    assert lines[3] == f"forward check: max joint-angle error {err:.2e} rad" and len(lines) == 4
+    d = json.loads(ok(capsys, "inverse", "paper-1", ANGLES, "--stiffness", "0.02", "--json"))
+    np.testing.assert_allclose(d["tensions_N"], vnlkit.tensions_for_angles("paper-1", phi, min_tension=0.1,
+                                                                           stiffness=[0.02]), rtol=1e-12)
+
+
+def test_inverse_tip_table_and_orientation(capsys):
+    p = _p1_target()
+    sol = vnlkit.tensions_for_tip("paper-1", p, min_tension=0.1)
+    lines = ok(capsys, "inverse", "paper-1", "--tip-mm", _csv(p * 1e3)).splitlines()
+    assert lines[0] == "paper-1: tensions (N) " + ", ".join(f"{t:.6g}" for t in sol.tensions)
+    assert lines[3] == (f"position error {sol.position_error * 1e3:.3e} mm, orientation error "
+                        f"{np.degrees(sol.orientation_error):.3e} deg, reachable: True") and len(lines) == 4
+    d = json.loads(ok(capsys, "inverse", "paper-1", "--tip-mm", _csv(p * 1e3), "--json"))
+    assert d["forward_solves"] == sol.nfev and np.allclose(d["tip_pose_m"], sol.tip_pose, rtol=0, atol=1e-15)
+    assert d["orientation_error_deg"] == pytest.approx(np.degrees(sol.orientation_error), abs=1e-12)
+    # --rpy-deg reaches tensions_for_tip as the rotation R = Rz(yaw) Ry(pitch) Rx(roll)
+    from scipy.spatial.transform import Rotation
+
+    R = vnlkit.solve("paper-1", [1.0, 0.5]).tip_pose[:3, :3]
+    rpy = Rotation.from_matrix(R).as_euler("xyz", degrees=True)
+    sol = vnlkit.tensions_for_tip("paper-1", p, R, min_tension=0.1)
+    d = json.loads(ok(capsys, "inverse", "paper-1", "--tip-mm", _csv(p * 1e3), "--rpy-deg", _csv(rpy), "--json"))
+    np.testing.assert_allclose(d["tensions_N"], sol.tensions, rtol=1e-9)
+    assert d["reachable"] is True and d["orientation_error_deg"] < 1e-4
+
+
+def test_inverse_unreachable_tip_message_is_the_api(capsys):
+    sol = vnlkit.tensions_for_tip("paper-1", np.array([0.05, 0.05, 0.05]), min_tension=0.3)
+    err = bad(capsys, "inverse", "paper-1", "--tip-mm", "50,50,50", "--min-tension", "0.3")
+    assert err == ("the tip target (50, 50, 50) mm is not reachable with this tendon layout and every tension >= 0.3 N; "
+                   "nearest reachable tip position (mm): ["
+                   + ", ".join(f"{v:.4f}" for v in sol.tip_pose[:3, 3] * 1e3)
+                   + f"] (error {sol.position_error * 1e3:.4g} mm, {np.degrees(sol.orientation_error):.4g} deg) with "
+                   "tensions (N) [" + ", ".join(f"{t:.6g}" for t in sol.tensions) + "]")
+
+
+def test_inverse_bad_input(capsys):
+    assert bad(capsys, "inverse", "paper-1") == "give exactly one of --angles-deg and --tip-mm"
+    assert bad(capsys, "inverse", "paper-1", ANGLES, "--tip-mm", "0,0,100") == \
+        "give exactly one of --angles-deg and --tip-mm"
+    assert bad(capsys, "inverse", "paper-1", ANGLES, "--min-tension", "-0.5") == "--min-tension: must be >= 0, got -0.5"
+    assert bad(capsys, "inverse", "paper-1", ANGLES, "--stiffness", "1,2") == "--stiffness: give 1 or 9 values, got 2"
+    assert bad(capsys, "inverse", "paper-1", "--tip-mm", "0,100") == "--tip-mm: expected 3 numbers, got 2 ('0,100')"
+    assert bad(capsys, "inverse", "paper-1", ANGLES, "--displacements", "--min-tension", "-1",
+               "--stiffness-N-per-mm", "2,2") == "--min-tension: must be >= 0, got -1"
+    assert bad(capsys, "inverse", "paper-1", ANGLES, "--stiffness-N-per-mm", "2,2") == \
+        "--stiffness-N-per-mm and --pretension-N apply only with --displacements"
+    assert bad(capsys, "inverse", "paper-1", ANGLES, "--displacements", "--stiffness-N-per-mm", "2,2",
+               "--pretension-N", "1,-1") == "--pretension-N: every pretension must be >= 0, got '1,-1'"
+    ok(capsys, "inverse", "paper-1", ANGLES, "--min-tension", "0", "--stiffness", "0.02")  # 0 N is allowed
+
+
+def test_inverse_displacements_tables(capsys):
+    k = [2e3, 2e3]
+    phi = np.radians([-5.0] * 9)
+    sol = vnlkit.displacements_for_angles("paper-1", phi, min_tension=0.1, stiffnesses=k)
+    back = vnlkit.solve_displacements("paper-1", sol.displacements, stiffnesses=k)
+    lines = ok(capsys, "inverse", "paper-1", ANGLES, "--displacements", "--stiffness-N-per-mm", "2,2").splitlines()
+    assert lines[0] == ("paper-1: displacements (mm) " + ", ".join(f"{v:.6g}" for v in sol.displacements * 1e3)
+                        + " (+ = pulled in)")
+    assert lines[1] == "tensions (N): " + ", ".join(f"{t:.6g}" for t in sol.tensions)
+    assert lines[2] == "joint angles (deg): " + ", ".join(["-5.0000"] * 9)
+    np.testing.assert_allclose(_floats_in(lines[3].split(":")[1]), sol.tip_pose[:3, 3] * 1e3, atol=5e-5)
+    err = float(np.abs(back.joint_angles - sol.joint_angles).max())
+    assert lines[4] == f"forward check (solve_displacements): max joint-angle error {err:.2e} rad" and len(lines) == 5
+    d = json.loads(ok(capsys, "inverse", "paper-1", ANGLES, "--displacements", "--stiffness-N-per-mm", "2,2",
+                      "--json"))
+    assert d["tendon_stiffnesses_N_per_mm"] == pytest.approx([2.0, 2.0], rel=1e-15) and d["pretensions_N"] == [0, 0]
+    assert "tip_pose_m" not in d and "reachable" not in d
+    np.testing.assert_allclose(d["joint_angles_deg"], np.degrees(sol.joint_angles), atol=1e-12)
+    # a tip target: the errors and reachability too, the rotation from --rpy-deg
+    p = _p1_target()
+    sol = vnlkit.displacements_for_tip("paper-1", p, min_tension=0.1, stiffnesses=k)
+    lines = ok(capsys, "inverse", "paper-1", "--tip-mm", _csv(p * 1e3), "--displacements", "--stiffness-N-per-mm",
+               "2,2").splitlines()
+    assert lines[4] == (f"position error {sol.position_error * 1e3:.3e} mm, orientation error "
+                        f"{np.degrees(sol.orientation_error):.3e} deg, reachable: True")
+    assert lines[5].startswith("forward check (solve_displacements): ") and len(lines) == 6
+    d = json.loads(ok(capsys, "inverse", "paper-1", "--tip-mm", _csv(p * 1e3), "--displacements",
+                      "--stiffness-N-per-mm", "2,2", "--json"))
+    assert np.allclose(d["tip_pose_m"], sol.tip_pose, rtol=0, atol=1e-15) and d["reachable"] is True
+    assert d["position_error_mm"] == pytest.approx(sol.position_error * 1e3, rel=1e-9, abs=1e-15)
+    assert d["orientation_error_deg"] == pytest.approx(np.degrees(sol.orientation_error), abs=1e-12)
+    R = vnlkit.solve("paper-1", [1.0, 0.5]).tip_pose[:3, :3]
+    from scipy.spatial.transform import Rotation
+
+    rpy = Rotation.from_matrix(R).as_euler("xyz", degrees=True)
+    sol = vnlkit.displacements_for_tip("paper-1", p, R, min_tension=0.1, stiffnesses=k)
+    d = json.loads(ok(capsys, "inverse", "paper-1", "--tip-mm", _csv(p * 1e3), "--rpy-deg", _csv(rpy),
+                      "--displacements", "--stiffness-N-per-mm", "2,2", "--json"))
+    np.testing.assert_allclose(d["displacements_mm"], sol.displacements * 1e3, rtol=1e-9, atol=1e-12)
+
+
+def test_inverse_displacements_unreachable_tip(capsys):
+    k = [2e3, 2e3]
+    sol = vnlkit.displacements_for_tip("paper-1", np.array([0.05, 0.05, 0.05]), min_tension=0.1, stiffnesses=k)
+    err = bad(capsys, "inverse", "paper-1", "--tip-mm", "50,50,50", "--displacements", "--stiffness-N-per-mm", "2,2")
+    assert err == ("the tip target (50, 50, 50) mm is not reachable with this tendon layout and every tension >= 0.1 N; "
+                   "nearest reachable tip position (mm): [" + ", ".join(f"{v:.4f}" for v in sol.tip_pose[:3, 3] * 1e3)
+                   + f"] (error {sol.position_error * 1e3:.4g} mm)")
