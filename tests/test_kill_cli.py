@@ -1323,3 +1323,253 @@ def test_inverse_displacements_unreachable_tip(capsys):
     assert err == ("the tip target (50, 50, 50) mm is not reachable with this tendon layout and every tension >= 0.1 N; "
                    "nearest reachable tip position (mm): [" + ", ".join(f"{v:.4f}" for v in sol.tip_pose[:3, 3] * 1e3)
                    + f"] (error {sol.position_error * 1e3:.4g} mm)")
+
+
+# ---------------------------------------------------------------------------------------------- convert, load flags
+def test_convert_loads_flags_and_no_loads(capsys, tmp_path):
+    src, out = tmp_path / "g.toml", tmp_path / "out.toml"
+    L = vnlkit.Loads(gravity=(0, -9.81, 0), tip_force=(0.01, 0, 0))
+    vnlkit.save(vnlkit.load("paper-1").replace(loads=L), src)
+    m = vnlkit.load("paper-1")
+    assert ok(capsys, "convert", str(src), "-o", str(out)) == (
+        f"wrote {out} (explicit form: {m.n_disks} [[disks]], {m.n_joints} [[joints]], {m.n_tendons} [[tendons]])\n")
+    assert vnlkit.load(out).loads == L  # the file's loads kept
+    ok(capsys, "convert", str(src), "-o", str(out), "--tip-moment", "0,0,0.001")
+    assert vnlkit.load(out).loads == vnlkit.Loads(gravity=(0, -9.81, 0), tip_force=(0.01, 0, 0), tip_moment=(0, 0, 0.001))
+    ok(capsys, "convert", str(src), "-o", str(out), "--tip-force", "0,0,0")
+    assert vnlkit.load(out).loads == vnlkit.Loads(gravity=(0, -9.81, 0))
+    # --no-loads: the file is written without its [loads] (it was ignored before 2026-12-17, a bug)
+    ok(capsys, "convert", str(src), "-o", str(out), "--no-loads")
+    assert vnlkit.load(out).loads is None and "[loads]" not in out.read_text()
+    assert bad(capsys, "convert", str(src), "-o", str(out), "--no-loads", "--tip-moment", "0,0,1") == \
+        "--no-loads contradicts --tip-moment: give one or the other"
+
+
+def test_load_flags_override_the_file_one_by_one(capsys, tmp_path):
+    src = tmp_path / "l.toml"
+    pf = vnlkit.PointForce(disk=5, force=(0, 0.02, 0), point=(0, 0, 0))
+    L = vnlkit.Loads(gravity=(0, -9.81, 0), tip_force=(0, 0.01, 0), tip_moment=(0.001, 0, 0), point_forces=[pf])
+    vnlkit.save(vnlkit.load("paper-1").replace(loads=L), src)
+    for flag, key, v in [("--gravity", "gravity", (0, 0, -9.81)), ("--tip-force", "tip_force", (0, 0, 0.02)),
+                         ("--tip-moment", "tip_moment", (0, 0, 0.002))]:
+        d = json.loads(ok(capsys, "solve", str(src), "--tensions", "1,1", flag, _csv(v), "--json"))
+        want = {"gravity": L.gravity, "tip_force": L.tip_force, "tip_moment": L.tip_moment, key: v}
+        assert d["loads"] == {"gravity_m_s2": list(want["gravity"]), "tip_force_N": list(want["tip_force"]),
+                              "tip_moment_Nm": list(want["tip_moment"])}
+        ref = vnlkit.solve(src, [1, 1], loads=vnlkit.Loads(**want, point_forces=[pf]), kernel="numpy")
+        np.testing.assert_allclose(d["joint_angles_rad"], ref.joint_angles, atol=1e-12)  # the point force kept
+    assert bad(capsys, "solve", str(src), "--tensions", "1,1", "--no-loads", "--tip-force", "0,0,1") == \
+        "--no-loads contradicts --tip-force: give one or the other"
+    assert bad(capsys, "solve", str(src), "--tensions", "1,1", "--tip-moment", "1,2") == \
+        "--tip-moment: expected 3 numbers, got 2 ('1,2')"
+    assert bad(capsys, "solve", str(src), "--tensions", "1,1", "--tip-force", "1,2,3,4") == \
+        "--tip-force: expected 3 numbers, got 4 ('1,2,3,4')"
+    d = json.loads(ok(capsys, "solve", str(src), "--tensions", "1,1", "--no-loads", "--json"))
+    assert d["method"] == "closed_form" and d["joint_angles_rad"] == [0.0] * 9  # the point force dropped too
+
+
+def test_numbers_with_a_leading_minus_after_a_numeric_flag(capsys, tmp_path):
+    d = json.loads(ok(capsys, "solve", "paper-1", "--tensions", "1,1", "--gravity", "-9.81,0,0", "--tip-force",
+                      "-.01,0,0", "--json"))
+    assert d["loads"]["gravity_m_s2"] == [-9.81, 0, 0] and d["loads"]["tip_force_N"] == [-0.01, 0, 0]
+    assert bad(capsys, "hysteresis", "paper-1", "--tendon", "0", "--range", "-1,2") == \
+        "--range: tensions must be >= 0 N, got '-1,2'"
+    assert bad(capsys, "solve", "paper-1", "--tensions", " 1 , -2 ") == "tensions[1] is -2 N; tensions must be >= 0"
+    assert bad(capsys, "solve", "paper-1", "--tensions") == "argument --tensions: expected one argument"
+    assert bad(capsys, "solve", "paper-1", "--tensions", "1,2,3") == \
+        "--tensions: paper-1 has 2 tendons, got 3 tensions ('1,2,3')"
+    p = tmp_path / "noname.toml"
+    p.write_text("[[segments]]\njoints = 2\n[[segments.tendon_sets]]\ncount = 2\n")
+    assert bad(capsys, "solve", str(p), "--tensions", "1") == "--tensions: the manipulator has 2 tendons, got 1 " \
+        "tensions ('1')"
+    assert bad(capsys, "solve", str(p), "--displacements-mm", "1") == \
+        "--displacements-mm: the manipulator has 2 tendons, got 1 displacements ('1')"
+    assert bad(capsys, "solve", "paper-1", "--tensions", "1,inf") == "--tensions: every value must be finite, got '1,inf'"
+    assert bad(capsys, "solve", "paper-1", "--tensions", "1,x") == \
+        "--tensions: expected comma-separated numbers, got '1,x'"
+
+
+def test_friction_and_sliding_flags(capsys):
+    m = vnlkit.load("paper-1")
+    d = json.loads(ok(capsys, "solve", "paper-1", "--tensions", "2,1", "--friction", "0.1,0.2", "--sliding", "1,-1",
+                      "--json"))
+    ref = vnlkit.solve(m, [2, 1], friction=np.array([0.1, 0.2]), sliding=[1, -1], kernel="numpy")
+    assert d["friction"] == [0.1, 0.2] and d["sliding"] == [1, -1]
+    np.testing.assert_allclose(d["span_tensions_N"], ref.span_tensions, rtol=1e-12)
+    np.testing.assert_allclose(d["joint_angles_rad"], ref.joint_angles, atol=1e-12)
+    assert "converged" not in d  # only the loaded method reports its Newton iterations
+    ref = vnlkit.solve(m, [2, 1], friction=0.1, sliding=[-1, 1], kernel="numpy")
+    d = json.loads(ok(capsys, "solve", "paper-1", "--tensions", "2,1", "--friction", "0.1", "--sliding=-1,1", "--json"))
+    np.testing.assert_allclose(d["joint_angles_rad"], ref.joint_angles, atol=1e-12)
+    assert d["sliding"] == [-1, 1] and d["friction"] == [0.1, 0.1]
+    assert bad(capsys, "solve", "paper-1", "--tensions", "2,1", "--friction", "0.1,0.1,0.1") == \
+        "--friction: give one coefficient or 2 (one per tendon), got 3 ('0.1,0.1,0.1')"
+    assert bad(capsys, "solve", "paper-1", "--tensions", "2,1", "--friction", "0.1,-0.1") == \
+        "--friction: coefficients must be >= 0, got '0.1,-0.1'"
+    ok(capsys, "solve", "paper-1", "--tensions", "2,1", "--friction", "0")  # 0 is allowed
+    assert bad(capsys, "solve", "paper-1", "--tensions", "2,1", "--friction", "0.1", "--sliding", "1,0") == \
+        "--sliding: each tendon +1 (toward its actuator) or -1 (away), got '1,0'"
+    assert bad(capsys, "solve", "paper-1", "--tensions", "2,1", "--friction", "0.1", "--sliding", "1") == \
+        "--sliding: expected 2 numbers, got 1 ('1')"
+
+
+def test_solve_json_of_a_loaded_solve(capsys):
+    L = vnlkit.Loads(gravity=(0, -9.81, 0))
+    ref = vnlkit.solve("paper-1", [1, 1], loads=L, kernel="numpy")
+    d = json.loads(ok(capsys, "solve", "paper-1", "--tensions", "1,1", "--gravity", "0,-9.81,0", "--json"))
+    assert d["method"] == "loaded" and d["converged"] is True and d["iterations"] == int(ref.iterations)
+    assert d["residual_Nm"] == pytest.approx(float(ref.residual), abs=1e-18)
+    assert d["contact_frame"] == ("disk k's paper frame: origin at mid-length, z along the axis, x along joint k's "
+                                  "rolling axis")
+    np.testing.assert_allclose(d["contact_normal_forces_N"], ref.contact_normal_forces, rtol=1e-10)
+    np.testing.assert_allclose(d["contact_tangential_forces_N"], ref.contact_tangential_forces, rtol=1e-8,
+                               atol=1e-14)
+    np.testing.assert_allclose(d["required_contact_friction"], ref.required_contact_friction, rtol=1e-8, atol=1e-14)
+    np.testing.assert_allclose(d["tendon_length_changes_mm"], ref.tendon_length_changes * 1e3, rtol=1e-10)
+    assert d["in_contact_range"] == ref.in_contact_range.tolist() and d["stable"] is True
+    assert d["min_stiffness_eigenvalue_Nm_per_rad"] == pytest.approx(float(ref.min_eigenvalue), rel=1e-9)
+    assert d["clearance_mm"] == pytest.approx(ref.clearance * 1e3, rel=1e-10) and d["self_collision"] is False
+    assert d["colliding_disks"] == [] and d["contact_separates"] == [False] * 9 and d["feasible"] is True
+    assert d["tensions_N"] == [1.0, 1.0] and d["manipulator"] == "paper-1"
+    np.testing.assert_allclose(d["tip_rotation_vector_rad"], [math.radians(float(_rpy(ref)[0])), 0, 0], atol=1e-10)
+
+
+def _rpy(res):
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_matrix(res.tip_pose[:3, :3]).as_euler("xyz", degrees=True)
+
+
+def test_solve_json_collision(capsys):
+    d = json.loads(ok(capsys, "solve", "paper-1", "--tensions", "3,1", "--json"))
+    assert d["self_collision"] is True and d["colliding_disks"] == [0, 9] and d["feasible"] is False
+    assert d["clearance_mm"] == pytest.approx(vnlkit.solve("paper-1", [3, 1], kernel="numpy").clearance * 1e3, rel=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------- main, JSON printing
+def test_print_json_strict_and_numpy_free(capsys):
+    from vnlkit import cli
+
+    cli._print_json(SimpleNamespace(command="x"), {"a": np.float32(1.5), "b": (np.int64(3), np.bool_(True)),
+                                                   "c": np.array([[-0.0, np.inf]]), "tip_pose": [np.nan, -0.0],
+                                                   "d": {"tip_pose": 1.0, "e": [np.float64(-0.0)]}, "s": "t"})
+    out = capsys.readouterr().out
+    assert out == json.dumps({"schema": "vnlkit.x", "schema_version": cli.JSON_SCHEMA_VERSION,
+                              "vnlkit_version": vnlkit.__version__, "a": 1.5, "b": [3, True], "c": [[0.0, None]],
+                              "tip_pose_m": [None, 0.0], "d": {"tip_pose_m": 1.0, "e": [0.0]}, "s": "t"},
+                             indent=2) + "\n"
+    assert "-0.0" not in out
+
+
+def _with_command(monkeypatch, fn):
+    """Make ``vnlkit show`` run ``fn(args)`` instead (main's handling is the same for every command)."""
+    from vnlkit import cli
+
+    monkeypatch.setattr(cli, "cmd_show", fn)
+
+
+def test_main_prints_each_warning_once_as_one_line(capsys, monkeypatch):
+    import warnings
+
+    def fn(args):
+        warnings.warn("first line\nsecond line", UserWarning)
+        warnings.warn("first line\nother", UserWarning)  # the same first line: printed once
+        warnings.warn("b", RuntimeWarning)
+        warnings.warn(UserWarning(""))
+        print("output")
+
+    _with_command(monkeypatch, fn)
+    code, out, err = run(capsys, "show", "paper-1")
+    assert code == 0 and out == "output\n"
+    assert err == "warning: first line\nwarning: b\nwarning: UserWarning\n"
+
+
+@pytest.mark.parametrize("exc, message", [
+    (vnlkit.GeometryError("bad geometry\nmore"), "error: bad geometry"),
+    (ValueError(""), "error: ValueError"),
+    (OSError("disk full"), "error: disk full"),
+    (ImportError("No module named 'foo'", name="foo"),
+     "error: No module named 'foo' (install the optional extra that provides it)"),
+    (ImportError("no"), "error: no (install the optional extra that provides it)"),
+    (RuntimeError("boom"), "error: internal error RuntimeError: boom (a bug in vnlkit; VNLKIT_DEBUG=1 shows the "
+                           "traceback)"),
+])
+def test_main_turns_every_exception_into_one_error_line(capsys, monkeypatch, exc, message):
+    def fn(args):
+        raise exc
+
+    _with_command(monkeypatch, fn)
+    monkeypatch.delenv("VNLKIT_DEBUG", raising=False)
+    code, out, err = run(capsys, "show", "paper-1")
+    assert code == 2 and out == "" and err == message + "\n"
+
+
+def test_main_names_the_extra_of_a_missing_module(capsys, monkeypatch):
+    """The module -> extra map is pyproject.toml's: the first (smallest) extra that lists the package."""
+    import tomllib
+    from pathlib import Path
+
+    extras = tomllib.loads((Path(__file__).resolve().parent.parent / "pyproject.toml").read_text())
+    extras = extras["project"]["optional-dependencies"]
+    first = {}
+    for extra in ("fast", "data", "dist", "sim", "viz", "cad", "ros"):
+        for req in extras[extra]:
+            first.setdefault(re.split(r"[<>=!\[ ]", req)[0], extra)
+    assert set(first) == {"numba", "pyarrow", "tqdm", "dask", "distributed", "mujoco", "matplotlib", "viser",
+                          "trimesh", "manifold3d", "yourdfpy"}
+    for module, extra in first.items():
+        def fn(args, module=module):
+            raise ImportError(f"No module named '{module}'", name=f"{module}.sub")
+
+        _with_command(monkeypatch, fn)
+        code, _, err = run(capsys, "show", "paper-1")
+        assert code == 2 and err == f"error: No module named '{module}' (pip install 'vnlkit[{extra}]')\n"
+
+
+def test_main_exit_codes(capsys, monkeypatch):
+    from vnlkit import cli
+
+    _with_command(monkeypatch, lambda args: None)
+    assert run(capsys, "show", "paper-1")[0] == 0
+    _with_command(monkeypatch, lambda args: 1)
+    assert run(capsys, "show", "paper-1")[0] == 1
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    _with_command(monkeypatch, interrupted)
+    assert run(capsys, "show", "paper-1")[:2] == (130, "")
+
+    def debug(args):
+        raise RuntimeError("boom")
+
+    _with_command(monkeypatch, debug)
+    monkeypatch.setenv("VNLKIT_DEBUG", "1")
+    with pytest.raises(RuntimeError, match="boom"):
+        cli.main(["show", "paper-1"])
+
+
+def test_main_reads_sys_argv_and_survives_a_closed_pipe(capsys, monkeypatch):
+    import sys
+
+    from vnlkit import cli
+
+    monkeypatch.setattr(sys, "argv", ["vnlkit", "show", "paper-1", "--json"])
+    assert cli.main() == 0 and json.loads(capsys.readouterr().out)["name"] == "paper-1"
+
+    def broken(args):
+        raise BrokenPipeError
+
+    _with_command(monkeypatch, broken)
+    monkeypatch.setattr(sys, "stdout", sys.stdout)  # restored after the test
+    assert cli.main(["show", "paper-1"]) == 0
+    assert sys.stdout.name == __import__("os").devnull
+    sys.stdout.close()
+
+
+def test_main_without_a_command_lists_them(capsys):
+    from vnlkit import cli
+
+    names = list(cli._build_parser()._subparsers._group_actions[0].choices)
+    assert names[:3] == ["solve", "show", "convert"] and "hysteresis" in names
+    assert bad(capsys) == f"give a command: {', '.join(names)} (vnlkit --help, or vnlkit COMMAND --help)"

@@ -846,8 +846,9 @@ def cmd_convert(args):
     from ._io import load, save
 
     m = load(args.source)
-    if args.gravity is not None or args.tip_force is not None or args.tip_moment is not None:
-        m = m.replace(loads=_loads_from_args(m, args))
+    if args.no_loads or args.gravity is not None or args.tip_force is not None or args.tip_moment is not None:
+        loads = _loads_from_args(m, args)  # (refuses --no-loads with a load flag)
+        m = m.replace(loads=None if args.no_loads else loads)  # --no-loads: written without a [loads] table
     save(m, args.output)
     print(f"wrote {args.output} (explicit form: {m.n_disks} [[disks]], {m.n_joints} [[joints]], "
           f"{m.n_tendons} [[tendons]])")
