@@ -605,6 +605,7 @@ def test_export_mjcf_passes_loads_meshes_and_actuation(capsys, monkeypatch, tmp_
                                                                                                    loads=loads, **kw)))
     out = ok(capsys, "export-mjcf", "paper-1", "-o", "m.xml", "--gravity", "0,0,-9.81")
     assert seen[0]["path"] == "m.xml" and seen[0]["loads"] == vnlkit.Loads(gravity=(0, 0, -9.81))
+    assert seen[0]["m"] == vnlkit.load("paper-1")
     assert seen[0]["meshes"] is False and seen[0]["contacts"] is False and "actuation" not in seen[0]
     m = vnlkit.load("paper-1")  # 10 disks, 9 joints, 2 tendons
     assert out == ("wrote m.xml: 10 bodies, 18 hinges coupled in 9 pairs, 2 tendons with motors T0..T1 (ctrl = "
@@ -618,6 +619,7 @@ def test_export_mjcf_passes_loads_meshes_and_actuation(capsys, monkeypatch, tmp_
     out = ok(capsys, "export-mjcf", str(e), "-o", "e.xml", "--actuation", "displacement", "--meshes")
     d = seen[3]
     assert d["actuation"] == "displacement" and d["stiffnesses"] is None and d["pretensions"] is None
+    assert d["path"] == "e.xml" and d["m"] == vnlkit.load(e)
     assert d["meshes"] is True and d["contacts"] is False and d["loads"] == vnlkit.Loads()
     assert out == ("wrote e.xml: 5 bodies, 8 hinges coupled in 4 pairs, 4 elastic tension-only tendons with actuators "
                    "D0..D3 (ctrl = displacement, m, + = pulled in), site 'tip', sensors t*_length, T*_tension, "
@@ -671,12 +673,13 @@ def test_cad_reports_every_file(capsys, monkeypatch):
     report = [{"file": "disk-0.stl", "disks": [0], "watertight": True, "volume_mm3": 123.456, "extents_mm": [10, 10, 6]},
               {"file": "disk-1.stl", "disks": [1, 2], "watertight": False, "volume_mm3": 7.0,
                "extents_mm": [1.23456, 2, 3]}]
-    monkeypatch.setattr(vnlkit.cad, "write_disks", lambda m, out, hole_diameter: seen.append(hole_diameter) or report)
+    monkeypatch.setattr(vnlkit.cad, "write_disks",
+                        lambda m, out, hole_diameter: seen.append((m.name, out, hole_diameter)) or report)
     assert ok(capsys, "cad", "paper-1", "-o", "d").splitlines() == [
         "wrote d/disk-0.stl: disks [0], watertight True, 123.46 mm^3, extents 10.000, 10.000, 6.000 mm",
         "wrote d/disk-1.stl: disks [1, 2], watertight False, 7.00 mm^3, extents 1.235, 2.000, 3.000 mm",
         "wrote d/disks.json"]
-    assert seen == [pytest.approx(0.8e-3, rel=1e-15)]  # the default 0.8 mm, in m
+    assert seen == [("paper-1", "d", pytest.approx(0.8e-3, rel=1e-15))]  # the default 0.8 mm, in m
     assert bad(capsys, "cad", "paper-1", "-o", "d", "--hole-mm", "0") == "--hole-mm: must be positive, got 0"
     assert bad(capsys, "cad", "paper-1", "-o", "d", "--hole-mm", "nan") == "--hole-mm: must be positive, got nan"
 
@@ -1180,7 +1183,7 @@ def test_stiffness_table_with_loads_prints_the_whole_matrix(capsys):
     np.testing.assert_allclose(d["rigid_directions"], [[1.0, 0.0, 0.0]], atol=1e-12)
 
 
-def test_estimate_table_with_moment_and_unobservable_directions(capsys):
+def test_estimate_table_with_moment_and_unobservable_directions(capsys, tmp_path):
     phi = np.radians([-5.0] * 9)
     est = vnlkit.estimate_tip_force("paper-1", [1, 1], phi)  # planar: x forces make no joint moment
     lines = ok(capsys, "estimate", "paper-1", "--tensions", "1,1", "--angles-deg=-5,-5,-5,-5,-5,-5,-5,-5,-5").splitlines()
@@ -1195,6 +1198,14 @@ def test_estimate_table_with_moment_and_unobservable_directions(capsys):
     np.testing.assert_allclose(d["tip_moment_Nm"], est.moment, rtol=1e-9, atol=1e-15)
     np.testing.assert_allclose(d["unobservable_directions"], est.unobservable.T, atol=1e-12)
     assert d["residual_Nm"] == pytest.approx(est.residual, abs=1e-15)
+    # directions with digits beyond the 4 printed (a 2-joint arm, its tendons at 45 deg)
+    p = tmp_path / "r45.toml"
+    p.write_text('name = "r45"\n[[segments]]\njoints = 2\n[[segments.tendon_sets]]\ncount = 2\nfirst_angle_deg = 45\n')
+    est = vnlkit.estimate_tip_force(p, [1, 1], np.radians([-5.0, -5.0]))
+    line = ok(capsys, "estimate", str(p), "--tensions", "1,1", "--angles-deg=-5,-5").splitlines()[2]
+    assert line == ("unobservable wrench directions (make no joint moment): "
+                    + "; ".join(str(np.round(v, 4).tolist()) for v in est.unobservable.T))
+    assert np.round(est.unobservable, 4).tolist() != np.round(est.unobservable, 5).tolist()
     est = vnlkit.estimate_tip_force("paper-6", T6, np.radians(np.full(9, 3.0)), moment=False)
     lines = ok(capsys, "estimate", "paper-6", "--tensions", _csv(T6), "--angles-deg", "3,3,3,3,3,3,3,3,3",
                "--force-only").splitlines()
