@@ -1584,3 +1584,23 @@ def test_main_without_a_command_lists_them(capsys):
     names = list(cli._build_parser()._subparsers._group_actions[0].choices)
     assert names[:3] == ["solve", "show", "convert"] and "hysteresis" in names
     assert bad(capsys) == f"give a command: {', '.join(names)} (vnlkit --help, or vnlkit COMMAND --help)"
+
+
+def test_stiffness_table_names_diagonal_and_rigid_directions_exactly(capsys, tmp_path):
+    p = tmp_path / "one.toml"  # one joint, its tendons at 45 deg: two rigid tip directions with digits to round
+    p.write_text('name = "one"\n[[segments]]\njoints = 1\n[[segments.tendon_sets]]\ncount = 2\nfirst_angle_deg = 45\n')
+    K = vnlkit.joint_stiffness(p, [2, 1])
+    dirs = vnlkit.compliance_directions(vnlkit.tip_compliance(p, [2, 1]))
+    lines = ok(capsys, "stiffness", str(p), "--tensions", "2,1").splitlines()
+    assert lines[0] == "one: tensions (N) 2, 1"  # the manipulator's name, not the path
+    assert lines[2] == "  diagonal (joints decouple without loads): " + ", ".join(f"{v:.6g}" for v in np.diag(K))
+    assert dirs.rigid.shape[1] == 2 and np.round(dirs.rigid, 4).tolist() != np.round(dirs.rigid, 5).tolist()
+    assert lines[-1] == ("directions no tension can stiffen or soften (carried by the rigid contacts, rigid in this "
+                         "model): " + "; ".join(str(np.round(v, 4).tolist()) for v in dirs.rigid.T))
+    # a tiny tip force couples the joints by ~1e-10 N m/rad: no longer "diagonal" (the test is to 1e-15)
+    L = vnlkit.Loads(tip_force=(0, 1e-9, 0))
+    K = vnlkit.joint_stiffness("paper-1", [2, 1], loads=L)
+    off = np.abs(K - np.diag(np.diag(K))).max()
+    assert 1e-15 < off < 1e-8
+    lines = ok(capsys, "stiffness", "paper-1", "--tensions", "2,1", "--tip-force", "0,1e-9,0").splitlines()
+    assert lines[2:11] == ["  [" + "  ".join(f"{v: .4e}" for v in row) + "]" for row in K]
