@@ -592,8 +592,10 @@ def test_view_passes_its_flags(capsys, monkeypatch, tmp_path):
     assert bad(capsys, *v, "--max-tension", "-1") == "--max-tension: must be positive, got -1"
     assert bad(capsys, *v, "--max-tension", "inf") == "--max-tension: must be positive, got inf"
     assert bad(capsys, *v, "--tensions", "1,1") == "--tensions: e has 4 tendons, got 2 tensions ('1,1')"
-    ok(capsys, "view", str(e), "--port", "65535", "--stiffness-N-per-mm", "1,1,1,1")
-    assert seen[-1]["port"] == 65535
+    ok(capsys, "view", str(e), "--port", "65535", "--stiffness-N-per-mm", "1,1,1,1")  # a stiffness alone: displacements
+    assert seen[-1]["port"] == 65535 and seen[-1]["displacements"] is None and "max_displacement" in seen[-1]
+    ok(capsys, "view", "paper-1", "--max-tension", "0.5")  # any positive upper end
+    assert seen[-1]["max_tension"] == 0.5 and seen[-1]["m"] == vnlkit.load("paper-1") and "displacements" not in seen[-1]
 
 
 # ---------------------------------------------------------------------------------------------- exports, cad
