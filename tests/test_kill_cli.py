@@ -176,6 +176,9 @@ def test_validate_bad_input(capsys, monkeypatch, tmp_path):
         "give --tensions or --displacements-mm, not both"
     assert bad(capsys, "validate", str(e), "--displacements-mm", "1,1,1,1", "--sim-time", "-1") == \
         "--sim-time must be > 0 s, got -1"
+    assert bad(capsys, "validate", str(e), "--displacements-mm", "1,1,1,1", "--sim-time", "0") == \
+        "--sim-time must be > 0 s, got 0"
+    ok(capsys, "validate", str(e), "--displacements-mm", "1,1,1,1", "--sim-time", "0.5")
     assert bad(capsys, "validate", str(e), "--displacements-mm", "1,1,1") == \
         "--displacements-mm: e has 4 tendons, got 3 displacements ('1,1,1')"
 
@@ -218,6 +221,7 @@ def test_validate_displacements_json(capsys, monkeypatch, tmp_path):
     (dict(dtip=1.1e-6), False),  # the tip: <= 0.001 mm without loads
     (dict(dT=1.1e-6 * 2.0), False),  # tensions: to 1e-6 relative (the largest MuJoCo tension, ~2 N)
     (dict(dT=0.9e-6), True),
+    (dict(dT=1.6e-6), False),  # 1e-6 of the largest tension (1.38 N here), not of 2 N
     (dict(settled=False), False),
     (dict(slack_mj=[True, True, True, True]), False),  # MuJoCo's slack tendons must be vnlkit's
 ])
@@ -592,6 +596,11 @@ def test_view_passes_its_flags(capsys, monkeypatch, tmp_path):
     assert bad(capsys, *v, "--max-tension", "-1") == "--max-tension: must be positive, got -1"
     assert bad(capsys, *v, "--max-tension", "inf") == "--max-tension: must be positive, got inf"
     assert bad(capsys, *v, "--tensions", "1,1") == "--tensions: e has 4 tendons, got 2 tensions ('1,1')"
+    assert bad(capsys, "view", str(e), "--displacements-mm", "1,1") == \
+        "--displacements-mm: e has 4 tendons, got 2 displacements ('1,1')"
+    assert bad(capsys, *v, "--max-tension", "0") == "--max-tension: must be positive, got 0"
+    ok(capsys, *v, "--port", "1", "--max-tension", "0.5")
+    assert seen[-1]["port"] == 1 and seen[-1]["max_tension"] == 0.5
     ok(capsys, "view", str(e), "--port", "65535", "--stiffness-N-per-mm", "1,1,1,1")  # a stiffness alone: displacements
     assert seen[-1]["port"] == 65535 and seen[-1]["displacements"] is None and "max_displacement" in seen[-1]
     ok(capsys, "view", "paper-1", "--max-tension", "0.5")  # any positive upper end
