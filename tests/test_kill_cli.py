@@ -203,6 +203,7 @@ def test_validate_displacements_json(capsys, monkeypatch, tmp_path):
     assert d["max_angle_deviation_deg"] == pytest.approx(0.0005, rel=1e-12)
     assert d["tip_deviation_mm"] == pytest.approx(0.5e-3, rel=1e-12)
     assert d["max_tension_deviation_N"] == 0.0 and d["mujoco_residual"] == 1e-12 and d["settled"] is True
+    np.testing.assert_allclose(d["mujoco_tensions_N"], np.where(ref.slack, 0.0, ref.tensions), rtol=1e-12)
     assert d["settled_criterion"] == "MuJoCo's generalised-force residual <= 1e-9 N m"
     # the command line's stiffness (N/mm) and pretension reach the comparison in N/m and N
     calls = _fake_validate(monkeypatch)
@@ -213,6 +214,13 @@ def test_validate_displacements_json(capsys, monkeypatch, tmp_path):
     np.testing.assert_allclose(calls[0]["T0"], [0.5] * 4, rtol=1e-15)
     assert calls[0]["loads"] == vnlkit.Loads(gravity=(0, 0, -9.81)) and calls[0]["method"] == "simulate"
     assert calls[0]["sim_time"] == 2.0
+    d = json.loads(ok(
+        capsys, "validate", str(e), "--displacements-mm", "1,-1,-0.8,-1", "--method", "simulate", "--sim-time", "2",
+        "--json"))
+    assert d["method"] == "simulate"
+    from vnlkit.sim import SETTLE_SPEED
+
+    assert d["settled_criterion"] == f"max |qvel| <= {SETTLE_SPEED:g} rad/s over the last 1 s of 2 s"
 
 
 @pytest.mark.parametrize("fault, passes", [
@@ -222,6 +230,9 @@ def test_validate_displacements_json(capsys, monkeypatch, tmp_path):
     (dict(dT=1.1e-6 * 2.0), False),  # tensions: to 1e-6 relative (the largest MuJoCo tension, ~2 N)
     (dict(dT=0.9e-6), True),
     (dict(dT=1.6e-6), False),  # 1e-6 of the largest tension (1.38 N here), not of 2 N
+    (dict(dphi=math.radians(0.001)), True),  # the targets are inclusive
+    (dict(dtip=1e-6), True),
+    (dict(dtip=0.9995e-6), True),
     (dict(settled=False), False),
     (dict(slack_mj=[True, True, True, True]), False),  # MuJoCo's slack tendons must be vnlkit's
 ])
