@@ -1626,3 +1626,30 @@ def test_stiffness_table_names_diagonal_and_rigid_directions_exactly(capsys, tmp
     assert 1e-15 < off < 1e-8
     lines = ok(capsys, "stiffness", "paper-1", "--tensions", "2,1", "--tip-force", "0,1e-9,0").splitlines()
     assert lines[2:11] == ["  [" + "  ".join(f"{v: .4e}" for v in row) + "]" for row in K]
+
+
+def test_sweep_edges(capsys, monkeypatch, tmp_path):
+    """1 row, 1 level, chunks of 1 are allowed; the range needs 2 numbers; chunk and LO reach the spec."""
+    import sys
+
+    from vnlkit.sweep import grid_spec, random_spec
+
+    e, out = str(_elastic_file(tmp_path)), str(tmp_path / "d")
+    calls = _fake_sweep(monkeypatch)
+    ok(capsys, "sweep", "paper-1", "--random", "1", "--chunk", "1", "--tension-range", "1,2", "-o", out)
+    ok(capsys, "sweep", "paper-1", "--grid", "1", "--tension-range", "1,2", "-o", out)
+    ok(capsys, "sweep", "paper-1", "--random", "3", "--chunk", "2", "--tension-range", "1,2", "-o", out)
+    ok(capsys, "sweep", e, "--grid", "1", "--chunk", "1", "--displacement-range=-0.5,1", "-o", out)
+    ok(capsys, "sweep", e, "--random", "3", "--chunk", "2", "--displacement-range=-0.5,1", "-o", out)
+    assert [c["spec"] for c in calls] == [
+        random_spec(1, 1.0, 2.0, chunk=1), grid_spec(2, 1, 1.0, 2.0), random_spec(3, 1.0, 2.0, chunk=2),
+        grid_spec(4, 1, -0.5e-3, 1e-3, chunk=1, quantity="displacement"),
+        random_spec(3, -0.5e-3, 1e-3, chunk=2, quantity="displacement")]
+    assert bad(capsys, "sweep", "paper-1", "--random", "1", "--tension-range", "1,2,3", "-o", out) == \
+        "--tension-range: expected 2 numbers, got 3 ('1,2,3')"
+    assert bad(capsys, "sweep", e, "--random", "1", "--displacement-range", "1,2,3", "-o", out) == \
+        "--displacement-range: expected 2 numbers, got 3 ('1,2,3')"
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    ok(capsys, "sweep", e, "--random", "1", "--displacement-range", "0,1", "-o", out)
+    ok(capsys, "sweep", e, "--random", "1", "--displacement-range", "0,1", "-o", out, "--no-progress")
+    assert [c["progress"] for c in calls[-2:]] == [True, False]
