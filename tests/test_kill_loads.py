@@ -137,7 +137,7 @@ def test_tendon_capacity_is_the_amplitude_of_the_tendon_moment():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", vnlkit.GeometryWarning)
         g = m.replace(faces=[(Ellipse(0.0065, 0.005), Circle(0.007))] * 9)
-    xs = np.linspace(-2 * np.pi, 2 * np.pi, 20001)
+    xs = np.linspace(-2 * np.pi, 2 * np.pi, 2881)  # twice the function's sampling
     by_hand = np.empty(9)
     for k, js in enumerate(g.joint_shapes):
         sel = np.flatnonzero(g.crossing[:, k])

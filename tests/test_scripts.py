@@ -17,7 +17,7 @@ def test_mutation_script_lists_the_modules_and_their_tests():
     assert rows["_tensions"][:2] == ["test_tensions.py", "test_status_flags.py"]
     assert "test_io_errors.py" in rows["_io"] and "test_cli_values.py" in rows["cli"]
     for mod in ("_statics", "_loads", "_kinematics", "_geometry", "_stiffness", "_inverse", "_io", "cli"):
-        assert rows[mod] and all((ROOT / "tests" / t).is_file() for t in rows[mod])
+        assert rows[mod] and all((ROOT / "tests" / t.split("::")[0]).is_file() for t in rows[mod])  # (file::test ids)
 
 
 def test_mutation_script_rejects_an_unknown_module():
