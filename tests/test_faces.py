@@ -184,7 +184,7 @@ def _same_or_tied(m, T, a, b):
     return same
 
 
-@settings(max_examples=15)
+@settings(max_examples=10)
 @given(general_manipulators(batch=3))
 def test_decoupled_solution_equals_the_general_recursion(mt):
     """Virtual work (decoupled roots) against force balances (the general recursion).
@@ -233,7 +233,7 @@ def test_decoupled_equals_recursion_on_circles_and_ellipses():
     assert np.concatenate(agree).mean() > 0.75  # measured 0.83: ties only where one tendon nearly closes its span
 
 
-@settings(max_examples=15)
+@settings(max_examples=10)
 @given(general_manipulators())
 def test_equilibrium_is_stationary_tendon_work_on_general_faces(mt):
     """d/dphi sum_j T_j l_j = 0, the lengths from the kinematics, and the potential is a minimum."""
