@@ -55,15 +55,15 @@ def _constants(m):
         tau, d = m.tendon_angles, m.tendon_offsets
         # per tendon and joint: hole x, y (apex frames), lower depth, upper depth, cos psi, the hole's offset along
         # joint k's rolling axis (x in disk k's paper frame; zero where the tendon does not cross: the contact
-        # moment's arm, vnlkit._statics.contact_loads), two unused slots, sin psi
-        H = np.zeros((m.n_tendons, n, 9))
+        # moment's arm, vnlkit._statics.contact_loads), sin psi
+        H = np.zeros((m.n_tendons, n, 7))
         H[..., 0] = (d * np.cos(tau))[:, None]
         H[..., 1] = (d * np.sin(tau))[:, None]
         H[..., 2] = m.face_depths[..., 0]
         H[..., 3] = m.face_depths[..., 1]
         H[..., 4] = np.cos(m.span_angles)
-        H[..., 8] = np.sin(m.span_angles)
         H[..., 5] = _frames(m)[0] * X
+        H[..., 6] = np.sin(m.span_angles)
         cache["outputs"] = (np.ascontiguousarray(J), np.ascontiguousarray(H), np.ascontiguousarray(X),
                             np.ascontiguousarray(m.disk_lengths, dtype=float),
                             np.ascontiguousarray(_straight(m)))
@@ -150,7 +150,7 @@ def _outputs_rows(phi, T, status, J, H, X, L, l0, poses, holes, lengths, forces,
                 holes[b, q, k, 1, 1] = N10 * hx + N11 * hy + N12 * du + P1
                 holes[b, q, k, 1, 2] = N20 * hx + N21 * hy + N22 * du + P2
                 cpsi = H[q, k, 4]  # cos(psi + phi/2) = cos psi cos(phi/2) - sin psi sin(phi/2)
-                lengths[b, q] += 2.0 * r * (cpsi - (cpsi * ch - H[q, k, 8] * sh))
+                lengths[b, q] += 2.0 * r * (cpsi - (cpsi * ch - H[q, k, 6] * sh))
                 t = T[b, q]
                 Tb += t
                 S0 += t * H[q, k, 5]
