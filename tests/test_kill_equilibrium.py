@@ -21,6 +21,8 @@ from vnlkit._loads import loaded_contacts, stability
 from vnlkit._statics import contact_loads
 from vnlkit._tensions import STATUS_MESSAGES
 
+from test_kill_frictionless import beyond_range_manipulator
+
 ORDERS = [("disk_poses", "hole_positions", "tendon_lengths", "contact_forces", "contact_moments"),
           ("contact_moments", "tendon_lengths", "contact_forces", "hole_positions", "disk_poses"),
           ("contact_normal_forces", "required_contact_friction", "disk_poses", "contact_forces")]
@@ -132,14 +134,7 @@ def test_repr_says_what_the_result_is():
     loaded = vnlkit.solve(m, [[2.0, 1.0]], loads=Loads(tip_force=(0.0, 0.01, 0.0)))
     assert repr(loaded) == (f"Equilibrium(paper-1, loaded, batch (1,), 1 of 1 rows valid, converged True, "
                             f"residual <= {np.nanmax(loaded.residual):.1e} N m)")
-    c = 0.00535
-    narrow = vnlkit.Manipulator(disk_lengths=np.array([0.0085, 0.0137]) + 4 * c, disk_radii=np.array([0.0053, c]),
-                                joint_orientations=np.array([0.0]), curve_radii=np.array([0.00645]),
-                                tendon_angles=np.array([np.pi / 2, -np.pi / 2]),
-                                tendon_offsets=np.array([0.0025, 0.005]), tendon_end_disks=np.array([1, 1]))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", vnlkit.GeometryWarning)
-        narrow = narrow.replace(faces=[(Ellipse(0.0125, 0.0238), Ellipse(0.0101, 0.0246))])
+    narrow = beyond_range_manipulator()
     out = vnlkit.solve(narrow, [0.0, 3.0])  # beyond the contact range (tests/test_kill_frictionless.py)
     assert int(out.status) == Status.OUT_OF_CONTACT_RANGE
     assert repr(out) == (f"Equilibrium(manipulator, decoupled, invalid "

@@ -141,10 +141,9 @@ def test_general_faces_paths_agree_and_flag_rows(kw, method):
     np.testing.assert_allclose(res.tip_pose[[0, 2]], vnlkit.tip_pose(m, ref.joint_angles[[0, 2]]), rtol=0, atol=1e-12)
 
 
-def test_general_faces_beyond_the_contact_range_are_flagged_on_every_path():
-    """One joint of two tall ellipses, a tendon 0.3 mm inside the 5.3 mm rim pulled alone: the potential has
-    no minimum inside the 95-deg contact range (found by a search over random ellipse pairs; the three
-    solvers, virtual work compiled and in numpy and the force balance, agree)."""
+def beyond_range_manipulator():
+    """One joint of two tall ellipses with a tendon 0.3 mm inside the 5.3 mm rim: pulled alone, its potential has
+    no minimum inside the 95-deg contact range (found by a search over random ellipse pairs)."""
     c = 0.00535
     m = vnlkit.Manipulator(disk_lengths=np.array([0.0085, 0.0137]) + 4 * c, disk_radii=np.array([0.0053, c]),
                            joint_orientations=np.array([0.0]), curve_radii=np.array([0.00645]),
@@ -152,7 +151,13 @@ def test_general_faces_beyond_the_contact_range_are_flagged_on_every_path():
                            tendon_end_disks=np.array([1, 1]))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", vnlkit.GeometryWarning)
-        m = m.replace(faces=[(Ellipse(0.0125, 0.0238), Ellipse(0.0101, 0.0246))])
+        return m.replace(faces=[(Ellipse(0.0125, 0.0238), Ellipse(0.0101, 0.0246))])
+
+
+def test_general_faces_beyond_the_contact_range_are_flagged_on_every_path():
+    """The three solvers (virtual work compiled and in numpy, the force balance) flag the one-sided pull of
+    :func:`beyond_range_manipulator` and agree on the other rows."""
+    m = beyond_range_manipulator()
     T = np.array([[3.0, 0.0], [0.0, 3.0], [1.0, 1.0]])
     ref = None
     for kw in ({}, {"kernel": "numpy"}, {"method": "recursion"}):
