@@ -60,3 +60,25 @@ def test_the_sliding_branch_and_options_reach_the_friction_solve():
     np.testing.assert_array_equal(c.joint_angles, d.joint_angles)
     with pytest.raises(vnlkit.ShapeError, match=r"friction"):
         vnlkit.solve(m, T, friction=[0.1, 0.2])
+
+
+@pytest.mark.parametrize("friction", [None, 0.1])
+def test_kernel_method_and_options_are_passed_on_not_dropped(friction):
+    # a value the called solver refuses proves that solve() hands it on: dropping `kernel`, `method` or
+    # `**options` on the way would silently solve with the defaults instead of raising
+    m = vnlkit.load("paper-6")
+    kw = {} if friction is None else {"friction": friction}
+    with pytest.raises(ValueError, match=r"Expected `kernel` to be one of .*got 'bogus'"):
+        vnlkit.solve(m, np.ones(8), kernel="bogus", **kw)
+    with pytest.raises(ValueError, match=r"bogus"):
+        vnlkit.solve(m, np.ones(8), method="bogus", **kw)
+    with pytest.raises(TypeError, match=r"options \['bogus'\]"):
+        vnlkit.solve(m, np.ones(8), bogus=1, **kw)
+
+
+def test_a_manipulator_object_is_used_as_given():
+    # mutants 6 and 8 of solve (always going through _io.load) are equivalent: load() returns a Manipulator
+    # unchanged (the same object), checked here so the equivalence stays true
+    m = vnlkit.load("paper-6").replace(tendon_friction=np.full(8, 0.05))
+    assert vnlkit.load(m) is m
+    assert vnlkit.solve(m, np.ones(8)).manipulator is m
