@@ -1653,3 +1653,15 @@ def test_sweep_edges(capsys, monkeypatch, tmp_path):
     ok(capsys, "sweep", e, "--random", "1", "--displacement-range", "0,1", "-o", out)
     ok(capsys, "sweep", e, "--random", "1", "--displacement-range", "0,1", "-o", out, "--no-progress")
     assert [c["progress"] for c in calls[-2:]] == [True, False]
+
+
+def test_inverse_displacements_with_min_tension_zero_is_refused_not_reported_as_a_success(capsys):
+    # without loads the least-norm tensions >= 0 N are all 0 N: they hold no joint, and the forward check of the
+    # displacements came back NaN while the command exited 0; now one error line naming the joints
+    msg = bad(capsys, "inverse", "paper-6", "--angles-deg", "5,5,5,5,5,5,5,5,5", "--displacements",
+              "--min-tension", "0", "--stiffness-N-per-mm", "20,20,20,20,20,20,20,20")
+    assert "every tendon crossing joint(s) [1, 2, 3, 4, 5, 6, 7, 8, 9] carries 0 N" in msg and "min_tension > 0" in msg
+    # the API says the same
+    m = vnlkit.load("paper-6").replace(tendon_stiffnesses=[2e4] * 8, tendon_pretensions=[0.5] * 8)
+    with pytest.raises(vnlkit.InverseError, match=r"carries 0 N"):
+        vnlkit.displacements_for_angles(m, np.radians([-5.0] * 9), min_tension=0.0)

@@ -13,6 +13,7 @@ import pytest
 
 import vnlkit
 from vnlkit._inverse import moment_arms
+from vnlkit._loads import generalized_forces
 
 
 @pytest.fixture(scope="module")
@@ -315,8 +316,20 @@ def test_least_norm_against_enumeration(loaded):
 def test_defaults_and_the_nearest_tensions_are_the_bounded_fit(p1):
     phi = np.radians(np.full(9, -12.0))
     assert vnlkit.tensions_for_angles(p1, phi).min() == pytest.approx(0.1, rel=1e-9)  # default min_tension 0.1 N
-    T0 = vnlkit.tensions_for_angles(p1, phi, min_tension=0.0)  # 0 is allowed (a slack tendon)
-    np.testing.assert_allclose(moment_arms(p1, phi)[0].T @ T0, 0.0, atol=1e-12)
+    # without loads the balance A^T T = 0 is homogeneous: with min_tension 0 its least-norm solution is T = 0,
+    # which holds no joint (no contact force, any angle balances): refused, naming the joints
+    with pytest.raises(vnlkit.InverseError, match=r"joint\(s\) \[1, 2, 3, 4, 5, 6, 7, 8, 9\] carries 0 N") as info:
+        vnlkit.tensions_for_angles(p1, phi, min_tension=0.0)
+    np.testing.assert_array_equal(info.value.tensions, 0.0)
+    # with a load to balance, 0 N is allowed as a bound: the shape the forward loaded solve gives for tensions
+    # (1.0, 0.3) N under a tip force is held by those tensions again (the balance is inhomogeneous; paper-1's two
+    # tendons are independent in it, so the answer is unique)
+    loads = vnlkit.Loads(tip_force=(0.0, 0.01, 0.0))
+    held = vnlkit.solve(p1, [1.0, 0.3], loads=loads).joint_angles
+    T1 = vnlkit.tensions_for_angles(p1, held, min_tension=0.0, loads=loads)
+    np.testing.assert_allclose(T1, [1.0, 0.3], rtol=0, atol=1e-12)  # 2e-14 N measured
+    Q = generalized_forces(p1, loads, held, jacobian=False)[0]
+    np.testing.assert_allclose(moment_arms(p1, held)[0].T @ T1, Q, rtol=0, atol=1e-10)
     bad = np.radians([10.0, -10.0] * 4 + [10.0])
     with pytest.raises(vnlkit.InverseError) as info:
         vnlkit.tensions_for_angles(p1, bad, min_tension=0.5)

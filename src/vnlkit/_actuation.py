@@ -939,8 +939,9 @@ def displacements_for_angles(manipulator, joint_angles, min_tension: float = 0.1
     The tensions are :func:`vnlkit.tensions_for_angles`' (least norm, every
     tension ``>= min_tension``, balancing ``loads``); the displacements follow
     from the constitutive law, ``delta_j = (T_j - T0_j)/k_j - Delta l_j(phi)``.
-    Every tendon is taut there, so :func:`solve_displacements` with these
-    displacements returns the angles (the unique, stable equilibrium without loads).
+    Every joint is crossed by a taut tendon there (the tensions are refused
+    otherwise), so :func:`solve_displacements` with these displacements
+    returns the angles (the unique, stable equilibrium without loads).
 
     Parameters
     ----------
@@ -959,7 +960,9 @@ def displacements_for_angles(manipulator, joint_angles, min_tension: float = 0.1
     Raises
     ------
     InverseError
-        The layout cannot hold the angles (see :func:`vnlkit.tensions_for_angles`).
+        The layout cannot hold the angles (see :func:`vnlkit.tensions_for_angles`), or
+        ``min_tension=0`` leaves every tendon crossing a joint at 0 N (no
+        displacement determines that joint).
 
     Examples
     --------
@@ -979,6 +982,7 @@ def displacements_for_angles(manipulator, joint_angles, min_tension: float = 0.1
     T = tensions_for_angles(m, phi, min_tension=min_tension, loads=loads if loads is not None else Loads())
     delta = _to_displacements(m, k, T0, T, phi)
     return ActuatorSolution(delta, T, phi, kin.tip_pose(m, phi))
+
 
 
 def displacements_for_tip(manipulator, position, orientation=None, min_tension: float = 0.1, *, loads=None,
@@ -1003,13 +1007,14 @@ def displacements_for_tip(manipulator, position, orientation=None, min_tension: 
     ActuatorSolution
         With the reached tip pose, its errors and ``reachable``.
     """
-    from ._inverse import tensions_for_tip
+    from ._inverse import require_held_joints, tensions_for_tip
     from ._loads import Loads
 
     m, loads = _setup(manipulator, loads)
     k, T0 = _elastic(m, stiffnesses, pretensions)
     sol = tensions_for_tip(m, position, orientation, min_tension=min_tension,
                            loads=loads if loads is not None else Loads(), **options)
+    require_held_joints(m, sol.tensions, min_tension)
     delta = _to_displacements(m, k, T0, sol.tensions, sol.joint_angles)
     return ActuatorSolution(delta, np.asarray(sol.tensions), np.asarray(sol.joint_angles), sol.tip_pose,
                             sol.position_error, sol.orientation_error, sol.reachable)

@@ -106,6 +106,8 @@ def tensions_for_angles(manipulator, joint_angles, min_tension: float = 0.1, sti
     InverseError
         The layout cannot hold the angles (or the stiffness) with tensions
         ``>= min_tension``; the error carries the nearest reachable angles.
+        Also when the answer leaves every tendon crossing a joint at 0 N
+        (``min_tension=0`` without loads gives ``T = 0``, which holds nothing).
 
     Examples
     --------
@@ -157,7 +159,23 @@ def tensions_for_angles(manipulator, joint_angles, min_tension: float = 0.1, sti
             f"the tendon layout cannot hold these {what} with every tension >= {min_tension:g} N "
             f"(smallest residual of the balance {resid:.3g}); nearest reachable joint angles (deg): "
             f"{np.round(np.degrees(near), 4).tolist()}", nearest_angles=near, tensions=Tn)
+    require_held_joints(m, T, min_tension)
     return T
+
+
+def require_held_joints(m, T, min_tension):
+    """Refuse tensions that leave every tendon crossing some joint at 0 N (possible with ``min_tension=0``).
+
+    Such a joint carries no contact force from the tendons: any angle balances it (without loads the balance
+    is homogeneous, and its least-norm solution with ``min_tension=0`` is ``T = 0`` for every shape), so the
+    tensions do not hold the angles, and no actuator displacement determines them."""
+    held = (np.asarray(T) > 0).astype(float) @ m.crossing.astype(float) > 0
+    if not held.all():
+        joints = (np.flatnonzero(~held) + 1).tolist()
+        raise InverseError(
+            f"with min_tension={min_tension:g} N every tendon crossing joint(s) {joints} carries 0 N: the tensions "
+            f"do not hold those joints (no contact force; any angle balances them); give min_tension > 0",
+            tensions=np.asarray(T))
 
 
 def _least_norm(A, b, lo, tol):
