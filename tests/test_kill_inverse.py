@@ -493,3 +493,20 @@ def test_tensions_for_angles_on_general_faces():
     T = vnlkit.tensions_for_angles(m, phi, min_tension=0.2)
     assert T.min() >= 0.2 - 1e-12
     np.testing.assert_allclose(moment_arms(m, phi)[0].T @ T, 0.0, rtol=0, atol=1e-10)
+
+
+def test_a_target_within_tol_of_holdable_is_held_whatever_the_rank_threshold(p1):
+    """paper-1 at -20 deg with joint 5 bent 1e-11 rad more: its balance keeps a singular value of 5e-12 (above the
+    1e-12 rank threshold), and demanding that direction exactly made it infeasible, though the -20 deg tensions
+    hold it to 6e-14 N m, far inside tol = 1e-10 N m. Held now, with the same tensions; 1e-6 rad off is not."""
+    phi = np.radians(np.full(9, -20.0))
+    T_ref = vnlkit.tensions_for_angles(p1, phi, min_tension=0.5)
+    near = phi.copy()
+    near[4] += 1e-11
+    T = vnlkit.tensions_for_angles(p1, near, min_tension=0.5)
+    np.testing.assert_allclose(T, T_ref, rtol=0, atol=1e-9)
+    assert np.abs(moment_arms(p1, near)[0].T @ T).max() <= 1e-10
+    far = phi.copy()
+    far[4] += 1e-6
+    with pytest.raises(vnlkit.InverseError, match="cannot hold these angles"):
+        vnlkit.tensions_for_angles(p1, far, min_tension=0.5)

@@ -183,14 +183,28 @@ def _least_norm(A, b, lo, tol):
 
     SLSQP finds the active bounds; the free tensions are then the exact
     minimum-norm solution of the equality constraints with those bounds fixed.
+    The constraints are first reduced to the row space of ``A`` (singular values
+    above 1e-12; the rows are O(1)); if that is infeasible, the directions whose
+    singular value is below ``tol`` are dropped too and the answer is accepted
+    if it meets the full constraints to ``tol`` (a direction ``A`` barely reaches
+    cannot be resolved to within ``tol``, and demanding it exactly can make a
+    holdable target infeasible: paper-1 bent 1e-11 rad off its -20 deg shape).
     """
+    U, sv, Vt = np.linalg.svd(A, full_matrices=False)
+    thresholds = [1e-12] + ([tol] if tol > 1e-12 and np.any((sv > 1e-12) & (sv <= tol)) else [])
+    for threshold in thresholds:
+        rank = int(np.sum(sv > threshold))
+        x = _least_norm_on(sv[:rank, None] * Vt[:rank], U[:, :rank].T @ b, lo)
+        if np.abs(A @ x - b).max() <= tol:
+            return x
+    return None
+
+
+def _least_norm_on(A, b, lo):
+    """The least-norm ``x >= lo`` with ``A x = b`` for independent rows ``A`` (SLSQP, then the exact free part)."""
     from scipy import optimize
 
-    # equivalent independent constraints: the row space of A (joints of one segment repeat each other)
-    U, sv, Vt = np.linalg.svd(A, full_matrices=False)
-    rank = int(np.sum(sv > 1e-12))  # rows are O(1) (moment arms / r): an absolute tolerance
-    A_full, b_full = A, b
-    A, b = sv[:rank, None] * Vt[:rank], U[:, :rank].T @ b
+    rank = A.shape[0]
     x0 = np.maximum(np.linalg.lstsq(A, b, rcond=None)[0], lo)
     res = optimize.minimize(lambda x: 0.5 * x @ x, x0, jac=lambda x: x, method="SLSQP",
                             bounds=[(v, None) for v in lo],
@@ -203,8 +217,6 @@ def _least_norm(A, b, lo, tol):
         y[~active] = np.linalg.lstsq(A[:, ~active], b - A @ y, rcond=None)[0]
         if np.all(y >= lo - 1e-12):
             x = np.maximum(y, lo)
-    if np.abs(A_full @ x - b_full).max() > tol:
-        return None
     return x
 
 
