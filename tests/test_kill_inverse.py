@@ -510,3 +510,64 @@ def test_a_target_within_tol_of_holdable_is_held_whatever_the_rank_threshold(p1)
     far[4] += 1e-6
     with pytest.raises(vnlkit.InverseError, match="cannot hold these angles"):
         vnlkit.tensions_for_angles(p1, far, min_tension=0.5)
+
+
+def test_the_files_loads_apply_unless_overridden_by_no_loads(p1):
+    """A manipulator carrying `[loads]` (here a tip force) is inverted under them when `loads` is not given, and
+    without them when `loads=vnlkit.Loads()` is given: the expected answers are the same calls on the load-free
+    manipulator with the loads passed explicitly, or not at all."""
+    L = vnlkit.Loads(tip_force=(0.0, 0.01, 0.0))
+    m = p1.replace(loads=L)
+    held = vnlkit.solve(p1, [1.0, 0.3], loads=L).joint_angles
+    np.testing.assert_array_equal(vnlkit.tensions_for_angles(m, held, min_tension=0.0),
+                                  vnlkit.tensions_for_angles(p1, held, min_tension=0.0, loads=L))
+    target = vnlkit.solve(p1, [1.5, 0.5]).tip_pose[:3, 3]
+    for kernel in ("auto", "numpy"):
+        got = vnlkit.tensions_for_tip(m, target, loads=vnlkit.Loads(), kernel=kernel)
+        ref = vnlkit.tensions_for_tip(p1, target, kernel=kernel)
+        np.testing.assert_allclose(got.tensions, ref.tensions, rtol=1e-9, atol=0)
+        np.testing.assert_allclose(got.tip_pose, ref.tip_pose, rtol=0, atol=1e-12)
+        # the pose reported is the forward model's without loads for those tensions
+        np.testing.assert_allclose(got.tip_pose, vnlkit.solve(p1, got.tensions).tip_pose, rtol=0, atol=1e-12)
+
+
+def test_nearest_tensions_under_a_load_are_the_bounded_fit_and_the_reported_residual_is_theirs(p1):
+    """An unreachable loaded target: the error's tensions minimise |A T - Q| over T >= min_tension (checked by the
+    KKT conditions of that problem: the gradient A^T (A T - Q) is zero on the free tensions and >= 0 on those at
+    the bound), and the residual the message reports is max |A T - Q| of those tensions (recomputed here)."""
+    import re
+
+    L = vnlkit.Loads(tip_force=(0.0, 0.01, 0.0))
+    bad = np.radians([10.0, -10.0] * 4 + [10.0])
+    with pytest.raises(vnlkit.InverseError) as info:
+        vnlkit.tensions_for_angles(p1, bad, min_tension=0.2, loads=L)
+    Tn = info.value.tensions
+    A = moment_arms(p1, bad)[0].T
+    Q = generalized_forces(p1, L, bad, jacobian=False)[0]
+    g = A.T @ (A @ Tn - Q)
+    free = Tn > 0.2 + 1e-9
+    assert free.any()  # the load makes the fit leave the bound: the check is not vacuous
+    np.testing.assert_allclose(g[free], 0.0, atol=1e-10 * np.abs(A.T @ Q).max())
+    assert np.all(g[~free] >= -1e-10 * np.abs(A.T @ Q).max())
+    reported = float(re.search(r"smallest residual of the balance ([0-9.e+-]+)\)", str(info.value)).group(1))
+    assert reported == pytest.approx(np.abs(A @ Tn - Q).max(), rel=5e-3)  # printed to 3 significant digits
+
+
+def test_the_inverse_solvers_raise_no_warnings(p1):
+    """Every option the inverses hand to scipy is one it knows (an unknown one only warns, `OptimizeWarning`, and
+    is ignored: a misspelt `ftol` would silently fall back to scipy's default); no other warning either."""
+    import warnings
+
+    L = vnlkit.Loads(tip_force=(0.0, 0.01, 0.0))
+    held = vnlkit.solve(p1, [1.0, 0.3], loads=L).joint_angles
+    target = vnlkit.solve(p1, [1.5, 0.5]).tip_pose
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        vnlkit.tensions_for_angles(p1, np.radians(np.full(9, -12.0)), min_tension=0.5)
+        vnlkit.tensions_for_angles(p1, held, min_tension=0.0, loads=L)
+        vnlkit.tensions_for_angles(p1, np.radians(np.full(9, -12.0)), stiffness=0.02)
+        with pytest.raises(vnlkit.InverseError):
+            vnlkit.tensions_for_angles(p1, np.radians([10.0, -10.0] * 4 + [10.0]), min_tension=0.2, loads=L)
+        vnlkit.tensions_for_tip(p1, target[:3, 3], kernel="numpy")
+        vnlkit.tensions_for_tip(p1, target[:3, 3], orientation=target[:3, :3], kernel="numpy", starts=1)
+        vnlkit.estimate_tip_force(p1, [1.0, 0.3], held)
