@@ -239,3 +239,30 @@ def test_toml_lines_are_the_file_format_in_its_units():
         path = Path(d) / "m.toml"
         vnlkit.save(m, path)
         assert vnlkit.load(path).loads == lo
+
+
+def test_a_point_force_on_the_first_disk_counts():
+    """Disk 1 is the first moving disk (0 is the base): a force there does virtual work through joint 1 only.
+    Expected: the gradient of the potential (test_loads.potential, an independent energy) by differences."""
+    m, T, phi = _state(3)
+    L1 = Loads(point_forces=(PointForce(1, (0.0, 0.01, 0.0), (0.001, 0.0, 0.002)),))
+    assert _point_loads(m, L1)[0].tolist() == [1]
+    G, _ = _residual(m, T, phi, L1, np.array(1.0), kernel="numpy")
+    np.testing.assert_allclose(G, fd_gradient(lambda x: potential(m, T, x, L1), phi), rtol=0, atol=1e-9)
+    G0, _ = _residual(m, T, phi, Loads(), np.array(1.0), kernel="numpy")
+    assert abs(G[0] - G0[0]) > 1e-5 and np.allclose(G[1:], G0[1:], rtol=0, atol=1e-15)
+
+
+def test_stability_of_batched_rows_is_the_symmetric_parts_smallest_eigenvalue():
+    """A constant world moment is not conservative, so K is not symmetric; stability reads the symmetric part's
+    smallest eigenvalue, row by row in a batch (expected: numpy's eigvalsh of (K + K^T)/2, computed here per row)."""
+    m, T, phi = _state(4)
+    P = np.stack([phi, 0.5 * phi, -phi])
+    TT = np.tile(T, (3, 1))
+    loads = Loads(gravity=LOADS.gravity, tip_moment=(0.004, -0.003, 0.002))
+    K = stiffness_matrix(m, TT, P, loads)
+    assert np.abs(K - np.swapaxes(K, -1, -2)).max() > 1e-6  # not symmetric: the check is not vacuous
+    stable, ev = stability(m, TT, P, loads)
+    want = [np.linalg.eigvalsh(0.5 * (K[r] + K[r].T))[0] for r in range(3)]
+    np.testing.assert_allclose(ev, want, rtol=1e-12, atol=0)
+    np.testing.assert_array_equal(stable, np.array(want) > 0)
