@@ -170,7 +170,7 @@ def test_equal_circle_faces_are_curve_radii():
               + "[[joints]]\norientation_deg = 0.0\ncurve_radius_mm = 6.5\n"
               + "[[joints]]\norientation_deg = 90.0\ncurve_radius_mm = 7.25\n"
               + "[[tendons]]\nangle_deg = 0.0\noffset_mm = 3.0\nend_disk = 2\n")
-    faces = (with_r.replace("curve_radius_mm = 6.5", "lower_face = { radius_mm = 6.5 }\nupper_face = { radius_mm = 6.5 }")
+    faces = (with_r.replace("curve_radius_mm = 6.5", "lower_face = {radius_mm = 6.5}\nupper_face = {radius_mm = 6.5}")
              .replace("curve_radius_mm = 7.25", "lower_face = {radius_mm = 7.25}\nupper_face = {radius_mm = 7.25}"))
     a, b = vnlkit.loads_toml(with_r), vnlkit.loads_toml(faces)
     assert a == b
@@ -275,11 +275,12 @@ def test_stiffness_not_a_short_decimal_round_trips_exactly():
 E_ = NEW
 C_ = "[[segments]]\njoints = 2\n[[segments.tendon_sets]]\ncount = 2\n"
 S_ = "segments[0].tendon_sets[0]"
+K_ = "stiffness_N_per_mm = 2.5"
 MESSAGES = [
-    (rep(E_, "stiffness_N_per_mm = 2.5", "stiffness_N_per_mm = 0"), "tendons[0].stiffness_N_per_mm: must be positive, got 0"),
-    (rep(E_, "stiffness_N_per_mm = 2.5", "stiffness_N_per_mm = -2.5"), "tendons[0].stiffness_N_per_mm: must be positive, got -2.5"),
-    (rep(E_, "stiffness_N_per_mm = 2.5", "stiffness_N_per_mm = '2.5'"), "tendons[0].stiffness_N_per_mm: expected a number, got '2.5'"),
-    (rep(E_, "stiffness_N_per_mm = 2.5", "stiffness_N_per_mm = inf"), "tendons[0].stiffness_N_per_mm: must be finite, got inf"),
+    (rep(E_, K_, "stiffness_N_per_mm = 0"), "tendons[0].stiffness_N_per_mm: must be positive, got 0"),
+    (rep(E_, K_, "stiffness_N_per_mm = -2.5"), "tendons[0].stiffness_N_per_mm: must be positive, got -2.5"),
+    (rep(E_, K_, "stiffness_N_per_mm = '2.5'"), "tendons[0].stiffness_N_per_mm: expected a number, got '2.5'"),
+    (rep(E_, K_, "stiffness_N_per_mm = inf"), "tendons[0].stiffness_N_per_mm: must be finite, got inf"),
     (rep(E_, "pretension_N = 1.5", "pretension_N = -1.5"), "tendons[2].pretension_N: must be >= 0, got -1.5"),
     (rep(E_, "pretension_N = 1.5", "pretension_N = true"), "tendons[2].pretension_N: expected a number, got True"),
     (rep(E_, "friction = 0.0", "friction = -0.5"), "tendons[2].friction: must be >= 0, got -0.5"),
@@ -294,7 +295,8 @@ MESSAGES = [
     (rep(E_, "upper_face = { radius_mm = 8.0 }", "upper_face = { radius = 8.0 }"),
      "joints[2].upper_face: unknown key(s) ['radius'] (expected one of radius_mm, ellipse_mm, points_mm)"),
     (rep(E_, "[1, 0.08]", "[1, -0.08]"),
-     "joints[2].lower_face: profile points[1]: depth must be > 0 (a convex face drops away from its apex), got -0.08 mm"),
+     "joints[2].lower_face: profile points[1]: depth must be > 0 (a convex face drops away from its apex), "
+     "got -0.08 mm"),
     (rep(E_, "joints]]\norientation_deg = 30.0\n", "joints]]\norientation_deg = 30.0\nupper_face = 3\n"),
      "joints[0]: give both `lower_face` and `upper_face` (or `curve_radius_mm` for two equal circles)"),
     (C_.replace("joints = 2\n", "joints = 2\nlower_face = { radius_mm = 6.0 }\n"),
