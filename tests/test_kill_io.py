@@ -337,3 +337,15 @@ def test_new_key_messages_name_the_file(tmp_path):
     with pytest.raises(vnlkit.FileFormatError) as info:
         vnlkit.load(p)
     assert str(info.value) == f"{p}: {S_}.friction: must be >= 0, got -1.5"
+
+
+@pytest.mark.parametrize("text", [NEW, NEW_COMPACT], ids=["explicit", "compact"])
+def test_a_density_uses_each_joints_faces(text):
+    """``density_kg_m3`` times each disk's volume less its faces (vnlkit.disk_volumes, checked against quadrature in
+    test_kill_geometry.py): the file's own faces, not circles of some curve radius."""
+    m = vnlkit.loads_toml("density_kg_m3 = 1250.0\n" + text)
+    vol = vnlkit.disk_volumes(m.disk_lengths, m.disk_radii, faces=m.faces)  # m^3
+    np.testing.assert_allclose(m.masses, 1250.0 * vol, **EXACT)
+    circles = vnlkit.disk_volumes(m.disk_lengths, m.disk_radii, curve_radii=np.full(m.n_joints, 0.0065))
+    assert np.abs(vol - circles).max() > 1e-10  # the faces matter (an ellipse/profile sags differently)
+    assert m.mass_note == "density 1250 kg/m^3 times each disk's volume"
