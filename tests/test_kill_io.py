@@ -261,9 +261,12 @@ def test_explicit_edge_values_accepted():
 
 
 def test_stiffness_not_a_short_decimal_round_trips_exactly():
-    """A stiffness from the API (N/m) that is no short decimal in N/mm is written so it reads back exactly."""
+    """A stiffness from the API (N/m) that is no short decimal in N/mm is written so it reads back exactly.
+
+    1000/7 N/m is one where the plain conversion does not: ``(x * 1e-3) * 1e3 != x`` (computed here)."""
     m = vnlkit.loads_toml(NEW)
-    k = np.array([1000.0 / 3.0, 1234.5678901234567, np.nan])
+    k = np.array([1000.0 / 3.0, 1000.0 / 7.0, np.nan])
+    assert (k[1] * 1e-3) * 1e3 != k[1]
     m2 = m.replace(tendon_stiffnesses=k)
     text = vnlkit.dumps_toml(m2)
     back = vnlkit.loads_toml(text)
