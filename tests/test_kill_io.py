@@ -181,6 +181,13 @@ def test_equal_circle_faces_are_curve_radii():
     np.testing.assert_allclose(c.curve_radii, [0.0065, np.nan], **EXACT)
     np.testing.assert_allclose([c.faces[1][0].radius, c.faces[1][1].radius], [0.00725, 0.0075], **EXACT)
     assert "upper_face = { radius_mm = 7.5 }" in vnlkit.dumps_toml(c)
+    # every joint two unequal circles: general faces throughout, none of them taken for equal circles
+    d = vnlkit.loads_toml(c_text := faces.replace("upper_face = {radius_mm = 7.25}", "upper_face = {radius_mm = 7.5}")
+                          .replace("upper_face = {radius_mm = 6.5}", "upper_face = {radius_mm = 6.0}"))
+    assert "upper_face = {radius_mm = 6.0}" in c_text
+    np.testing.assert_allclose(d.curve_radii, [np.nan, np.nan])
+    np.testing.assert_allclose([f.radius for pair in d.faces for f in pair], [0.0065, 0.006, 0.00725, 0.0075], **EXACT)
+    assert vnlkit.loads_toml(vnlkit.dumps_toml(d)) == d
 
 
 # compact form: segment 0 an ellipse on a circle with a set giving the three keys, segment 1 the defaults (circles
