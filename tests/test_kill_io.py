@@ -359,3 +359,31 @@ def test_a_density_uses_each_joints_faces(text):
     circles = vnlkit.disk_volumes(m.disk_lengths, m.disk_radii, curve_radii=np.full(m.n_joints, 0.0065))
     assert np.abs(vol - circles).max() > 1e-10  # the faces matter (an ellipse/profile sags differently)
     assert m.mass_note == "density 1250 kg/m^3 times each disk's volume"
+
+
+def test_a_set_needs_count_or_angles_and_the_limit_itself_is_allowed():
+    with pytest.raises(vnlkit.FileFormatError) as info:
+        vnlkit.loads_toml("[[segments]]\njoints = 2\n[[segments.tendon_sets]]\noffset_mm = 3.0\n")
+    assert str(info.value) == "<string>: segments[0].tendon_sets[0]: missing key `count`"
+    # vnlkit's limit (vnlkit._geometry.COUNT_LIMIT = 10000) is allowed; 10001 is not (MESSAGES above); ~0.5 s
+    m = vnlkit.loads_toml("[[segments]]\njoints = 1\n[[segments.tendon_sets]]\ncount = 10000\noffset_mm = 1.0\n")
+    assert m.n_tendons == 10000
+
+
+def test_files_are_read_as_utf8_whatever_the_locale(tmp_path, monkeypatch):
+    """A UTF-8 file reads in an ASCII locale too (LC_ALL=C without Python's UTF-8 mode, where ``read_text()``
+    without an encoding decodes ASCII): the locale's encoding emulated here for ``Path.read_text``, in-process
+    (a child process under LC_ALL=C shows the same, but takes ~1 s to import vnlkit)."""
+    import pathlib
+
+    p = tmp_path / "name.toml"
+    p.write_bytes(b'name = "m\xc3\xa9canisme"\n' + b"[[segments]]\njoints = 1\n[[segments.tendon_sets]]\ncount = 2\n")
+    real = pathlib.Path.read_text
+
+    def ascii_locale(self, encoding=None, errors=None):
+        return real(self, encoding="ascii" if encoding is None else encoding, errors=errors)
+
+    monkeypatch.setattr(pathlib.Path, "read_text", ascii_locale)
+    with pytest.raises(UnicodeDecodeError):
+        p.read_text()  # the emulated locale
+    assert vnlkit.load(p).name == "m\u00e9canisme"
