@@ -387,3 +387,13 @@ def test_files_are_read_as_utf8_whatever_the_locale(tmp_path, monkeypatch):
     with pytest.raises(UnicodeDecodeError):
         p.read_text()  # the emulated locale
     assert vnlkit.load(p).name == "m\u00e9canisme"
+
+
+def test_masses_given_later_are_not_from_the_file():
+    """A file without masses, then masses from the API: ``mass_note`` says they were given per disk, not
+    "file (mass_g)" (``replace`` keeps the file's mass source, which is empty when the file gave none)."""
+    m = vnlkit.loads_toml(NEW)
+    assert m.disk_masses is None and m.mass_source == ""
+    assert m.replace(disk_masses=[0.001] * 4).mass_note == "given per disk"
+    c = vnlkit.loads_toml(NEW_COMPACT)
+    assert c.replace(disk_masses=[0.001] * 4).mass_note == "given per disk"
