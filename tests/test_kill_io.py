@@ -1,8 +1,9 @@
 """Small tests of ``vnlkit._io`` written to kill mutation-testing survivors (scripts/mutation _io).
 
-The writer's newer keys (faces of every kind, tendon friction, stiffness and pretension) were not written by
-the module's selection: each is written and read back exactly (``loads_toml(dumps_toml(m)) == m``), in the
-units its key names.
+The newer keys (faces of every kind, tendon friction, stiffness and pretension) were not read or written by
+the module's selection: each is read from both forms against hand-converted SI values, written back in the
+units its key names and read back exactly (``loads_toml(dumps_toml(m)) == m``), and every error of theirs is
+compared whole (file, field path, index).  The equivalent survivors are listed in docs/testing.md.
 """
 
 from __future__ import annotations
