@@ -3,7 +3,7 @@
 The newer keys (faces of every kind, tendon friction, stiffness and pretension) were not read or written by
 the module's selection: each is read from both forms against hand-converted SI values, written back in the
 units its key names and read back exactly (``loads_toml(dumps_toml(m)) == m``), and every error of theirs is
-compared whole (file, field path, index).  The equivalent survivors are listed in docs/testing.md.
+compared whole (file, field path, index).
 """
 
 from __future__ import annotations
