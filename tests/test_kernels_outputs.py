@@ -162,8 +162,8 @@ def test_compiled_clearance_equals_the_numpy_gjk_epa_within_their_tolerances(nam
     assert (np.abs(got - ref)[done] <= tol[done]).all()
     best = np.fmin.reduce(ref, axis=-1, initial=np.inf, keepdims=True)
     rows = np.isfinite(phi).all(axis=-1)
-    skipped = ~done & rows[:, None] & ~np.isnan(ref)
-    assert skipped.any() and (ref[skipped] > 0).all()
+    skipped = ~done & rows[:, None] & ~np.isnan(ref)  # (the facing faces' start finishes most pairs it opens
+    assert (ref[skipped] > 0).all()                     # at their first step: it may skip none the capsules keep)
     assert (ref >= best - F.TOL)[skipped].all()
     c_got, hit_got, disks_got = F.collision(m, phi)
     c_ref = np.where(rows, best[:, 0], np.nan)  # as collision(kernel="numpy") makes them from the reference
@@ -203,3 +203,40 @@ def test_each_kernel_keeps_one_signature():
     K.clearance_batch(*F._disk_table(m), np.asfortranarray(res.disk_poses))
     for name in ("_outputs_rows", "_clearance_rows"):
         assert len(K._compiled(name).signatures) == 1, name
+
+
+def test_facing_faces_start_certifies_the_tied_nearest_pairs_in_one_step_each():
+    """paper-6's last case: the nearest pairs, (6, 8) and (7, 9), are tied (to 1e-15 m) and nearest at the
+    rulings of their facing circular faces, which GJK on the rims approaches only linearly (24 steps before).
+    Started from the faces' nearest points, each of the eight (i, i+2) pairs finishes at its first step (its
+    duality gap below TOL) and no other pair is opened; the values are the numpy reference's (within TOL)."""
+    m = vnlkit.load("paper-6")
+    res = vnlkit.solve(m, vnlkit.paper_cases("paper-6")[-1].tensions)
+    vals, steps = F.compiled_pair_clearances(m, res.joint_angles, res.disk_poses, return_steps=True)
+    ref = F.pair_clearances(m, res.joint_angles, prune=False)
+    near = np.array([j == i + 2 for i, j in F.disk_pairs(m)])
+    assert int(steps) == 8 and (~np.isnan(vals) == near).all()
+    np.testing.assert_allclose(vals[near], ref[near], rtol=0, atol=F.TOL)
+    assert float(res.clearance) == pytest.approx(float(ref.min()), abs=F.TOL)
+
+
+def test_compiled_support_is_the_references_where_the_face_ruling_is_the_answer():
+    """A direction normal to a face's rolling axis (``a = 0`` exactly: a disk at the identity pose, a face of
+    orientation 0, no along component): every point of a ruling of the face is a support point; the kernel's
+    (started at the middle of the arc) has the numpy bisection's support value, also where the answer is the
+    end of the arc (a direction steeper than the face)."""
+    from vnlkit import _kernels_outputs as K
+
+    m = vnlkit.load("paper-6")
+    D, _ = F._disk_table(m)
+    Dk = F._Disks(m)
+    sup = getattr(K._support, "py_func", K._support)
+    R, o = np.eye(3), np.zeros(3)
+    cases = [(i, side) for i in range(m.n_disks) for side in (0, 1) if Dk.kind[i, side] == 1 and Dk.theta[i, side] == 0]
+    assert len(cases) >= 4
+    for i, side in cases:
+        for b in (-0.95, -0.32, 0.0, 0.5, 0.99):  # across component; the rest axial, toward the face
+            d = np.array([0.0, b, (1.0 if side == 1 else -1.0) * np.sqrt(1 - b * b)])
+            got = np.array(sup(D, i, R, o, *d, np.zeros(3)))
+            ref = F._support(Dk, np.array([i]), R[None], o[None], d[None])[0]
+            assert float(d @ got) == pytest.approx(float(d @ ref), abs=1e-15), (i, side, b)

@@ -243,12 +243,42 @@ class Equilibrium:
     # -------------------------------------------------------------- trust: collision and contact feasibility
     @cached_property
     def _collision(self):
+        trust = self._trust()
+        if trust is not None:
+            return trust
         from ._feasibility import collision
 
         phi = self.joint_angles
         if self.status.any():  # (flagged rows hold NaN already; made sure)
             phi = np.where(self.valid[..., None], phi, np.nan)
         return collision(self.manipulator, phi, poses=self.disk_poses)
+
+    def _trust(self):
+        """``(clearance, collides, colliding disks)`` by the compiled trust pass
+        (:func:`vnlkit._feasibility.trust_rows`) over the compiled outputs' rows, the feasibility flag stored
+        for :attr:`feasible`; None where it does not serve (the outputs pass does not, or did not keep the disk
+        poses, or the contacts are the solver's)."""
+        if self._contacts is not None:
+            return None
+        done = self.__dict__.get("_kernel_outputs")
+        if done is None:
+            if self._compiled("disk_poses") is None:
+                return None
+            done = self.__dict__["_kernel_outputs"]
+        if "disk_poses" not in done:
+            return None
+        from ._feasibility import trust_rows
+        from ._kernels_outputs import _c
+
+        m = self.manipulator
+        n = m.n_joints
+        batch = self.status.shape
+        clear, collides, disks, feasible = trust_rows(
+            m, self.joint_angles, done["disk_poses"].reshape((-1, m.n_disks, 4, 4)),
+            _c(self.status.reshape(-1), np.int8), done["in_contact_range"].reshape((-1, n)),
+            done["contact_normal_forces"].reshape((-1, n)))
+        self.__dict__["_feasible"] = feasible.reshape(batch)
+        return clear.reshape(batch), collides.reshape(batch), disks.reshape(batch + (m.n_disks,))
 
     @property
     def clearance(self) -> np.ndarray:
@@ -263,6 +293,10 @@ class Equilibrium:
 
     @cached_property
     def _contact_split(self):
+        done = self.__dict__.get("_kernel_outputs")
+        if done is not None and self._contacts is None and "contact_normal_forces" in done:
+            return (done["contact_normal_forces"], done["contact_tangential_forces"],
+                    done["required_contact_friction"])
         from ._feasibility import contact_feasibility
 
         normal = self._compiled("contact_normal_forces", contact=True)
@@ -295,6 +329,12 @@ class Equilibrium:
     @property
     def feasible(self) -> np.ndarray:
         """``(...)`` bool: valid, every joint in its contact range, no self-collision, no contact separating."""
+        done = self.__dict__.get("_feasible")
+        if done is None:
+            self._collision  # (the compiled trust pass stores it, where it serves)
+            done = self.__dict__.get("_feasible")
+        if done is not None:
+            return done
         return (self.valid & self.in_contact_range.all(axis=-1) & ~self.collides
                 & ~self.contact_separates.any(axis=-1))
 

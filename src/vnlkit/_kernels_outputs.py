@@ -24,7 +24,8 @@ import numpy as np
 
 from . import _kernels
 
-__all__ = ["NAMES", "OUTPUT_BUDGET", "supported", "skipped", "outputs_batch", "clearance_supported", "clearance_batch"]
+__all__ = ["NAMES", "OUTPUT_BUDGET", "supported", "skipped", "outputs_batch", "clearance_supported", "clearance_batch",
+           "trust_batch"]
 
 _MIN_ROWS_PER_THREAD = 4_000  # below this a thread costs more than it saves
 
@@ -181,10 +182,12 @@ def _compiled(name):
         import numba
 
         g = globals()
+        if name == "_trust_rows":  # the kernel it calls
+            g["_clearance_rows"] = _compiled("_clearance_rows")
         if name == "_clearance_rows":  # the helpers it calls, compiled into its globals
-            for h in ("_face", "_support", "_min_norm", "_seg_distance"):
+            for h in ("_face", "_turn", "_support", "_min_norm", "_seg_distance", "_facing_faces"):
                 g[h] = numba.njit(cache=True, nogil=True, error_model="numpy")(getattr(g[h], "py_func", g[h]))
-        _JIT[name] = numba.njit(cache=True, nogil=True, error_model="numpy")(g[name])
+        _JIT[name] = numba.njit(cache=True, nogil=True, error_model="numpy")(getattr(g[name], "py_func", g[name]))
     return _JIT[name]
 
 
@@ -329,15 +332,30 @@ def _face(kd, p1, p2, p3, y):  # pragma: no cover - compiled
     return 0.0, 0.0, 0.0
 
 
-def _support(D, i, R, o, d0, d1, d2, t0):  # pragma: no cover - compiled
+def _turn(ct, st, dt):  # pragma: no cover - compiled
+    """``(cos(t + dt), sin(t + dt))`` from ``(cos t, sin t)``: the Taylor series of ``cos dt``, ``sin dt`` to
+    ``dt^12`` (relative error below 1e-17 for ``|dt| <= 0.25``), libm beyond."""
+    if abs(dt) <= 0.25:
+        u = dt * dt
+        sd = dt * (1.0 + u * (-1.0 / 6 + u * (1.0 / 120 + u * (-1.0 / 5040 + u * (1.0 / 362880
+                                                                                    + u * (-1.0 / 39916800))))))
+        cd = 1.0 + u * (-0.5 + u * (1.0 / 24 + u * (-1.0 / 720 + u * (1.0 / 40320 + u * (-1.0 / 3628800
+                                                                                         + u / 479001600)))))
+    else:
+        sd, cd = math.sin(dt), math.cos(dt)
+    return ct * cd - st * sd, st * cd + ct * sd
+
+
+def _support(D, i, R, o, d0, d1, d2, warm):  # pragma: no cover - compiled
     """Support point of disk ``i`` (rotation ``R`` (3, 3), bottom apex ``o`` (3,)) in world direction ``d``.
 
     As ``_feasibility._support``: on the top rim for ``d_z >= 0`` (disk frame), else the bottom one, at the
     across-offset ``y`` maximising the concave ``f(y) = |a| sqrt(c^2 - y^2) + b y - |d_z| h(y)``: the root of
-    ``f'`` by Newton's method on the rim angle ``t`` (``y = c sin t``), safeguarded by bisection (the numpy
-    reference bisects on ``y`` to ``2c / 2^44``; here ``|dt| <= 1e-13``: ``c |dt| < 1e-15`` m), from ``t0``
-    if it is finite (the last answer of a GJK), else from the answer for a flat face.  Returns the world
-    point and ``t``.
+    ``f'`` by Newton's method on the rim angle ``t`` (``y = c sin t``), its cosine and sine carried along
+    (:func:`_turn`: no libm call for a step below 0.25), safeguarded by bisection on ``sin t`` (the numpy
+    reference bisects on ``y`` to ``2c / 2^44``; here the last Newton step is below 1e-13: ``c |dt| < 1e-15``
+    m).  ``warm`` (3,): ``(1, cos t, sin t)`` of the last answer of this GJK, the start (``warm[0] == 0``: from
+    the answer for a flat face), overwritten with this answer.  Returns the world point.
     """
     l0 = R[0, 0] * d0 + R[1, 0] * d1 + R[2, 0] * d2
     l1 = R[0, 1] * d0 + R[1, 1] * d1 + R[2, 1] * d2
@@ -350,33 +368,43 @@ def _support(D, i, R, o, d0, d1, d2, t0):  # pragma: no cover - compiled
     dz = abs(l2)
     aa = abs(a)
     # the rim at angle t: along |a|'s side c cos t, across y = c sin t; g = df/dt, decreasing on [-pi/2, pi/2]
-    lo, hi = -0.5 * math.pi, 0.5 * math.pi
-    t = t0 if -0.5 * math.pi < t0 < 0.5 * math.pi else math.atan2(b, aa)  # (atan2: the answer for a flat face)
-    for _ in range(100):
-        ct_, st_ = math.cos(t), math.sin(t)
-        y = c * st_
+    lo, hi = -1.0, 1.0  # the bracket of sin t
+    if warm[0] > 0:
+        co, si = warm[1], warm[2]
+    else:  # the answer for a flat face (the middle of the arc where that is its end: a = 0)
+        hyp = math.sqrt(aa * aa + b * b)
+        co, si = (aa / hyp, b / hyp) if aa > 0 else (1.0, 0.0)
+    for _ in range(200):
+        y = c * si
         _, h1, h2 = _face(kd, p1, p2, p3, y)
-        g = c * (-aa * st_ + (b - dz * h1) * ct_)
+        bb = b - dz * h1
+        g = c * (-aa * si + bb * co)
         if g > 0:
-            lo = t
+            lo = si
         elif g < 0:
-            hi = t
+            hi = si
+        elif co > 0:  # (at an end of the arc, t = +-pi/2, g vanishes with dy/dt: not an answer)
+            break
+        gp = c * (-aa * co - bb * si) - dz * h2 * (c * co) ** 2
+        if gp < 0:
+            dt = -g / gp
+            cn, sn = _turn(co, si, dt)
+            if abs(g) <= -1e-13 * gp:  # the Newton step is below 1e-13
+                co, si = cn, sn
+                break
+            if not (lo < sn < hi and cn > 0):
+                sn = 0.5 * (lo + hi)
+                cn = math.sqrt(max(1.0 - sn * sn, 0.0))
         else:
+            sn = 0.5 * (lo + hi)
+            cn = math.sqrt(max(1.0 - sn * sn, 0.0))
+        co, si = cn, sn
+        if hi - lo <= 1e-15:
             break
-        gp = c * (-aa * ct_ - (b - dz * h1) * st_) - dz * h2 * (c * ct_) ** 2
-        if gp < 0 and abs(g) <= -1e-13 * gp:  # the Newton step is below 1e-13
-            t -= g / gp
-            break
-        tn = t - g / gp if gp < 0 else 0.5 * (lo + hi)
-        if not (lo < tn < hi):
-            tn = 0.5 * (lo + hi)
-        if hi - lo <= 1e-13:
-            t = tn
-            break
-        t = tn
-    y = c * math.sin(t)
+    warm[0], warm[1], warm[2] = 1.0, co, si
+    y = c * si
     h, _, _ = _face(kd, p1, p2, p3, y)
-    xa = c * math.cos(t)
+    xa = c * co
     if a < 0:
         xa = -xa
     elif a == 0:
@@ -384,7 +412,7 @@ def _support(D, i, R, o, d0, d1, d2, t0):  # pragma: no cover - compiled
     z = L - h if side == 1 else h
     x0, x1 = xa * ct - y * st, xa * st + y * ct
     return (R[0, 0] * x0 + R[0, 1] * x1 + R[0, 2] * z + o[0], R[1, 0] * x0 + R[1, 1] * x1 + R[1, 2] * z + o[1],
-            R[2, 0] * x0 + R[2, 1] * x1 + R[2, 2] * z + o[2], t)
+            R[2, 0] * x0 + R[2, 1] * x1 + R[2, 2] * z + o[2])
 
 
 def _min_norm(P, npts, S, v):  # pragma: no cover - compiled
@@ -521,9 +549,10 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
     V = np.empty((NP, 3))
     vn = np.empty(3)
     hits = 0
-    TA = np.empty(NP)  # the last rim angles of the pair's supports (warm starts)
-    TB = np.empty(NP)
+    TA = np.zeros((NP, 3))  # (1, cos, sin) of the last rim angles of the pair's supports (warm starts)
+    TB = np.zeros((NP, 3))
     SA = np.empty((NP, 6))  # per pair: the closest points of the axis segments, A's then B's
+    FF = np.empty(5)
     for b in range(B):
         for q in range(NP):
             vals[b, q] = math.nan
@@ -566,12 +595,16 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
             if p < 0 or kmin > max(umin - _TOL, 0.0):
                 break
             i, j = pairs[p, 0], pairs[p, 1]
-            if state[p] == 0:  # GJK from the axis segments' closest points (on the axes: a point of A - B)
-                v0, v1, v2 = SA[p, 0] - SA[p, 3], SA[p, 1] - SA[p, 4], SA[p, 2] - SA[p, 5]
+            if state[p] == 0:  # GJK from the faces' nearest points if they are, else the axis segments' closest
+                v0, v1, v2 = SA[p, 0] - SA[p, 3], SA[p, 1] - SA[p, 4], SA[p, 2] - SA[p, 5]  # (points of A - B)
+                TA[p, 0] = 0.0
+                TB[p, 0] = 0.0
+                if _facing_faces(D, i, Rs[i], os_[i], j, Rs[j], os_[j], FF):
+                    v0, v1, v2 = FF[0], FF[1], FF[2]
+                    TA[p, 0], TA[p, 1], TA[p, 2] = 1.0, math.sqrt(max(1.0 - FF[3] * FF[3], 0.0)), FF[3]
+                    TB[p, 0], TB[p, 1], TB[p, 2] = 1.0, math.sqrt(max(1.0 - FF[4] * FF[4], 0.0)), FF[4]
                 if v0 * v0 + v1 * v1 + v2 * v2 == 0:
                     v0 = 1e-6
-                TA[p] = math.nan
-                TB[p] = math.nan
                 P[p, 0, 0], P[p, 0, 1], P[p, 0, 2] = v0, v1, v2
                 V[p, 0], V[p, 1], V[p, 2] = v0, v1, v2
                 npts[p] = 1
@@ -580,8 +613,8 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
                 its[p] = 0
                 state[p] = 1
             v0, v1, v2 = V[p, 0], V[p, 1], V[p, 2]
-            a0, a1, a2, TA[p] = _support(D, i, Rs[i], os_[i], -v0, -v1, -v2, TA[p])
-            c0, c1, c2, TB[p] = _support(D, j, Rs[j], os_[j], v0, v1, v2, TB[p])
+            a0, a1, a2 = _support(D, i, Rs[i], os_[i], -v0, -v1, -v2, TA[p])
+            c0, c1, c2 = _support(D, j, Rs[j], os_[j], v0, v1, v2, TB[p])
             w0, w1, w2 = a0 - c0, a1 - c1, a2 - c2
             nv = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
             glb[p] = max(glb[p], (v0 * w0 + v1 * w1 + v2 * w2) / nv)
@@ -620,6 +653,117 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
                     disks[b, pairs[q, 1]] = True
         clear[b] = best
     return hits
+
+
+def _facing_faces(D, i, RA, oA, j, RB, oB, out):  # pragma: no cover - compiled
+    """The nearest points of the faces that face each other, disk ``i``'s top and disk ``j``'s bottom
+    (``i < j``), where both are circles and the points lie on the faces: ``out`` (5,) their difference (a point
+    of ``A - B``) and their across-offsets over the disks' radii, and True; else False.
+
+    A circular face is a patch of a circular cylinder (radius ``R``, axis along its joint's rolling axis, ``R``
+    inside the disk from its apex): the nearest points of two such cylinders lie on the common perpendicular of
+    their axes, ``R`` from each axis.  Where both lie on the patches (on the face's side of its cylinder, inside
+    the disk's radius and, for a face narrower than the disk, inside the arc) they are points of the solids:
+    GJK started from their difference certifies it in one step when they are the solids' nearest points (the
+    tied nearest pairs of a bent manipulator are such: their faces' rulings are nearest, which GJK on the rims
+    approaches only linearly)."""
+    FA = D[i, 1]
+    FB = D[j, 0]
+    if int(FA[0]) != 1 or int(FB[0]) != 1:
+        return False
+    RrA, ytA, ctA, stA, cA_, LA = FA[1], FA[2], FA[4], FA[5], FA[6], FA[7]
+    RrB, ytB, ctB, stB, cB_ = FB[1], FB[2], FB[4], FB[5], FB[6]
+    # the cylinders' axes: point and unit direction, world
+    hA = LA - RrA
+    pa0, pa1, pa2 = oA[0] + RA[0, 2] * hA, oA[1] + RA[1, 2] * hA, oA[2] + RA[2, 2] * hA
+    ea0, ea1, ea2 = RA[0, 0] * ctA + RA[0, 1] * stA, RA[1, 0] * ctA + RA[1, 1] * stA, RA[2, 0] * ctA + RA[2, 1] * stA
+    pb0, pb1, pb2 = oB[0] + RB[0, 2] * RrB, oB[1] + RB[1, 2] * RrB, oB[2] + RB[2, 2] * RrB
+    eb0, eb1, eb2 = RB[0, 0] * ctB + RB[0, 1] * stB, RB[1, 0] * ctB + RB[1, 1] * stB, RB[2, 0] * ctB + RB[2, 1] * stB
+    r0, r1, r2 = pa0 - pb0, pa1 - pb1, pa2 - pb2
+    bb = ea0 * eb0 + ea1 * eb1 + ea2 * eb2
+    cc = ea0 * r0 + ea1 * r1 + ea2 * r2
+    ff = eb0 * r0 + eb1 * r1 + eb2 * r2
+    den = 1.0 - bb * bb
+    if not den > 1e-12:
+        return False
+    sa = (bb * ff - cc) / den
+    tb = (ff - bb * cc) / den
+    qa0, qa1, qa2 = pa0 + sa * ea0, pa1 + sa * ea1, pa2 + sa * ea2
+    qb0, qb1, qb2 = pb0 + tb * eb0, pb1 + tb * eb1, pb2 + tb * eb2
+    d0, d1, d2 = qb0 - qa0, qb1 - qa1, qb2 - qa2
+    dl = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    if not dl > RrA + RrB:
+        return False
+    u0, u1, u2 = d0 / dl, d1 / dl, d2 / dl
+    # on the face's side of each cylinder (A's face: its outward normal u has a positive axial part; B's: -u)
+    if not (RA[0, 2] * u0 + RA[1, 2] * u1 + RA[2, 2] * u2 > 0 and RB[0, 2] * u0 + RB[1, 2] * u1 + RB[2, 2] * u2 > 0):
+        return False
+    xa0, xa1, xa2 = qa0 + RrA * u0, qa1 + RrA * u1, qa2 + RrA * u2
+    xb0, xb1, xb2 = qb0 - RrB * u0, qb1 - RrB * u1, qb2 - RrB * u2
+    # the points' offsets along and across each face (disk frames): inside the disk, inside the arc
+    g0, g1, g2 = xa0 - oA[0], xa1 - oA[1], xa2 - oA[2]
+    l0 = RA[0, 0] * g0 + RA[1, 0] * g1 + RA[2, 0] * g2
+    l1 = RA[0, 1] * g0 + RA[1, 1] * g1 + RA[2, 1] * g2
+    ya = -l0 * stA + l1 * ctA
+    if not (l0 * l0 + l1 * l1 <= cA_ * cA_ and abs(ya) <= ytA):
+        return False
+    g0, g1, g2 = xb0 - oB[0], xb1 - oB[1], xb2 - oB[2]
+    l0 = RB[0, 0] * g0 + RB[1, 0] * g1 + RB[2, 0] * g2
+    l1 = RB[0, 1] * g0 + RB[1, 1] * g1 + RB[2, 1] * g2
+    yb = -l0 * stB + l1 * ctB
+    if not (l0 * l0 + l1 * l1 <= cB_ * cB_ and abs(yb) <= ytB):
+        return False
+    out[0], out[1], out[2] = xa0 - xb0, xa1 - xb1, xa2 - xb2
+    out[3], out[4] = ya / cA_, yb / cB_  # sin t of the rulings' rim ends: the supports' warm starts
+    return True
+
+
+def _trust_rows(poses, D, pairs, S, status, in_range, normal, vals, gaps, overlap, steps, clear, disks,
+                flags):  # pragma: no cover - compiled
+    """:func:`_clearance_rows`, then per row ``flags[b, 0]`` collides (``clear[b] <= 0``) and ``flags[b, 1]``
+    feasible: ``status[b] == 0``, every ``in_range[b]``, no collision, no ``normal[b] < 0`` (as
+    ``vnlkit.Equilibrium.feasible``; NaN compares False).  Returns the number of overlapping pairs."""
+    hits = _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks)
+    for b in range(poses.shape[0]):
+        hit = clear[b] <= 0
+        ok = status[b] == 0 and not hit
+        for k in range(in_range.shape[1]):
+            ok = ok and in_range[b, k] and not normal[b, k] < 0
+        flags[b, 0] = hit
+        flags[b, 1] = ok
+    return hits
+
+
+def trust_batch(D, pairs, poses, status, in_range, normal):
+    """:func:`clearance_batch` and the feasibility flag in one compiled call, for rows ``(B, ...)`` (every
+    argument C-contiguous, as :func:`outputs_batch` makes them): ``(values, overlap, clearance (B,), colliding
+    disks (B, n_disks), collides (B,), feasible (B,), number of overlapping pairs)``; see :func:`_trust_rows`.
+    Rows with an overlapping pair need the numpy EPA for their clearance (left to the caller); their flags are
+    final (they collide)."""
+    B, nd = poses.shape[0], poses.shape[1]
+    NP = pairs.shape[0]
+    vals, gaps = np.empty((B, NP)), np.empty((B, NP))
+    overlap = np.empty((B, NP), dtype=np.bool_)
+    steps = np.empty(B, dtype=np.int64)
+    clear = np.empty(B)
+    disks = np.empty((B, nd), dtype=np.bool_)
+    flags = np.empty((B, 2), dtype=np.bool_)
+    kernel = _compiled("_trust_rows")
+    threads = 1 if B < 2 * _MIN_CLEARANCE_ROWS else min(_kernels.num_threads(), B // _MIN_CLEARANCE_ROWS)
+    if threads <= 1:
+        hits = kernel(poses, D, pairs, _SUBSETS, status, in_range, normal, vals, gaps, overlap, steps, clear,
+                      disks, flags)
+    else:
+        from concurrent.futures import ThreadPoolExecutor
+
+        edges = np.linspace(0, B, threads + 1).astype(int)
+        with ThreadPoolExecutor(threads) as pool:
+            parts = [pool.submit(kernel, poses[a:e], D, pairs, _SUBSETS, status[a:e], in_range[a:e], normal[a:e],
+                                 vals[a:e], gaps[a:e], overlap[a:e], steps[a:e], clear[a:e], disks[a:e],
+                                 flags[a:e])
+                     for a, e in zip(edges[:-1], edges[1:])]
+            hits = sum(f.result() for f in parts)
+    return vals, overlap, clear, disks, flags[:, 0], flags[:, 1], hits
 
 
 def clearance_batch(D, pairs, poses):
