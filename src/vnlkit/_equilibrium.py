@@ -12,6 +12,7 @@ from functools import cached_property
 
 import numpy as np
 
+from . import _feasibility, _kernels_outputs
 from . import _kinematics as kin
 from ._statics import contact_loads
 from ._tensions import STATUS_MESSAGES, Status, describe_row
@@ -112,21 +113,21 @@ class Equilibrium:
         """
         if contact and self._contacts is not None:
             return None
-        done = self.__dict__.get("_kernel_outputs")
+        d = self.__dict__
+        done = d.get("_kernel_outputs")
         if done is None or name not in done:
-            from . import _kernels_outputs
-
             m = self.manipulator
             if not _kernels_outputs.supported(m):
                 return None
-            skip = _kernels_outputs.skipped(m, self.status.size, name)
+            size = self.status.size
+            skip = _kernels_outputs.skipped(m, size, name) if size > 1 else ()
             new = _kernels_outputs.outputs_batch(m, self.joint_angles, self.tensions, self.status, skip=skip)
             if done is not None:
                 new = dict(done, **new)
-            self.__dict__["_kernel_outputs"] = done = new
+            d["_kernel_outputs"] = done = new
             for key in _STORED if self._contacts is None else _STORED[:-2]:
-                if key in new:
-                    self.__dict__.setdefault(key, new[key])
+                if key in new and key not in d:
+                    d[key] = new[key]
         return done[name]
 
     @cached_property
@@ -267,18 +268,11 @@ class Equilibrium:
             done = self.__dict__["_kernel_outputs"]
         if "disk_poses" not in done:
             return None
-        from ._feasibility import trust_rows
-        from ._kernels_outputs import _c
-
-        m = self.manipulator
-        n = m.n_joints
-        batch = self.status.shape
-        clear, collides, disks, feasible = trust_rows(
-            m, self.joint_angles, done["disk_poses"].reshape((-1, m.n_disks, 4, 4)),
-            _c(self.status.reshape(-1), np.int8), done["in_contact_range"].reshape((-1, n)),
-            done["contact_normal_forces"].reshape((-1, n)))
-        self.__dict__["_feasible"] = feasible.reshape(batch)
-        return clear.reshape(batch), collides.reshape(batch), disks.reshape(batch + (m.n_disks,))
+        clear, collides, disks, feasible = _feasibility.trust_rows(
+            self.manipulator, self.joint_angles, done["disk_poses"], self.status, done["in_contact_range"],
+            done["contact_normal_forces"])
+        self.__dict__["_feasible"] = feasible
+        return clear, collides, disks
 
     @property
     def clearance(self) -> np.ndarray:

@@ -568,31 +568,24 @@ def collision(manipulator, joint_angles, *, poses=None, kernel: str = "auto"):
 
 
 def trust_rows(m, joint_angles, poses, status, in_range, normal):
-    """Clearance, collision and the feasibility flag of rows in one compiled call
-    (:func:`vnlkit._kernels_outputs.trust_batch`), from the compiled outputs pass's rows: ``joint_angles``
-    ``(B, n_joints)`` rad, ``poses`` ``(B, n_disks, 4, 4)``, ``status`` ``(B,)`` int8, ``in_range``
-    ``(B, n_joints)`` bool, ``normal`` ``(B, n_joints)`` N (C-contiguous, as
+    """Clearance, collision and the feasibility flag in one compiled call
+    (:func:`vnlkit._kernels_outputs.trust_batch`), from the compiled outputs pass: ``joint_angles``
+    ``(..., n_joints)`` rad, ``poses`` ``(..., n_disks, 4, 4)``, ``status`` ``(...)`` int8, ``in_range``
+    ``(..., n_joints)`` bool, ``normal`` ``(..., n_joints)`` N (C-contiguous, as
     :func:`vnlkit._kernels_outputs.outputs_batch` makes them; flagged rows NaN).
 
-    Returns ``(clearance (B,), collides (B,), colliding disks (B, n_disks), feasible (B,))``: as :func:`collision`
-    (the depth of an overlapping pair by this module's EPA) and ``vnlkit.Equilibrium.feasible`` make them.
+    Returns ``(clearance (...), collides (...), colliding disks (..., n_disks), feasible (...))``: as
+    :func:`collision` (where a pair overlaps, that function: its depth by this module's EPA) and
+    ``vnlkit.Equilibrium.feasible`` make them.
     """
     from . import _kernels_outputs
 
     D, pairs = _disk_table(m)
-    vals, overlap, clear, disks, collides, feasible, hits = _kernels_outputs.trust_batch(D, pairs, poses, status,
-                                                                                         in_range, normal)
-    if hits:  # EPA (numpy) for the overlapping pairs; their rows as collision() makes them
-        phi2 = np.asarray(joint_angles, float).reshape(-1, m.n_joints)
-        rows, q = np.nonzero(overlap)
-        lo = capsule_bounds(m, phi2[rows])[0][np.arange(rows.size), q]
-        vals[rows, q] = _exact_pairs(m, phi2, rows, q, lo)[0]
-        bad = np.unique(rows)
-        clear[bad] = np.fmin.reduce(vals[bad], axis=-1, initial=np.inf)
-        disks[bad] = ((vals[bad] <= 0) @ _incidence(m)) > 0
-        collides[bad] = clear[bad] <= 0
-        feasible[bad] = ((status[bad] == 0) & in_range[bad].all(axis=-1) & ~collides[bad]
-                         & ~(normal[bad] < 0).any(axis=-1))
+    clear, disks, collides, feasible, hits = _kernels_outputs.trust_batch(D, pairs, poses, status, in_range, normal)
+    if hits:  # overlapping pairs: their depth by EPA, as collision() makes it (the feasibility flag as the property)
+        phi = np.where((np.asarray(status) == 0)[..., None], joint_angles, np.nan)
+        clear, collides, disks = collision(m, phi, poses=poses)
+        feasible = (np.asarray(status) == 0) & in_range.all(axis=-1) & ~collides & ~(normal < 0).any(axis=-1)
     return clear, collides, disks, feasible
 
 

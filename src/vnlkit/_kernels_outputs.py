@@ -32,7 +32,13 @@ _MIN_ROWS_PER_THREAD = 4_000  # below this a thread costs more than it saves
 
 def supported(manipulator) -> bool:
     """The compiled outputs serve this manipulator: numba is installed and every joint is two equal circles."""
-    return _kernels.AVAILABLE and bool(manipulator.equal_circles)
+    if not _kernels.AVAILABLE:
+        return False
+    cache = manipulator.__dict__.setdefault("_kernel_cache", {})
+    ok = cache.get("outputs_supported")
+    if ok is None:
+        cache["outputs_supported"] = ok = bool(manipulator.equal_circles)
+    return ok
 
 
 def _c(a, dtype):
@@ -173,6 +179,19 @@ def _outputs_rows(phi, T, status, J, H, X, L, l0, poses, holes, lengths, forces,
             R00, R01, R02, R10, R11, R12, R20, R21, R22 = N00, N01, N02, N10, N11, N12, N20, N21, N22
 
 
+def _outputs_one(phi, T, status, J, H, X, L, l0, poses, holes, lengths, forces, moments, normal, tangential,
+                 friction, in_range):  # pragma: no cover - compiled
+    """:func:`_outputs_rows` of one row (``phi`` ``(n,)``, ``T`` ``(m,)``, ``status`` int, the outputs without the
+    batch axis): the reshapes here, not in Python."""
+    n, mt = phi.shape[0], T.shape[0]
+    st = np.empty(1, dtype=np.int8)
+    st[0] = status
+    _outputs_rows(phi.reshape((1, n)), T.reshape((1, mt)), st, J, H, X, L, l0, poses.reshape((1, n + 1, 4, 4)),
+                  holes.reshape((1, mt, n, 2, 3)), lengths.reshape((1, mt)), forces.reshape((1, n, 3)),
+                  moments.reshape((1, n, 3)), normal.reshape((1, n)), tangential.reshape((1, n)),
+                  friction.reshape((1, n)), in_range.reshape((1, n)))
+
+
 _JIT = {}
 
 
@@ -184,6 +203,10 @@ def _compiled(name):
         g = globals()
         if name == "_trust_rows":  # the kernel it calls
             g["_clearance_rows"] = _compiled("_clearance_rows")
+        if name == "_trust_one":
+            g["_trust_rows"] = _compiled("_trust_rows")
+        if name == "_outputs_one":
+            g["_outputs_rows"] = _compiled("_outputs_rows")
         if name == "_clearance_rows":  # the helpers it calls, compiled into its globals
             for h in ("_face", "_turn", "_support", "_min_norm", "_seg_distance", "_facing_faces"):
                 g[h] = numba.njit(cache=True, nogil=True, error_model="numpy")(getattr(g[h], "py_func", g[h]))
@@ -230,6 +253,11 @@ def outputs_batch(manipulator, joint_angles, tensions, status, skip=()):
     phi = np.asarray(joint_angles, float)
     batch = phi.shape[:-1]
     n, mt = m.n_joints, m.n_tendons
+    if not batch and not skip:  # one row: its own entry, the outputs allocated without the batch axis
+        out = [np.empty((n + 1, 4, 4)), np.empty((mt, n, 2, 3)), np.empty(mt), np.empty((n, 3)), np.empty((n, 3)),
+               np.empty(n), np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_)]
+        _compiled("_outputs_one")(_c(phi, np.float64), _c(tensions, np.float64), int(status), J, H, X, L, l0, *out)
+        return dict(zip(NAMES, out))
     phi2 = _c(phi.reshape(-1, n), np.float64)
     T2 = _c(np.asarray(tensions).reshape(-1, mt), np.float64)
     B = phi2.shape[0]
@@ -718,52 +746,74 @@ def _facing_faces(D, i, RA, oA, j, RB, oB, out):  # pragma: no cover - compiled
     return True
 
 
-def _trust_rows(poses, D, pairs, S, status, in_range, normal, vals, gaps, overlap, steps, clear, disks,
-                flags):  # pragma: no cover - compiled
-    """:func:`_clearance_rows`, then per row ``flags[b, 0]`` collides (``clear[b] <= 0``) and ``flags[b, 1]``
+def _trust_rows(poses, D, pairs, S, status, in_range, normal, clear, flags):  # pragma: no cover - compiled
+    """:func:`_clearance_rows` of rows ``poses`` ``(B, n_disks, 4, 4)``: ``clear[b]`` and ``flags[b, :n_disks]``
+    (the colliding disks), then ``flags[b, n_disks]`` collides (``clear[b] <= 0``) and ``flags[b, n_disks + 1]``
     feasible: ``status[b] == 0``, every ``in_range[b]``, no collision, no ``normal[b] < 0`` (as
-    ``vnlkit.Equilibrium.feasible``; NaN compares False).  Returns the number of overlapping pairs."""
-    hits = _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks)
-    for b in range(poses.shape[0]):
-        hit = clear[b] <= 0
-        ok = status[b] == 0 and not hit
-        for k in range(in_range.shape[1]):
-            ok = ok and in_range[b, k] and not normal[b, k] < 0
-        flags[b, 0] = hit
-        flags[b, 1] = ok
-    return hits
-
-
-def trust_batch(D, pairs, poses, status, in_range, normal):
-    """:func:`clearance_batch` and the feasibility flag in one compiled call, for rows ``(B, ...)`` (every
-    argument C-contiguous, as :func:`outputs_batch` makes them): ``(values, overlap, clearance (B,), colliding
-    disks (B, n_disks), collides (B,), feasible (B,), number of overlapping pairs)``; see :func:`_trust_rows`.
-    Rows with an overlapping pair need the numpy EPA for their clearance (left to the caller); their flags are
-    final (they collide)."""
+    ``vnlkit.Equilibrium.feasible``; NaN compares False).  Returns the number of overlapping pairs (their rows'
+    clearance and disks need the numpy EPA: left to the caller; their flags are final, they collide)."""
     B, nd = poses.shape[0], poses.shape[1]
     NP = pairs.shape[0]
     vals, gaps = np.empty((B, NP)), np.empty((B, NP))
     overlap = np.empty((B, NP), dtype=np.bool_)
     steps = np.empty(B, dtype=np.int64)
-    clear = np.empty(B)
     disks = np.empty((B, nd), dtype=np.bool_)
-    flags = np.empty((B, 2), dtype=np.bool_)
+    hits = _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks)
+    for b in range(B):
+        for i in range(nd):
+            flags[b, i] = disks[b, i]
+        hit = clear[b] <= 0
+        ok = status[b] == 0 and not hit
+        for k in range(in_range.shape[1]):
+            ok = ok and in_range[b, k] and not normal[b, k] < 0
+        flags[b, nd] = hit
+        flags[b, nd + 1] = ok
+    return hits
+
+
+def _trust_one(poses, D, pairs, S, status, in_range, normal, clear, flags):  # pragma: no cover - compiled
+    """:func:`_trust_rows` of one row: ``poses`` ``(n_disks, 4, 4)``, ``status`` int, ``in_range`` and ``normal``
+    ``(n_joints,)``, ``clear`` 0-d, ``flags`` ``(n_disks + 2,)`` (the reshapes here, not in Python)."""
+    nd, n = poses.shape[0], in_range.shape[0]
+    st = np.empty(1, dtype=np.int8)
+    st[0] = status
+    return _trust_rows(poses.reshape((1, nd, 4, 4)), D, pairs, S, st, in_range.reshape((1, n)),
+                       normal.reshape((1, n)), clear.reshape(1), flags.reshape((1, nd + 2)))
+
+
+def trust_batch(D, pairs, poses, status, in_range, normal):
+    """The clearance, colliding disks, collision and feasibility flag of rows in one compiled call
+    (:func:`_trust_rows`): ``(clearance (...), colliding disks (..., n_disks), collides (...), feasible (...),
+    number of overlapping pairs)`` for ``poses`` ``(..., n_disks, 4, 4)``, ``status`` ``(...)`` int8,
+    ``in_range`` (bool) and ``normal`` ``(..., n_joints)`` (C-contiguous, as :func:`outputs_batch` makes them).
+    Where pairs overlap (the count is not 0) the clearance and disks of their rows are not final (EPA)."""
+    if poses.ndim == 3:
+        nd = poses.shape[0]
+        clear = np.empty(())
+        flags = np.empty(nd + 2, dtype=np.bool_)
+        hits = _compiled("_trust_one")(poses, D, pairs, _SUBSETS, int(status), in_range, normal, clear, flags)
+        return clear, flags[:nd], flags[nd], flags[nd + 1], hits
+    batch = poses.shape[:-3]
+    nd = poses.shape[-3]
+    clear = np.empty(batch)
+    flags = np.empty(batch + (nd + 2,), dtype=np.bool_)
+    B = clear.size
+    P4, st = poses.reshape((B, nd, 4, 4)), _c(np.reshape(status, B), np.int8)
+    ir, nf = in_range.reshape((B, -1)), normal.reshape((B, -1))
+    c1, f2 = clear.reshape(B), flags.reshape((B, nd + 2))
     kernel = _compiled("_trust_rows")
     threads = 1 if B < 2 * _MIN_CLEARANCE_ROWS else min(_kernels.num_threads(), B // _MIN_CLEARANCE_ROWS)
     if threads <= 1:
-        hits = kernel(poses, D, pairs, _SUBSETS, status, in_range, normal, vals, gaps, overlap, steps, clear,
-                      disks, flags)
+        hits = kernel(P4, D, pairs, _SUBSETS, st, ir, nf, c1, f2)
     else:
         from concurrent.futures import ThreadPoolExecutor
 
         edges = np.linspace(0, B, threads + 1).astype(int)
         with ThreadPoolExecutor(threads) as pool:
-            parts = [pool.submit(kernel, poses[a:e], D, pairs, _SUBSETS, status[a:e], in_range[a:e], normal[a:e],
-                                 vals[a:e], gaps[a:e], overlap[a:e], steps[a:e], clear[a:e], disks[a:e],
-                                 flags[a:e])
+            parts = [pool.submit(kernel, P4[a:e], D, pairs, _SUBSETS, st[a:e], ir[a:e], nf[a:e], c1[a:e], f2[a:e])
                      for a, e in zip(edges[:-1], edges[1:])]
             hits = sum(f.result() for f in parts)
-    return vals, overlap, clear, disks, flags[:, 0], flags[:, 1], hits
+    return clear, flags[..., :nd], flags[..., nd], flags[..., nd + 1], hits
 
 
 def clearance_batch(D, pairs, poses):
