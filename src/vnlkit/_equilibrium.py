@@ -242,8 +242,15 @@ class Equilibrium:
         return self._stability[1]
 
     # -------------------------------------------------------------- trust: collision and contact feasibility
-    @cached_property
+    @property
     def _collision(self):
+        """``(clearance, collides, colliding disks)``, computed on first use (a plain dict look-up after)."""
+        done = self.__dict__.get("_collision_")
+        if done is None:
+            done = self.__dict__["_collision_"] = self._collision_compute()
+        return done
+
+    def _collision_compute(self):
         trust = self._trust()
         if trust is not None:
             return trust
@@ -259,19 +266,20 @@ class Equilibrium:
         (:func:`vnlkit._feasibility.trust_rows`) over the compiled outputs' rows, the feasibility flag stored
         for :attr:`feasible`; None where it does not serve (the outputs pass does not, or did not keep the disk
         poses, or the contacts are the solver's)."""
-        if self._contacts is not None:
-            return None
-        done = self.__dict__.get("_kernel_outputs")
+        d = self.__dict__
+        done = d.get("_kernel_outputs")
         if done is None:
-            if self._compiled("disk_poses") is None:
+            if self._contacts is not None or self._compiled("disk_poses") is None:
                 return None
-            done = self.__dict__["_kernel_outputs"]
+            done = d["_kernel_outputs"]
+        elif self._contacts is not None:
+            return None
         if "disk_poses" not in done:
             return None
         clear, collides, disks, feasible = _feasibility.trust_rows(
             self.manipulator, self.joint_angles, done["disk_poses"], self.status, done["in_contact_range"],
             done["contact_normal_forces"])
-        self.__dict__["_feasible"] = feasible
+        d["_feasible"] = feasible
         return clear, collides, disks
 
     @property

@@ -580,8 +580,20 @@ def trust_rows(m, joint_angles, poses, status, in_range, normal):
     """
     from . import _kernels_outputs
 
-    D, pairs = _disk_table(m)
-    clear, disks, collides, feasible, hits = _kernels_outputs.trust_batch(D, pairs, poses, status, in_range, normal)
+    cache = m.__dict__.setdefault("_kernel_cache", {})
+    args = cache.get("trust")
+    if args is None:
+        cache["trust"] = args = _disk_table(m) + (_kernels_outputs._SUBSETS,)
+    if poses.ndim == 3:  # one row (the common call; its own compiled entry, nothing reshaped here)
+        nd = poses.shape[0]
+        clear = np.empty(())
+        flags = np.empty(nd + 2, dtype=np.bool_)
+        if not _kernels_outputs._compiled("_trust_one")(poses, *args, int(status), in_range, normal, clear, flags):
+            return clear, flags[nd], flags[:nd], flags[nd + 1]
+        hits = True
+    else:
+        clear, disks, collides, feasible, hits = _kernels_outputs.trust_batch(args[0], args[1], poses, status,
+                                                                             in_range, normal)
     if hits:  # overlapping pairs: their depth by EPA, as collision() makes it (the feasibility flag as the property)
         phi = np.where((np.asarray(status) == 0)[..., None], joint_angles, np.nan)
         clear, collides, disks = collision(m, phi, poses=poses)

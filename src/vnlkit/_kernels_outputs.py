@@ -551,9 +551,10 @@ def _seg_distance(p0, d0, p1, d1, pts):  # pragma: no cover - compiled
 def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks):  # pragma: no cover - compiled
     """Pair clearances of rows of disk poses ``(B, n_disks, 4, 4)`` (centre frames), best first.
 
-    Per row: the capsule bounds of every pair (the clearance lies in ``[segment distance - c_i - c_j, segment
-    distance]``); then GJK steps, always on the open pair of smallest lower bound (its capsule bound or GJK's
-    certified separation, whichever is larger), until that bound exceeds both 0 and the smallest upper bound
+    Per row: a lower bound of every pair from the disks' bounding spheres (centre distance less both radii
+    ``sqrt(c^2 + (L/2)^2)``), its capsule bounds (the clearance lies in ``[segment distance - c_i - c_j, segment
+    distance]``) when the pair first comes up; then GJK steps, always on the open pair of smallest lower bound
+    (the largest of its bounds and GJK's certified separation), until that bound exceeds both 0 and the smallest upper bound
     of any pair less :data:`_TOL`: no open pair can then collide or be nearer than the best value by more than
     the tolerance (and the pair holding that value is finished: its gap is at most :data:`_TOL`).  Finished pairs get their distance (GJK's
     upper bound, at least the capsule bound) and gap in ``vals``/``gaps``, the rest NaN; pairs GJK found
@@ -570,7 +571,10 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
     key = np.empty(NP)
     ub = np.empty(NP)
     glb = np.empty(NP)
-    state = np.zeros(NP, dtype=np.int64)  # 0 untouched, 1 running, 2 finished
+    state = np.zeros(NP, dtype=np.int64)  # 3 sphere bound only, 0 capsule bounds, 1 running, 2 finished
+    rho = np.empty(nd)  # each disk lies in the sphere about its centre through its rim corners
+    for i in range(nd):
+        rho[i] = math.sqrt(D[i, 0, 6] * D[i, 0, 6] + 0.25 * D[i, 0, 7] * D[i, 0, 7])
     its = np.zeros(NP, dtype=np.int64)
     npts = np.zeros(NP, dtype=np.int64)
     P = np.empty((NP, 4, 3))
@@ -605,14 +609,13 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
                 ax[i, r] = poses[b, i, r, 2] * L
                 os_[i, r] = poses[b, i, r, 3] - 0.5 * ax[i, r]
         umin = math.inf
-        for q in range(NP):
+        for q in range(NP):  # the bounding spheres' lower bound first: the capsules' when the pair comes up
             i, j = pairs[q, 0], pairs[q, 1]
-            seg = _seg_distance(os_[i], ax[i], os_[j], ax[j], SA[q])
-            lo[q] = seg - D[i, 0, 6] - D[j, 0, 6]
-            key[q] = lo[q]
-            ub[q] = seg
-            umin = min(umin, seg)
-            state[q] = 0
+            e0 = poses[b, i, 0, 3] - poses[b, j, 0, 3]
+            e1 = poses[b, i, 1, 3] - poses[b, j, 1, 3]
+            e2 = poses[b, i, 2, 3] - poses[b, j, 2, 3]
+            key[q] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - rho[i] - rho[j]
+            state[q] = 3
         while True:
             p = -1
             kmin = math.inf
@@ -623,6 +626,14 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
             if p < 0 or kmin > max(umin - _TOL, 0.0):
                 break
             i, j = pairs[p, 0], pairs[p, 1]
+            if state[p] == 3:  # the capsules: a lower bound and (the axis segments) an upper one
+                seg = _seg_distance(os_[i], ax[i], os_[j], ax[j], SA[p])
+                lo[p] = seg - D[i, 0, 6] - D[j, 0, 6]
+                key[p] = max(key[p], lo[p])
+                ub[p] = seg
+                umin = min(umin, seg)
+                state[p] = 0
+                continue
             if state[p] == 0:  # GJK from the faces' nearest points if they are, else the axis segments' closest
                 v0, v1, v2 = SA[p, 0] - SA[p, 3], SA[p, 1] - SA[p, 4], SA[p, 2] - SA[p, 5]  # (points of A - B)
                 TA[p, 0] = 0.0
