@@ -21,7 +21,9 @@ __all__ = ["Equilibrium"]
 
 # the compiled outputs stored as the cached properties' values (the contact loads last: not where the solver
 # gave the contacts)
-_STORED = ("disk_poses", "hole_positions", "tendon_lengths", "in_contact_range", "contact_forces", "contact_moments")
+_STORED = ("disk_poses", "hole_positions", "tendon_lengths", "in_contact_range", "contact_forces", "contact_moments",
+           "contact_normal_forces", "contact_tangential_forces", "required_contact_friction")
+_N_CONTACT = 5  # the last ones: contact outputs
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,7 +127,7 @@ class Equilibrium:
             if done is not None:
                 new = dict(done, **new)
             d["_kernel_outputs"] = done = new
-            for key in _STORED if self._contacts is None else _STORED[:-2]:
+            for key in _STORED if self._contacts is None else _STORED[:-_N_CONTACT]:
                 if key in new and key not in d:
                     d[key] = new[key]
         return done[name]
@@ -280,15 +282,18 @@ class Equilibrium:
             self.manipulator, self.joint_angles, done["disk_poses"], self.status, done["in_contact_range"],
             done["contact_normal_forces"])
         d["_feasible"] = feasible
+        for key, value in (("clearance", clear), ("collides", collides), ("feasible", feasible)):
+            if key not in d:  # (the cached properties' values: later reads are look-ups)
+                d[key] = value
         return clear, collides, disks
 
-    @property
+    @cached_property
     def clearance(self) -> np.ndarray:
         """``(...)`` m: smallest distance between the solids of non-adjacent disks (``<= 0``: minus the depth of the
         deepest overlap; ``inf`` without such pairs; NaN in flagged rows).  See :mod:`vnlkit._feasibility`."""
         return self._collision[0]
 
-    @property
+    @cached_property
     def collides(self) -> np.ndarray:
         """``(...)`` bool: two non-adjacent disks overlap or touch (``clearance <= 0``)."""
         return self._collision[1]
@@ -307,12 +312,12 @@ class Equilibrium:
                     self._compiled("required_contact_friction", contact=True))
         return contact_feasibility(self.manipulator, self.contact_forces, self.joint_angles)
 
-    @property
+    @cached_property
     def contact_normal_forces(self) -> np.ndarray:
         """``(..., n_joints)`` N: contact force on disk k along the faces' common normal (positive: compression)."""
         return self._contact_split[0]
 
-    @property
+    @cached_property
     def contact_tangential_forces(self) -> np.ndarray:
         """``(..., n_joints)`` N: in-plane tangential contact force, along ``x cross n`` of disk k's paper frame."""
         return self._contact_split[1]
@@ -322,13 +327,13 @@ class Equilibrium:
         """``(..., n_joints)`` bool: the contact would have to pull (negative normal force): the disks lift off."""
         return self._contact_split[0] < 0  # (NaN compares False, without a warning)
 
-    @property
+    @cached_property
     def required_contact_friction(self) -> np.ndarray:
         """``(..., n_joints)``: ``|tangential| / normal``, the friction coefficient needed to roll without slip
         (``inf`` where the contact separates, NaN in flagged rows)."""
         return self._contact_split[2]
 
-    @property
+    @cached_property
     def feasible(self) -> np.ndarray:
         """``(...)`` bool: valid, every joint in its contact range, no self-collision, no contact separating."""
         done = self.__dict__.get("_feasible")

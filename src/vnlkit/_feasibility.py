@@ -581,18 +581,20 @@ def trust_rows(m, joint_angles, poses, status, in_range, normal):
     from . import _kernels_outputs
 
     cache = m.__dict__.setdefault("_kernel_cache", {})
-    args = cache.get("trust")
-    if args is None:
-        cache["trust"] = args = _disk_table(m) + (_kernels_outputs._SUBSETS,)
+    one = cache.get("trust_one")
+    if one is None:
+        D, pairs = _disk_table(m)
+        cache["trust_one"] = one = (_kernels_outputs._compiled("_trust_one"), D, pairs, _kernels_outputs._SUBSETS,
+                                    m.n_disks)
     if poses.ndim == 3:  # one row (the common call; its own compiled entry, nothing reshaped here)
-        nd = poses.shape[0]
+        kernel, D, pairs, S, nd = one
         clear = np.empty(())
         flags = np.empty(nd + 2, dtype=np.bool_)
-        if not _kernels_outputs._compiled("_trust_one")(poses, *args, int(status), in_range, normal, clear, flags):
+        if not kernel(poses, D, pairs, S, int(status), in_range, normal, clear, flags):
             return clear, flags[nd], flags[:nd], flags[nd + 1]
         hits = True
     else:
-        clear, disks, collides, feasible, hits = _kernels_outputs.trust_batch(args[0], args[1], poses, status,
+        clear, disks, collides, feasible, hits = _kernels_outputs.trust_batch(one[1], one[2], poses, status,
                                                                              in_range, normal)
     if hits:  # overlapping pairs: their depth by EPA, as collision() makes it (the feasibility flag as the property)
         phi = np.where((np.asarray(status) == 0)[..., None], joint_angles, np.nan)

@@ -564,27 +564,31 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
     """
     B, nd = poses.shape[0], poses.shape[1]
     NP = pairs.shape[0]
-    Rs = np.empty((nd, 3, 3))
-    os_ = np.empty((nd, 3))
-    ax = np.empty((nd, 3))
-    lo = np.empty(NP)
-    key = np.empty(NP)
-    ub = np.empty(NP)
-    glb = np.empty(NP)
-    state = np.zeros(NP, dtype=np.int64)  # 3 sphere bound only, 0 capsule bounds, 1 running, 2 finished
-    rho = np.empty(nd)  # each disk lies in the sphere about its centre through its rim corners
+    # the scratch arrays, views of one float and one int allocation (a call for one row pays for these)
+    W = np.empty(16 * nd + 31 * NP + 8)
+    Rs = W[:9 * nd].reshape((nd, 3, 3))
+    os_ = W[9 * nd:12 * nd].reshape((nd, 3))
+    ax = W[12 * nd:15 * nd].reshape((nd, 3))
+    rho = W[15 * nd:16 * nd]  # each disk lies in the sphere about its centre through its rim corners
+    w0 = 16 * nd
+    lo = W[w0:w0 + NP]
+    key = W[w0 + NP:w0 + 2 * NP]
+    ub = W[w0 + 2 * NP:w0 + 3 * NP]
+    glb = W[w0 + 3 * NP:w0 + 4 * NP]
+    P = W[w0 + 4 * NP:w0 + 16 * NP].reshape((NP, 4, 3))
+    V = W[w0 + 16 * NP:w0 + 19 * NP].reshape((NP, 3))
+    TA = W[w0 + 19 * NP:w0 + 22 * NP].reshape((NP, 3))  # (1, cos, sin) of the pair's last rim angles (warm starts)
+    TB = W[w0 + 22 * NP:w0 + 25 * NP].reshape((NP, 3))
+    SA = W[w0 + 25 * NP:w0 + 31 * NP].reshape((NP, 6))  # per pair: the axis segments' closest points, A's, B's
+    vn = W[w0 + 31 * NP:w0 + 31 * NP + 3]
+    FF = W[w0 + 31 * NP + 3:w0 + 31 * NP + 8]
+    Q = np.zeros(3 * NP, dtype=np.int64)
+    state = Q[:NP]  # 3 sphere bound only, 0 capsule bounds, 1 running, 2 finished
+    its = Q[NP:2 * NP]
+    npts = Q[2 * NP:]
     for i in range(nd):
         rho[i] = math.sqrt(D[i, 0, 6] * D[i, 0, 6] + 0.25 * D[i, 0, 7] * D[i, 0, 7])
-    its = np.zeros(NP, dtype=np.int64)
-    npts = np.zeros(NP, dtype=np.int64)
-    P = np.empty((NP, 4, 3))
-    V = np.empty((NP, 3))
-    vn = np.empty(3)
     hits = 0
-    TA = np.zeros((NP, 3))  # (1, cos, sin) of the last rim angles of the pair's supports (warm starts)
-    TB = np.zeros((NP, 3))
-    SA = np.empty((NP, 6))  # per pair: the closest points of the axis segments, A's then B's
-    FF = np.empty(5)
     for b in range(B):
         for q in range(NP):
             vals[b, q] = math.nan
@@ -765,10 +769,12 @@ def _trust_rows(poses, D, pairs, S, status, in_range, normal, clear, flags):  # 
     clearance and disks need the numpy EPA: left to the caller; their flags are final, they collide)."""
     B, nd = poses.shape[0], poses.shape[1]
     NP = pairs.shape[0]
-    vals, gaps = np.empty((B, NP)), np.empty((B, NP))
-    overlap = np.empty((B, NP), dtype=np.bool_)
+    G = np.empty((2, B, NP))
+    vals, gaps = G[0], G[1]
+    Z = np.empty((B, NP + nd), dtype=np.bool_)
+    overlap = Z[:, :NP]
+    disks = Z[:, NP:]
     steps = np.empty(B, dtype=np.int64)
-    disks = np.empty((B, nd), dtype=np.bool_)
     hits = _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks)
     for b in range(B):
         for i in range(nd):
