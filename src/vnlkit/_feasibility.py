@@ -21,11 +21,17 @@ but at the joints, and treats every rolling contact as able to push and hold):
   uses the compiled GJK of :mod:`vnlkit._kernels_outputs` where it serves (numba installed,
   no sampled-profile face): the same algorithm pair by pair, the support point by Newton's
   method on the rim angle, and the pairs of a row **best first**: always a GJK step on the
-  open pair of smallest certified lower bound (its capsule bound or GJK's separation),
-  until that bound exceeds 0 and the smallest upper bound of any pair less :data:`TOL`.
-  Every colliding pair is then found, the row's clearance is within :data:`TOL` of the
-  reference's, and the pairs left open are NaN in :func:`compiled_pair_clearances` (more
-  of them than the capsule pruning leaves).  Overlapping pairs go to this module's EPA.
+  open pair of smallest certified lower bound (its bounding spheres', its capsule bound or
+  GJK's separation), until that bound exceeds 0 and the smallest upper bound of any pair
+  less :data:`TOL`.  A pair's GJK starts from the nearest points of its facing circular
+  faces where they lie on the faces (the common perpendicular of the faces' cylinders, in
+  closed form): on a bent manipulator those are the solids' nearest points, tied between
+  pairs, which GJK on the rims approaches only linearly; from there its duality gap
+  certifies them in one step.  Every colliding pair is then found, the row's clearance is
+  within :data:`TOL` of the reference's, and the pairs left open are NaN in
+  :func:`compiled_pair_clearances`.  Overlapping pairs go to this module's EPA.
+  :func:`trust_rows` gives the clearance and the feasibility flag of the compiled outputs'
+  rows in one compiled call (``Equilibrium.clearance``, ``.collides``, ``.feasible``).
 * **Contact feasibility.**  At joint k the two faces touch at one line; the common
   normal there is the lower face's normal at its contact point (tangent angle
   ``beta_L = atan h_L'(y_L)``, on the ``-sign(phi)`` side).  The contact force on disk

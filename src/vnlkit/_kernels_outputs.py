@@ -8,10 +8,16 @@
   1e-12 (tests/test_kernels_outputs.py).  Other faces, and contacts given by a solver (loaded, friction,
   displacement solves), use the numpy paths.
 * :func:`clearance_batch` -- the self-collision check of ``vnlkit._feasibility`` compiled: GJK on the disks'
-  support functions, pair by pair, the pairs of a row in increasing order of a rigorous lower bound and
-  skipped once the bound proves them neither the nearest pair nor colliding.  Overlapping pairs are handed
-  back to the numpy EPA (``_feasibility._penetration``) with GJK's last simplex.  Faces: flat, circles and
-  ellipses (a sampled profile uses the numpy path).
+  support functions, pair by pair, the pairs of a row in increasing order of a rigorous lower bound (the
+  bounding spheres', then the capsules') and skipped once the bound proves them neither the nearest pair nor
+  colliding.  A pair's GJK starts from the nearest points of its two facing faces where both are circles
+  (:func:`_facing_faces`: a closed form, the common perpendicular of the faces' cylinders) and those points
+  lie on the faces: where they are the solids' nearest points GJK's duality gap certifies them at its first
+  step.  Overlapping pairs are handed back to the numpy EPA (``_feasibility._penetration``).  Faces: flat,
+  circles and ellipses (a sampled profile uses the numpy path).
+* :func:`trust_batch` (``_trust_one`` for one row) -- the clearance, colliding disks, collision and
+  feasibility flags of the rows of :func:`outputs_batch` in one compiled call (``Equilibrium.clearance``,
+  ``.collides``, ``.feasible``).
 
 ``AVAILABLE`` (from ``vnlkit._kernels``) is False without numba; callers then use numpy.
 """
