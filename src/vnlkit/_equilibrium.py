@@ -12,6 +12,7 @@ from functools import cached_property
 
 import numpy as np
 
+from . import _feasibility, _kernels_outputs
 from . import _kinematics as kin
 from ._statics import contact_loads
 from ._tensions import STATUS_MESSAGES, Status, describe_row
@@ -20,7 +21,9 @@ __all__ = ["Equilibrium"]
 
 # the compiled outputs stored as the cached properties' values (the contact loads last: not where the solver
 # gave the contacts)
-_STORED = ("disk_poses", "hole_positions", "tendon_lengths", "in_contact_range", "contact_forces", "contact_moments")
+_STORED = ("disk_poses", "hole_positions", "tendon_lengths", "in_contact_range", "contact_forces", "contact_moments",
+           "contact_normal_forces", "contact_tangential_forces", "required_contact_friction")
+_N_CONTACT = 5  # the last ones: contact outputs
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,21 +115,21 @@ class Equilibrium:
         """
         if contact and self._contacts is not None:
             return None
-        done = self.__dict__.get("_kernel_outputs")
+        d = self.__dict__
+        done = d.get("_kernel_outputs")
         if done is None or name not in done:
-            from . import _kernels_outputs
-
             m = self.manipulator
             if not _kernels_outputs.supported(m):
                 return None
-            skip = _kernels_outputs.skipped(m, self.status.size, name)
+            size = self.status.size
+            skip = _kernels_outputs.skipped(m, size, name) if size > 1 else ()
             new = _kernels_outputs.outputs_batch(m, self.joint_angles, self.tensions, self.status, skip=skip)
             if done is not None:
                 new = dict(done, **new)
-            self.__dict__["_kernel_outputs"] = done = new
-            for key in _STORED if self._contacts is None else _STORED[:-2]:
-                if key in new:
-                    self.__dict__.setdefault(key, new[key])
+            d["_kernel_outputs"] = done = new
+            for key in _STORED if self._contacts is None else _STORED[:-_N_CONTACT]:
+                if key in new and key not in d:
+                    d[key] = new[key]
         return done[name]
 
     @cached_property
@@ -241,8 +244,18 @@ class Equilibrium:
         return self._stability[1]
 
     # -------------------------------------------------------------- trust: collision and contact feasibility
-    @cached_property
+    @property
     def _collision(self):
+        """``(clearance, collides, colliding disks)``, computed on first use (a plain dict look-up after)."""
+        done = self.__dict__.get("_collision_")
+        if done is None:
+            done = self.__dict__["_collision_"] = self._collision_compute()
+        return done
+
+    def _collision_compute(self):
+        trust = self._trust()
+        if trust is not None:
+            return trust
         from ._feasibility import collision
 
         phi = self.joint_angles
@@ -250,19 +263,47 @@ class Equilibrium:
             phi = np.where(self.valid[..., None], phi, np.nan)
         return collision(self.manipulator, phi, poses=self.disk_poses)
 
-    @property
+    def _trust(self):
+        """``(clearance, collides, colliding disks)`` by the compiled trust pass
+        (:func:`vnlkit._feasibility.trust_rows`) over the compiled outputs' rows, the feasibility flag stored
+        for :attr:`feasible`; None where it does not serve (the outputs pass does not, or did not keep the disk
+        poses, or the contacts are the solver's)."""
+        d = self.__dict__
+        done = d.get("_kernel_outputs")
+        if done is None:
+            if self._contacts is not None or self._compiled("disk_poses") is None:
+                return None
+            done = d["_kernel_outputs"]
+        elif self._contacts is not None:
+            return None
+        if "disk_poses" not in done:
+            return None
+        clear, collides, disks, feasible = _feasibility.trust_rows(
+            self.manipulator, self.joint_angles, done["disk_poses"], self.status, done["in_contact_range"],
+            done["contact_normal_forces"])
+        d["_feasible"] = feasible
+        for key, value in (("clearance", clear), ("collides", collides), ("feasible", feasible)):
+            if key not in d:  # (the cached properties' values: later reads are look-ups)
+                d[key] = value
+        return clear, collides, disks
+
+    @cached_property
     def clearance(self) -> np.ndarray:
         """``(...)`` m: smallest distance between the solids of non-adjacent disks (``<= 0``: minus the depth of the
         deepest overlap; ``inf`` without such pairs; NaN in flagged rows).  See :mod:`vnlkit._feasibility`."""
         return self._collision[0]
 
-    @property
+    @cached_property
     def collides(self) -> np.ndarray:
         """``(...)`` bool: two non-adjacent disks overlap or touch (``clearance <= 0``)."""
         return self._collision[1]
 
     @cached_property
     def _contact_split(self):
+        done = self.__dict__.get("_kernel_outputs")
+        if done is not None and self._contacts is None and "contact_normal_forces" in done:
+            return (done["contact_normal_forces"], done["contact_tangential_forces"],
+                    done["required_contact_friction"])
         from ._feasibility import contact_feasibility
 
         normal = self._compiled("contact_normal_forces", contact=True)
@@ -271,12 +312,12 @@ class Equilibrium:
                     self._compiled("required_contact_friction", contact=True))
         return contact_feasibility(self.manipulator, self.contact_forces, self.joint_angles)
 
-    @property
+    @cached_property
     def contact_normal_forces(self) -> np.ndarray:
         """``(..., n_joints)`` N: contact force on disk k along the faces' common normal (positive: compression)."""
         return self._contact_split[0]
 
-    @property
+    @cached_property
     def contact_tangential_forces(self) -> np.ndarray:
         """``(..., n_joints)`` N: in-plane tangential contact force, along ``x cross n`` of disk k's paper frame."""
         return self._contact_split[1]
@@ -286,15 +327,21 @@ class Equilibrium:
         """``(..., n_joints)`` bool: the contact would have to pull (negative normal force): the disks lift off."""
         return self._contact_split[0] < 0  # (NaN compares False, without a warning)
 
-    @property
+    @cached_property
     def required_contact_friction(self) -> np.ndarray:
         """``(..., n_joints)``: ``|tangential| / normal``, the friction coefficient needed to roll without slip
         (``inf`` where the contact separates, NaN in flagged rows)."""
         return self._contact_split[2]
 
-    @property
+    @cached_property
     def feasible(self) -> np.ndarray:
         """``(...)`` bool: valid, every joint in its contact range, no self-collision, no contact separating."""
+        done = self.__dict__.get("_feasible")
+        if done is None:
+            self._collision  # (the compiled trust pass stores it, where it serves)
+            done = self.__dict__.get("_feasible")
+        if done is not None:
+            return done
         return (self.valid & self.in_contact_range.all(axis=-1) & ~self.collides
                 & ~self.contact_separates.any(axis=-1))
 

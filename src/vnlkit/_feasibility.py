@@ -21,11 +21,17 @@ but at the joints, and treats every rolling contact as able to push and hold):
   uses the compiled GJK of :mod:`vnlkit._kernels_outputs` where it serves (numba installed,
   no sampled-profile face): the same algorithm pair by pair, the support point by Newton's
   method on the rim angle, and the pairs of a row **best first**: always a GJK step on the
-  open pair of smallest certified lower bound (its capsule bound or GJK's separation),
-  until that bound exceeds 0 and the smallest upper bound of any pair less :data:`TOL`.
-  Every colliding pair is then found, the row's clearance is within :data:`TOL` of the
-  reference's, and the pairs left open are NaN in :func:`compiled_pair_clearances` (more
-  of them than the capsule pruning leaves).  Overlapping pairs go to this module's EPA.
+  open pair of smallest certified lower bound (its bounding spheres', its capsule bound or
+  GJK's separation), until that bound exceeds 0 and the smallest upper bound of any pair
+  less :data:`TOL`.  A pair's GJK starts from the nearest points of its facing circular
+  faces where they lie on the faces (the common perpendicular of the faces' cylinders, in
+  closed form): on a bent manipulator those are the solids' nearest points, tied between
+  pairs, which GJK on the rims approaches only linearly; from there its duality gap
+  certifies them in one step.  Every colliding pair is then found, the row's clearance is
+  within :data:`TOL` of the reference's, and the pairs left open are NaN in
+  :func:`compiled_pair_clearances`.  Overlapping pairs go to this module's EPA.
+  :func:`trust_rows` gives the clearance and the feasibility flag of the compiled outputs'
+  rows in one compiled call (``Equilibrium.clearance``, ``.collides``, ``.feasible``).
 * **Contact feasibility.**  At joint k the two faces touch at one line; the common
   normal there is the lower face's normal at its contact point (tangent angle
   ``beta_L = atan h_L'(y_L)``, on the ``-sign(phi)`` side).  The contact force on disk
@@ -49,7 +55,7 @@ from ._faces import Circle, Ellipse
 
 __all__ = ["TOL", "TOL_DEPTH", "disk_pairs", "pair_clearances", "collision", "contact_normals", "contact_feasibility",
            "colliding_disks", "capsule_bounds", "required_friction",
-           "compiled_pair_clearances"]
+           "compiled_pair_clearances", "trust_rows"]
 
 #: duality-gap tolerance of the distance between two separated disks, m
 TOL = 1e-9
@@ -565,6 +571,42 @@ def collision(manipulator, joint_angles, *, poses=None, kernel: str = "auto"):
     with np.errstate(invalid="ignore"):
         collides = clearance <= 0
     return clearance, collides, disks
+
+
+def trust_rows(m, joint_angles, poses, status, in_range, normal):
+    """Clearance, collision and the feasibility flag in one compiled call
+    (:func:`vnlkit._kernels_outputs.trust_batch`), from the compiled outputs pass: ``joint_angles``
+    ``(..., n_joints)`` rad, ``poses`` ``(..., n_disks, 4, 4)``, ``status`` ``(...)`` int8, ``in_range``
+    ``(..., n_joints)`` bool, ``normal`` ``(..., n_joints)`` N (C-contiguous, as
+    :func:`vnlkit._kernels_outputs.outputs_batch` makes them; flagged rows NaN).
+
+    Returns ``(clearance (...), collides (...), colliding disks (..., n_disks), feasible (...))``: as
+    :func:`collision` (where a pair overlaps, that function: its depth by this module's EPA) and
+    ``vnlkit.Equilibrium.feasible`` make them.
+    """
+    from . import _kernels_outputs
+
+    cache = m.__dict__.setdefault("_kernel_cache", {})
+    one = cache.get("trust_one")
+    if one is None:
+        D, pairs = _disk_table(m)
+        cache["trust_one"] = one = (_kernels_outputs._compiled("_trust_one"), D, pairs, _kernels_outputs._SUBSETS,
+                                    m.n_disks)
+    if poses.ndim == 3:  # one row (the common call; its own compiled entry, nothing reshaped here)
+        kernel, D, pairs, S, nd = one
+        clear = np.empty(())
+        flags = np.empty(nd + 2, dtype=np.bool_)
+        if not kernel(poses, D, pairs, S, int(status), in_range, normal, clear, flags):
+            return clear, flags[nd], flags[:nd], flags[nd + 1]
+        hits = True
+    else:
+        clear, disks, collides, feasible, hits = _kernels_outputs.trust_batch(one[1], one[2], poses, status,
+                                                                             in_range, normal)
+    if hits:  # overlapping pairs: their depth by EPA, as collision() makes it (the feasibility flag as the property)
+        phi = np.where((np.asarray(status) == 0)[..., None], joint_angles, np.nan)
+        clear, collides, disks = collision(m, phi, poses=poses)
+        feasible = (np.asarray(status) == 0) & in_range.all(axis=-1) & ~collides & ~(normal < 0).any(axis=-1)
+    return clear, collides, disks, feasible
 
 
 def _disk_table(m):

@@ -8,10 +8,16 @@
   1e-12 (tests/test_kernels_outputs.py).  Other faces, and contacts given by a solver (loaded, friction,
   displacement solves), use the numpy paths.
 * :func:`clearance_batch` -- the self-collision check of ``vnlkit._feasibility`` compiled: GJK on the disks'
-  support functions, pair by pair, the pairs of a row in increasing order of a rigorous lower bound and
-  skipped once the bound proves them neither the nearest pair nor colliding.  Overlapping pairs are handed
-  back to the numpy EPA (``_feasibility._penetration``) with GJK's last simplex.  Faces: flat, circles and
-  ellipses (a sampled profile uses the numpy path).
+  support functions, pair by pair, the pairs of a row in increasing order of a rigorous lower bound (the
+  bounding spheres', then the capsules') and skipped once the bound proves them neither the nearest pair nor
+  colliding.  A pair's GJK starts from the nearest points of its two facing faces where both are circles
+  (:func:`_facing_faces`: a closed form, the common perpendicular of the faces' cylinders) and those points
+  lie on the faces: where they are the solids' nearest points GJK's duality gap certifies them at its first
+  step.  Overlapping pairs are handed back to the numpy EPA (``_feasibility._penetration``).  Faces: flat,
+  circles and ellipses (a sampled profile uses the numpy path).
+* :func:`trust_batch` (``_trust_one`` for one row) -- the clearance, colliding disks, collision and
+  feasibility flags of the rows of :func:`outputs_batch` in one compiled call (``Equilibrium.clearance``,
+  ``.collides``, ``.feasible``).
 
 ``AVAILABLE`` (from ``vnlkit._kernels``) is False without numba; callers then use numpy.
 """
@@ -24,14 +30,21 @@ import numpy as np
 
 from . import _kernels
 
-__all__ = ["NAMES", "OUTPUT_BUDGET", "supported", "skipped", "outputs_batch", "clearance_supported", "clearance_batch"]
+__all__ = ["NAMES", "OUTPUT_BUDGET", "supported", "skipped", "outputs_batch", "clearance_supported", "clearance_batch",
+           "trust_batch"]
 
 _MIN_ROWS_PER_THREAD = 4_000  # below this a thread costs more than it saves
 
 
 def supported(manipulator) -> bool:
     """The compiled outputs serve this manipulator: numba is installed and every joint is two equal circles."""
-    return _kernels.AVAILABLE and bool(manipulator.equal_circles)
+    if not _kernels.AVAILABLE:
+        return False
+    cache = manipulator.__dict__.setdefault("_kernel_cache", {})
+    ok = cache.get("outputs_supported")
+    if ok is None:
+        cache["outputs_supported"] = ok = bool(manipulator.equal_circles)
+    return ok
 
 
 def _c(a, dtype):
@@ -172,6 +185,19 @@ def _outputs_rows(phi, T, status, J, H, X, L, l0, poses, holes, lengths, forces,
             R00, R01, R02, R10, R11, R12, R20, R21, R22 = N00, N01, N02, N10, N11, N12, N20, N21, N22
 
 
+def _outputs_one(phi, T, status, J, H, X, L, l0, poses, holes, lengths, forces, moments, normal, tangential,
+                 friction, in_range):  # pragma: no cover - compiled
+    """:func:`_outputs_rows` of one row (``phi`` ``(n,)``, ``T`` ``(m,)``, ``status`` int, the outputs without the
+    batch axis): the reshapes here, not in Python."""
+    n, mt = phi.shape[0], T.shape[0]
+    st = np.empty(1, dtype=np.int8)
+    st[0] = status
+    _outputs_rows(phi.reshape((1, n)), T.reshape((1, mt)), st, J, H, X, L, l0, poses.reshape((1, n + 1, 4, 4)),
+                  holes.reshape((1, mt, n, 2, 3)), lengths.reshape((1, mt)), forces.reshape((1, n, 3)),
+                  moments.reshape((1, n, 3)), normal.reshape((1, n)), tangential.reshape((1, n)),
+                  friction.reshape((1, n)), in_range.reshape((1, n)))
+
+
 _JIT = {}
 
 
@@ -181,10 +207,16 @@ def _compiled(name):
         import numba
 
         g = globals()
+        if name == "_trust_rows":  # the kernel it calls
+            g["_clearance_rows"] = _compiled("_clearance_rows")
+        if name == "_trust_one":
+            g["_trust_rows"] = _compiled("_trust_rows")
+        if name == "_outputs_one":
+            g["_outputs_rows"] = _compiled("_outputs_rows")
         if name == "_clearance_rows":  # the helpers it calls, compiled into its globals
-            for h in ("_face", "_support", "_min_norm", "_seg_distance"):
+            for h in ("_face", "_turn", "_support", "_min_norm", "_seg_distance", "_facing_faces"):
                 g[h] = numba.njit(cache=True, nogil=True, error_model="numpy")(getattr(g[h], "py_func", g[h]))
-        _JIT[name] = numba.njit(cache=True, nogil=True, error_model="numpy")(g[name])
+        _JIT[name] = numba.njit(cache=True, nogil=True, error_model="numpy")(getattr(g[name], "py_func", g[name]))
     return _JIT[name]
 
 
@@ -227,6 +259,11 @@ def outputs_batch(manipulator, joint_angles, tensions, status, skip=()):
     phi = np.asarray(joint_angles, float)
     batch = phi.shape[:-1]
     n, mt = m.n_joints, m.n_tendons
+    if not batch and not skip:  # one row: its own entry, the outputs allocated without the batch axis
+        out = [np.empty((n + 1, 4, 4)), np.empty((mt, n, 2, 3)), np.empty(mt), np.empty((n, 3)), np.empty((n, 3)),
+               np.empty(n), np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_)]
+        _compiled("_outputs_one")(_c(phi, np.float64), _c(tensions, np.float64), int(status), J, H, X, L, l0, *out)
+        return dict(zip(NAMES, out))
     phi2 = _c(phi.reshape(-1, n), np.float64)
     T2 = _c(np.asarray(tensions).reshape(-1, mt), np.float64)
     B = phi2.shape[0]
@@ -329,15 +366,30 @@ def _face(kd, p1, p2, p3, y):  # pragma: no cover - compiled
     return 0.0, 0.0, 0.0
 
 
-def _support(D, i, R, o, d0, d1, d2, t0):  # pragma: no cover - compiled
+def _turn(ct, st, dt):  # pragma: no cover - compiled
+    """``(cos(t + dt), sin(t + dt))`` from ``(cos t, sin t)``: the Taylor series of ``cos dt``, ``sin dt`` to
+    ``dt^12`` (relative error below 1e-17 for ``|dt| <= 0.25``), libm beyond."""
+    if abs(dt) <= 0.25:
+        u = dt * dt
+        sd = dt * (1.0 + u * (-1.0 / 6 + u * (1.0 / 120 + u * (-1.0 / 5040 + u * (1.0 / 362880
+                                                                                    + u * (-1.0 / 39916800))))))
+        cd = 1.0 + u * (-0.5 + u * (1.0 / 24 + u * (-1.0 / 720 + u * (1.0 / 40320 + u * (-1.0 / 3628800
+                                                                                         + u / 479001600)))))
+    else:
+        sd, cd = math.sin(dt), math.cos(dt)
+    return ct * cd - st * sd, st * cd + ct * sd
+
+
+def _support(D, i, R, o, d0, d1, d2, warm):  # pragma: no cover - compiled
     """Support point of disk ``i`` (rotation ``R`` (3, 3), bottom apex ``o`` (3,)) in world direction ``d``.
 
     As ``_feasibility._support``: on the top rim for ``d_z >= 0`` (disk frame), else the bottom one, at the
     across-offset ``y`` maximising the concave ``f(y) = |a| sqrt(c^2 - y^2) + b y - |d_z| h(y)``: the root of
-    ``f'`` by Newton's method on the rim angle ``t`` (``y = c sin t``), safeguarded by bisection (the numpy
-    reference bisects on ``y`` to ``2c / 2^44``; here ``|dt| <= 1e-13``: ``c |dt| < 1e-15`` m), from ``t0``
-    if it is finite (the last answer of a GJK), else from the answer for a flat face.  Returns the world
-    point and ``t``.
+    ``f'`` by Newton's method on the rim angle ``t`` (``y = c sin t``), its cosine and sine carried along
+    (:func:`_turn`: no libm call for a step below 0.25), safeguarded by bisection on ``sin t`` (the numpy
+    reference bisects on ``y`` to ``2c / 2^44``; here the last Newton step is below 1e-13: ``c |dt| < 1e-15``
+    m).  ``warm`` (3,): ``(1, cos t, sin t)`` of the last answer of this GJK, the start (``warm[0] == 0``: from
+    the answer for a flat face), overwritten with this answer.  Returns the world point.
     """
     l0 = R[0, 0] * d0 + R[1, 0] * d1 + R[2, 0] * d2
     l1 = R[0, 1] * d0 + R[1, 1] * d1 + R[2, 1] * d2
@@ -350,33 +402,43 @@ def _support(D, i, R, o, d0, d1, d2, t0):  # pragma: no cover - compiled
     dz = abs(l2)
     aa = abs(a)
     # the rim at angle t: along |a|'s side c cos t, across y = c sin t; g = df/dt, decreasing on [-pi/2, pi/2]
-    lo, hi = -0.5 * math.pi, 0.5 * math.pi
-    t = t0 if -0.5 * math.pi < t0 < 0.5 * math.pi else math.atan2(b, aa)  # (atan2: the answer for a flat face)
-    for _ in range(100):
-        ct_, st_ = math.cos(t), math.sin(t)
-        y = c * st_
+    lo, hi = -1.0, 1.0  # the bracket of sin t
+    if warm[0] > 0:
+        co, si = warm[1], warm[2]
+    else:  # the answer for a flat face (the middle of the arc where that is its end: a = 0)
+        hyp = math.sqrt(aa * aa + b * b)
+        co, si = (aa / hyp, b / hyp) if aa > 0 else (1.0, 0.0)
+    for _ in range(200):
+        y = c * si
         _, h1, h2 = _face(kd, p1, p2, p3, y)
-        g = c * (-aa * st_ + (b - dz * h1) * ct_)
+        bb = b - dz * h1
+        g = c * (-aa * si + bb * co)
         if g > 0:
-            lo = t
+            lo = si
         elif g < 0:
-            hi = t
+            hi = si
+        elif co > 0:  # (at an end of the arc, t = +-pi/2, g vanishes with dy/dt: not an answer)
+            break
+        gp = c * (-aa * co - bb * si) - dz * h2 * (c * co) ** 2
+        if gp < 0:
+            dt = -g / gp
+            cn, sn = _turn(co, si, dt)
+            if abs(g) <= -1e-13 * gp:  # the Newton step is below 1e-13
+                co, si = cn, sn
+                break
+            if not (lo < sn < hi and cn > 0):
+                sn = 0.5 * (lo + hi)
+                cn = math.sqrt(max(1.0 - sn * sn, 0.0))
         else:
+            sn = 0.5 * (lo + hi)
+            cn = math.sqrt(max(1.0 - sn * sn, 0.0))
+        co, si = cn, sn
+        if hi - lo <= 1e-15:
             break
-        gp = c * (-aa * ct_ - (b - dz * h1) * st_) - dz * h2 * (c * ct_) ** 2
-        if gp < 0 and abs(g) <= -1e-13 * gp:  # the Newton step is below 1e-13
-            t -= g / gp
-            break
-        tn = t - g / gp if gp < 0 else 0.5 * (lo + hi)
-        if not (lo < tn < hi):
-            tn = 0.5 * (lo + hi)
-        if hi - lo <= 1e-13:
-            t = tn
-            break
-        t = tn
-    y = c * math.sin(t)
+    warm[0], warm[1], warm[2] = 1.0, co, si
+    y = c * si
     h, _, _ = _face(kd, p1, p2, p3, y)
-    xa = c * math.cos(t)
+    xa = c * co
     if a < 0:
         xa = -xa
     elif a == 0:
@@ -384,7 +446,7 @@ def _support(D, i, R, o, d0, d1, d2, t0):  # pragma: no cover - compiled
     z = L - h if side == 1 else h
     x0, x1 = xa * ct - y * st, xa * st + y * ct
     return (R[0, 0] * x0 + R[0, 1] * x1 + R[0, 2] * z + o[0], R[1, 0] * x0 + R[1, 1] * x1 + R[1, 2] * z + o[1],
-            R[2, 0] * x0 + R[2, 1] * x1 + R[2, 2] * z + o[2], t)
+            R[2, 0] * x0 + R[2, 1] * x1 + R[2, 2] * z + o[2])
 
 
 def _min_norm(P, npts, S, v):  # pragma: no cover - compiled
@@ -495,9 +557,10 @@ def _seg_distance(p0, d0, p1, d1, pts):  # pragma: no cover - compiled
 def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks):  # pragma: no cover - compiled
     """Pair clearances of rows of disk poses ``(B, n_disks, 4, 4)`` (centre frames), best first.
 
-    Per row: the capsule bounds of every pair (the clearance lies in ``[segment distance - c_i - c_j, segment
-    distance]``); then GJK steps, always on the open pair of smallest lower bound (its capsule bound or GJK's
-    certified separation, whichever is larger), until that bound exceeds both 0 and the smallest upper bound
+    Per row: a lower bound of every pair from the disks' bounding spheres (centre distance less both radii
+    ``sqrt(c^2 + (L/2)^2)``), its capsule bounds (the clearance lies in ``[segment distance - c_i - c_j, segment
+    distance]``) when the pair first comes up; then GJK steps, always on the open pair of smallest lower bound
+    (the largest of its bounds and GJK's certified separation), until that bound exceeds both 0 and the smallest upper bound
     of any pair less :data:`_TOL`: no open pair can then collide or be nearer than the best value by more than
     the tolerance (and the pair holding that value is finished: its gap is at most :data:`_TOL`).  Finished pairs get their distance (GJK's
     upper bound, at least the capsule bound) and gap in ``vals``/``gaps``, the rest NaN; pairs GJK found
@@ -507,23 +570,31 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
     """
     B, nd = poses.shape[0], poses.shape[1]
     NP = pairs.shape[0]
-    Rs = np.empty((nd, 3, 3))
-    os_ = np.empty((nd, 3))
-    ax = np.empty((nd, 3))
-    lo = np.empty(NP)
-    key = np.empty(NP)
-    ub = np.empty(NP)
-    glb = np.empty(NP)
-    state = np.zeros(NP, dtype=np.int64)  # 0 untouched, 1 running, 2 finished
-    its = np.zeros(NP, dtype=np.int64)
-    npts = np.zeros(NP, dtype=np.int64)
-    P = np.empty((NP, 4, 3))
-    V = np.empty((NP, 3))
-    vn = np.empty(3)
+    # the scratch arrays, views of one float and one int allocation (a call for one row pays for these)
+    W = np.empty(16 * nd + 31 * NP + 8)
+    Rs = W[:9 * nd].reshape((nd, 3, 3))
+    os_ = W[9 * nd:12 * nd].reshape((nd, 3))
+    ax = W[12 * nd:15 * nd].reshape((nd, 3))
+    rho = W[15 * nd:16 * nd]  # each disk lies in the sphere about its centre through its rim corners
+    w0 = 16 * nd
+    lo = W[w0:w0 + NP]
+    key = W[w0 + NP:w0 + 2 * NP]
+    ub = W[w0 + 2 * NP:w0 + 3 * NP]
+    glb = W[w0 + 3 * NP:w0 + 4 * NP]
+    P = W[w0 + 4 * NP:w0 + 16 * NP].reshape((NP, 4, 3))
+    V = W[w0 + 16 * NP:w0 + 19 * NP].reshape((NP, 3))
+    TA = W[w0 + 19 * NP:w0 + 22 * NP].reshape((NP, 3))  # (1, cos, sin) of the pair's last rim angles (warm starts)
+    TB = W[w0 + 22 * NP:w0 + 25 * NP].reshape((NP, 3))
+    SA = W[w0 + 25 * NP:w0 + 31 * NP].reshape((NP, 6))  # per pair: the axis segments' closest points, A's, B's
+    vn = W[w0 + 31 * NP:w0 + 31 * NP + 3]
+    FF = W[w0 + 31 * NP + 3:w0 + 31 * NP + 8]
+    Q = np.zeros(3 * NP, dtype=np.int64)
+    state = Q[:NP]  # 3 sphere bound only, 0 capsule bounds, 1 running, 2 finished
+    its = Q[NP:2 * NP]
+    npts = Q[2 * NP:]
+    for i in range(nd):
+        rho[i] = math.sqrt(D[i, 0, 6] * D[i, 0, 6] + 0.25 * D[i, 0, 7] * D[i, 0, 7])
     hits = 0
-    TA = np.empty(NP)  # the last rim angles of the pair's supports (warm starts)
-    TB = np.empty(NP)
-    SA = np.empty((NP, 6))  # per pair: the closest points of the axis segments, A's then B's
     for b in range(B):
         for q in range(NP):
             vals[b, q] = math.nan
@@ -548,14 +619,13 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
                 ax[i, r] = poses[b, i, r, 2] * L
                 os_[i, r] = poses[b, i, r, 3] - 0.5 * ax[i, r]
         umin = math.inf
-        for q in range(NP):
+        for q in range(NP):  # the bounding spheres' lower bound first: the capsules' when the pair comes up
             i, j = pairs[q, 0], pairs[q, 1]
-            seg = _seg_distance(os_[i], ax[i], os_[j], ax[j], SA[q])
-            lo[q] = seg - D[i, 0, 6] - D[j, 0, 6]
-            key[q] = lo[q]
-            ub[q] = seg
-            umin = min(umin, seg)
-            state[q] = 0
+            e0 = poses[b, i, 0, 3] - poses[b, j, 0, 3]
+            e1 = poses[b, i, 1, 3] - poses[b, j, 1, 3]
+            e2 = poses[b, i, 2, 3] - poses[b, j, 2, 3]
+            key[q] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - rho[i] - rho[j]
+            state[q] = 3
         while True:
             p = -1
             kmin = math.inf
@@ -566,12 +636,24 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
             if p < 0 or kmin > max(umin - _TOL, 0.0):
                 break
             i, j = pairs[p, 0], pairs[p, 1]
-            if state[p] == 0:  # GJK from the axis segments' closest points (on the axes: a point of A - B)
-                v0, v1, v2 = SA[p, 0] - SA[p, 3], SA[p, 1] - SA[p, 4], SA[p, 2] - SA[p, 5]
+            if state[p] == 3:  # the capsules: a lower bound and (the axis segments) an upper one
+                seg = _seg_distance(os_[i], ax[i], os_[j], ax[j], SA[p])
+                lo[p] = seg - D[i, 0, 6] - D[j, 0, 6]
+                key[p] = max(key[p], lo[p])
+                ub[p] = seg
+                umin = min(umin, seg)
+                state[p] = 0
+                continue
+            if state[p] == 0:  # GJK from the faces' nearest points if they are, else the axis segments' closest
+                v0, v1, v2 = SA[p, 0] - SA[p, 3], SA[p, 1] - SA[p, 4], SA[p, 2] - SA[p, 5]  # (points of A - B)
+                TA[p, 0] = 0.0
+                TB[p, 0] = 0.0
+                if _facing_faces(D, i, Rs[i], os_[i], j, Rs[j], os_[j], FF):
+                    v0, v1, v2 = FF[0], FF[1], FF[2]
+                    TA[p, 0], TA[p, 1], TA[p, 2] = 1.0, math.sqrt(max(1.0 - FF[3] * FF[3], 0.0)), FF[3]
+                    TB[p, 0], TB[p, 1], TB[p, 2] = 1.0, math.sqrt(max(1.0 - FF[4] * FF[4], 0.0)), FF[4]
                 if v0 * v0 + v1 * v1 + v2 * v2 == 0:
                     v0 = 1e-6
-                TA[p] = math.nan
-                TB[p] = math.nan
                 P[p, 0, 0], P[p, 0, 1], P[p, 0, 2] = v0, v1, v2
                 V[p, 0], V[p, 1], V[p, 2] = v0, v1, v2
                 npts[p] = 1
@@ -580,8 +662,8 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
                 its[p] = 0
                 state[p] = 1
             v0, v1, v2 = V[p, 0], V[p, 1], V[p, 2]
-            a0, a1, a2, TA[p] = _support(D, i, Rs[i], os_[i], -v0, -v1, -v2, TA[p])
-            c0, c1, c2, TB[p] = _support(D, j, Rs[j], os_[j], v0, v1, v2, TB[p])
+            a0, a1, a2 = _support(D, i, Rs[i], os_[i], -v0, -v1, -v2, TA[p])
+            c0, c1, c2 = _support(D, j, Rs[j], os_[j], v0, v1, v2, TB[p])
             w0, w1, w2 = a0 - c0, a1 - c1, a2 - c2
             nv = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
             glb[p] = max(glb[p], (v0 * w0 + v1 * w1 + v2 * w2) / nv)
@@ -620,6 +702,141 @@ def _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks
                     disks[b, pairs[q, 1]] = True
         clear[b] = best
     return hits
+
+
+def _facing_faces(D, i, RA, oA, j, RB, oB, out):  # pragma: no cover - compiled
+    """The nearest points of the faces that face each other, disk ``i``'s top and disk ``j``'s bottom
+    (``i < j``), where both are circles and the points lie on the faces: ``out`` (5,) their difference (a point
+    of ``A - B``) and their across-offsets over the disks' radii, and True; else False.
+
+    A circular face is a patch of a circular cylinder (radius ``R``, axis along its joint's rolling axis, ``R``
+    inside the disk from its apex): the nearest points of two such cylinders lie on the common perpendicular of
+    their axes, ``R`` from each axis.  Where both lie on the patches (on the face's side of its cylinder, inside
+    the disk's radius and, for a face narrower than the disk, inside the arc) they are points of the solids:
+    GJK started from their difference certifies it in one step when they are the solids' nearest points (the
+    tied nearest pairs of a bent manipulator are such: their faces' rulings are nearest, which GJK on the rims
+    approaches only linearly)."""
+    FA = D[i, 1]
+    FB = D[j, 0]
+    if int(FA[0]) != 1 or int(FB[0]) != 1:
+        return False
+    RrA, ytA, ctA, stA, cA_, LA = FA[1], FA[2], FA[4], FA[5], FA[6], FA[7]
+    RrB, ytB, ctB, stB, cB_ = FB[1], FB[2], FB[4], FB[5], FB[6]
+    # the cylinders' axes: point and unit direction, world
+    hA = LA - RrA
+    pa0, pa1, pa2 = oA[0] + RA[0, 2] * hA, oA[1] + RA[1, 2] * hA, oA[2] + RA[2, 2] * hA
+    ea0, ea1, ea2 = RA[0, 0] * ctA + RA[0, 1] * stA, RA[1, 0] * ctA + RA[1, 1] * stA, RA[2, 0] * ctA + RA[2, 1] * stA
+    pb0, pb1, pb2 = oB[0] + RB[0, 2] * RrB, oB[1] + RB[1, 2] * RrB, oB[2] + RB[2, 2] * RrB
+    eb0, eb1, eb2 = RB[0, 0] * ctB + RB[0, 1] * stB, RB[1, 0] * ctB + RB[1, 1] * stB, RB[2, 0] * ctB + RB[2, 1] * stB
+    r0, r1, r2 = pa0 - pb0, pa1 - pb1, pa2 - pb2
+    bb = ea0 * eb0 + ea1 * eb1 + ea2 * eb2
+    cc = ea0 * r0 + ea1 * r1 + ea2 * r2
+    ff = eb0 * r0 + eb1 * r1 + eb2 * r2
+    den = 1.0 - bb * bb
+    if not den > 1e-12:
+        return False
+    sa = (bb * ff - cc) / den
+    tb = (ff - bb * cc) / den
+    qa0, qa1, qa2 = pa0 + sa * ea0, pa1 + sa * ea1, pa2 + sa * ea2
+    qb0, qb1, qb2 = pb0 + tb * eb0, pb1 + tb * eb1, pb2 + tb * eb2
+    d0, d1, d2 = qb0 - qa0, qb1 - qa1, qb2 - qa2
+    dl = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    if not dl > RrA + RrB:
+        return False
+    u0, u1, u2 = d0 / dl, d1 / dl, d2 / dl
+    # on the face's side of each cylinder (A's face: its outward normal u has a positive axial part; B's: -u)
+    if not (RA[0, 2] * u0 + RA[1, 2] * u1 + RA[2, 2] * u2 > 0 and RB[0, 2] * u0 + RB[1, 2] * u1 + RB[2, 2] * u2 > 0):
+        return False
+    xa0, xa1, xa2 = qa0 + RrA * u0, qa1 + RrA * u1, qa2 + RrA * u2
+    xb0, xb1, xb2 = qb0 - RrB * u0, qb1 - RrB * u1, qb2 - RrB * u2
+    # the points' offsets along and across each face (disk frames): inside the disk, inside the arc
+    g0, g1, g2 = xa0 - oA[0], xa1 - oA[1], xa2 - oA[2]
+    l0 = RA[0, 0] * g0 + RA[1, 0] * g1 + RA[2, 0] * g2
+    l1 = RA[0, 1] * g0 + RA[1, 1] * g1 + RA[2, 1] * g2
+    ya = -l0 * stA + l1 * ctA
+    if not (l0 * l0 + l1 * l1 <= cA_ * cA_ and abs(ya) <= ytA):
+        return False
+    g0, g1, g2 = xb0 - oB[0], xb1 - oB[1], xb2 - oB[2]
+    l0 = RB[0, 0] * g0 + RB[1, 0] * g1 + RB[2, 0] * g2
+    l1 = RB[0, 1] * g0 + RB[1, 1] * g1 + RB[2, 1] * g2
+    yb = -l0 * stB + l1 * ctB
+    if not (l0 * l0 + l1 * l1 <= cB_ * cB_ and abs(yb) <= ytB):
+        return False
+    out[0], out[1], out[2] = xa0 - xb0, xa1 - xb1, xa2 - xb2
+    out[3], out[4] = ya / cA_, yb / cB_  # sin t of the rulings' rim ends: the supports' warm starts
+    return True
+
+
+def _trust_rows(poses, D, pairs, S, status, in_range, normal, clear, flags):  # pragma: no cover - compiled
+    """:func:`_clearance_rows` of rows ``poses`` ``(B, n_disks, 4, 4)``: ``clear[b]`` and ``flags[b, :n_disks]``
+    (the colliding disks), then ``flags[b, n_disks]`` collides (``clear[b] <= 0``) and ``flags[b, n_disks + 1]``
+    feasible: ``status[b] == 0``, every ``in_range[b]``, no collision, no ``normal[b] < 0`` (as
+    ``vnlkit.Equilibrium.feasible``; NaN compares False).  Returns the number of overlapping pairs (their rows'
+    clearance and disks need the numpy EPA: left to the caller; their flags are final, they collide)."""
+    B, nd = poses.shape[0], poses.shape[1]
+    NP = pairs.shape[0]
+    G = np.empty((2, B, NP))
+    vals, gaps = G[0], G[1]
+    Z = np.empty((B, NP + nd), dtype=np.bool_)
+    overlap = Z[:, :NP]
+    disks = Z[:, NP:]
+    steps = np.empty(B, dtype=np.int64)
+    hits = _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks)
+    for b in range(B):
+        for i in range(nd):
+            flags[b, i] = disks[b, i]
+        hit = clear[b] <= 0
+        ok = status[b] == 0 and not hit
+        for k in range(in_range.shape[1]):
+            ok = ok and in_range[b, k] and not normal[b, k] < 0
+        flags[b, nd] = hit
+        flags[b, nd + 1] = ok
+    return hits
+
+
+def _trust_one(poses, D, pairs, S, status, in_range, normal, clear, flags):  # pragma: no cover - compiled
+    """:func:`_trust_rows` of one row: ``poses`` ``(n_disks, 4, 4)``, ``status`` int, ``in_range`` and ``normal``
+    ``(n_joints,)``, ``clear`` 0-d, ``flags`` ``(n_disks + 2,)`` (the reshapes here, not in Python)."""
+    nd, n = poses.shape[0], in_range.shape[0]
+    st = np.empty(1, dtype=np.int8)
+    st[0] = status
+    return _trust_rows(poses.reshape((1, nd, 4, 4)), D, pairs, S, st, in_range.reshape((1, n)),
+                       normal.reshape((1, n)), clear.reshape(1), flags.reshape((1, nd + 2)))
+
+
+def trust_batch(D, pairs, poses, status, in_range, normal):
+    """The clearance, colliding disks, collision and feasibility flag of rows in one compiled call
+    (:func:`_trust_rows`): ``(clearance (...), colliding disks (..., n_disks), collides (...), feasible (...),
+    number of overlapping pairs)`` for ``poses`` ``(..., n_disks, 4, 4)``, ``status`` ``(...)`` int8,
+    ``in_range`` (bool) and ``normal`` ``(..., n_joints)`` (C-contiguous, as :func:`outputs_batch` makes them).
+    Where pairs overlap (the count is not 0) the clearance and disks of their rows are not final (EPA)."""
+    if poses.ndim == 3:
+        nd = poses.shape[0]
+        clear = np.empty(())
+        flags = np.empty(nd + 2, dtype=np.bool_)
+        hits = _compiled("_trust_one")(poses, D, pairs, _SUBSETS, int(status), in_range, normal, clear, flags)
+        return clear, flags[:nd], flags[nd], flags[nd + 1], hits
+    batch = poses.shape[:-3]
+    nd = poses.shape[-3]
+    clear = np.empty(batch)
+    flags = np.empty(batch + (nd + 2,), dtype=np.bool_)
+    B = clear.size
+    P4, st = poses.reshape((B, nd, 4, 4)), _c(np.reshape(status, B), np.int8)
+    ir, nf = in_range.reshape((B, -1)), normal.reshape((B, -1))
+    c1, f2 = clear.reshape(B), flags.reshape((B, nd + 2))
+    kernel = _compiled("_trust_rows")
+    threads = 1 if B < 2 * _MIN_CLEARANCE_ROWS else min(_kernels.num_threads(), B // _MIN_CLEARANCE_ROWS)
+    if threads <= 1:
+        hits = kernel(P4, D, pairs, _SUBSETS, st, ir, nf, c1, f2)
+    else:
+        from concurrent.futures import ThreadPoolExecutor
+
+        edges = np.linspace(0, B, threads + 1).astype(int)
+        with ThreadPoolExecutor(threads) as pool:
+            parts = [pool.submit(kernel, P4[a:e], D, pairs, _SUBSETS, st[a:e], ir[a:e], nf[a:e], c1[a:e], f2[a:e])
+                     for a, e in zip(edges[:-1], edges[1:])]
+            hits = sum(f.result() for f in parts)
+    return clear, flags[..., :nd], flags[..., nd], flags[..., nd + 1], hits
 
 
 def clearance_batch(D, pairs, poses):
