@@ -551,6 +551,14 @@ def test_nearest_tensions_under_a_load_are_the_bounded_fit_and_the_reported_resi
     assert np.all(g[~free] >= -1e-10 * np.abs(A.T @ Q).max())
     reported = float(re.search(r"smallest residual of the balance ([0-9.e+-]+)\)", str(info.value)).group(1))
     assert reported == pytest.approx(np.abs(A @ Tn - Q).max(), rel=5e-3)  # printed to 3 significant digits
+    # the nearest reachable angles are the forward model's under the same load for those tensions
+    np.testing.assert_allclose(info.value.nearest_angles, vnlkit.solve(p1, Tn, loads=L).joint_angles, rtol=0, atol=1e-12)
+    # and with the file's load overridden by no loads, the load-free forward model's
+    with pytest.raises(vnlkit.InverseError) as info:
+        vnlkit.tensions_for_angles(p1.replace(loads=L), bad, min_tension=0.2, loads=vnlkit.Loads())
+    Tn = info.value.tensions
+    np.testing.assert_allclose(info.value.nearest_angles, vnlkit.solve(p1, Tn).joint_angles, rtol=0, atol=1e-12)
+    assert np.abs(info.value.nearest_angles - vnlkit.solve(p1, Tn, loads=L).joint_angles).max() > 1e-3
 
 
 def test_the_inverse_solvers_raise_no_warnings(p1):
@@ -571,3 +579,16 @@ def test_the_inverse_solvers_raise_no_warnings(p1):
         vnlkit.tensions_for_tip(p1, target[:3, 3], kernel="numpy")
         vnlkit.tensions_for_tip(p1, target[:3, 3], orientation=target[:3, :3], kernel="numpy", starts=1)
         vnlkit.estimate_tip_force(p1, [1.0, 0.3], held)
+
+
+def test_reachable_tip_targets_are_met_to_the_inner_solves_tolerance():
+    """The compiled tip solver runs each start to 1e-3 x `good` = 1e-3 x 0.1 x position_tol (1e-11 m at the
+    default 1e-7 m) and stops at the first start within `good`: targets made by the forward model are met to
+    1e-11 m (measured: at most 3e-13 m on these), not merely to position_tol."""
+    cases = [("paper-1", [1.5, 0.5], False), ("paper-1", [1.5, 0.5], True), ("paper-1", [1.0, 1.2], True)]
+    cases += [("paper-6", np.random.default_rng(s).uniform(0.2, 2.0, 8), False) for s in range(3)]
+    for name, T0, oriented in cases:
+        m = vnlkit.load(name)
+        tp = vnlkit.solve(m, T0).tip_pose
+        sol = vnlkit.tensions_for_tip(m, tp[:3, 3], orientation=tp[:3, :3] if oriented else None)
+        assert sol.reachable and sol.position_error <= 1e-11, (name, T0, sol.position_error)
