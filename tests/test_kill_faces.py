@@ -18,8 +18,8 @@ from vnlkit._faces import Circle, Ellipse, JointShape, Profile, face_from_mappin
 
 
 @pytest.mark.parametrize("make, message", [
-    (lambda: Circle(0.0), "circle radius must be positive and finite, got 0.0"),
-    (lambda: Circle(-0.001), "circle radius must be positive and finite, got -0.001"),
+    (lambda: Circle(0.0), "circle radius must be positive and finite, got 0 mm"),
+    (lambda: Circle(-0.001), "circle radius must be positive and finite, got -1 mm"),
     (lambda: Circle(math.inf), "circle radius must be positive and finite, got inf"),
     (lambda: Circle(20.0), "circle radius 20000 mm is outside vnlkit's range 1e-06 .. 10000 mm"),
     (lambda: Circle(5e-10), "circle radius 5e-07 mm is outside vnlkit's range 1e-06 .. 10000 mm"),
@@ -66,7 +66,7 @@ W = "joints[2].lower_face"
     ({"radius_mm": True}, f"{W}.radius_mm: the radius must be a finite number, got True"),
     ({"radius_mm": "6"}, f"{W}.radius_mm: the radius must be a finite number, got '6'"),
     ({"radius_mm": math.nan}, f"{W}.radius_mm: the radius must be a finite number, got nan"),
-    ({"radius_mm": -6.0}, f"{W}: circle radius must be positive and finite, got -0.006"),
+    ({"radius_mm": -6.0}, f"{W}: circle radius must be positive and finite, got -6 mm"),  # in the key's units
     ({"ellipse_mm": [6.0]}, f"{W}.ellipse_mm: expected [a, b] (two numbers), got [6.0]"),
     ({"ellipse_mm": (6.0, 4.0)}, f"{W}.ellipse_mm: expected [a, b] (two numbers), got (6.0, 4.0)"),
     ({"ellipse_mm": [6.0, "4"]}, f"{W}.ellipse_mm: b must be a finite number, got '4'"),
@@ -419,3 +419,15 @@ def test_a_shut_span_and_its_neighbourhood(face):
     (v0, v1), (w0, w1), _, dc, _ = js.span_vectors(y, hL, hU, np.array([phi0]))
     assert v0[0, 0] == -(w0[0, 0] - dc[0, 1]) and v1[0, 0] == -(w1[0, 0] + dc[0, 0])
     assert np.hypot(v0[0, 0], v1[0, 0]) == pytest.approx(g2[0], rel=1e-6, abs=0)  # |J dc| with w = 0: the g'' above
+
+
+def test_a_bad_face_size_in_a_file_is_reported_in_the_keys_millimetres():
+    # the file says -7.25 (radius_mm) or 0 (ellipse_mm): the message repeats those numbers in mm, not metres
+    from vnlkit._faces import face_from_mapping
+
+    for t, want in (({"radius_mm": -7.25}, "circle radius must be positive and finite, got -7.25 mm"),
+                    ({"ellipse_mm": [0, 2]}, "ellipse semi-axis a must be positive and finite, got 0 mm"),
+                    ({"ellipse_mm": [3, -2.5]}, "ellipse semi-axis b must be positive and finite, got -2.5 mm")):
+        with pytest.raises(vnlkit.GeometryError) as info:
+            face_from_mapping(t, "joints[1].upper_face")
+        assert str(info.value) == f"joints[1].upper_face: {want}"

@@ -44,7 +44,8 @@ SCAN_POINTS = 33
 
 def _size_ok(v, what):
     if not (math.isfinite(v) and v > 0):
-        raise GeometryError(f"{what} must be positive and finite, got {v}")
+        # in mm, as the range message below and the file keys (``radius_mm``): a file's -7.25 reads back as -7.25
+        raise GeometryError(f"{what} must be positive and finite, got {f'{v * 1e3:g} mm' if math.isfinite(v) else v}")
     if not _SIZE[0] <= v <= _SIZE[1]:
         raise GeometryError(f"{what} {v * 1e3:.6g} mm is outside vnlkit's range {_SIZE[0] * 1e3:g} .. "
                             f"{_SIZE[1] * 1e3:g} mm")
