@@ -247,3 +247,73 @@ def test_numpy_face_roots_converge_like_newton():
     full = decoupled_angles(m, T, kernel="numpy")[0]
     six = decoupled_angles(m, T, kernel="numpy", max_iter=6)[0]
     np.testing.assert_allclose(six, full, rtol=0, atol=1e-13)
+
+
+
+def _short(faces, tau, d):
+    """Two joints of paper-1's disks (lengthened for the faces' drops, the second joint turned by 0.6 rad) on the
+    given faces, every tendon to the tip: a cheap general-face case for the root finder."""
+    p = vnlkit.load("paper-1")
+    return vnlkit.Manipulator(disk_lengths=p.disk_lengths[:3] + 2 * p.disk_radii[:3], disk_radii=p.disk_radii[:3],
+                              joint_orientations=[0.0, 0.6], curve_radii=None, faces=faces, tendon_angles=tau, tendon_offsets=d,
+                              tendon_end_disks=[2] * len(tau), name="short")
+
+
+_R = 0.006  # paper-1's curve radius, m
+# a symmetric pair: tendons at +-90 deg from joint 1's rolling axis, the same offset (joint 2 is turned, so there
+# only tendon 1 + tendon 2 together are symmetric about phi = 0 when their tensions are equal)
+_PAIR = dict(faces=[(Circle(_R), Circle(1.5 * _R)), (Ellipse(1.2 * _R, 0.9 * _R), Circle(_R))],
+             tau=[np.pi / 2, -np.pi / 2], d=[0.0035, 0.0035])
+# three tendons at unrelated angles and offsets on unequal circles and an ellipse on a circle
+_THREE = dict(faces=[(Circle(_R), Circle(1.5 * _R)), (Ellipse(1.2 * _R, 0.9 * _R), Circle(1.3 * _R))],
+              tau=[0.3, 2.2, -2.0], d=[0.0035, 0.003, 0.002])
+_T3 = np.array([[2.0, 0.7, 0.4], [0.3, 0.2, 1.9]])
+
+
+def test_general_recursion_holds_a_symmetric_pair_exactly_straight():
+    """Mirror symmetry (docs/model.md, section 2): equal tensions on two tendons at +-d across the joint's plane
+    make no moment at phi = 0, so every joint stays straight.  The scan's middle point is phi = 0, where the
+    moment is zero to the bit: the root finder must return that end of the cell (it once returned the cell's
+    midpoint, -0.0058 rad, as converged)."""
+    m = _short(**_PAIR)
+    assert not m.equal_circles
+    T = np.array([[1.0, 1.0], [3.0, 3.0], [2.0, 1.0]])
+    phi, f, M, solvable = general_recursion(m, T)
+    assert solvable.all()
+    np.testing.assert_allclose(phi[:2], 0.0, rtol=0, atol=1e-15)
+    # the pulled row against virtual work (decoupled roots of sum T g' = 0, no force balance)
+    np.testing.assert_allclose(phi[2], decoupled_angles(m, T[2], kernel="numpy")[0], rtol=0, atol=1e-10)
+    # straight: every span is parallel to the axis, so the contact pushes disk k up with the whole tension
+    # (Eq. 1 at phi = 0: f = (0, 0, T1 + T2)); the moments are those of contact_loads (the balance above the joint)
+    up = np.broadcast_to(T[:2].sum(-1)[:, None, None] * np.array([0.0, 0.0, 1.0]), f[:2].shape)
+    np.testing.assert_allclose(f[:2], up, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(M, contact_loads(m, T, phi)[1], rtol=0, atol=1e-13)
+
+
+def test_general_recursion_batch_shapes_and_types():
+    """One row, a 2-D batch and a 3-D batch give the same rows; ``solvable`` is bool (as :func:`recursion`)."""
+    m = _short(**_THREE)
+    ref = general_recursion(m, _T3)
+    assert [a.shape for a in ref] == [(2, 2), (2, 2, 3), (2, 2, 3), (2, 2)] and ref[3].dtype == bool
+    one = general_recursion(m, _T3[1])
+    assert [a.shape for a in one] == [(2,), (2, 3), (2, 3), (2,)] and one[3].dtype == bool
+    for a, b in zip(one, ref):
+        np.testing.assert_allclose(a, b[1], rtol=0, atol=1e-14)
+    three = general_recursion(m, _T3[None, ::-1])  # (1, 2, 3)
+    assert [a.shape for a in three] == [(1, 2, 2), (1, 2, 2, 3), (1, 2, 2, 3), (1, 2, 2)] and three[3].dtype == bool
+    for a, b in zip(three, ref):
+        np.testing.assert_allclose(a[0], b[::-1], rtol=0, atol=1e-14)
+
+
+def test_general_recursion_root_converges_superlinearly_and_honours_tol_and_max_iter():
+    """Regula falsi with the Illinois step (halve the value kept at a stale end) converges superlinearly: from
+    the scan's cell 6 steps reach round-off, where plain regula falsi on a convex moment would keep one end and
+    converge linearly.  The reference is virtual work (decoupled roots, docs/model.md section 5), which shares
+    no code with the force balance."""
+    m = _short(**_THREE)
+    ref = decoupled_angles(m, _T3, kernel="numpy")[0]
+    np.testing.assert_allclose(general_recursion(m, _T3, max_iter=6)[0], ref, rtol=0, atol=1e-13)
+    two = general_recursion(m, _T3, max_iter=2)[0]  # max_iter is honoured: two steps are not yet there
+    assert 1e-6 < np.abs(two - ref).max() < 1e-2
+    loose = general_recursion(m, _T3, tol=1e-3)[0]  # and so is tol: a loose one stops early
+    assert 1e-9 < np.abs(loose - ref).max() < 1e-2

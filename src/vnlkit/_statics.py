@@ -372,8 +372,11 @@ def general_recursion(manipulator, tensions, *, tol: float = 1e-15, max_iter: in
             lo = np.broadcast_to(np.asarray(a, float), rows.shape).copy()
             hi = np.broadcast_to(np.asarray(b, float), rows.shape).copy()
             e_lo, e_hi = E(lo, rows)[0], E(hi, rows)[0]
-            x = 0.5 * (lo + hi)
-            active = np.ones(rows.size, dtype=bool)
+            # an end of the cell that is a balance is the root (the secant step would land on it, be refused as
+            # outside the open cell and give the midpoint, which the first step test then took for converged:
+            # equal tensions on a symmetric pair balance exactly at the scan's middle point, phi = 0)
+            x = np.where(e_lo == 0, lo, np.where(e_hi == 0, hi, np.nan))
+            active = np.isnan(x)
             side = np.zeros(rows.size)
             for _ in range(max_iter):
                 if not active.any():
