@@ -250,12 +250,15 @@ def test_numpy_face_roots_converge_like_newton():
 
 
 
-def _short(faces, tau, d):
+def _short(faces, tau, d, mirror=False):
     """Two joints of paper-1's disks (lengthened for the faces' drops, the second joint turned by 0.6 rad) on the
-    given faces, every tendon to the tip: a cheap general-face case for the root finder."""
+    given faces, every tendon to the tip: a cheap general-face case for the root finder.  ``mirror`` reflects the
+    tendons and joint axes (tau -> -tau, theta -> -theta: every lateral offset d sin(tau - theta) changes sign), which
+    mirrors each joint's moment curve: phi -> -phi, and the end of a cell that regula falsi keeps changes sides."""
     p = vnlkit.load("paper-1")
+    s = -1.0 if mirror else 1.0
     return vnlkit.Manipulator(disk_lengths=p.disk_lengths[:3] + 2 * p.disk_radii[:3], disk_radii=p.disk_radii[:3],
-                              joint_orientations=[0.0, 0.6], curve_radii=None, faces=faces, tendon_angles=tau, tendon_offsets=d,
+                              joint_orientations=[0.0, s * 0.6], curve_radii=None, faces=faces, tendon_angles=s * np.asarray(tau), tendon_offsets=d,
                               tendon_end_disks=[2] * len(tau), name="short")
 
 
@@ -278,7 +281,9 @@ def test_general_recursion_holds_a_symmetric_pair_exactly_straight():
     m = _short(**_PAIR)
     assert not m.equal_circles
     T = np.array([[1.0, 1.0], [3.0, 3.0], [2.0, 1.0]])
-    phi, f, M, solvable = general_recursion(m, T)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # and no numpy warning from the exact zero on the way
+        phi, f, M, solvable = general_recursion(m, T)
     assert solvable.all()
     np.testing.assert_allclose(phi[:2], 0.0, rtol=0, atol=1e-15)
     # the pulled row against virtual work (decoupled roots of sum T g' = 0, no force balance)
@@ -305,15 +310,39 @@ def test_general_recursion_batch_shapes_and_types():
         np.testing.assert_allclose(a[0], b[::-1], rtol=0, atol=1e-14)
 
 
-def test_general_recursion_root_converges_superlinearly_and_honours_tol_and_max_iter():
-    """Regula falsi with the Illinois step (halve the value kept at a stale end) converges superlinearly: from
-    the scan's cell 6 steps reach round-off, where plain regula falsi on a convex moment would keep one end and
-    converge linearly.  The reference is virtual work (decoupled roots, docs/model.md section 5), which shares
-    no code with the force balance."""
-    m = _short(**_THREE)
+@pytest.mark.parametrize("mirror", [False, True])
+def test_general_recursion_root_converges_superlinearly_and_honours_tol_and_max_iter(mirror):
+    """Regula falsi with the Illinois step (halve the value kept at an end that stays twice) converges
+    superlinearly: from the scan's cell 6 steps reach round-off (measured 3e-14 rad), where plain regula falsi on a
+    convex moment keeps one end and converges linearly (1e-10 rad after 6 steps).  The mirror image keeps the other
+    end, so both halvings are needed.  The reference is virtual work (decoupled roots, docs/model.md section 5),
+    which shares no code with the force balance."""
+    m = _short(**_THREE, mirror=mirror)
     ref = decoupled_angles(m, _T3, kernel="numpy")[0]
-    np.testing.assert_allclose(general_recursion(m, _T3, max_iter=6)[0], ref, rtol=0, atol=1e-13)
+    for steps in (6, 8):
+        np.testing.assert_allclose(general_recursion(m, _T3, max_iter=steps)[0], ref, rtol=0, atol=1e-13)
     two = general_recursion(m, _T3, max_iter=2)[0]  # max_iter is honoured: two steps are not yet there
     assert 1e-6 < np.abs(two - ref).max() < 1e-2
     loose = general_recursion(m, _T3, tol=1e-3)[0]  # and so is tol: a loose one stops early
     assert 1e-9 < np.abs(loose - ref).max() < 1e-2
+
+
+def test_general_recursion_flags_a_slack_joint_and_a_balance_beyond_the_contact_range():
+    from test_kill_frictionless import beyond_range_manipulator
+
+    # no tension: the moment is zero at every angle, which is no balance to find: NaN, not solvable
+    phi, f, M, solvable = general_recursion(_short(**_THREE), np.zeros((1, 3)))
+    assert np.isnan(phi).all() and not solvable.any()
+    # pulled by its outer tendon alone, the joint of beyond_range_manipulator (test_kill_frictionless) has no
+    # minimum of its potential inside the contact range (virtual work agrees: decoupled_angles flags the row)
+    m = beyond_range_manipulator()
+    T = np.array([[3.0, 0.0], [0.0, 3.0], [0.2, 3.0]])
+    phi, f, M, solvable = general_recursion(m, T)
+    assert solvable[:, 0].tolist() == [True, False, True] and np.isnan(phi[1]).all()
+    vw, in_range = decoupled_angles(m, T, kernel="numpy")
+    assert in_range.tolist() == [True, False, True]
+    np.testing.assert_allclose(phi[[0, 2]], vw[[0, 2]], rtol=0, atol=1e-10)
+    # row 2 bends past 1 rad (1.376): the step test is relative, tol (1 + |x|), and a loose tol still stops early
+    assert phi[2, 0] > 1.0
+    loose = general_recursion(m, T[2], tol=1e-3)[0]
+    assert 1e-9 < abs(loose[0] - phi[2, 0]) < 1e-2
