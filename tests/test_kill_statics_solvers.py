@@ -319,8 +319,8 @@ def test_two_balances_keep_the_lowest_and_a_tie_keeps_the_first():
 def test_newton_stops_once_converged(monkeypatch):
     """The safeguarded Newton stops when its step falls to ``tol (1 + |phi|)`` (or the bracket to round-off): a
     refine takes a handful of moment evaluations, far fewer than ``max_iter`` = 100 (measured: at most 21 here,
-    where bisection takes over near a bracket end; angles below and above 1 rad).  Counted by wrapping the joint
-    moment."""
+    where bisection takes over near a bracket end; angles below and above 1 rad, the wavy joint's being 1.66 rad).
+    Counted by wrapping the joint moment."""
     per_call = []
     moment, newton = _statics._joint_moment, _statics._newton_in
 
@@ -334,10 +334,11 @@ def test_newton_stops_once_converged(monkeypatch):
 
     monkeypatch.setattr(_statics, "_joint_moment", counted_moment)
     monkeypatch.setattr(_statics, "_newton_in", counted_newton)
-    for m, T in [(_wavy(), [1.0, 1.02]), (_faces_manipulator(), [[2.0, 0.7, 0.4], [0.3, 0.2, 1.9]])]:
+    # (the third: the symmetric pull, its root exactly at the end of its bracket, where F = 0)
+    for m, T in [(_wavy(), [1.0, 1.02]), (_faces_manipulator(), [[2.0, 0.7, 0.4], [0.3, 0.2, 1.9]]),
+                 (_one_joint((Circle(0.006), Circle(0.009))), [1.0, 1.0])]:
         ref = decoupled_angles(m, T)[0]  # (the compiled kernel: its own Newton, not counted)
         per_call.clear()
         phi = decoupled_angles(m, T, kernel="numpy")[0]
         np.testing.assert_allclose(phi, ref, rtol=0, atol=1e-10)
         assert per_call and max(per_call) <= 40, per_call
-        assert np.abs(phi).max() > 1.0 or m.n_joints == 3
