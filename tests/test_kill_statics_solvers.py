@@ -259,12 +259,12 @@ def test_the_lowest_balance_in_range_is_kept_when_a_lower_one_lies_just_beyond_t
 
 
 def test_a_balance_in_the_scan_s_last_cell_is_found():
-    """Range 102 deg: the lower balance (97.33 deg) lies in the last of the scan's 32 cells (94.0-102 deg) and is
+    """Range 102 deg: the lower balance (97.33 deg) lies in the last of the scan's 32 cells (95.6-102 deg) and is
     kept over the other (90.85 deg)."""
     x0, x1 = _pull_balances()
     m = _tall_ellipses(*[_disks_for_range(np.radians(102.0))] * 2)
     span = m.contact_range[0]
-    assert span * 31 / 32 - span / 32 < x1  # (the last cell starts at span - 2 span / 32)
+    assert span * 15 / 16 < x1 < span  # (the last cell starts at span - 2 span / 32)
     for kw in ({"kernel": "numpy"}, {}):
         phi, ok = decoupled_angles(m, PULL, **kw)
         assert ok, kw
@@ -274,7 +274,11 @@ def test_a_balance_in_the_scan_s_last_cell_is_found():
 def test_in_range_is_over_every_joint():
     """The row's ``in_range`` is the AND of its joints': a two-joint manipulator (each joint solved on its own, the
     load-free joints decouple) against each of its joints alone, with the pull that the scan does not place in the
-    tall ellipses' 95-deg range (``beyond_range_manipulator`` of tests/test_kill_frictionless.py) and one it does."""
+    tall ellipses' 95-deg range (``beyond_range_manipulator`` of tests/test_kill_frictionless.py) and one it does.
+
+    (That pull does have a balance in range, at 90.85 deg, which the 33-point scan misses: it shares the last coarse
+    cell with the maximum after it, so F < 0 at both of the cell's ends.  A scan that finds it leaves this test
+    without a flagged joint; the assertion below says so.)"""
     two = _tall_ellipses(second_joint=True)
     first = _tall_ellipses()
     second = vnlkit.Manipulator(disk_lengths=np.array([0.0137 + 4 * 0.00535, 0.02]), disk_radii=np.array([0.00535] * 2),
@@ -288,7 +292,7 @@ def test_in_range_is_over_every_joint():
     phi, ok = decoupled_angles(two, T, kernel="numpy")
     phi0, ok0 = decoupled_angles(first, T, kernel="numpy")
     phi1, ok1 = decoupled_angles(second, T, kernel="numpy")
-    assert ok1.all() and not ok0.all()  # (the case this checks: the first joint flags a row, the last does not)
+    assert ok1.all() and not ok0.all(), "the case this checks: the first joint flags a row, the last does not"
     np.testing.assert_array_equal(ok, ok0 & ok1)
     np.testing.assert_array_equal(phi, np.concatenate([phi0, phi1], axis=1))
 
