@@ -121,6 +121,8 @@ class Equilibrium:
             m = self.manipulator
             if not _kernels_outputs.supported(m):
                 return None
+            if done is None and not self.status.shape and self._contacts is None:
+                return self._every_one()[name]
             size = self.status.size
             skip = _kernels_outputs.skipped(m, size, name) if size > 1 else ()
             new = _kernels_outputs.outputs_batch(m, self.joint_angles, self.tensions, self.status, skip=skip)
@@ -131,6 +133,27 @@ class Equilibrium:
                 if key in new and key not in d:
                     d[key] = new[key]
         return done[name]
+
+    def _every_one(self):
+        """A single row's outputs and trust checks from one compiled call (:func:`vnlkit._kernels_outputs.every_one`),
+        stored at once as the cached properties' values (the trust checks where no pair overlaps: else
+        :meth:`_trust` gives them, with the numpy EPA's depth)."""
+        res = _kernels_outputs.every_one(self.manipulator, self.joint_angles, self.tensions, self.status)
+        d = self.__dict__
+        done = d["_kernel_outputs"] = dict(zip(_kernels_outputs.NAMES, res))
+        if d.keys().isdisjoint(done):
+            d.update(done)
+        else:  # (read before by the numpy path: those values stay)
+            for key, value in done.items():
+                d.setdefault(key, value)
+        if not res[-1]:
+            clear, collides, feasible, disks = res[9:13]
+            d["_collision_"] = (clear, collides, disks)
+            d["_feasible"] = feasible
+            d.setdefault("clearance", clear)
+            d.setdefault("collides", collides)
+            d.setdefault("feasible", feasible)
+        return done
 
     @cached_property
     def disk_poses(self) -> np.ndarray:

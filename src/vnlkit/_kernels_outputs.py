@@ -15,6 +15,8 @@
   lie on the faces: where they are the solids' nearest points GJK's duality gap certifies them at its first
   step.  Overlapping pairs are handed back to the numpy EPA (``_feasibility._penetration``).  Faces: flat,
   circles and ellipses (a sampled profile uses the numpy path).
+* :func:`every_one` -- one row: :func:`outputs_batch`'s outputs and the trust checks in one compiled call
+  (``Equilibrium``'s first read of any of them, for a single row).
 * :func:`trust_batch` (``_trust_one`` for one row) -- the clearance, colliding disks, collision and
   feasibility flags of the rows of :func:`outputs_batch` in one compiled call (``Equilibrium.clearance``,
   ``.collides``, ``.feasible``).
@@ -30,7 +32,7 @@ import numpy as np
 
 from . import _kernels
 
-__all__ = ["NAMES", "OUTPUT_BUDGET", "supported", "skipped", "outputs_batch", "clearance_supported", "clearance_batch",
+__all__ = ["NAMES", "OUTPUT_BUDGET", "supported", "skipped", "outputs_batch", "every_one", "clearance_supported", "clearance_batch",
            "trust_batch"]
 
 _MIN_ROWS_PER_THREAD = 4_000  # below this a thread costs more than it saves
@@ -198,6 +200,24 @@ def _outputs_one(phi, T, status, J, H, X, L, l0, poses, holes, lengths, forces, 
                   friction.reshape((1, n)), in_range.reshape((1, n)))
 
 
+
+def _every_one(phi, T, status, J, H, X, L, l0, D, pairs, S, poses, holes, lengths, forces, moments, normal,
+               tangential, friction, in_range, clear, flags):  # pragma: no cover - compiled
+    """:func:`_outputs_one` then :func:`_trust_one` of one row in one compiled call: the outputs without the
+    batch axis into the arrays given, ``clear`` 0-d and ``flags`` ``(n_disks + 2,)`` as :func:`_trust_rows`
+    (colliding disks, collides, feasible); returns the number of overlapping pairs (not 0: the clearance and
+    disks need the numpy EPA).  (The arrays come from Python: returning them from here costs more.)"""
+    n, mt = phi.shape[0], T.shape[0]
+    nd = n + 1
+    st = np.empty(1, dtype=np.int8)
+    st[0] = status
+    P = poses.reshape((1, nd, 4, 4))
+    ir, nf = in_range.reshape((1, n)), normal.reshape((1, n))
+    _outputs_rows(phi.reshape((1, n)), T.reshape((1, mt)), st, J, H, X, L, l0, P, holes.reshape((1, mt, n, 2, 3)),
+                  lengths.reshape((1, mt)), forces.reshape((1, n, 3)), moments.reshape((1, n, 3)), nf,
+                  tangential.reshape((1, n)), friction.reshape((1, n)), ir)
+    return _trust_rows(P, D, pairs, S, st, ir, nf, clear.reshape(1), flags.reshape((1, nd + 2)))
+
 _JIT = {}
 
 
@@ -213,6 +233,9 @@ def _compiled(name):
             g["_trust_rows"] = _compiled("_trust_rows")
         if name == "_outputs_one":
             g["_outputs_rows"] = _compiled("_outputs_rows")
+        if name == "_every_one":
+            g["_outputs_rows"] = _compiled("_outputs_rows")
+            g["_trust_rows"] = _compiled("_trust_rows")
         if name == "_clearance_rows":  # the helpers it calls, compiled into its globals
             for h in ("_face", "_turn", "_support", "_min_norm", "_seg_distance", "_facing_faces"):
                 g[h] = numba.njit(cache=True, nogil=True, error_model="numpy")(getattr(g[h], "py_func", g[h]))
@@ -300,6 +323,60 @@ def outputs_batch(manipulator, joint_angles, tensions, status, skip=()):
             for f in [pool.submit(run, a, e) for a, e in zip(edges[:-1], edges[1:])]:
                 f.result()
     return {name: o.reshape(batch + o.shape[1:]) for name, o in zip(NAMES, flat) if o is not None}
+
+
+
+def every_one(manipulator, joint_angles, tensions, status):
+    """Every output of :func:`outputs_batch` and the trust checks of one row (no batch axis) in one compiled
+    call (:func:`_every_one`), for a manipulator :func:`supported` serves.
+
+    Returns
+    -------
+    tuple
+        The outputs of :data:`NAMES` in that order (arrays without the batch axis), the clearance (0-d, m),
+        collides and feasible (``numpy.bool_``), the colliding disks ``(n_disks,)`` bool and the number of
+        overlapping pairs: where it is not 0 the clearance, collides and disks are not final (the numpy EPA of
+        ``vnlkit._feasibility.collision`` gives them; see ``vnlkit._feasibility.trust_rows``).
+
+    Examples
+    --------
+    >>> import numpy as np, vnlkit
+    >>> m = vnlkit.load("paper-1")
+    >>> out = every_one(m, np.zeros(9), np.array([1.0, 1.0]), 0)
+    >>> round(float(out[0][1, 2, 3]) * 1e3, 6), bool(out[10]), out[-1]
+    (18.0, True, 0)
+    """
+    m = manipulator
+    args = m.__dict__.get("_kernel_cache", _NONE).get("every_one")
+    if args is None:
+        from ._feasibility import _disk_table
+
+        m.__dict__.setdefault("_kernel_cache", {})["every_one"] = args = [
+            _compiled("_every_one"), (*_constants(m), *_disk_table(m), _SUBSETS), m.n_disks, None]
+    kernel, consts, nd, entry = args
+    n, mt = nd - 1, consts[2].shape[0]
+    out = (np.empty((nd, 4, 4)), np.empty((mt, n, 2, 3)), np.empty(mt), np.empty((n, 3)), np.empty((n, 3)),
+           np.empty(n), np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_), np.empty(()))
+    flags = np.empty(nd + 2, dtype=np.bool_)
+    phi, T = joint_angles, tensions
+    if not (phi.dtype == _F8 and phi.flags.carray):
+        phi = _c(phi, np.float64)
+    if not (T.dtype == _F8 and T.flags.carray):
+        T = _c(T, np.float64)
+    if entry is not None and phi.ndim == 1 and T.ndim == 1:  # the compiled entry itself: no type dispatch
+        hits = entry(phi, T, int(status), *consts, *out, flags)
+    else:
+        call = (phi, T, int(status), *consts, *out, flags)
+        hits = kernel(*call)
+        if phi.ndim == 1 and T.ndim == 1:  # (the signature every later call has: its entry, typed once)
+            import numba
+
+            args[3] = kernel.overloads[tuple(numba.typeof(a) for a in call)].entry_point
+    return out + (flags[nd], flags[nd + 1], flags[:nd], hits)
+
+
+_NONE = {}
+_F8 = np.dtype(np.float64)
 
 
 _CHUNK = 4096  # rows of the scratch arrays of outputs not kept
