@@ -240,3 +240,33 @@ def test_compiled_support_is_the_references_where_the_face_ruling_is_the_answer(
             got = np.array(sup(D, i, R, o, *d, np.zeros(3)))
             ref = F._support(Dk, np.array([i]), R[None], o[None], d[None])[0]
             assert float(d @ got) == pytest.approx(float(d @ ref), abs=1e-15), (i, side, b)
+
+
+def test_a_single_rows_outputs_and_trust_checks_come_from_one_call_and_equal_the_batch_paths():
+    """One row (no batch axis): the first read of any output fills the outputs and the clearance, collides,
+    feasible of ``_every_one`` at once; they equal the batch paths' row (``outputs_batch`` and ``trust_rows``,
+    themselves checked against numpy above) to the bit (a bad single row raises: only good rows).  Where a pair overlaps
+    (paper-1 at (3, 1) N, disks 0 and 9: test_feasibility) the trust checks come from the numpy EPA, as a
+    batch's do."""
+    from vnlkit import _kernels_outputs as K
+
+    for name, rows in (("paper-6", _rows(vnlkit.load("paper-6"), rows=8)), ("paper-1", [[3.0, 1.0], [2.5, 1.0]])):
+        m = vnlkit.load(name)
+        batch = vnlkit.solve(m, rows)
+        for b, row in enumerate(np.asarray(rows, float)):
+            if batch.status[b]:
+                continue
+            one = vnlkit.solve(m, row)
+            one.tendon_lengths  # any output: all of them, and the trust checks where no pair overlaps
+            stored = {"clearance", "collides", "feasible"} <= one.__dict__.keys()
+            assert stored == (name == "paper-6" or b == 1), (name, b)
+            for key in K.NAMES + ("clearance", "collides", "feasible"):
+                np.testing.assert_array_equal(getattr(one, key), getattr(batch, key)[b], err_msg=f"{name} {b} {key}")
+            assert F.colliding_disks(one) == F.colliding_disks(batch, (b,))
+            assert np.shape(one.clearance) == () and isinstance(one.feasible, np.bool_)
+    assert F.colliding_disks(vnlkit.solve("paper-1", [3.0, 1.0])) == (0, 9)
+    # read-only or strided single rows: converted, the one signature kept
+    T = np.broadcast_to(np.array([1.0, 2.0, 1.0, 0.5, 1.0, 2.0, 0.3, 1.0, 9.0]), (2, 9))[0, :8]
+    vnlkit.solve("paper-6", T).feasible
+    vnlkit.solve("paper-6", np.array([1.0, 2.0, 1.0, 0.5, 1.0, 2.0, 0.3, 1.0] * 2)[::2]).disk_poses
+    assert len(K._compiled("_every_one").signatures) == 1
