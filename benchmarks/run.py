@@ -326,7 +326,8 @@ def bench_every_output(m, quick):
 
             read(one)
             read(T[:2])
-            single = _best_cpu(lambda: read(one), 2 if quick else 5, 2 if quick else 200)
+            # (best of 15 short repeats: on a shared machine a repeat is often slowed by a neighbour throughout)
+            single = _best_cpu(lambda: read(one), 2 if quick else 15, 2 if quick else 200)
             batch = _best_cpu(lambda: read(T), 2 if quick else 5, 1) / len(T)
             out.update({f"{key}_single_s": single, f"ratio_{key}_single": single / forward,
                         f"{key}_per_row_s": batch, f"ratio_{key}_per_row": batch / fwd_batch,
