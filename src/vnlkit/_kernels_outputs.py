@@ -343,8 +343,8 @@ def every_one(manipulator, joint_angles, tensions, status):
     >>> import numpy as np, vnlkit
     >>> m = vnlkit.load("paper-1")
     >>> out = every_one(m, np.zeros(9), np.array([1.0, 1.0]), 0)
-    >>> round(float(out[0][1, 2, 3]) * 1e3, 6), bool(out[10]), out[-1]
-    (18.0, True, 0)
+    >>> round(float(out[0][1, 2, 3]) * 1e3, 6), bool(out[10]), bool(out[11]), out[-1]  # collides, feasible
+    (18.0, False, True, 0)
     """
     m = manipulator
     args = m.__dict__.get("_kernel_cache", _NONE).get("every_one")
