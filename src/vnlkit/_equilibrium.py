@@ -110,7 +110,8 @@ class Equilibrium:
         installed, or (a contact output, ``contact``) contacts the solver gave.
 
         The first call fills every output at once, stored as the cached properties' values so that later
-        reads are attribute look-ups; for a batch too large for all of them (``OUTPUT_BUDGET``) it keeps only
+        reads are attribute look-ups (a single row: the trust checks too, in the same compiled call,
+        :meth:`_every_one`); for a batch too large for all of them (``OUTPUT_BUDGET``) it keeps only
         the large output asked for (disk poses or hole positions) beside the small ones.
         """
         if contact and self._contacts is not None:
