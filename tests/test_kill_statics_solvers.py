@@ -28,6 +28,7 @@ from vnlkit import _batch_numpy, _kernels, _kernels_faces, _statics
 from vnlkit._statics import closed_form_angles, decoupled_angles, recursion
 
 from conftest import random_manipulator
+from test_kill_frictionless import _faces_manipulator  # three joints of unequal circles and ellipses, three tendons
 
 
 def _closed_form_by_hand(m, T):
@@ -97,18 +98,6 @@ def test_closed_form_kernel_option_picks_the_compiled_pass_or_the_numpy_one(monk
     for kw in ({}, {"kernel": "numpy"}):
         np.testing.assert_allclose(closed_form_angles(m, Ti, **kw), _closed_form_by_hand(m, Ti), rtol=0, atol=1e-13)
     assert (len(compiled), len(numpy)) == (2, 2)
-
-
-def _faces_manipulator():
-    """Three joints of unequal circles and ellipses, every joint crossed by three tendons (the compiled faces
-    kernel serves it)."""
-    m = random_manipulator(np.random.default_rng(5), n_joints=3, n_tendons=3)
-    c = float(m.disk_radii.max())
-    faces = [(Circle(1.1 * c), Circle(1.6 * c)), (Ellipse(1.15 * c, 0.8 * c), Circle(1.3 * c)),
-             (Ellipse(1.2 * c, 1.1 * c), Ellipse(1.1 * c, 1.4 * c))]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", vnlkit.GeometryWarning)
-        return m.replace(faces=faces, disk_lengths=m.disk_lengths + 2 * c, tendon_end_disks=np.full(3, 3))
 
 
 def test_decoupled_uses_the_compiled_kernel_only_for_the_default_options(monkeypatch):
