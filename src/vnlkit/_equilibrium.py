@@ -139,7 +139,8 @@ class Equilibrium:
         """A single row's outputs and trust checks from one compiled call (:func:`vnlkit._kernels_outputs.every_one`),
         stored at once as the cached properties' values (the trust checks where no pair overlaps: else
         :meth:`_trust` gives them, with the numpy EPA's depth)."""
-        res = _kernels_outputs.every_one(self.manipulator, self.joint_angles, self.tensions, self.status)
+        res = _kernels_outputs.every_one(self.manipulator, self.joint_angles, self.tensions, self.status,
+                                         _feasibility._disk_table(self.manipulator))
         d = self.__dict__
         done = d["_kernel_outputs"] = dict(zip(_kernels_outputs.NAMES, res))
         if d.keys().isdisjoint(done):
