@@ -244,9 +244,11 @@ def test_sinh_and_cosh_ratios():
 
     x = np.array([0.0, 0.3, 1.7, 4.0])
     z = 4.0
-    np.testing.assert_allclose(_sinh_ratio(x, z), np.sinh(x) / np.sinh(z), rtol=1e-14, atol=0)
-    np.testing.assert_allclose(_cosh_ratio(x, z), np.cosh(x) / np.sinh(z), rtol=1e-14, atol=0)
-    assert float(_sinh_ratio(np.array(900.0), 1000.0)) == pytest.approx(math.exp(-100.0), rel=1e-13, abs=0)
+    den = 1 - math.exp(-2 * z)  # the interval's denominator, as Profile keeps it
+    np.testing.assert_allclose(_sinh_ratio(x, z, den), np.sinh(x) / np.sinh(z), rtol=1e-14, atol=0)
+    np.testing.assert_allclose(_cosh_ratio(x, z, den), np.cosh(x) / np.sinh(z), rtol=1e-14, atol=0)
+    assert float(_sinh_ratio(np.array(900.0), 1000.0, 1 - math.exp(-2000.0))) == pytest.approx(math.exp(-100.0),
+                                                                                           rel=1e-13, abs=0)
 
 
 # uneven knots (a cubic spline, p = 0: sampled from the ellipse 7 x 5 mm) and points that need a tension
@@ -431,3 +433,25 @@ def test_a_bad_face_size_in_a_file_is_reported_in_the_keys_millimetres():
         with pytest.raises(vnlkit.GeometryError) as info:
             face_from_mapping(t, "joints[1].upper_face")
         assert str(info.value) == f"joints[1].upper_face: {want}"
+
+
+# TENSE with a knot 1e-4 mm after its second point (on a slope between its neighbours' secants): that interval
+# takes the cubic formula (p dx < 1e-3) and the others the tension one -- both in one array
+MIXED = TENSE[:2] + [[1e-3 + 1e-7, 2e-5 + 1e-7 * 0.03]] + TENSE[2:]
+
+
+@pytest.mark.parametrize("pts", [CUBIC, TENSE, MIXED], ids=["cubic", "tension", "mixed"])
+def test_profile_on_an_array_is_the_profile_at_each_point(pts):
+    # batch against a loop: eval and depth of an array (any shape, points on several intervals at once) give,
+    # bit for bit, the numbers of one point at a time
+    f = Profile(pts)
+    if pts is MIXED:  # the case is what it says: one interval of each formula
+        pd = f._p * np.diff(f._y)
+        assert (pd < 1e-3).sum() == 1 and (pd >= 1e-3).sum() == len(pts) - 2
+    y = np.linspace(0.0, f.half_width, 42).reshape(6, 7)
+    one = [[f.eval(np.array(v)) for v in row] for row in y]
+    for q, arr in enumerate(f.eval(y)):
+        assert arr.shape == (6, 7)
+        np.testing.assert_array_equal(arr, [[o[q] for o in row] for row in one])
+    np.testing.assert_array_equal(f.depth(-y), [[f.depth(np.array(v)) for v in row] for row in y])
+    assert f.eval(np.array(1e-3)).__len__() == 4 and np.ndim(f.eval(np.array(1e-3))[3]) == 0

@@ -205,14 +205,14 @@ def _tension_coeffs(dx, p):
     return (1 + q) / ((1 - q) * p) - 1 / (p * z), 1 / (p * z) - 2 * math.exp(-z) / ((1 - q) * p)
 
 
-def _sinh_ratio(x, z):
-    """``sinh(x) / sinh(z)`` for ``0 <= x <= z`` without overflow."""
-    return np.exp(x - z) * (1 - np.exp(-2 * x)) / (1 - math.exp(-2 * z))
+def _sinh_ratio(x, z, den):
+    """``sinh(x) / sinh(z)`` for ``0 <= x <= z`` without overflow; ``den = 1 - exp(-2 z)``."""
+    return np.exp(x - z) * (1 - np.exp(-2 * x)) / den
 
 
-def _cosh_ratio(x, z):
-    """``cosh(x) / sinh(z)`` for ``0 <= x <= z`` without overflow."""
-    return np.exp(x - z) * (1 + np.exp(-2 * x)) / (1 - math.exp(-2 * z))
+def _cosh_ratio(x, z, den):
+    """``cosh(x) / sinh(z)`` for ``0 <= x <= z`` without overflow; ``den = 1 - exp(-2 z)``."""
+    return np.exp(x - z) * (1 + np.exp(-2 * x)) / den
 
 
 @dataclass(frozen=True, eq=False)
@@ -234,6 +234,7 @@ class Profile(Face):
     _M: np.ndarray = field(init=False, repr=False)
     _p: float = field(init=False, repr=False)
     _s: np.ndarray = field(init=False, repr=False)
+    _sinh_den: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
         try:
@@ -276,6 +277,8 @@ class Profile(Face):
         object.__setattr__(self, "_h", h)
         object.__setattr__(self, "_M", M)
         object.__setattr__(self, "_p", p)
+        # 1 - exp(-2 p d) of every interval, the denominator of its sinh and cosh ratios (math.exp, as a scalar)
+        object.__setattr__(self, "_sinh_den", np.array([1 - math.exp(-2 * (p * d)) for d in dy]))
         # cumulative arc length at the knots
         s = np.zeros_like(y)
         for i in range(len(dy)):
@@ -306,7 +309,13 @@ class Profile(Face):
         return solve_banded((1, 1), ab, rhs)
 
     def _local(self, i, y):
-        """h, h', h'' on interval i at y (arrays)."""
+        """h, h', h'' at y (arrays) on interval i: an index, or an array of indices broadcast with y.
+
+        Every element takes the formula of its own interval (the cubic spline where ``p d < 1e-3``), so an
+        array of indices gives, element by element, the numbers of the scalar ones (one call per eval
+        instead of one per interval: the cost of the numpy general-face path is these calls).
+        """
+        i = np.asarray(i)
         y0, y1 = self._y[i], self._y[i + 1]
         d = y1 - y0
         h0, h1 = self._h[i], self._h[i + 1]
@@ -314,26 +323,47 @@ class Profile(Face):
         p = self._p
         a, b = y1 - y, y - y0
         delta = (h1 - h0) / d
-        if p * d < 1e-3:  # cubic spline
+        if p == 0.0:  # a cubic spline everywhere (most faces)
+            return self._local_formula(True, i, y0, d, h0, h1, M0, M1, a, b, delta)
+        cubic = p * d < 1e-3
+        if i.ndim == 0:
+            return self._local_formula(bool(cubic), i, y0, d, h0, h1, M0, M1, a, b, delta)
+        if not cubic.any() or cubic.all():
+            return self._local_formula(bool(cubic.flat[0]), i, y0, d, h0, h1, M0, M1, a, b, delta)
+        shape = np.broadcast(a, i).shape
+        out = [np.empty(shape) for _ in range(3)]
+        cubic = np.broadcast_to(cubic, shape)
+        for which in (True, False):
+            sel = cubic == which
+            args = [np.broadcast_to(v, shape)[sel] for v in (i, y0, d, h0, h1, M0, M1, a, b, delta)]
+            for o, v in zip(out, self._local_formula(which, *args)):
+                o[sel] = v
+        return tuple(out)
+
+    def _local_formula(self, cubic, i, y0, d, h0, h1, M0, M1, a, b, delta):
+        p = self._p
+        if cubic:  # cubic spline
             hh = M0 * a ** 3 / (6 * d) + M1 * b ** 3 / (6 * d) + (h0 - M0 * d * d / 6) * a / d \
                 + (h1 - M1 * d * d / 6) * b / d
             d1 = -M0 * a * a / (2 * d) + M1 * b * b / (2 * d) + delta - (M1 - M0) * d / 6
             d2 = (M0 * a + M1 * b) / d
             return hh, d1, d2
         z = p * d
-        sa, sb = _sinh_ratio(p * a, z), _sinh_ratio(p * b, z)
+        den = self._sinh_den[i]  # 1 - exp(-2 z) of the interval
+        sa, sb = _sinh_ratio(p * a, z, den), _sinh_ratio(p * b, z, den)
         hh = (M0 * sa + M1 * sb) / (p * p) + (h0 - M0 / p ** 2) * a / d + (h1 - M1 / p ** 2) * b / d
-        d1 = (-M0 * _cosh_ratio(p * a, z) + M1 * _cosh_ratio(p * b, z)) / p + delta - (M1 - M0) / (p * p * d)
+        d1 = (-M0 * _cosh_ratio(p * a, z, den) + M1 * _cosh_ratio(p * b, z, den)) / p + delta - (M1 - M0) / (p * p * d)
         d2 = M0 * sa + M1 * sb
         return hh, d1, d2
 
     def _arc_in(self, i, ya, yb):
+        """Arc length from ``ya`` to ``yb`` on interval ``i`` (an index or an array broadcast with them)."""
         x, w = _gauss(24)
         ya = np.asarray(ya, float)
         yb = np.asarray(yb, float)
         half = (yb - ya) / 2
         yy = (ya + yb)[..., None] / 2 + half[..., None] * x
-        _, d1, _ = self._local(i, yy)
+        _, d1, _ = self._local(np.asarray(i)[..., None], yy)
         return np.sum(w * np.sqrt(1 + d1 * d1), axis=-1) * half
 
     @property
@@ -344,29 +374,20 @@ class Profile(Face):
     def apex_radius(self):
         return 1.0 / self._M[0] if self._M[0] > 0 else math.inf
 
+    def _interval(self, y):
+        return np.clip(np.searchsorted(self._y, y, side="right") - 1, 0, self._y.size - 2)
+
     def eval(self, y):
         y = np.asarray(y, float)
-        idx = np.clip(np.searchsorted(self._y, y, side="right") - 1, 0, self._y.size - 2)
-        h = np.empty_like(y)
-        h1 = np.empty_like(y)
-        h2 = np.empty_like(y)
-        s = np.empty_like(y)
-        for i in np.unique(idx):
-            sel = idx == i
-            yy = y[sel]
-            h[sel], h1[sel], h2[sel] = self._local(i, yy)
-            s[sel] = self._s[i] + self._arc_in(i, np.full(yy.shape, self._y[i]), yy)
-        return h, h1, h2, s
+        idx = self._interval(y)
+        out = (*self._local(idx, y), self._s[idx] + self._arc_in(idx, self._y[idx], y))
+        return out if y.ndim else tuple(np.asarray(v, float) for v in out)
 
     def depth(self, y):
         """Depth ``h(|y|)`` (the edge's depth beyond the last point), without the arc lengths ``eval`` computes."""
         y = np.minimum(np.abs(np.asarray(y, float)), self.half_width)
-        idx = np.clip(np.searchsorted(self._y, y, side="right") - 1, 0, self._y.size - 2)
-        h = np.empty_like(y)
-        for i in np.unique(idx):
-            sel = idx == i
-            h[sel] = self._local(i, y[sel])[0]
-        return h
+        h = self._local(self._interval(y), y)[0]
+        return h if y.ndim else np.asarray(h, float)
 
     def mapping(self):
         return {"points_mm": [[_mm(a), _mm(b)] for a, b in self.points]}

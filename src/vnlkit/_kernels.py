@@ -31,6 +31,18 @@ __all__ = ["AVAILABLE", "closed_form_batch", "loaded_constants", "constants", "n
            "tip_inverse", "tip_residual"]
 
 
+def c_array(a, dtype=np.float64):
+    """``a`` as a C-contiguous, writeable array of ``dtype``: the one signature the kernels are compiled for.
+
+    numba compiles a kernel again for every new argument type, and a read-only array (a manipulator's
+    fields are read-only) or a strided one is a different type from a plain one: passing every array
+    argument through here keeps one compiled version of each kernel (a copy only when ``a`` is read-only,
+    strided or of another dtype).
+    """
+    a = np.ascontiguousarray(a, dtype=dtype)
+    return a if a.flags.writeable else a.copy()
+
+
 def constants(manipulator):
     """Per-manipulator arrays the kernels read (cached on the manipulator).
 
@@ -275,6 +287,7 @@ def closed_form_batch(manipulator, T2):
     """
     C, L = constants(manipulator)
     X = crossing_lists(manipulator)
+    T2 = c_array(T2)
     B = T2.shape[0]
     n = manipulator.n_joints
     phi = np.empty((B, n))
@@ -590,6 +603,5 @@ def tip_residual(manipulator, T, p_target, R_target=None, length=1.0):
     r = np.empty(k)
     J = np.empty((k, manipulator.n_tendons))
     Rt = np.ascontiguousarray(R_target, dtype=np.float64) if use_R else np.eye(3)
-    ok, _ = _compiled("_tip_eval")(np.ascontiguousarray(T, dtype=np.float64), C, L,
-                                   np.ascontiguousarray(p_target, dtype=np.float64), Rt, use_R, float(length), r, J)
+    ok, _ = _compiled("_tip_eval")(c_array(T), C, L, c_array(p_target), Rt, use_R, float(length), r, J)
     return ok, r, J

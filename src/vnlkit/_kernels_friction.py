@@ -194,15 +194,14 @@ def branch_batch(m, T2, mu, ms=None):
     mu, or None for the directions of monotone loading.
     """
     K3, jt, L = _packed(m)
-    if not T2.flags.c_contiguous:
-        T2 = np.ascontiguousarray(T2)
+    T2, c_ = _kernels.c_array(T2), _kernels.c_array
     B, mt = T2.shape
     n = m.n_joints
     out = np.empty((B, 17 + n + mt * n + n * n + mt))
     mode = 1 if ms is None else 0
-    ms_in = np.zeros((1, mt)) if ms is None else np.ascontiguousarray(ms, dtype=np.float64)
+    ms_in = np.zeros((1, mt)) if ms is None else c_(ms)
     fn = _JIT.get("_branch_rows") or _compiled("_branch_rows")
-    fn(T2, ms_in, mu if mu.flags.c_contiguous else np.ascontiguousarray(mu), mode, K3, jt, L, out)
+    fn(T2, ms_in, c_(mu), mode, K3, jt, L, out)
     a = 1 + n
     phi = out[:, 1:a]  # (views of one buffer)
     pose = out[:, a:a + 16].reshape(B, 4, 4)
@@ -450,14 +449,13 @@ def displacement_batch(m, c2, k, tol=1e-13, max_iter=100):
     """``(phi (B, n), pose (B, 4, 4), T (B, m), status (B,), iterations (B,), residual (B,))`` for rows of
     ``c = T0/k + delta`` (``(B, m)``; non-finite rows skipped, status 1)."""
     K3, jt, L = _packed(m)
-    if not c2.flags.c_contiguous:
-        c2 = np.ascontiguousarray(c2)
+    c2 = _kernels.c_array(c2)
     B, mt = c2.shape
     n = m.n_joints
     out = np.empty((B, 19 + n + mt))
     out[:, 0] = ~np.isfinite(c2).all(axis=-1)
     fn = _JIT.get("_displacement_rows") or _compiled("_displacement_rows")
-    fn(c2, k if k.flags.c_contiguous else np.ascontiguousarray(k), float(tol), int(max_iter), K3, jt, L, out)
+    fn(c2, _kernels.c_array(k), float(tol), int(max_iter), K3, jt, L, out)
     return (out[:, 3:3 + n], out[:, 3 + n:19 + n].reshape(B, 4, 4), out[:, 19 + n:], out[:, 0].astype(np.int8),
             out[:, 1].astype(np.int64), out[:, 2])
 
@@ -797,14 +795,14 @@ def path_step(m, x0, T, mu, eta, ell_p, D_p, tol, max_iter, k=None, c=None, scal
     D = np.empty((mt, n))
     Tact = np.empty(mt)
     elastic = k is not None
-    Tin = np.zeros(mt) if T is None else np.asarray(T, dtype=np.float64)
-    kel = np.zeros(mt) if k is None else np.asarray(k, dtype=np.float64)
-    cel = np.zeros(mt) if c is None else np.asarray(c, dtype=np.float64)
+    c_ = _kernels.c_array  # one signature: a read-only argument would compile the kernel again
+    Tin = np.zeros(mt) if T is None else c_(T)
+    kel = np.zeros(mt) if k is None else c_(k)
+    cel = np.zeros(mt) if c is None else c_(c)
     cc = 1.0 / float(np.max(m.tendon_offsets))
-    conv, it, res = _compiled("_path_solve")(x, Tin, elastic, kel, cel, np.asarray(mu, dtype=np.float64), float(eta),
-                                             cc, float(scale), np.ascontiguousarray(ell_p, dtype=np.float64),
-                                             np.ascontiguousarray(D_p, dtype=np.float64), float(tol), int(max_iter),
-                                             Y, H, X, tcur, ell, state, D, Tact)
+    conv, it, res = _compiled("_path_solve")(x, Tin, elastic, kel, cel, c_(mu), float(eta), cc, float(scale),
+                                             c_(ell_p), c_(D_p), float(tol), int(max_iter), Y, H, X, tcur, ell,
+                                             state, D, Tact)
     return x, bool(conv), int(it), float(res), tcur, ell, state, D, Tact
 
 

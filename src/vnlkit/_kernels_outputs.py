@@ -49,11 +49,7 @@ def supported(manipulator) -> bool:
     return ok
 
 
-def _c(a, dtype):
-    """``a`` as a C-contiguous, writeable array of ``dtype``: the one signature the kernels are compiled for
-    (a read-only or strided argument would compile them again)."""
-    a = np.ascontiguousarray(a, dtype=dtype)
-    return a if a.flags.writeable else a.copy()
+_c = _kernels.c_array  # C-contiguous and writeable: the one signature the kernels are compiled for
 
 
 def _constants(m):
