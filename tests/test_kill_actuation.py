@@ -142,3 +142,190 @@ def test_round_off_slack_under_zero_loads_is_the_load_free_rule():
         res = vnlkit.solve_displacements(m, D[None], loads=vnlkit.Loads(), kernel=kernel)
         assert res.status.tolist() == [Status.SLACK_JOINT]
         assert (res.tensions[0] == 0).all() and res.slack[0].all()
+
+
+# ------------------------------------------------------------------- the numpy Newton's safeguards (non-convex)
+def tip_energy(m, k, T0, delta, phi, force):
+    """docs/model.md section 7: ``sum k/2 max(0, T0/k + delta + dl(phi))^2 - f . p_tip``, ``phi`` (N, n)."""
+    e = T0 / k + delta + vnlkit.tendon_length_changes(m, phi)
+    return 0.5 * np.sum(k * np.maximum(e, 0.0) ** 2, axis=-1) - vnlkit.tip_pose(m, phi)[..., :3, 3] @ force
+
+
+def test_a_compressed_soft_column_buckles_to_the_energy_minimum_through_the_safeguards():
+    # an upright column of 2 joints pushed down at its tip (1.5 N, past its buckling load: the straight pose is a
+    # saddle) and a little sideways: Newton from straight meets Hessians that are not positive definite (the
+    # shift), steps longer than 0.25 rad (the cap) and a step that raises U (the line search); the answer is
+    # the energy's lowest minimum, found here by scipy from 3 starts (the mirror-image minimum is higher)
+    from scipy import optimize
+
+    m = planar(2, T0=0.5)
+    k, T0, delta = np.full(2, 2e3), np.full(2, 0.5), np.zeros(2)
+    force = np.array([0.0, 0.005, -1.5])
+    res = vnlkit.solve_displacements(m, delta, loads=vnlkit.Loads(tip_force=tuple(force)))
+    assert int(res.status) == Status.OK and res.converged and res.stable
+
+    def f(x):
+        return float(tip_energy(m, k, T0, delta, x[None], force)[0])
+
+    def jac(x, h=1e-5):  # central differences, all 4 points in one call
+        P = x + h * np.concatenate([np.eye(2), -np.eye(2)])
+        U = tip_energy(m, k, T0, delta, P, force)
+        return (U[:2] - U[2:]) / (2 * h)
+
+    best = min((optimize.minimize(f, x0, jac=jac, method="BFGS", options=dict(gtol=1e-9)) for x0 in
+                (np.zeros(2), np.array([-0.4, 0.4]), np.array([0.4, -0.4]))), key=lambda r: r.fun)
+    np.testing.assert_allclose(res.joint_angles, best.x, rtol=0, atol=1e-6)
+    assert f(res.joint_angles) <= best.fun + 1e-12
+    np.testing.assert_allclose(res.tensions, law(k, T0, delta, m, res.joint_angles), rtol=1e-12)
+    assert abs(res.joint_angles[0]) > 0.4  # (25 deg: far from straight)
+    # a batch row is solved as it is alone (its own shift, step cap, line search and iteration count)
+    D = np.array([[0.0, 0.0], [3e-4, -1e-4], [0.0, 5e-4]])  # (the last one buckles the other way)
+    batch = vnlkit.solve_displacements(m, D, loads=vnlkit.Loads(tip_force=tuple(force)))
+    for i, one in enumerate([res] + [vnlkit.solve_displacements(m, d, loads=vnlkit.Loads(tip_force=tuple(force)))
+                                     for d in D[1:]]):
+        np.testing.assert_array_equal(batch.joint_angles[i], one.joint_angles)
+        assert batch.iterations[i] == one.iterations and batch.status[i] == Status.OK
+    assert batch.joint_angles[2, 0] > 0.3
+
+
+def test_an_exact_axial_push_past_buckling_stays_straight_and_is_flagged_unstable():
+    # the same column pushed exactly along its axis: by symmetry the gradient is 0 at straight for every load,
+    # so Newton cannot leave it; the continuation refuses the unstable landing until its step reaches
+    # `min_step` and then accepts it, flagged: `.stable` False, `.min_eigenvalue` the smallest eigenvalue of the
+    # energy's Hessian at straight (finite differences here, h = 1e-4, error ~1e-7 relative)
+    m = planar(3, T0=0.5)
+    k, T0, delta = np.full(2, 2e3), np.full(2, 0.5), np.zeros(2)
+    force = np.array([0.0, 0.0, -2.0])
+    res = vnlkit.solve_displacements(m, delta, loads=vnlkit.Loads(tip_force=tuple(force)))
+    assert int(res.status) == Status.OK and res.converged
+    np.testing.assert_array_equal(res.joint_angles, np.zeros(3))
+    h, E = 1e-4, np.eye(3)
+    P = np.array([[s * h * E[i] + t * h * E[j] for s, t in ((1, 1), (1, -1), (-1, 1), (-1, -1))]
+                  for i in range(3) for j in range(3)])
+    U = tip_energy(m, k, T0, delta, P.reshape(-1, 3), force).reshape(3, 3, 4)
+    H = (U[..., 0] - U[..., 1] - U[..., 2] + U[..., 3]) / (4 * h * h)
+    lam = np.linalg.eigvalsh(H)[0]
+    assert lam < 0 and not res.stable
+    assert float(res.min_eigenvalue) == pytest.approx(lam, rel=1e-5)
+    # below the buckling load the same push leaves the straight column stable
+    low = vnlkit.solve_displacements(m, delta, loads=vnlkit.Loads(tip_force=(0.0, 0.0, -0.2)))
+    assert int(low.status) == Status.OK and low.stable
+
+
+def test_iterations_are_the_newton_steps_taken():
+    # one joint, tendon 0 pulled in 1 mm: Newton on the energy from straight (here with finite-difference
+    # derivatives of the world path's energy) has residuals r0 = 7e-3, r1 = 1.8e-5, r2 = 1.9e-10 N m; a tolerance
+    # between r_{i-1} and r_i takes i steps (the pretension state is straight: no steps there)
+    m = planar(1)
+    k, T0, delta = np.full(2, 2e3), np.full(2, 1.0), np.array([1e-3, 0.0])
+
+    def U(p):
+        return float(tip_energy(m, k, T0, delta, np.array([[p]]), np.zeros(3))[0])
+
+    def dU(p, h=1e-4):
+        return (U(p - 2 * h) - 8 * U(p - h) + 8 * U(p + h) - U(p + 2 * h)) / (12 * h)
+
+    x, r = 0.0, []
+    for _ in range(3):
+        g = dU(x)
+        r.append(abs(g))
+        x -= g / ((dU(x + 1e-5) - dU(x - 1e-5)) / 2e-5)
+    assert r[0] > 100 * r[1] and r[1] > 100 * r[2]  # quadratic convergence: the tolerances below are clear
+    for i in (1, 2):
+        res = vnlkit.solve_displacements(m, delta, kernel="numpy", tol=float(np.sqrt(r[i - 1] * r[i])))
+        assert res.iterations == i and res.converged
+        np.testing.assert_allclose(res.joint_angles, [x], atol=1e-8)
+
+
+# --------------------------------------------------------------------------------------------- solve_path
+def test_solve_path_passes_every_option_on_to_the_path_solver():
+    # vnlkit.solve_path (in _actuation) forwards a tension path to the path solver (vnlkit._friction.solve_path):
+    # called directly with the same option it gives the same numbers to the bit; each option changes the path
+    # (this loading and partial unloading of a pair with friction sticks and slides: the compliance shows)
+    import inspect
+
+    from vnlkit import _friction
+
+    m = planar(2)
+    T = np.array([[1.0, 1.0], [2.0, 1.0], [3.0, 1.0], [2.6, 1.0], [2.0, 1.2]])
+    base = vnlkit.solve_path(m, T, friction=0.2)
+    for opt in (dict(loads=vnlkit.Loads(tip_force=(0.0, 0.01, 0.0))), dict(stick_compliance=1e-4), dict(tol=1e-6),
+                dict(kernel="numpy"), dict(max_iter=3)):  # (3 Newton steps: some steps are split, some restarted)
+        a = vnlkit.solve_path(m, T, friction=0.2, **opt)
+        b = _friction.solve_path(m, T, friction=0.2, **opt)
+        np.testing.assert_array_equal(a.joint_angles, b.joint_angles)
+        np.testing.assert_array_equal(a.iterations, b.iterations)
+        assert not (np.array_equal(a.joint_angles, base.joint_angles) and np.array_equal(a.iterations,
+                                                                                          base.iterations)), opt
+    with pytest.raises(vnlkit.SolveError, match="did not converge"):  # one split is not enough with 3 steps
+        vnlkit.solve_path(m, T, friction=0.2, max_iter=3, max_split=1)
+    # no option given: the path solver's own defaults
+    pub, pri = inspect.signature(vnlkit.solve_path).parameters, inspect.signature(_friction.solve_path).parameters
+    for name in ("loads", "friction", "stick_compliance", "tol", "max_iter", "max_split", "stiffnesses",
+                 "pretensions", "kernel"):
+        assert pub[name].default == pri[name].default, name
+
+
+def test_a_displacement_path_takes_the_given_stiffnesses_and_pretensions():
+    # every step's actuator tensions are the law T = max(0, T0 + k (delta + dl(phi))) with the k and T0 given
+    # (docs/model.md section 7; dl from the world path here), not the file's (2 N/mm, 1 N)
+    m = planar(2)
+    D = np.array([[0.0, 0.0], [2e-4, 0.0], [4e-4, -1e-4], [2e-4, 0.0]])
+    k, T0 = np.array([3e3, 1.5e3]), np.array([0.7, 1.3])
+    for kw, (kk, TT) in ((dict(stiffnesses=k), (k, np.ones(2))), (dict(pretensions=T0), (np.full(2, 2e3), T0)),
+                         (dict(stiffnesses=k, pretensions=T0), (k, T0))):
+        res = vnlkit.solve_path(m, displacements=D, friction=0.1, **kw)
+        np.testing.assert_allclose(res.tensions, law(kk, TT, D, m, res.joint_angles), rtol=1e-10, atol=1e-12)
+        np.testing.assert_array_equal(res.stiffnesses, kk)
+        np.testing.assert_array_equal(res.pretensions, TT)
+
+
+# ------------------------------------------------------------------------------ displacements with friction
+def test_friction_with_given_parameters_loads_and_options_of_the_frictionless_start():
+    m = two_segments()
+    d = np.array([3e-4, 1e-4, -1e-4, 0.0])
+    k, T0 = np.array([3e3, 1.5e3, 2.5e3, 800.0]), np.array([0.7, 1.3, 0.9, 0.4])
+    # the given k and T0 make the tensions: the law by hand (docs/model.md section 7, world path), and the same
+    # numbers as a file that has them
+    res = vnlkit.solve_displacements(m, d, friction=0.1, stiffnesses=k, pretensions=T0)
+    assert int(res.status) == Status.OK
+    np.testing.assert_allclose(res.tensions, law(k, T0, d, m, res.joint_angles), rtol=1e-12)
+    np.testing.assert_array_equal(res.stiffnesses, k)
+    np.testing.assert_array_equal(res.pretensions, T0)
+    filed = vnlkit.solve_displacements(m.replace(tendon_stiffnesses=k, tendon_pretensions=T0), d, friction=0.1)
+    np.testing.assert_array_equal(res.joint_angles, filed.joint_angles)
+    # given loads act as the file's, are reported, and change the shape; `Loads()` switches the file's off
+    loads = vnlkit.Loads(tip_force=(0.0, 0.01, 0.0))
+    a = vnlkit.solve_displacements(m, d, loads=loads, friction=0.1)
+    b = vnlkit.solve_displacements(m.replace(loads=loads), d, friction=0.1)
+    free = vnlkit.solve_displacements(m, d, friction=0.1)
+    np.testing.assert_array_equal(a.joint_angles, b.joint_angles)
+    assert a.loads == loads and np.abs(a.joint_angles - free.joint_angles).max() > 1e-3
+    off = vnlkit.solve_displacements(m.replace(loads=loads), d, friction=0.1, loads=vnlkit.Loads())
+    np.testing.assert_array_equal(off.joint_angles, free.joint_angles)
+    # the frictionless start takes the options: where it cannot converge (one Newton step a stage; a continuation
+    # whose first half-step jumps past max_jump with min_step 1/2) neither does the row with friction
+    for opt in (dict(max_iter=1, min_step=0.5), dict(kernel="numpy", max_jump=1e-4, min_step=0.5)):
+        assert vnlkit.solve_displacements(m, d[None], **opt).status.tolist() == [Status.NOT_CONVERGED]
+        assert vnlkit.solve_displacements(m, d[None], friction=0.1, **opt).status.tolist() == [Status.NOT_CONVERGED]
+
+
+def test_friction_batch_rows_slack_nonfinite_and_the_sliding_of_an_unchanged_length():
+    m = two_segments()
+    distal = m.tendon_end_disks == 4
+    d_slack = np.where(distal, -2e-3, 0.0)
+    d_slack[0] = 3e-4  # joints 3-4 slack, 1-2 held by the proximal pair
+    D = np.stack([d_slack, np.array([3e-4, 1e-4, -1e-4, 0.0]), np.array([np.nan, 0.0, 0.0, 0.0])])
+    res = vnlkit.solve_displacements(m, D, friction=0.1)
+    assert res.status.tolist() == [Status.SLACK_JOINT, Status.OK, Status.NONFINITE_DISPLACEMENT]
+    assert np.isnan(res.joint_angles[0, 2:]).all() and (np.abs(res.joint_angles[0, :2]) > 1e-3).all()
+    assert np.isnan(res.joint_angles[2]).all()
+    for i in (0, 1):  # each good row is its own solve
+        one = vnlkit.solve_displacements(m, D[i], friction=0.1)
+        np.testing.assert_array_equal(one.joint_angles, res.joint_angles[i])
+        np.testing.assert_array_equal(one.tensions, res.tensions[i])
+    # the sliding direction from the sign of dl <= 0 (docs: a shortening path is drawn toward the actuator):
+    # at zero displacement the column stays straight, dl = 0 exactly, every tendon slides toward its actuator
+    zero = vnlkit.solve_displacements(m, np.zeros(4), friction=0.1)
+    np.testing.assert_array_equal(zero.tendon_length_changes, np.zeros(4))
+    np.testing.assert_array_equal(zero.sliding, np.ones(4))
