@@ -329,3 +329,40 @@ def test_friction_batch_rows_slack_nonfinite_and_the_sliding_of_an_unchanged_len
     zero = vnlkit.solve_displacements(m, np.zeros(4), friction=0.1)
     np.testing.assert_array_equal(zero.tendon_length_changes, np.zeros(4))
     np.testing.assert_array_equal(zero.sliding, np.ones(4))
+
+
+def test_displacements_for_tip_default_min_tension_and_an_unreachable_target():
+    m = planar(2)
+    pose = vnlkit.tip_pose(m, [-0.1, -0.1])
+    sol = vnlkit.displacements_for_tip(m, pose[:3, 3])  # the default min_tension, 0.1 N (tensions_for_tip's)
+    ref = vnlkit.tensions_for_tip(m, pose[:3, 3])
+    assert sol.tensions.min() == pytest.approx(0.1, abs=1e-12)
+    np.testing.assert_allclose(sol.tensions, ref.tensions, rtol=1e-12)
+    # 5 cm sideways of a pose the pair can reach: not reachable, as tensions_for_tip says, with its error
+    far = pose[:3, 3] + np.array([0.0, 0.05, 0.0])
+    sol, ref = vnlkit.displacements_for_tip(m, far), vnlkit.tensions_for_tip(m, far)
+    assert not ref.reachable and ref.position_error > 0.01
+    assert (sol.reachable, sol.position_error) == (ref.reachable, ref.position_error)
+
+
+def test_a_displacement_path_restarted_from_the_frictionless_shape_is_the_same_path():
+    # with 2 Newton steps a step the last state cannot finish restarts from the frictionless solve at its input
+    # (solve_displacements); the path is the same as with the default 60 (the state after each step is unique
+    # given the one before it), its tensions the law with the k and T0 given (world path here)
+    m = planar(2)
+    D = np.array([[0.0, 0.0], [2e-4, 0.0], [4e-4, -1e-4], [2e-4, 0.0]])
+    k, T0 = np.array([3e3, 1.5e3]), np.array([0.7, 1.3])
+    heavy = m.replace(loads=vnlkit.Loads(tip_force=(0.0, 0.02, 0.0)))  # its loads switched off by `Loads()`
+    for mm, kw in ((m, {}), (m, dict(stiffnesses=k, pretensions=T0)), (heavy, dict(loads=vnlkit.Loads()))):
+        ref = vnlkit.solve_path(mm, displacements=D, friction=0.1, **kw)
+        res = vnlkit.solve_path(mm, displacements=D, friction=0.1, max_iter=2, **kw)
+        np.testing.assert_allclose(res.joint_angles, ref.joint_angles, rtol=0, atol=1e-10)
+        kk, TT = (k, T0) if "stiffnesses" in kw else (np.full(2, 2e3), np.ones(2))
+        np.testing.assert_allclose(res.tensions, law(kk, TT, D, m, res.joint_angles), rtol=1e-10, atol=1e-12)
+    # a non-finite displacement is named by its step and tendon (a path of 3 steps of 2 tendons); a single row
+    # is not a path
+    mk = planar(2)
+    with pytest.raises(vnlkit.ActuationError, match=r"displacements\[2, 1\] is inf"):
+        vnlkit.solve_path(mk, displacements=[[0, 0], [1e-4, 0], [0, np.inf]], friction=0.1)
+    with pytest.raises(vnlkit.ShapeError, match=r"\(n_steps, 2\)"):
+        vnlkit.solve_path(mk, displacements=[np.nan, 0.0], friction=0.1)
