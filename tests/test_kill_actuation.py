@@ -301,6 +301,7 @@ def test_friction_with_given_parameters_loads_and_options_of_the_frictionless_st
     free = vnlkit.solve_displacements(m, d, friction=0.1)
     np.testing.assert_array_equal(a.joint_angles, b.joint_angles)
     assert a.loads == loads and np.abs(a.joint_angles - free.joint_angles).max() > 1e-3
+    assert float(a.residual) < 1e-9  # the reported residual is the balance with the loads
     off = vnlkit.solve_displacements(m.replace(loads=loads), d, friction=0.1, loads=vnlkit.Loads())
     np.testing.assert_array_equal(off.joint_angles, free.joint_angles)
     # the frictionless start takes the options: where it cannot converge (one Newton step a stage; a continuation
@@ -319,7 +320,7 @@ def test_friction_batch_rows_slack_nonfinite_and_the_sliding_of_an_unchanged_len
     res = vnlkit.solve_displacements(m, D, friction=0.1)
     assert res.status.tolist() == [Status.SLACK_JOINT, Status.OK, Status.NONFINITE_DISPLACEMENT]
     assert np.isnan(res.joint_angles[0, 2:]).all() and (np.abs(res.joint_angles[0, :2]) > 1e-3).all()
-    assert np.isnan(res.joint_angles[2]).all()
+    assert np.isnan(res.joint_angles[2]).all() and np.isnan(res.tensions[2]).all()
     for i in (0, 1):  # each good row is its own solve
         one = vnlkit.solve_displacements(m, D[i], friction=0.1)
         np.testing.assert_array_equal(one.joint_angles, res.joint_angles[i])
@@ -329,6 +330,14 @@ def test_friction_batch_rows_slack_nonfinite_and_the_sliding_of_an_unchanged_len
     zero = vnlkit.solve_displacements(m, np.zeros(4), friction=0.1)
     np.testing.assert_array_equal(zero.tendon_length_changes, np.zeros(4))
     np.testing.assert_array_equal(zero.sliding, np.ones(4))
+    # a row the frictionless solve finishes but the friction balance does not (a pair at mu = 1.4 with 2 Newton
+    # steps a stage: the direct step and the ramp in mu both fail): flagged in a batch, an error alone
+    pair, d = planar(2), np.array([1.5e-3, 0.0])
+    assert vnlkit.solve_displacements(pair, d[None], max_iter=2).status.tolist() == [Status.OK]
+    bad = vnlkit.solve_displacements(pair, d[None], friction=1.4, max_iter=2)
+    assert bad.status.tolist() == [Status.NOT_CONVERGED] and np.isnan(bad.joint_angles).all()
+    with pytest.raises(vnlkit.SolveError, match="^the displacement solve with friction did not converge$"):
+        vnlkit.solve_displacements(pair, d, friction=1.4, max_iter=2)
 
 
 def test_displacements_for_tip_default_min_tension_and_an_unreachable_target():
