@@ -308,7 +308,8 @@ def test_friction_with_given_parameters_loads_and_options_of_the_frictionless_st
     # whose first half-step jumps past max_jump with min_step 1/2) neither does the row with friction
     for opt in (dict(max_iter=1, min_step=0.5), dict(kernel="numpy", max_jump=1e-4, min_step=0.5)):
         assert vnlkit.solve_displacements(m, d[None], **opt).status.tolist() == [Status.NOT_CONVERGED]
-        assert vnlkit.solve_displacements(m, d[None], friction=0.1, **opt).status.tolist() == [Status.NOT_CONVERGED]
+        bad = vnlkit.solve_displacements(m, d[None], friction=0.1, **opt)
+        assert bad.status.tolist() == [Status.NOT_CONVERGED] and bad.converged.tolist() == [False]
 
 
 def test_friction_batch_rows_slack_nonfinite_and_the_sliding_of_an_unchanged_length():
@@ -336,6 +337,7 @@ def test_friction_batch_rows_slack_nonfinite_and_the_sliding_of_an_unchanged_len
     assert vnlkit.solve_displacements(pair, d[None], max_iter=2).status.tolist() == [Status.OK]
     bad = vnlkit.solve_displacements(pair, d[None], friction=1.4, max_iter=2)
     assert bad.status.tolist() == [Status.NOT_CONVERGED] and np.isnan(bad.joint_angles).all()
+    assert bad.converged.tolist() == [False]
     with pytest.raises(vnlkit.SolveError, match="^the displacement solve with friction did not converge$"):
         vnlkit.solve_displacements(pair, d, friction=1.4, max_iter=2)
 
@@ -375,3 +377,85 @@ def test_a_displacement_path_restarted_from_the_frictionless_shape_is_the_same_p
         vnlkit.solve_path(mk, displacements=[[0, 0], [1e-4, 0], [0, np.inf]], friction=0.1)
     with pytest.raises(vnlkit.ShapeError, match=r"\(n_steps, 2\)"):
         vnlkit.solve_path(mk, displacements=[np.nan, 0.0], friction=0.1)
+
+
+def test_friction_results_carry_the_solve_and_its_rows():
+    # every field of a displacement result with friction, single and batch: the inputs as given, the solver's
+    # record (a converged row's residual is its balance, per row), the contacts of its own span tensions
+    from vnlkit import _friction
+
+    m = two_segments()
+    distal = m.tendon_end_disks == 4
+    d_slack = np.where(distal, -2e-3, 0.0)
+    d_slack[0] = 3e-4
+    d = np.array([3e-4, 1e-4, -1e-4, 0.0])
+    one = vnlkit.solve_displacements(m, d, friction=0.1)
+    assert one.manipulator is m and one.method == "displacement" and one.loads is None
+    assert one.converged is True and isinstance(one.iterations, int) and one.iterations > 0
+    assert isinstance(one.residual, float) and one.residual < 1e-10
+    assert one.friction is not None and np.all(np.asarray(one.friction) == 0.1)
+    np.testing.assert_array_equal(one.sliding, np.where(vnlkit.tendon_length_changes(m, one.joint_angles) <= 0,
+                                                        1.0, -1.0))
+    np.testing.assert_array_equal(one.displacements, d)
+    np.testing.assert_array_equal(one.stiffnesses, m.tendon_stiffnesses)
+    np.testing.assert_array_equal(one.pretensions, m.tendon_pretensions)
+    f, _ = _friction.span_contact_loads(m, one.span_tensions, one.joint_angles, None)
+    np.testing.assert_allclose(one.contact_forces, f, rtol=1e-12, atol=1e-15)
+    D = np.stack([d_slack, d, np.array([np.nan, 0.0, 0.0, 0.0])])
+    res = vnlkit.solve_displacements(m, D, friction=0.1)
+    assert res.converged.tolist() == [True, True, False]
+    assert res.iterations.shape == (3,) and res.iterations[1] == one.iterations
+    assert res.residual[1] == one.residual and res.residual[0] < 1e-10 and np.isnan(res.residual[2])
+    assert res.slack[0].tolist() == distal.tolist() and not res.slack[2].any()
+    assert [i for i, _ in res.errors()] == [(0,), (2,)]
+    assert res.errors()[0][1].startswith("joint 3 is slack: every tendon crossing it ([1, 3]) went slack")
+
+
+def test_friction_stability_is_the_displacement_controlled_branch_stiffness():
+    # docs/model.md sections 7-8: on a sliding branch the stiffness is d(balance)/d(phi) with the actuator
+    # tensions following the angles (T = T0 + k (delta + dl(phi))). Here from the world geometry of
+    # tests/test_friction.py (`world_moments`: each joint's moment about its contact line, capstans from the
+    # world turns), by central differences (h = 1e-6, error ~1e-11 N m/rad against 2.8e-3)
+    from test_friction import world_moments
+
+    m = two_segments()
+    d = np.array([3e-4, 1e-4, -1e-4, 0.0])
+    k, T0, mu = m.tendon_stiffnesses, m.tendon_pretensions, np.full(4, 0.1)
+    res = vnlkit.solve_displacements(m, d, friction=0.1)
+    phi, s, h = res.joint_angles, res.sliding, 1e-6
+
+    def M(p):
+        return world_moments(m, law(k, T0, d, m, p), mu, s, p)
+
+    K = -np.stack([(M(phi + h * e) - M(phi - h * e)) / (2 * h) for e in np.eye(4)], axis=1)
+    lam = np.linalg.eigvalsh(0.5 * (K + K.T))[0]
+    assert res.stable and float(res.min_eigenvalue) == pytest.approx(lam, rel=1e-6)
+    # (held at fixed tensions the same shape is softer: min eigenvalue 2.4e-3, not the answer)
+    batch = vnlkit.solve_displacements(m, np.stack([d, np.array([np.nan, 0.0, 0.0, 0.0])]), friction=0.1)
+    assert batch.min_eigenvalue[0] == res.min_eigenvalue and np.isnan(batch.min_eigenvalue[1])
+    assert batch.stable.tolist() == [True, False]
+
+
+def test_compiled_batch_results_carry_the_solve_and_its_rows():
+    # a batch on equal circles without loads (the compiled kernel): every row is the single-row solve, the
+    # flagged rows say so, and the contact forces are the tension model's at the solved tensions (solve())
+    m = two_segments()
+    distal = m.tendon_end_disks == 4
+    d_slack = np.where(distal, -2e-3, 0.0)
+    d_slack[0] = 3e-4
+    d = np.array([3e-4, 1e-4, -1e-4, 0.0])
+    D = np.stack([d_slack, d, np.array([np.nan, 0.0, 0.0, 0.0])])
+    for given in (None, vnlkit.Loads()):
+        res = vnlkit.solve_displacements(m, D, loads=given)
+        assert res.loads == given and res.method == "displacement"
+        assert res.status.tolist() == [Status.SLACK_JOINT, Status.OK, Status.NONFINITE_DISPLACEMENT]
+        assert res.converged.tolist() == [True, True, False]
+        one = vnlkit.solve_displacements(m, d)
+        assert res.iterations.shape == (3,) and res.iterations[1] == one.iterations > 0
+        assert res.residual[1] == one.residual < 1e-12 and res.residual[0] < 1e-12
+        np.testing.assert_array_equal(res.tip_pose[1], one.tip_pose)
+        np.testing.assert_allclose(res.contact_forces[1], vnlkit.solve(m, res.tensions[1]).contact_forces,
+                                   rtol=1e-9, atol=1e-12)
+        assert np.isnan(res.contact_forces[2]).all()
+        assert [i for i, _ in res.errors()] == [(0,), (2,)]
+        assert res.errors()[0][1].startswith("joint 3 is slack: every tendon crossing it ([1, 3]) went slack")

@@ -821,15 +821,19 @@ def _solve_friction(manipulator, displacements, loads, mu, sliding, *, tol, max_
         e = c[rows] + (g - g0).sum(axis=-1)
         return np.where(e > 0, k * e, 0.0), np.where(e > 0, k, 0.0)
 
+    def elastic_part(T, kt, t, p):
+        """The Jacobian's ``dT/dphi`` part: each actuator tension follows its path length (``k dl``)."""
+        _, g1, _ = _faces.span_terms(m, p)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = np.where(T[..., None] > 0, t / np.where(T[..., None] > 0, T[..., None], 1.0), 0.0)
+        return np.einsum("bjk,bjl->bkl", ratio * g1 * kt[..., None], g1)
+
     def fun_for(frac, rows_all):
         def fun(r, p):
             rows = rows_all[r]
             T, kt = tensions(rows, p)
             G, J, t = _branch_residual(m, T, frac * ms[rows], p, use_loads)
-            _, g1, _ = _faces.span_terms(m, p)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                ratio = np.where(T[..., None] > 0, t / np.where(T[..., None] > 0, T[..., None], 1.0), 0.0)
-            J = J + np.einsum("bjk,bjl->bkl", ratio * g1 * kt[..., None], g1)
+            J = J + elastic_part(T, kt, t, p)
             fl = floppy[rows]
             if fl.any():
                 b, kk = np.nonzero(fl)
@@ -855,7 +859,7 @@ def _solve_friction(manipulator, displacements, loads, mu, sliding, *, tol, max_
             good &= cv
         phi[rows[good]] = x[good]
         conv[rows[good]] = True
-    T, _ = tensions(np.arange(B), phi)
+    T, kt = tensions(np.arange(B), phi)
     taut = T > 0
     # the floppy joints stay floppy: none of their tendons was pulled taut
     slack_j = ~((taut.astype(float) @ X.astype(float)) > 0)
@@ -866,6 +870,7 @@ def _solve_friction(manipulator, displacements, loads, mu, sliding, *, tol, max_
         raise SolveError("the displacement solve with friction did not converge")
     ok_rows = (st == Status.OK) | (st == Status.SLACK_JOINT)
     G, J, t = _branch_residual(m, T, ms, phi, use_loads)
+    J = J + elastic_part(T, kt, t, phi)  # the stiffness under displacement control (as the Newton's Jacobian)
     phi = np.where(floppy | ~ok_rows[:, None], np.nan, phi)
     if use_loads is not None:
         phi[st == Status.SLACK_JOINT] = np.nan
@@ -877,13 +882,14 @@ def _solve_friction(manipulator, displacements, loads, mu, sliding, *, tol, max_
         with np.errstate(invalid="ignore"):
             out = (st == Status.OK) & ~(np.abs(phi) <= m.contact_range).all(axis=-1)
         st[out] = Status.OUT_OF_CONTACT_RANGE
+    solved = np.isin(np.arange(B), todo) & ~failed  # (rows the frictionless solve did not finish are not)
     phi_o = phi.reshape(shape + (n,))
     T_o = T.reshape(shape + (nt,))
     t_o = t.reshape(shape + (nt, n))
     extra = dict(span_tensions=t_o, friction=mu, sliding=s.reshape(shape + (nt,)), stiffness=J.reshape(shape + (n, n)))
     res = DisplacementEquilibrium(
         m, T_o, phi_o, st.reshape(shape), method="displacement", loads=base.loads,
-        converged=(~failed).reshape(shape) if shape else bool(~failed[0]),
+        converged=solved.reshape(shape) if shape else bool(solved[0]),
         iterations=iters.reshape(shape) if shape else int(iters[0]),
         residual=residual.reshape(shape) if shape else float(residual[0]),
         _contacts=lambda: span_contact_loads(m, t_o, phi_o, use_loads), _extra=extra, displacements=raw,
