@@ -363,8 +363,12 @@ def test_a_displacement_path_restarted_from_the_frictionless_shape_is_the_same_p
     m = planar(2)
     D = np.array([[0.0, 0.0], [2e-4, 0.0], [4e-4, -1e-4], [2e-4, 0.0]])
     k, T0 = np.array([3e3, 1.5e3]), np.array([0.7, 1.3])
-    heavy = m.replace(loads=vnlkit.Loads(tip_force=(0.0, 0.02, 0.0)))  # its loads switched off by `Loads()`
-    for mm, kw in ((m, {}), (m, dict(stiffnesses=k, pretensions=T0)), (heavy, dict(loads=vnlkit.Loads()))):
+    # a file's loads switched off by `Loads()` (restarting from the shape they would bend is too far for 2
+    # steps), and a loaded path (its restarts from the loaded frictionless shape)
+    heavy = m.replace(loads=vnlkit.Loads(tip_force=(0.0, 0.2, 0.0)))
+    light = m.replace(loads=vnlkit.Loads(tip_force=(0.0, 0.05, 0.0)))
+    for mm, kw in ((m, {}), (m, dict(stiffnesses=k, pretensions=T0)), (heavy, dict(loads=vnlkit.Loads())),
+                   (light, {})):
         ref = vnlkit.solve_path(mm, displacements=D, friction=0.1, **kw)
         res = vnlkit.solve_path(mm, displacements=D, friction=0.1, max_iter=2, **kw)
         np.testing.assert_allclose(res.joint_angles, ref.joint_angles, rtol=0, atol=1e-10)
