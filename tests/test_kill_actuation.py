@@ -463,3 +463,18 @@ def test_compiled_batch_results_carry_the_solve_and_its_rows():
         assert np.isnan(res.contact_forces[2]).all()
         assert [i for i, _ in res.errors()] == [(0,), (2,)]
         assert res.errors()[0][1].startswith("joint 3 is slack: every tendon crossing it ([1, 3]) went slack")
+
+
+def test_friction_under_loads_past_the_contact_range_is_flagged():
+    # one joint of flat faces (curve radius 50 mm: contact range 0.2003 rad, the geometry's) pushed sideways
+    # at the tip: frictionless the rows stay inside the range; with friction, sliding toward the actuators,
+    # the first bends past it (flagged, its angle kept, as the frictionless solve does) and the second not
+    m = vnlkit.Manipulator.from_segments([dict(joints=1, curve_radius=0.05, tendon_sets=[
+        dict(count=2, first_angle=np.pi / 2, stiffness=300.0, pretension=0.2)])])
+    loads = vnlkit.Loads(tip_force=(0.0, 0.4, 0.0))
+    D = np.array([[2e-4, 0.0], [8e-4, 0.0]])
+    free = vnlkit.solve_displacements(m, D, loads=loads)
+    assert free.status.tolist() == [Status.OK, Status.OK]
+    res = vnlkit.solve_displacements(m, D, loads=loads, friction=0.3, sliding=np.ones((2, 2)))
+    assert res.status.tolist() == [Status.OUT_OF_CONTACT_RANGE, Status.OK]
+    assert abs(res.joint_angles[0, 0]) > m.contact_range[0] > abs(res.joint_angles[1, 0])
