@@ -463,6 +463,10 @@ def test_compiled_batch_results_carry_the_solve_and_its_rows():
         assert np.isnan(res.contact_forces[2]).all()
         assert [i for i, _ in res.errors()] == [(0,), (2,)]
         assert res.errors()[0][1].startswith("joint 3 is slack: every tendon crossing it ([1, 3]) went slack")
+    # a single row given as a list (not the lean ndarray path): plain Python scalars, as the lean path gives
+    lst = vnlkit.solve_displacements(m, d.tolist())
+    assert lst.converged is True and type(lst.iterations) is int and type(lst.residual) is float
+    assert (lst.iterations, lst.residual) == (one.iterations, one.residual)
 
 
 def test_friction_under_loads_past_the_contact_range_is_flagged():
