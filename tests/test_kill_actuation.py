@@ -302,6 +302,12 @@ def test_friction_with_given_parameters_loads_and_options_of_the_frictionless_st
     np.testing.assert_array_equal(a.joint_angles, b.joint_angles)
     assert a.loads == loads and np.abs(a.joint_angles - free.joint_angles).max() > 1e-3
     assert float(a.residual) < 1e-9  # the reported residual is the balance with the loads
+    from vnlkit import _friction  # the contacts of its span tensions, with the loads (the tip force on the last disk)
+
+    f, _ = _friction.span_contact_loads(m, a.span_tensions, a.joint_angles, loads)
+    f0, _ = _friction.span_contact_loads(m, a.span_tensions, a.joint_angles, None)
+    np.testing.assert_allclose(a.contact_forces, f, rtol=1e-12, atol=1e-15)
+    assert np.abs(f - f0).max() > 1e-3
     off = vnlkit.solve_displacements(m.replace(loads=loads), d, friction=0.1, loads=vnlkit.Loads())
     np.testing.assert_array_equal(off.joint_angles, free.joint_angles)
     # the frictionless start takes the options: where it cannot converge (one Newton step a stage; a continuation
