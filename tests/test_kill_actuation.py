@@ -142,3 +142,349 @@ def test_round_off_slack_under_zero_loads_is_the_load_free_rule():
         res = vnlkit.solve_displacements(m, D[None], loads=vnlkit.Loads(), kernel=kernel)
         assert res.status.tolist() == [Status.SLACK_JOINT]
         assert (res.tensions[0] == 0).all() and res.slack[0].all()
+
+
+# ------------------------------------------------------------------- the numpy Newton's safeguards (non-convex)
+def tip_energy(m, k, T0, delta, phi, force):
+    """docs/model.md section 7: ``sum k/2 max(0, T0/k + delta + dl(phi))^2 - f . p_tip``, ``phi`` (N, n)."""
+    e = T0 / k + delta + vnlkit.tendon_length_changes(m, phi)
+    return 0.5 * np.sum(k * np.maximum(e, 0.0) ** 2, axis=-1) - vnlkit.tip_pose(m, phi)[..., :3, 3] @ force
+
+
+def test_a_compressed_soft_column_buckles_to_the_energy_minimum_through_the_safeguards():
+    # an upright column of 2 joints pushed down at its tip (1.5 N, past its buckling load: the straight pose is a
+    # saddle) and a little sideways: Newton from straight meets Hessians that are not positive definite (the
+    # shift), steps longer than 0.25 rad (the cap) and a step that raises U (the line search); the answer is
+    # the energy's lowest minimum, found here by scipy from 3 starts (the mirror-image minimum is higher)
+    from scipy import optimize
+
+    m = planar(2, T0=0.5)
+    k, T0, delta = np.full(2, 2e3), np.full(2, 0.5), np.zeros(2)
+    force = np.array([0.0, 0.005, -1.5])
+    res = vnlkit.solve_displacements(m, delta, loads=vnlkit.Loads(tip_force=tuple(force)))
+    assert int(res.status) == Status.OK and res.converged and res.stable
+
+    def f(x):
+        return float(tip_energy(m, k, T0, delta, x[None], force)[0])
+
+    def jac(x, h=1e-5):  # central differences, all 4 points in one call
+        P = x + h * np.concatenate([np.eye(2), -np.eye(2)])
+        U = tip_energy(m, k, T0, delta, P, force)
+        return (U[:2] - U[2:]) / (2 * h)
+
+    best = min((optimize.minimize(f, x0, jac=jac, method="BFGS", options=dict(gtol=1e-9)) for x0 in
+                (np.zeros(2), np.array([-0.4, 0.4]), np.array([0.4, -0.4]))), key=lambda r: r.fun)
+    np.testing.assert_allclose(res.joint_angles, best.x, rtol=0, atol=1e-6)
+    assert f(res.joint_angles) <= best.fun + 1e-12
+    np.testing.assert_allclose(res.tensions, law(k, T0, delta, m, res.joint_angles), rtol=1e-12)
+    assert abs(res.joint_angles[0]) > 0.4  # (25 deg: far from straight)
+    # a batch row is solved as it is alone (its own shift, step cap, line search and iteration count)
+    D = np.array([[0.0, 0.0], [3e-4, -1e-4], [0.0, 5e-4]])  # (the last one buckles the other way)
+    batch = vnlkit.solve_displacements(m, D, loads=vnlkit.Loads(tip_force=tuple(force)))
+    for i, one in enumerate([res] + [vnlkit.solve_displacements(m, d, loads=vnlkit.Loads(tip_force=tuple(force)))
+                                     for d in D[1:]]):
+        np.testing.assert_array_equal(batch.joint_angles[i], one.joint_angles)
+        assert batch.iterations[i] == one.iterations and batch.status[i] == Status.OK
+    assert batch.joint_angles[2, 0] > 0.3
+
+
+def test_an_exact_axial_push_past_buckling_stays_straight_and_is_flagged_unstable():
+    # the same column pushed exactly along its axis: by symmetry the gradient is 0 at straight for every load,
+    # so Newton cannot leave it; the continuation refuses the unstable landing until its step reaches
+    # `min_step` and then accepts it, flagged: `.stable` False, `.min_eigenvalue` the smallest eigenvalue of the
+    # energy's Hessian at straight (finite differences here, h = 1e-4, error ~1e-7 relative)
+    m = planar(3, T0=0.5)
+    k, T0, delta = np.full(2, 2e3), np.full(2, 0.5), np.zeros(2)
+    force = np.array([0.0, 0.0, -2.0])
+    res = vnlkit.solve_displacements(m, delta, loads=vnlkit.Loads(tip_force=tuple(force)))
+    assert int(res.status) == Status.OK and res.converged
+    np.testing.assert_array_equal(res.joint_angles, np.zeros(3))
+    h, E = 1e-4, np.eye(3)
+    P = np.array([[s * h * E[i] + t * h * E[j] for s, t in ((1, 1), (1, -1), (-1, 1), (-1, -1))]
+                  for i in range(3) for j in range(3)])
+    U = tip_energy(m, k, T0, delta, P.reshape(-1, 3), force).reshape(3, 3, 4)
+    H = (U[..., 0] - U[..., 1] - U[..., 2] + U[..., 3]) / (4 * h * h)
+    lam = np.linalg.eigvalsh(H)[0]
+    assert lam < 0 and not res.stable
+    assert float(res.min_eigenvalue) == pytest.approx(lam, rel=1e-5)
+    # below the buckling load the same push leaves the straight column stable
+    low = vnlkit.solve_displacements(m, delta, loads=vnlkit.Loads(tip_force=(0.0, 0.0, -0.2)))
+    assert int(low.status) == Status.OK and low.stable
+
+
+def test_iterations_are_the_newton_steps_taken():
+    # one joint, tendon 0 pulled in 1 mm: Newton on the energy from straight (here with finite-difference
+    # derivatives of the world path's energy) has residuals r0 = 7e-3, r1 = 1.8e-5, r2 = 1.9e-10 N m; a tolerance
+    # between r_{i-1} and r_i takes i steps (the pretension state is straight: no steps there)
+    m = planar(1)
+    k, T0, delta = np.full(2, 2e3), np.full(2, 1.0), np.array([1e-3, 0.0])
+
+    def U(p):
+        return float(tip_energy(m, k, T0, delta, np.array([[p]]), np.zeros(3))[0])
+
+    def dU(p, h=1e-4):
+        return (U(p - 2 * h) - 8 * U(p - h) + 8 * U(p + h) - U(p + 2 * h)) / (12 * h)
+
+    x, r = 0.0, []
+    for _ in range(3):
+        g = dU(x)
+        r.append(abs(g))
+        x -= g / ((dU(x + 1e-5) - dU(x - 1e-5)) / 2e-5)
+    assert r[0] > 100 * r[1] and r[1] > 100 * r[2]  # quadratic convergence: the tolerances below are clear
+    for i in (1, 2):
+        res = vnlkit.solve_displacements(m, delta, kernel="numpy", tol=float(np.sqrt(r[i - 1] * r[i])))
+        assert res.iterations == i and res.converged
+        np.testing.assert_allclose(res.joint_angles, [x], atol=1e-8)
+
+
+# --------------------------------------------------------------------------------------------- solve_path
+def test_solve_path_passes_every_option_on_to_the_path_solver():
+    # vnlkit.solve_path (in _actuation) forwards a tension path to the path solver (vnlkit._friction.solve_path):
+    # called directly with the same option it gives the same numbers to the bit; each option changes the path
+    # (this loading and partial unloading of a pair with friction sticks and slides: the compliance shows)
+    import inspect
+
+    from vnlkit import _friction
+
+    m = planar(2)
+    T = np.array([[1.0, 1.0], [2.0, 1.0], [3.0, 1.0], [2.6, 1.0], [2.0, 1.2]])
+    base = vnlkit.solve_path(m, T, friction=0.2)
+    for opt in (dict(loads=vnlkit.Loads(tip_force=(0.0, 0.01, 0.0))), dict(stick_compliance=1e-4), dict(tol=1e-6),
+                dict(kernel="numpy"), dict(max_iter=3)):  # (3 Newton steps: some steps are split, some restarted)
+        a = vnlkit.solve_path(m, T, friction=0.2, **opt)
+        b = _friction.solve_path(m, T, friction=0.2, **opt)
+        np.testing.assert_array_equal(a.joint_angles, b.joint_angles)
+        np.testing.assert_array_equal(a.iterations, b.iterations)
+        assert not (np.array_equal(a.joint_angles, base.joint_angles) and np.array_equal(a.iterations,
+                                                                                          base.iterations)), opt
+    with pytest.raises(vnlkit.SolveError, match="did not converge"):  # one split is not enough with 3 steps
+        vnlkit.solve_path(m, T, friction=0.2, max_iter=3, max_split=1)
+    # no option given: the path solver's own defaults
+    pub, pri = inspect.signature(vnlkit.solve_path).parameters, inspect.signature(_friction.solve_path).parameters
+    for name in ("loads", "friction", "stick_compliance", "tol", "max_iter", "max_split", "stiffnesses",
+                 "pretensions", "kernel"):
+        assert pub[name].default == pri[name].default, name
+
+
+def test_a_displacement_path_takes_the_given_stiffnesses_and_pretensions():
+    # every step's actuator tensions are the law T = max(0, T0 + k (delta + dl(phi))) with the k and T0 given
+    # (docs/model.md section 7; dl from the world path here), not the file's (2 N/mm, 1 N)
+    m = planar(2)
+    D = np.array([[0.0, 0.0], [2e-4, 0.0], [4e-4, -1e-4], [2e-4, 0.0]])
+    k, T0 = np.array([3e3, 1.5e3]), np.array([0.7, 1.3])
+    for kw, (kk, TT) in ((dict(stiffnesses=k), (k, np.ones(2))), (dict(pretensions=T0), (np.full(2, 2e3), T0)),
+                         (dict(stiffnesses=k, pretensions=T0), (k, T0))):
+        res = vnlkit.solve_path(m, displacements=D, friction=0.1, **kw)
+        np.testing.assert_allclose(res.tensions, law(kk, TT, D, m, res.joint_angles), rtol=1e-10, atol=1e-12)
+        np.testing.assert_array_equal(res.stiffnesses, kk)
+        np.testing.assert_array_equal(res.pretensions, TT)
+
+
+# ------------------------------------------------------------------------------ displacements with friction
+def test_friction_with_given_parameters_loads_and_options_of_the_frictionless_start():
+    m = two_segments()
+    d = np.array([3e-4, 1e-4, -1e-4, 0.0])
+    k, T0 = np.array([3e3, 1.5e3, 2.5e3, 800.0]), np.array([0.7, 1.3, 0.9, 0.4])
+    # the given k and T0 make the tensions: the law by hand (docs/model.md section 7, world path), and the same
+    # numbers as a file that has them
+    res = vnlkit.solve_displacements(m, d, friction=0.1, stiffnesses=k, pretensions=T0)
+    assert int(res.status) == Status.OK
+    np.testing.assert_allclose(res.tensions, law(k, T0, d, m, res.joint_angles), rtol=1e-12)
+    np.testing.assert_array_equal(res.stiffnesses, k)
+    np.testing.assert_array_equal(res.pretensions, T0)
+    filed = vnlkit.solve_displacements(m.replace(tendon_stiffnesses=k, tendon_pretensions=T0), d, friction=0.1)
+    np.testing.assert_array_equal(res.joint_angles, filed.joint_angles)
+    # given loads act as the file's, are reported, and change the shape; `Loads()` switches the file's off
+    loads = vnlkit.Loads(tip_force=(0.0, 0.01, 0.0))
+    a = vnlkit.solve_displacements(m, d, loads=loads, friction=0.1)
+    b = vnlkit.solve_displacements(m.replace(loads=loads), d, friction=0.1)
+    free = vnlkit.solve_displacements(m, d, friction=0.1)
+    np.testing.assert_array_equal(a.joint_angles, b.joint_angles)
+    assert a.loads == loads and np.abs(a.joint_angles - free.joint_angles).max() > 1e-3
+    assert float(a.residual) < 1e-9  # the reported residual is the balance with the loads
+    from vnlkit import _friction  # the contacts of its span tensions, with the loads (the tip force on the last disk)
+
+    f, _ = _friction.span_contact_loads(m, a.span_tensions, a.joint_angles, loads)
+    f0, _ = _friction.span_contact_loads(m, a.span_tensions, a.joint_angles, None)
+    np.testing.assert_allclose(a.contact_forces, f, rtol=1e-12, atol=1e-15)
+    assert np.abs(f - f0).max() > 1e-3
+    off = vnlkit.solve_displacements(m.replace(loads=loads), d, friction=0.1, loads=vnlkit.Loads())
+    np.testing.assert_array_equal(off.joint_angles, free.joint_angles)
+    # the frictionless start takes the options: where it cannot converge (one Newton step a stage; a continuation
+    # whose first half-step jumps past max_jump with min_step 1/2) neither does the row with friction
+    for opt in (dict(max_iter=1, min_step=0.5), dict(kernel="numpy", max_jump=1e-4, min_step=0.5)):
+        assert vnlkit.solve_displacements(m, d[None], **opt).status.tolist() == [Status.NOT_CONVERGED]
+        bad = vnlkit.solve_displacements(m, d[None], friction=0.1, **opt)
+        assert bad.status.tolist() == [Status.NOT_CONVERGED] and bad.converged.tolist() == [False]
+
+
+def test_friction_batch_rows_slack_nonfinite_and_the_sliding_of_an_unchanged_length():
+    m = two_segments()
+    distal = m.tendon_end_disks == 4
+    d_slack = np.where(distal, -2e-3, 0.0)
+    d_slack[0] = 3e-4  # joints 3-4 slack, 1-2 held by the proximal pair
+    D = np.stack([d_slack, np.array([3e-4, 1e-4, -1e-4, 0.0]), np.array([np.nan, 0.0, 0.0, 0.0])])
+    res = vnlkit.solve_displacements(m, D, friction=0.1)
+    assert res.status.tolist() == [Status.SLACK_JOINT, Status.OK, Status.NONFINITE_DISPLACEMENT]
+    assert np.isnan(res.joint_angles[0, 2:]).all() and (np.abs(res.joint_angles[0, :2]) > 1e-3).all()
+    assert np.isnan(res.joint_angles[2]).all() and np.isnan(res.tensions[2]).all()
+    for i in (0, 1):  # each good row is its own solve
+        one = vnlkit.solve_displacements(m, D[i], friction=0.1)
+        np.testing.assert_array_equal(one.joint_angles, res.joint_angles[i])
+        np.testing.assert_array_equal(one.tensions, res.tensions[i])
+    # the sliding direction from the sign of dl <= 0 (docs: a shortening path is drawn toward the actuator):
+    # at zero displacement the column stays straight, dl = 0 exactly, every tendon slides toward its actuator
+    zero = vnlkit.solve_displacements(m, np.zeros(4), friction=0.1)
+    np.testing.assert_array_equal(zero.tendon_length_changes, np.zeros(4))
+    np.testing.assert_array_equal(zero.sliding, np.ones(4))
+    # a row the frictionless solve finishes but the friction balance does not (a pair at mu = 1.4 with 2 Newton
+    # steps a stage: the direct step and the ramp in mu both fail): flagged in a batch, an error alone
+    pair, d = planar(2), np.array([1.5e-3, 0.0])
+    assert vnlkit.solve_displacements(pair, d[None], max_iter=2).status.tolist() == [Status.OK]
+    bad = vnlkit.solve_displacements(pair, d[None], friction=1.4, max_iter=2)
+    assert bad.status.tolist() == [Status.NOT_CONVERGED] and np.isnan(bad.joint_angles).all()
+    assert bad.converged.tolist() == [False]
+    with pytest.raises(vnlkit.SolveError, match="^the displacement solve with friction did not converge$"):
+        vnlkit.solve_displacements(pair, d, friction=1.4, max_iter=2)
+
+
+def test_displacements_for_tip_default_min_tension_and_an_unreachable_target():
+    m = planar(2)
+    pose = vnlkit.tip_pose(m, [-0.1, -0.1])
+    sol = vnlkit.displacements_for_tip(m, pose[:3, 3])  # the default min_tension, 0.1 N (tensions_for_tip's)
+    ref = vnlkit.tensions_for_tip(m, pose[:3, 3])
+    assert sol.tensions.min() == pytest.approx(0.1, abs=1e-12)
+    np.testing.assert_allclose(sol.tensions, ref.tensions, rtol=1e-12)
+    # 5 cm sideways of a pose the pair can reach: not reachable, as tensions_for_tip says, with its error
+    far = pose[:3, 3] + np.array([0.0, 0.05, 0.0])
+    sol, ref = vnlkit.displacements_for_tip(m, far), vnlkit.tensions_for_tip(m, far)
+    assert not ref.reachable and ref.position_error > 0.01
+    assert (sol.reachable, sol.position_error) == (ref.reachable, ref.position_error)
+
+
+def test_a_displacement_path_restarted_from_the_frictionless_shape_is_the_same_path():
+    # with 2 Newton steps a step the last state cannot finish restarts from the frictionless solve at its input
+    # (solve_displacements); the path is the same as with the default 60 (the state after each step is unique
+    # given the one before it), its tensions the law with the k and T0 given (world path here)
+    m = planar(2)
+    D = np.array([[0.0, 0.0], [2e-4, 0.0], [4e-4, -1e-4], [2e-4, 0.0]])
+    k, T0 = np.array([3e3, 1.5e3]), np.array([0.7, 1.3])
+    # a file's loads switched off by `Loads()` (restarting from the shape they would bend is too far for 2
+    # steps), and a loaded path (its restarts from the loaded frictionless shape)
+    heavy = m.replace(loads=vnlkit.Loads(tip_force=(0.0, 0.2, 0.0)))
+    light = m.replace(loads=vnlkit.Loads(tip_force=(0.0, 0.05, 0.0)))
+    for mm, kw in ((m, {}), (m, dict(stiffnesses=k, pretensions=T0)), (heavy, dict(loads=vnlkit.Loads())),
+                   (light, {})):
+        ref = vnlkit.solve_path(mm, displacements=D, friction=0.1, **kw)
+        res = vnlkit.solve_path(mm, displacements=D, friction=0.1, max_iter=2, **kw)
+        np.testing.assert_allclose(res.joint_angles, ref.joint_angles, rtol=0, atol=1e-10)
+        kk, TT = (k, T0) if "stiffnesses" in kw else (np.full(2, 2e3), np.ones(2))
+        np.testing.assert_allclose(res.tensions, law(kk, TT, D, m, res.joint_angles), rtol=1e-10, atol=1e-12)
+    # a non-finite displacement is named by its step and tendon (a path of 3 steps of 2 tendons); a single row
+    # is not a path
+    mk = planar(2)
+    with pytest.raises(vnlkit.ActuationError, match=r"displacements\[2, 1\] is inf"):
+        vnlkit.solve_path(mk, displacements=[[0, 0], [1e-4, 0], [0, np.inf]], friction=0.1)
+    with pytest.raises(vnlkit.ShapeError, match=r"\(n_steps, 2\)"):
+        vnlkit.solve_path(mk, displacements=[np.nan, 0.0], friction=0.1)
+
+
+def test_friction_results_carry_the_solve_and_its_rows():
+    # every field of a displacement result with friction, single and batch: the inputs as given, the solver's
+    # record (a converged row's residual is its balance, per row), the contacts of its own span tensions
+    from vnlkit import _friction
+
+    m = two_segments()
+    distal = m.tendon_end_disks == 4
+    d_slack = np.where(distal, -2e-3, 0.0)
+    d_slack[0] = 3e-4
+    d = np.array([3e-4, 1e-4, -1e-4, 0.0])
+    one = vnlkit.solve_displacements(m, d, friction=0.1)
+    assert one.manipulator is m and one.method == "displacement" and one.loads is None
+    assert one.converged is True and isinstance(one.iterations, int) and one.iterations > 0
+    assert isinstance(one.residual, float) and one.residual < 1e-10
+    assert one.friction is not None and np.all(np.asarray(one.friction) == 0.1)
+    np.testing.assert_array_equal(one.sliding, np.where(vnlkit.tendon_length_changes(m, one.joint_angles) <= 0,
+                                                        1.0, -1.0))
+    np.testing.assert_array_equal(one.displacements, d)
+    np.testing.assert_array_equal(one.stiffnesses, m.tendon_stiffnesses)
+    np.testing.assert_array_equal(one.pretensions, m.tendon_pretensions)
+    f, _ = _friction.span_contact_loads(m, one.span_tensions, one.joint_angles, None)
+    np.testing.assert_allclose(one.contact_forces, f, rtol=1e-12, atol=1e-15)
+    D = np.stack([d_slack, d, np.array([np.nan, 0.0, 0.0, 0.0])])
+    res = vnlkit.solve_displacements(m, D, friction=0.1)
+    assert res.converged.tolist() == [True, True, False]
+    assert res.iterations.shape == (3,) and res.iterations[1] == one.iterations
+    assert res.residual[1] == one.residual and res.residual[0] < 1e-10 and np.isnan(res.residual[2])
+    assert res.slack[0].tolist() == distal.tolist() and not res.slack[2].any()
+    assert [i for i, _ in res.errors()] == [(0,), (2,)]
+    assert res.errors()[0][1].startswith("joint 3 is slack: every tendon crossing it ([1, 3]) went slack")
+
+
+def test_friction_stability_is_the_displacement_controlled_branch_stiffness():
+    # docs/model.md sections 7-8: on a sliding branch the stiffness is d(balance)/d(phi) with the actuator
+    # tensions following the angles (T = T0 + k (delta + dl(phi))). Here from the world geometry of
+    # tests/test_friction.py (`world_moments`: each joint's moment about its contact line, capstans from the
+    # world turns), by central differences (h = 1e-6, error ~1e-11 N m/rad against 2.8e-3)
+    from test_friction import world_moments
+
+    m = two_segments()
+    d = np.array([3e-4, 1e-4, -1e-4, 0.0])
+    k, T0, mu = m.tendon_stiffnesses, m.tendon_pretensions, np.full(4, 0.1)
+    res = vnlkit.solve_displacements(m, d, friction=0.1)
+    phi, s, h = res.joint_angles, res.sliding, 1e-6
+
+    def M(p):
+        return world_moments(m, law(k, T0, d, m, p), mu, s, p)
+
+    K = -np.stack([(M(phi + h * e) - M(phi - h * e)) / (2 * h) for e in np.eye(4)], axis=1)
+    lam = np.linalg.eigvalsh(0.5 * (K + K.T))[0]
+    assert res.stable and float(res.min_eigenvalue) == pytest.approx(lam, rel=1e-6)
+    # (held at fixed tensions the same shape is softer: min eigenvalue 2.4e-3, not the answer)
+    batch = vnlkit.solve_displacements(m, np.stack([d, np.array([np.nan, 0.0, 0.0, 0.0])]), friction=0.1)
+    assert batch.min_eigenvalue[0] == res.min_eigenvalue and np.isnan(batch.min_eigenvalue[1])
+    assert batch.stable.tolist() == [True, False]
+
+
+def test_compiled_batch_results_carry_the_solve_and_its_rows():
+    # a batch on equal circles without loads (the compiled kernel): every row is the single-row solve, the
+    # flagged rows say so, and the contact forces are the tension model's at the solved tensions (solve())
+    m = two_segments()
+    distal = m.tendon_end_disks == 4
+    d_slack = np.where(distal, -2e-3, 0.0)
+    d_slack[0] = 3e-4
+    d = np.array([3e-4, 1e-4, -1e-4, 0.0])
+    D = np.stack([d_slack, d, np.array([np.nan, 0.0, 0.0, 0.0])])
+    for given in (None, vnlkit.Loads()):
+        res = vnlkit.solve_displacements(m, D, loads=given)
+        assert res.loads == given and res.method == "displacement"
+        assert res.status.tolist() == [Status.SLACK_JOINT, Status.OK, Status.NONFINITE_DISPLACEMENT]
+        assert res.converged.tolist() == [True, True, False]
+        one = vnlkit.solve_displacements(m, d)
+        assert res.iterations.shape == (3,) and res.iterations[1] == one.iterations > 0
+        assert res.residual[1] == one.residual < 1e-12 and res.residual[0] < 1e-12
+        np.testing.assert_array_equal(res.tip_pose[1], one.tip_pose)
+        np.testing.assert_allclose(res.contact_forces[1], vnlkit.solve(m, res.tensions[1]).contact_forces,
+                                   rtol=1e-9, atol=1e-12)
+        assert np.isnan(res.contact_forces[2]).all()
+        assert [i for i, _ in res.errors()] == [(0,), (2,)]
+        assert res.errors()[0][1].startswith("joint 3 is slack: every tendon crossing it ([1, 3]) went slack")
+    # a single row given as a list (not the lean ndarray path): plain Python scalars, as the lean path gives
+    lst = vnlkit.solve_displacements(m, d.tolist())
+    assert lst.converged is True and type(lst.iterations) is int and type(lst.residual) is float
+    assert (lst.iterations, lst.residual) == (one.iterations, one.residual)
+
+
+def test_friction_under_loads_past_the_contact_range_is_flagged():
+    # one joint of flat faces (curve radius 50 mm: contact range 0.2003 rad, the geometry's) pushed sideways
+    # at the tip: frictionless the rows stay inside the range; with friction, sliding toward the actuators,
+    # the first bends past it (flagged, its angle kept, as the frictionless solve does) and the second not
+    m = vnlkit.Manipulator.from_segments([dict(joints=1, curve_radius=0.05, tendon_sets=[
+        dict(count=2, first_angle=np.pi / 2, stiffness=300.0, pretension=0.2)])])
+    loads = vnlkit.Loads(tip_force=(0.0, 0.4, 0.0))
+    D = np.array([[2e-4, 0.0], [8e-4, 0.0]])
+    free = vnlkit.solve_displacements(m, D, loads=loads)
+    assert free.status.tolist() == [Status.OK, Status.OK]
+    res = vnlkit.solve_displacements(m, D, loads=loads, friction=0.3, sliding=np.ones((2, 2)))
+    assert res.status.tolist() == [Status.OUT_OF_CONTACT_RANGE, Status.OK]
+    assert abs(res.joint_angles[0, 0]) > m.contact_range[0] > abs(res.joint_angles[1, 0])
