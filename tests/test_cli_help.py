@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import argparse
 import contextlib
+import difflib
 import math
 import re
 import io
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -111,3 +114,103 @@ def test_json_follows_the_schema_rules(argv):
                 yield from floats(x)
 
     assert all(math.copysign(1.0, x) > 0 or x != 0 for x in floats(doc))  # no negative zero anywhere
+
+
+# ---------------------------------------------------------------------------------------------- the CLI reference
+# docs/cli.md is generated from the parser (below) and this test keeps it equal to it: every command's summary,
+# description, example, and every flag's name, value name, type, choices, default, whether it is required and its
+# help text -- what `vnlkit COMMAND --help` shows, written out independently of argparse's layout (which changes
+# between Python versions).  After changing a flag or its help: PYTHONPATH=src python tests/test_cli_help.py --write
+REFERENCE = Path(__file__).resolve().parent.parent / "docs" / "cli.md"
+
+
+def _cell(text) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def _value(a) -> str:
+    """What follows the flag: its value name, type, choices, or how it is given."""
+    kind = type(a).__name__
+    if kind == "_StoreTrueAction":
+        return "(flag)"
+    if kind == "_HelpAction":
+        return "(flag)"
+    if kind == "_VersionAction":
+        return "(flag)"
+    v = a.metavar if a.metavar is not None else (a.dest.upper() if a.option_strings else a.dest)
+    if a.choices is not None:
+        v = "{" + ",".join(a.choices) + "}"
+    if a.type is not None:
+        v += f" ({a.type.__name__})"
+    if a.nargs is not None:
+        v += f" (nargs {a.nargs})"
+    if kind == "_AppendAction":
+        v += " (repeatable)"
+    elif kind != "_StoreAction":
+        v += f" ({kind})"
+    return v
+
+
+def _options_table(parser) -> list[str]:
+    rows = ["| option | value | default | help |", "|---|---|---|---|"]
+    for a in parser._actions:
+        kind = type(a).__name__
+        if kind in ("_SubParsersAction", "_HelpAction"):  # the command list above; -h is argparse's own
+            continue
+        if kind == "_VersionAction":
+            help_ = f"prints `{a.version.replace(vnlkit.__version__, 'VERSION')}`"
+        else:
+            help_ = a.help or ""
+        if a.required and a.option_strings:
+            help_ = "**required**" + (". " + help_ if help_ else "")
+        default = "" if a.default is None or a.default is False or a.default == argparse.SUPPRESS else f"`{a.default}`"
+        name = ", ".join(f"`{o}`" for o in a.option_strings) if a.option_strings else f"`{a.dest}` (positional)"
+        if not a.option_strings and a.nargs == "?":
+            name += ", optional"
+        rows.append(f"| {name} | {_cell(_value(a))} | {_cell(default)} | {_cell(help_)} |")
+    for g in parser._mutually_exclusive_groups:
+        names = ", ".join(f"`{a.option_strings[0]}`" for a in g._group_actions)
+        rows += ["", f"{'Exactly one' if g.required else 'At most one'} of {names}."]
+    return rows
+
+
+def reference() -> str:
+    """docs/cli.md: the command-line reference, from ``vnlkit.cli``'s parser."""
+    p = cli._build_parser()
+    sub = p._subparsers._group_actions[0]
+    out = ["# Command-line reference", "",
+           "<!-- generated from vnlkit.cli's parser: PYTHONPATH=src python tests/test_cli_help.py --write; "
+           "tests/test_cli_help.py checks it is current -->", "",
+           p.description, "",
+           f"`{p.prog} {sub.metavar} [OPTIONS]`; `{p.prog} {sub.metavar} --help` prints a command's flags "
+           "(this page lists them all; every command also takes `-h`, `--help`). A flag's value is in the unit its "
+           "help names; lists are comma-separated, and a negative one may follow the flag directly (`--tensions "
+           "-1,2`). `--json` output is SI with the unit in every key (docs/json.md).", "",
+           "| command | |", "|---|---|"]
+    out += [f"| [`{c.dest}`](#{c.dest}) | {_cell(c.help)} |" for c in sub._choices_actions]
+    out += ["", "```text", p.epilog, "```", "", "Top-level options:", ""] + _options_table(p)
+    for c in sub._choices_actions:
+        sp = sub.choices[c.dest]
+        out += ["", f"## {c.dest}", "", sp.description or "", "", "```text", sp.epilog or "", "```", ""]
+        out += _options_table(sp)
+    return "\n".join(out) + "\n"
+
+
+def test_the_cli_reference_page_is_the_parser():
+    want = reference()
+    have = REFERENCE.read_text()
+    if have != want:
+        diff = "\n".join(difflib.unified_diff(have.splitlines(), want.splitlines(), "docs/cli.md", "parser",
+                                              lineterm="", n=1))
+        pytest.fail("docs/cli.md differs from the parser (PYTHONPATH=src python tests/test_cli_help.py --write):\n"
+                    + diff[:3000])
+
+
+if __name__ == "__main__":
+    import sys
+
+    if sys.argv[1:] == ["--write"]:
+        REFERENCE.write_text(reference())
+        print(f"wrote {REFERENCE}")
+    else:
+        sys.stdout.write(reference())
