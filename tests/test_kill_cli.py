@@ -1665,3 +1665,77 @@ def test_inverse_displacements_with_min_tension_zero_is_refused_not_reported_as_
     m = vnlkit.load("paper-6").replace(tendon_stiffnesses=[2e4] * 8, tendon_pretensions=[0.5] * 8)
     with pytest.raises(vnlkit.InverseError, match=r"carries 0 N"):
         vnlkit.displacements_for_angles(m, np.radians([-5.0] * 9), min_tension=0.0)
+
+
+def test_validate_displacements_table_small_tensions_and_tip_digits(capsys, monkeypatch, tmp_path):
+    """Every tendon pushed out 0.49999 mm against T0 = 1 N, k = 2 N/mm: straight, each T = 1 - 2 x 0.49999 = 2e-5 N
+    (below 1e-4 N, where ``.9g`` writes an exponent); a 0.9e-6 m tip deviation is 9.00e-04 mm."""
+    e = _elastic_file(tmp_path)
+    _fake_validate(monkeypatch, dtip=0.9e-6)
+    out = ok(capsys, "validate", str(e), "--displacements-mm", "-0.49999,-0.49999,-0.49999,-0.49999")
+    ref = vnlkit.solve_displacements(e, [-0.49999e-3] * 4, kernel="numpy")
+    np.testing.assert_allclose(ref.tensions, 1.0 - 2.0 * 0.49999, rtol=1e-6)  # the hand value above
+    lines = out.splitlines()
+    for j in range(4):
+        t = format(ref.tensions[j], ".9g")
+        assert "e-05" in t and lines[4 + j].split() == [str(j), t, t, "no", "no"]
+    assert lines[-2].startswith("max angle dev. 0.00e+00 deg, tip dev. 9.00e-04 mm, ")
+
+
+def test_stiffness_diagonal_line_of_several_joints(capsys):
+    """paper-1 without loads: 9 decoupled joints, the diagonal printed comma-separated (values from the API)."""
+    K = vnlkit.joint_stiffness("paper-1", [2, 1])
+    assert K.shape == (9, 9) and np.array_equal(K, np.diag(np.diag(K)))
+    lines = ok(capsys, "stiffness", "paper-1", "--tensions", "2,1").splitlines()
+    assert lines[2] == "  diagonal (joints decouple without loads): " + ", ".join(f"{v:.6g}" for v in np.diag(K))
+
+
+def test_solve_displacements_sliding_and_number_errors(capsys, tmp_path):
+    """--sliding reaches solve_displacements (the default is +1, -1 here: the frictionless length changes);
+    a bad number names its flag."""
+    m = vnlkit.load("paper-1").replace(tendon_stiffnesses=np.full(2, 2e3), tendon_pretensions=np.ones(2))
+    D = [0.5e-3, -0.5e-3]
+    ref = vnlkit.solve_displacements(m, D, friction=0.1, sliding=[-1, 1])
+    default = vnlkit.solve_displacements(m, D, friction=0.1)
+    assert np.abs(ref.joint_angles - default.joint_angles).max() > 1e-3  # the sliding direction changes the shape
+    out = json.loads(ok(capsys, "solve", "paper-1", "--displacements-mm", "0.5,-0.5", "--stiffness-N-per-mm", "2,2",
+                        "--pretension-N", "1,1", "--friction", "0.1", "--sliding=-1,1", "--json"))
+    np.testing.assert_allclose(out["joint_angles_rad"], ref.joint_angles, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out["tensions_N"], ref.tensions, rtol=1e-12, atol=0)
+    e = str(_elastic_file(tmp_path))
+    assert bad(capsys, "solve", e, "--displacements-mm", "1,x,1,1") == \
+        "--displacements-mm: expected comma-separated numbers, got '1,x,1,1'"
+    assert bad(capsys, "solve", e, "--displacements-mm", "1,1,1,1", "--stiffness-N-per-mm", "2,2,2,nan") == \
+        "--stiffness-N-per-mm: every value must be finite, got '2,2,2,nan'"
+    assert bad(capsys, "solve", e, "--displacements-mm", "1,1,1,1", "--pretension-N", "1,,1,1") == \
+        "--pretension-N: expected comma-separated numbers, got '1,,1,1'"
+
+
+def test_solve_displacements_slack_under_loads_of_a_nameless_file(capsys, tmp_path):
+    """Every tendon pushed out with a load: the loaded solve leaves the tensions undefined too (NaN, the
+    flagged-row rule), printed "undefined"; a file without a name is "manipulator"."""
+    p = tmp_path / "nameless.toml"
+    p.write_text(_elastic_file(tmp_path).read_text().replace('name = "e"\n', ""))
+    g = vnlkit.Loads(gravity=(0.0, 0.0, -9.81))
+    ref = vnlkit.solve_displacements(p, [-1e-3] * 4, loads=g)
+    assert vnlkit.load(p).name == "" and not ref.valid and ref.slack.all() and np.isnan(ref.tensions).all()
+    msg = "; ".join(m for _, m in ref.errors())
+    assert ok(capsys, "solve", str(p), "--displacements-mm", "-1,-1,-1,-1", "--gravity", "0,0,-9.81").splitlines() == [
+        "manipulator: 5 disks, 4 joints, 4 tendons", "displacements (mm): -1, -1, -1, -1",
+        "tensions (N): undefined, undefined, undefined, undefined; slack: 0, 1, 2, 3",
+        "joint angles (deg): undefined, undefined, undefined, undefined", f"warning: {msg}"]
+
+
+def test_solve_displacements_slack_suffix_prints_the_defined_angles(capsys, tmp_path):
+    """Two segments; the two tendons that reach segment 2 pushed out: joints 3, 4 undefined, joints 1, 2 defined
+    (to 4 decimals of a degree, as the solve table)."""
+    p = tmp_path / "two.toml"
+    p.write_text('name = "two"\n[[segments]]\njoints = 2\norientations_deg = [0.0, 90.0]\n[[segments.tendon_sets]]\n'
+                 "count = 4\nstiffness_N_per_mm = 2.0\npretension_N = 1.0\n[[segments]]\njoints = 2\n"
+                 "[[segments.tendon_sets]]\ncount = 2\nstiffness_N_per_mm = 2.0\npretension_N = 1.0\n")
+    D = [0.5, -1, 0, 0.1, -1, 0]
+    ref = vnlkit.solve_displacements(p, np.array(D) * 1e-3)
+    deg = np.degrees(ref.joint_angles)
+    assert not ref.valid and np.isnan(deg[2:]).all() and abs(deg[0]) < 5e-5 and abs(deg[1]) > 1
+    lines = ok(capsys, "solve", str(p), "--displacements-mm", "0.5,-1,0,0.1,-1,0").splitlines()
+    assert lines[3] == f"joint angles (deg): 0.0000, {deg[1]:.4f}, undefined, undefined"
