@@ -1739,3 +1739,16 @@ def test_solve_displacements_slack_suffix_prints_the_defined_angles(capsys, tmp_
     assert not ref.valid and np.isnan(deg[2:]).all() and abs(deg[0]) < 5e-5 and abs(deg[1]) > 1
     lines = ok(capsys, "solve", str(p), "--displacements-mm", "0.5,-1,0,0.1,-1,0").splitlines()
     assert lines[3] == f"joint angles (deg): 0.0000, {deg[1]:.4f}, undefined, undefined"
+
+
+def test_validate_displacements_with_every_tension_undefined(capsys, monkeypatch, tmp_path):
+    """Every tendon pushed out under a load: vnlkit's tensions are all NaN (the loaded slack rule), so there is no
+    tension deviation (null) and no warning (no max over an all-NaN array)."""
+    e = _elastic_file(tmp_path)
+    _fake_validate(monkeypatch)
+    ref = vnlkit.solve_displacements(e, [-1e-3] * 4, loads=vnlkit.Loads(gravity=(0.0, 0.0, -9.81)))
+    assert np.isnan(ref.tensions).all()
+    code, out, err = run(capsys, "validate", str(e), "--displacements-mm", "-1,-1,-1,-1", "--gravity", "0,0,-9.81",
+                         "--json")
+    d = json.loads(out)
+    assert code == 1 and err == "" and d["max_tension_deviation_N"] is None and d["pass"] is False
