@@ -100,3 +100,53 @@ def test_the_numpy_paths_reported_residual_is_the_balance_with_loads():
         res = vnlkit.solve_path(m, T, loads=loads, friction=0.1, kernel="numpy")
         assert res.status.tolist() == [0, 0, 0]
         assert np.max(res.residual) < 1e-9 * float(np.max(m.tendon_offsets)) * T.sum(axis=-1).max()
+
+
+def test_the_paths_restart_shape_is_the_frictionless_equilibrium_under_the_same_loads():
+    # solve_path restarts a failed step from the frictionless shape (docs/model.md section 8): under the step's
+    # loads, and under none (not the file's) when it passes None; the reference is vnlkit.solve at mu = 0
+    L = vnlkit.Loads(tip_force=(0.0, 0.05, 0.0))
+    m = vnlkit.load("paper-1")
+    T = np.array([1.5, 1.0])
+    np.testing.assert_array_equal(_friction._frictionless(m, T, L), vnlkit.solve(m, T, loads=L).joint_angles)
+    ml = m.replace(loads=L)  # loads in the manipulator: None means none, not these
+    free = vnlkit.solve(m, T).joint_angles
+    np.testing.assert_array_equal(_friction._frictionless(ml, T, None), free)
+    assert np.abs(vnlkit.solve(ml, T).joint_angles - free).max() > 1e-3
+
+
+def test_a_repeated_step_moves_nothing_and_every_hole_sticks():
+    # docs/model.md section 8: a hole slides only where its trial ratio passes a capstan bound; a step that
+    # repeats the last input keeps the shape (no Newton step is needed), so nothing slides, even at the holes
+    # resting at a bound (u = l_prev = the bound exactly)
+    m = vnlkit.load("paper-1")
+    T = np.array([[1.0, 1.0], [1.5, 1.0], [1.5, 1.0], [1.2, 1.0], [1.2, 1.0]])
+    res = vnlkit.solve_path(m, T, friction=0.1, kernel="numpy")
+    slip = res.slip[..., 0]
+    assert (slip[1] == 1).any() or (slip[1] == -1).any()  # loading: the holes slide
+    assert (slip[3] != 0).any()  # unloading past the reversal: they slide back
+    np.testing.assert_array_equal(res.joint_angles[2], res.joint_angles[1])
+    np.testing.assert_array_equal(res.joint_angles[4], res.joint_angles[3])
+    assert (res.slip[[2, 4]] == 0).all()
+    ell = res._extra["path"].log_ratios
+    X = m.crossing
+    half = np.abs(res.joint_angles) / 2
+    b = half + np.concatenate([np.zeros((len(T), 1)), half[:, :-1]], axis=-1)
+    # (equal circles: disk i's turn |phi_i|/2 + |phi_(i+1)|/2, by hand) the held steps keep ratios at both bounds
+    for s in (2, 4):
+        at = np.isclose(np.abs(ell[s]), 0.1 * b[s], rtol=0, atol=1e-14) & X
+        assert at.any()
+
+
+def test_loading_in_sub_micrometre_steps_still_slides_every_hole():
+    # the pulling branch (test_friction.py's test_loading_from_straight_is_the_pulling_branch) in steps so small
+    # that each hole slides well under 1 micrometre a step: a slide of any size past the bound is sliding
+    m = vnlkit.load("paper-1")
+    T = np.stack([np.r_[1.0, np.linspace(1.5, 1.5001, 4)], np.ones(5)], axis=-1)
+    res = vnlkit.solve_path(m, T, friction=0.1, kernel="numpy")
+    branch = vnlkit.solve(m, T[-1], friction=0.1, kernel="numpy")
+    for j in range(m.n_tendons):
+        e = m.tendon_end_disks[j]
+        assert np.all(res.slip[-1, j, :e, 0] == branch.sliding[j])
+    dl = np.abs(np.diff(res.tendon_length_changes[1:], axis=0)).max()
+    assert 0 < dl < 1e-6
