@@ -8,6 +8,7 @@ capstan turn ``b_ji = a_U(joint i) + a_L(joint i+1)`` from the edge turns.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import vnlkit
 from vnlkit import _friction
@@ -150,3 +151,136 @@ def test_loading_in_sub_micrometre_steps_still_slides_every_hole():
         assert np.all(res.slip[-1, j, :e, 0] == branch.sliding[j])
     dl = np.abs(np.diff(res.tendon_length_changes[1:], axis=0)).max()
     assert 0 < dl < 1e-6
+
+
+def test_the_branch_result_class_is_built_once_and_named_equilibrium(monkeypatch):
+    # a fresh class cache (the cache is per process): the class is built on first use, kept, and presents
+    # itself as vnlkit.Equilibrium (docs: a sliding branch is an Equilibrium)
+    monkeypatch.setattr(_friction, "_CLASSES", {})
+    cls = _friction._branch_class()
+    assert issubclass(cls, vnlkit.Equilibrium) and cls is not vnlkit.Equilibrium
+    assert cls.__name__ == cls.__qualname__ == "Equilibrium"
+    assert _friction._CLASSES == {"branch": cls} and _friction._branch_class() is cls
+    m = vnlkit.load("paper-6")
+    res = vnlkit.solve(m, np.ones((2, 8)), friction=0.1)
+    assert type(res) is cls and type(vnlkit.solve(m, np.ones(8), friction=0.1)) is cls
+    # its stability is the branch Jacobian's: the least eigenvalue of its symmetric part
+    K = res._extra["stiffness"]
+    ev = np.linalg.eigvalsh(0.5 * (K + np.swapaxes(K, -1, -2)))[..., 0]
+    np.testing.assert_array_equal(res._stability[1], ev)
+
+
+def test_plane_spans_have_the_documented_shape():
+    # docs: v and w are (..., n_tendons, n_joints, 2), in each joint's plane
+    m = vnlkit.load("paper-2")
+    v, w = _friction._plane_spans(m, np.full((3, m.n_joints), 0.1))
+    assert v.shape == w.shape == (3, m.n_tendons, m.n_joints, 2)
+
+
+def test_path_errors_name_what_was_received():
+    # the messages as solve_path words them (the module's own wording)
+    m = vnlkit.load("paper-1")
+    with pytest.raises(ValueError, match=r"^Expected `kernel` to be 'auto' or 'numpy', got 'numba'$"):
+        vnlkit.solve_path(m, np.ones((2, 2)), kernel="numba")
+    with pytest.raises(vnlkit.ShapeError, match=r"\(n_steps, n_tendons\), not neither$"):
+        vnlkit.solve_path(m)
+    with pytest.raises(vnlkit.ShapeError, match=r"\(n_steps, n_tendons\), not both$"):
+        vnlkit.solve_path(m, np.ones((2, 2)), np.zeros((2, 2)))
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to have shape \(n_steps, 2\), got \(2,\)$"):
+        vnlkit.solve_path(m, [1.0, 1.0])
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `displacements` to have shape \(n_steps, 2\), got \(3, 3\)$"):
+        _friction.solve_path(m, displacements=np.zeros((3, 3)))
+    with pytest.raises(vnlkit.TensionError, match=r"^tensions\[1\]: joint 1 is left with no tension"):
+        vnlkit.solve_path(m, [[1.0, 1.0], [0.0, 0.0]], friction=0.1)
+    for bad in (0.0, -1e-6, np.inf):
+        with pytest.raises(vnlkit.SolveError, match=rf"^`stick_compliance` must be positive, got {bad}$"):
+            vnlkit.solve_path(m, np.ones((2, 2)), friction=0.1, stick_compliance=bad)
+
+
+def test_the_private_path_defaults_to_the_public_ones():
+    # _friction.solve_path called as its docstring example does (no kernel): vnlkit.solve_path's defaults
+    m = vnlkit.load("paper-1")
+    T = np.stack([np.linspace(1.0, 1.5, 3), np.ones(3)], axis=-1)
+    a = _friction.solve_path(m, T, friction=0.1)
+    b = vnlkit.solve_path(m, T, friction=0.1)
+    np.testing.assert_array_equal(a.joint_angles, b.joint_angles)
+    np.testing.assert_array_equal(a.iterations, b.iterations)
+
+
+def test_the_private_path_passes_every_option_on_with_displacements():
+    # with displacements _friction.solve_path hands everything to vnlkit.solve_path: the same answer, bit for bit,
+    # for options that each change it (loads, stick compliance, tol, stiffnesses, pretensions: each one set back
+    # to its default changes the angles here, checked when this test was written), and the same failure where the
+    # options leave a step unfinished (4 Newton iterations, no split; with the default max_iter or max_split it
+    # finishes)
+    mk = vnlkit.load("paper-1").replace(tendon_stiffnesses=[4e3, 6e3], tendon_pretensions=[0.8, 0.8])
+    d = np.zeros((3, 2))
+    d[:, 0] = [0, 3e-4, 2e-4]  # in and partly back: holes stick at the reversal
+    opts = dict(loads=vnlkit.Loads(tip_force=(0.0, 0.02, 0.0)), friction=0.1, stick_compliance=3e-6, tol=1e-9,
+                max_iter=60, max_split=8, stiffnesses=[5e3, 5e3], pretensions=[1.0, 1.2], kernel="numpy")
+    a = _friction.solve_path(mk, displacements=d, **opts)
+    b = vnlkit.solve_path(mk, displacements=d, **opts)
+    np.testing.assert_array_equal(a.joint_angles, b.joint_angles)
+    np.testing.assert_array_equal(a.tensions, b.tensions)
+    np.testing.assert_array_equal(a.iterations, b.iterations)
+    short = dict(opts, max_iter=4, max_split=0)
+    with pytest.raises(vnlkit.SolveError, match="did not converge") as e1:
+        vnlkit.solve_path(mk, displacements=d, **short)
+    with pytest.raises(vnlkit.SolveError, match="did not converge") as e2:
+        _friction.solve_path(mk, displacements=d, **short)
+    assert str(e1.value) == str(e2.value)
+
+
+def test_a_path_takes_the_manipulators_loads_unless_given():
+    # without friction each path state is the frictionless equilibrium (docs/model.md section 8), here under a
+    # tip force: from the manipulator's loads by default, the keyword's when given (Loads() = none)
+    L = vnlkit.Loads(tip_force=(0.0, 0.03, 0.0))
+    m = vnlkit.load("paper-1")
+    ml = m.replace(loads=L)
+    T = np.stack([np.linspace(1.0, 1.5, 3), np.ones(3)], axis=-1)
+    loaded = vnlkit.solve(m, T, loads=L).joint_angles
+    free = vnlkit.solve(m, T).joint_angles
+    np.testing.assert_allclose(vnlkit.solve_path(ml, T, friction=0.0).joint_angles, loaded, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(vnlkit.solve_path(m, T, loads=L, friction=0.0).joint_angles, loaded, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(vnlkit.solve_path(ml, T, loads=vnlkit.Loads(), friction=0.0).joint_angles, free,
+                               rtol=0, atol=1e-10)
+    assert np.abs(loaded - free).max() > 1e-3
+
+
+def test_contact_loads_of_a_batch_are_nan_only_on_its_bad_rows():
+    # a flagged row has no contact loads; the good rows keep theirs, each as its single-row solve
+    m = vnlkit.load("paper-6")
+    T = np.random.default_rng(2).uniform(0.5, 3.0, (3, 8))
+    T[1, 0] = -1.0
+    res = vnlkit.solve(m, T, friction=0.1)
+    assert res.status.tolist() == [0, 2, 0]
+    assert np.isnan(res.contact_forces[1]).all() and np.isnan(res.contact_moments[1]).all()
+    for i in (0, 2):
+        one = vnlkit.solve(m, T[i], friction=0.1)
+        np.testing.assert_allclose(res.contact_forces[i], one.contact_forces, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(res.contact_moments[i], one.contact_moments, rtol=0, atol=1e-14)
+
+
+def test_path_system_jacobian_at_the_capstan_bounds():
+    # test_friction.py checks the semismooth Jacobian against central differences with the capstans stuck; here
+    # half of them are pushed past their lower bound and half past the upper (R = l + mu b, l - mu b there), still
+    # away from the switches, so the differences are the derivative
+    m = vnlkit.load("paper-2")
+    mu = np.array([0.1, 0.2, 0.15, 0.05])
+    step = _friction._PathStep(m, mu, None, 1e-6)
+    rng = np.random.default_rng(5)
+    phi = rng.uniform(0.1, 0.3, m.n_joints) * rng.choice([-1, 1], m.n_joints)
+    b = _friction._disk_turns(*vnlkit.edge_turns(m, phi))[0]
+    side = np.where(rng.random(b.shape) < 0.5, -1.0, 1.0)
+    ell = np.where(m.crossing, side * (mu[:, None] * b + 0.05), 0.0)  # 0.05 beyond a bound
+    D_p = _friction._distal(m, vnlkit.span_terms(m, phi)[0])
+    z = np.concatenate([phi, ell.ravel()])
+    T = np.array([2.0, 1.0, 1.5, 1.0])
+    R, J = step.system(z, T, ell, D_p, 1.0)
+    caps = R[m.n_joints:].reshape(ell.shape)
+    np.testing.assert_allclose(caps[m.crossing], (ell - side * mu[:, None] * b)[m.crossing], rtol=1e-12)
+    assert (side[m.crossing] < 0).any() and (side[m.crossing] > 0).any()
+    h = 1e-8
+    fd = np.stack([(step.system(z + h * e, T, ell, D_p, 1.0)[0] - step.system(z - h * e, T, ell, D_p, 1.0)[0])
+                   / (2 * h) for e in np.eye(z.size)], axis=-1)
+    np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-7)
