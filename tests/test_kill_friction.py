@@ -129,6 +129,7 @@ def test_a_repeated_step_moves_nothing_and_every_hole_sticks():
     np.testing.assert_array_equal(res.joint_angles[2], res.joint_angles[1])
     np.testing.assert_array_equal(res.joint_angles[4], res.joint_angles[3])
     assert (res.slip[[2, 4]] == 0).all()
+    assert res.iterations[2] == res.iterations[4] == 0 and res.iterations[1] > 0  # from the last state: done
     ell = res._extra["path"].log_ratios
     X = m.crossing
     half = np.abs(res.joint_angles) / 2
@@ -284,3 +285,55 @@ def test_path_system_jacobian_at_the_capstan_bounds():
     fd = np.stack([(step.system(z + h * e, T, ell, D_p, 1.0)[0] - step.system(z - h * e, T, ell, D_p, 1.0)[0])
                    / (2 * h) for e in np.eye(z.size)], axis=-1)
     np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-7)
+
+
+def test_a_path_uses_the_compiled_step_exactly_where_documented(monkeypatch):
+    # vnlkit.solve_path's docstring: without loads on equal circles kernel="auto" solves each step with the
+    # compiled kernel (tensions or, with displacements, the elastic input), falling back to the numpy reference;
+    # kernel="numpy", loads or other faces never call it
+    from vnlkit import _kernels_friction
+
+    calls = []
+    real = _kernels_friction.path_step
+
+    def spy(*args):
+        calls.append(args)
+        return real(*args)
+
+    monkeypatch.setattr(_kernels_friction, "path_step", spy)
+    m = vnlkit.load("paper-1")
+    T = np.stack([np.linspace(1.0, 1.5, 3), np.ones(3)], axis=-1)
+    vnlkit.solve_path(m, T, friction=0.1)
+    assert len(calls) == 3 and all(c[2] is not None and c[10] is None for c in calls)  # T given, no elastic input
+    calls.clear()
+    mk = m.replace(tendon_stiffnesses=[5e3, 5e3], tendon_pretensions=[1.0, 1.0])
+    vnlkit.solve_path(mk, displacements=np.array([[0.0, 0.0], [2e-4, 0.0]]), friction=0.1)
+    assert len(calls) == 2 and all(c[2] is None and c[10] is not None for c in calls)
+    calls.clear()
+    vnlkit.solve_path(m, T, friction=0.1, kernel="numpy")
+    vnlkit.solve_path(m, T, friction=0.1, loads=vnlkit.Loads(tip_force=(0.0, 0.01, 0.0)))
+    mixed = vnlkit.load("paper-2")
+    mixed = mixed.replace(faces=tuple((vnlkit.Ellipse(6.5e-3, 4e-3), vnlkit.Circle(7e-3)) for _ in range(mixed.n_joints)))
+    vnlkit.solve_path(mixed, np.ones((2, 4)), friction=0.1)
+    assert calls == []
+    # zero loads are no loads: the same (compiled) answer, bit for bit
+    np.testing.assert_array_equal(vnlkit.solve_path(m, T, friction=0.1, loads=vnlkit.Loads()).joint_angles,
+                                  vnlkit.solve_path(m, T, friction=0.1).joint_angles)
+    assert len(calls) == 6
+
+
+def test_a_paths_tol_is_in_newton_metres_and_its_outputs_have_the_documented_types():
+    # tol (N m) bounds each step's reported residual; a looser one stops Newton earlier than the default (1e-12 of
+    # the scale sum(T) x max offset)
+    m = vnlkit.load("paper-1")
+    T = np.stack([np.linspace(1.0, 1.5, 3), np.ones(3)], axis=-1)
+    for kernel in ("auto", "numpy"):
+        default = vnlkit.solve_path(m, T, friction=0.1, kernel=kernel)
+        loose = vnlkit.solve_path(m, T, friction=0.1, tol=1e-5, kernel=kernel)
+        assert np.all(loose.residual <= 1e-5) and loose.iterations.sum() < default.iterations.sum()
+        # docstring: .slip (n_steps, n_tendons, n_joints, 2) int8; integer iteration counts
+        assert default.slip.dtype == np.int8 and default.slip.shape == (3, 2, m.n_joints, 2)
+        assert default.iterations.dtype.kind == "i"
+    one = vnlkit.solve_path(m, [[1.5, 1.0]], friction=0.1)  # a one-step path: the first state from straight
+    np.testing.assert_allclose(one.joint_angles[0], vnlkit.solve(m, [1.5, 1.0], friction=0.1).joint_angles,
+                               rtol=0, atol=1e-9)
