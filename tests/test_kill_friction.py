@@ -337,3 +337,43 @@ def test_a_paths_tol_is_in_newton_metres_and_its_outputs_have_the_documented_typ
     one = vnlkit.solve_path(m, [[1.5, 1.0]], friction=0.1)  # a one-step path: the first state from straight
     np.testing.assert_allclose(one.joint_angles[0], vnlkit.solve(m, [1.5, 1.0], friction=0.1).joint_angles,
                                rtol=0, atol=1e-9)
+
+
+def test_a_paths_result_fields_and_actuator_work():
+    # vnlkit.solve_path's docstring: method "path", the loads given, every step converged, per-step iterations and
+    # residuals, the friction used, no sliding branch; actuator_work = -sum_j int T_j dl_j (trapezoidal, from
+    # step 0), computed here from the reported tendon length changes; without friction nothing dissipates
+    m = vnlkit.load("paper-1")
+    T = np.stack([np.linspace(1.0, 1.6, 4), np.ones(4)], axis=-1)
+    L = vnlkit.Loads(tip_force=(0.0, 0.02, 0.0))
+    for mu, loads in ((0.1, None), (0.0, L)):
+        res = vnlkit.solve_path(m, T, friction=mu, loads=loads, kernel="numpy")
+        assert res.method == "path" and res.loads is loads and res.status.dtype == np.int8
+        assert res.converged.dtype == bool and res.converged.all() and res.converged.shape == (4,)
+        assert res.iterations.shape == res.residual.shape == (4,) and (res.iterations[1:] > 0).all()
+        np.testing.assert_array_equal(res._extra["friction"], np.full(2, mu))
+        assert res._extra["sliding"] is None and res._extra["path"].elastic_energy is None
+        dl = res.tendon_length_changes
+        W = np.concatenate([[0.0], np.cumsum(-np.sum(0.5 * (T[1:] + T[:-1]) * np.diff(dl, axis=0), axis=-1))])
+        np.testing.assert_allclose(res.actuator_work, W, rtol=1e-9, atol=1e-15)
+        if mu == 0:
+            assert (res.dissipation == 0).all()
+            # the contact loads with the path's loads: the frictionless equilibrium's (vnlkit.solve at mu = 0)
+            ref = vnlkit.solve(m, T, loads=L)
+            np.testing.assert_allclose(res.contact_forces, ref.contact_forces, rtol=0, atol=1e-9)
+
+
+def test_a_displacement_paths_result_fields():
+    # with displacements: a DisplacementEquilibrium with the displacements given, the tendons' k and T0, and slack
+    # where the actuator tension is 0 N (tendon 0 paid out 1 mm, 5 N of stretch more than its 1 N pretension)
+    mk = vnlkit.load("paper-6").replace(tendon_stiffnesses=[5e3] * 8, tendon_pretensions=[1.0] * 8)
+    d = np.zeros((2, 8))
+    d[1, 0], d[1, 4] = -1e-3, 2e-4
+    res = vnlkit.solve_path(mk, displacements=d, friction=0.1, kernel="numpy")
+    np.testing.assert_array_equal(res.displacements, d)
+    np.testing.assert_array_equal(res.stiffnesses, [5e3] * 8)
+    np.testing.assert_array_equal(res.pretensions, [1.0] * 8)
+    assert res.tensions[1, 0] == 0.0 and (res.tensions[1, 1:] > 0.1).all()
+    np.testing.assert_array_equal(res.slack, res.tensions <= 0)
+    assert res.slack[1, 0] and res.status.tolist() == [0, 0] and res.method == "path"
+    np.testing.assert_allclose(res.elastic_energy, 0.5 * np.sum(res.tensions ** 2 / 5e3, axis=-1), rtol=1e-12)
