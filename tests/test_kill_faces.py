@@ -448,10 +448,18 @@ def test_profile_on_an_array_is_the_profile_at_each_point(pts):
     if pts is MIXED:  # the case is what it says: one interval of each formula
         pd = f._p * np.diff(f._y)
         assert (pd < 1e-3).sum() == 1 and (pd >= 1e-3).sum() == len(pts) - 2
-    y = np.linspace(0.0, f.half_width, 42).reshape(6, 7)
+    y = np.linspace(0.0, f.half_width, 42)
+    y[[5, 17]] = 1e-3 + 3e-8, 1e-3 + 7e-8  # two points inside MIXED's short interval
+    y = y.reshape(6, 7)
     one = [[f.eval(np.array(v)) for v in row] for row in y]
     for q, arr in enumerate(f.eval(y)):
         assert arr.shape == (6, 7)
         np.testing.assert_array_equal(arr, [[o[q] for o in row] for row in one])
     np.testing.assert_array_equal(f.depth(-y), [[f.depth(np.array(v)) for v in row] for row in y])
-    assert f.eval(np.array(1e-3)).__len__() == 4 and np.ndim(f.eval(np.array(1e-3))[3]) == 0
+    assert all(isinstance(v, np.ndarray) and v.shape == () for v in (*f.eval(np.array(1e-3)), f.depth(1e-3)))
+    if pts is MIXED:
+        # the short interval takes the cubic spline: h'' linear between its knots, so at its middle the mean of
+        # the knots' M (the tension formula there would differ by ~(p dx)^2 / 6 ~ 2e-8 relative)
+        k = int(np.flatnonzero(f._p * np.diff(f._y) < 1e-3)[0])
+        mid = f.eval(np.array([(f._y[k] + f._y[k + 1]) / 2]))[2][0]
+        assert mid == pytest.approx((f._M[k] + f._M[k + 1]) / 2, rel=1e-11, abs=0)

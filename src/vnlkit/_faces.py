@@ -324,23 +324,23 @@ class Profile(Face):
         a, b = y1 - y, y - y0
         delta = (h1 - h0) / d
         if p == 0.0:  # a cubic spline everywhere (most faces)
-            return self._local_formula(True, i, y0, d, h0, h1, M0, M1, a, b, delta)
+            return self._local_formula(True, i, d, h0, h1, M0, M1, a, b, delta)
         cubic = p * d < 1e-3
         if i.ndim == 0:
-            return self._local_formula(bool(cubic), i, y0, d, h0, h1, M0, M1, a, b, delta)
+            return self._local_formula(bool(cubic), i, d, h0, h1, M0, M1, a, b, delta)
         if not cubic.any() or cubic.all():
-            return self._local_formula(bool(cubic.flat[0]), i, y0, d, h0, h1, M0, M1, a, b, delta)
+            return self._local_formula(bool(cubic.flat[0]), i, d, h0, h1, M0, M1, a, b, delta)
         shape = np.broadcast(a, i).shape
         out = [np.empty(shape) for _ in range(3)]
         cubic = np.broadcast_to(cubic, shape)
         for which in (True, False):
             sel = cubic == which
-            args = [np.broadcast_to(v, shape)[sel] for v in (i, y0, d, h0, h1, M0, M1, a, b, delta)]
+            args = [np.broadcast_to(v, shape)[sel] for v in (i, d, h0, h1, M0, M1, a, b, delta)]
             for o, v in zip(out, self._local_formula(which, *args)):
                 o[sel] = v
         return tuple(out)
 
-    def _local_formula(self, cubic, i, y0, d, h0, h1, M0, M1, a, b, delta):
+    def _local_formula(self, cubic, i, d, h0, h1, M0, M1, a, b, delta):
         p = self._p
         if cubic:  # cubic spline
             hh = M0 * a ** 3 / (6 * d) + M1 * b ** 3 / (6 * d) + (h0 - M0 * d * d / 6) * a / d \
