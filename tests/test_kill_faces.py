@@ -463,3 +463,16 @@ def test_profile_on_an_array_is_the_profile_at_each_point(pts):
         k = int(np.flatnonzero(f._p * np.diff(f._y) < 1e-3)[0])
         mid = f.eval(np.array([(f._y[k] + f._y[k + 1]) / 2]))[2][0]
         assert mid == pytest.approx((f._M[k] + f._M[k + 1]) / 2, rel=1e-11, abs=0)
+
+
+@pytest.mark.parametrize("pts", [TENSE, MILD, MIXED], ids=["tension", "mild-tension", "mixed"])
+def test_profile_tension_is_the_first_of_its_grid_that_is_convex(pts):
+    # the docstring's rule: the smallest tension of the grid p_q = 0.05 * 1.5**(q - 1) / mean(dx), q = 1, 2, ...
+    # (p = 0 first) whose spline is convex (every M_i >= 0); so p is on the grid and the one before it is not convex
+    f = Profile(pts)
+    y, h = f._y, f._h
+    scale = float(np.mean(np.diff(y)))
+    q = math.log(f._p * scale / 0.05) / math.log(1.5) + 1
+    assert q == pytest.approx(round(q), abs=1e-9) and round(q) >= 1
+    before = 0.0 if round(q) == 1 else 0.05 * 1.5 ** (round(q) - 2) / scale
+    assert np.min(Profile._solve_M(y, h, before)) < 0 <= np.min(f._M)
