@@ -196,12 +196,13 @@ def test_each_kernel_keeps_one_signature():
 
     m = vnlkit.load("paper-6")
     T = np.broadcast_to(np.array([1.0, 2.0, 1.0, 0.5, 1.0, 2.0, 0.3, 1.0]), (3, 8))  # read-only
+    vnlkit.solve(m, T).feasible  # the trust pass first: it calls _clearance_rows from compiled code
     res = vnlkit.solve(m, T[:, ::1])
     res.disk_poses
     res.clearance
     K.outputs_batch(m, res.joint_angles[:, ::2].repeat(2, axis=1)[:, :9], T, res.status.astype(np.int64))
     K.clearance_batch(*F._disk_table(m), np.asfortranarray(res.disk_poses))
-    for name in ("_outputs_rows", "_clearance_rows"):
+    for name in ("_outputs_rows", "_clearance_rows", "_trust_rows"):
         assert len(K._compiled(name).signatures) == 1, name
 
 

@@ -852,9 +852,8 @@ def _trust_rows(poses, D, pairs, S, status, in_range, normal, clear, flags):  # 
     NP = pairs.shape[0]
     G = np.empty((2, B, NP))
     vals, gaps = G[0], G[1]
-    Z = np.empty((B, NP + nd), dtype=np.bool_)
-    overlap = Z[:, :NP]
-    disks = Z[:, NP:]
+    overlap = np.empty((B, NP), dtype=np.bool_)  # (C-contiguous, as from Python: a column slice of one
+    disks = np.empty((B, nd), dtype=np.bool_)  # array would compile _clearance_rows a second time)
     steps = np.empty(B, dtype=np.int64)
     hits = _clearance_rows(poses, D, pairs, S, vals, gaps, overlap, steps, clear, disks)
     for b in range(B):
