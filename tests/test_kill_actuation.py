@@ -389,16 +389,20 @@ def test_a_displacement_path_restarted_from_the_frictionless_shape_is_the_same_p
         vnlkit.solve_path(mk, displacements=[np.nan, 0.0], friction=0.1)
 
 
+def _slack_and_taut_rows():
+    """two_segments, a displacement row that slackens the distal tendons (the first one pulled) and a taut one."""
+    m = two_segments()
+    d_slack = np.where(m.tendon_end_disks == 4, -2e-3, 0.0)
+    d_slack[0] = 3e-4
+    return m, d_slack, np.array([3e-4, 1e-4, -1e-4, 0.0])
+
+
 def test_friction_results_carry_the_solve_and_its_rows():
     # every field of a displacement result with friction, single and batch: the inputs as given, the solver's
     # record (a converged row's residual is its balance, per row), the contacts of its own span tensions
     from vnlkit import _friction
 
-    m = two_segments()
-    distal = m.tendon_end_disks == 4
-    d_slack = np.where(distal, -2e-3, 0.0)
-    d_slack[0] = 3e-4
-    d = np.array([3e-4, 1e-4, -1e-4, 0.0])
+    m, d_slack, d = _slack_and_taut_rows()
     one = vnlkit.solve_displacements(m, d, friction=0.1)
     assert one.manipulator is m and one.method == "displacement" and one.loads is None
     assert one.converged is True and isinstance(one.iterations, int) and one.iterations > 0
@@ -416,7 +420,7 @@ def test_friction_results_carry_the_solve_and_its_rows():
     assert res.converged.tolist() == [True, True, False]
     assert res.iterations.shape == (3,) and res.iterations[1] == one.iterations
     assert res.residual[1] == one.residual and res.residual[0] < 1e-10 and np.isnan(res.residual[2])
-    assert res.slack[0].tolist() == distal.tolist() and not res.slack[2].any()
+    assert res.slack[0].tolist() == (m.tendon_end_disks == 4).tolist() and not res.slack[2].any()
     assert [i for i, _ in res.errors()] == [(0,), (2,)]
     assert res.errors()[0][1].startswith("joint 3 is slack: every tendon crossing it ([1, 3]) went slack")
 
@@ -449,11 +453,7 @@ def test_friction_stability_is_the_displacement_controlled_branch_stiffness():
 def test_compiled_batch_results_carry_the_solve_and_its_rows():
     # a batch on equal circles without loads (the compiled kernel): every row is the single-row solve, the
     # flagged rows say so, and the contact forces are the tension model's at the solved tensions (solve())
-    m = two_segments()
-    distal = m.tendon_end_disks == 4
-    d_slack = np.where(distal, -2e-3, 0.0)
-    d_slack[0] = 3e-4
-    d = np.array([3e-4, 1e-4, -1e-4, 0.0])
+    m, d_slack, d = _slack_and_taut_rows()
     D = np.stack([d_slack, d, np.array([np.nan, 0.0, 0.0, 0.0])])
     for given in (None, vnlkit.Loads()):
         res = vnlkit.solve_displacements(m, D, loads=given)
