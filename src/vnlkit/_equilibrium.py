@@ -140,7 +140,7 @@ class Equilibrium:
         stored at once as the cached properties' values (the trust checks where no pair overlaps: else
         :meth:`_trust` gives them, with the numpy EPA's depth)."""
         res = _kernels_outputs.every_one(self.manipulator, self.joint_angles, self.tensions, self.status,
-                                         _feasibility._disk_table(self.manipulator))
+                                         _feasibility._disk_table)
         d = self.__dict__
         done = d["_kernel_outputs"] = dict(zip(_kernels_outputs.NAMES, res))
         if d.keys().isdisjoint(done):

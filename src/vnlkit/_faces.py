@@ -326,9 +326,7 @@ class Profile(Face):
         if p == 0.0:  # a cubic spline everywhere (most faces)
             return self._local_formula(True, i, d, h0, h1, M0, M1, a, b, delta)
         cubic = p * d < 1e-3
-        if i.ndim == 0:
-            return self._local_formula(bool(cubic), i, d, h0, h1, M0, M1, a, b, delta)
-        if not cubic.any() or cubic.all():
+        if not cubic.any() or cubic.all():  # one formula for all (a scalar index included)
             return self._local_formula(bool(cubic.flat[0]), i, d, h0, h1, M0, M1, a, b, delta)
         shape = np.broadcast(a, i).shape
         out = [np.empty(shape) for _ in range(3)]

@@ -281,10 +281,8 @@ def _compiled(name):
 
 
 def closed_form_batch(manipulator, T2):
-    """``(phi (B, n), tip pose (B, 4, 4), status (B,) int8, number of bad rows)`` for tensions ``(B, m)``.
-
-    ``T2`` must be C-contiguous float64.
-    """
+    """``(phi (B, n), tip pose (B, 4, 4), status (B,) int8, number of bad rows)`` for tensions ``(B, m)``
+    (any array: taken as C-contiguous float64 by :func:`c_array`)."""
     C, L = constants(manipulator)
     X = crossing_lists(manipulator)
     T2 = c_array(T2)
@@ -582,7 +580,7 @@ def tip_inverse(manipulator, T0, lo, hi, p_target, R_target, length, rescale, st
     C, L = constants(manipulator)
     T = np.array(T0, dtype=np.float64)
     use_R = R_target is not None
-    Rt = np.ascontiguousarray(R_target, dtype=np.float64) if use_R else _EYE
+    Rt = c_array(R_target) if use_R else _EYE
     res, nfev = _compiled("_tip_lm")(T, C, L, lo, hi, p_target, Rt, use_R, float(length), bool(rescale),
                                      float(stop), int(max_iter), float(lam0))
     phi = np.empty((1, C.shape[0]))
@@ -602,6 +600,6 @@ def tip_residual(manipulator, T, p_target, R_target=None, length=1.0):
     k = 6 if use_R else 3
     r = np.empty(k)
     J = np.empty((k, manipulator.n_tendons))
-    Rt = np.ascontiguousarray(R_target, dtype=np.float64) if use_R else np.eye(3)
+    Rt = c_array(R_target) if use_R else _EYE
     ok, _ = _compiled("_tip_eval")(c_array(T), C, L, c_array(p_target), Rt, use_R, float(length), r, J)
     return ok, r, J

@@ -194,7 +194,8 @@ def branch_batch(m, T2, mu, ms=None):
     mu, or None for the directions of monotone loading.
     """
     K3, jt, L = _packed(m)
-    T2, c_ = _kernels.c_array(T2), _kernels.c_array
+    c_ = _kernels.c_array
+    T2 = c_(T2)
     B, mt = T2.shape
     n = m.n_joints
     out = np.empty((B, 17 + n + mt * n + n * n + mt))

@@ -326,8 +326,9 @@ def every_one(manipulator, joint_angles, tensions, status, disk_table):
     """Every output of :func:`outputs_batch` and the trust checks of one row (no batch axis) in one compiled
     call (:func:`_every_one`), for a manipulator :func:`supported` serves.
 
-    ``disk_table`` is ``vnlkit._feasibility._disk_table(manipulator)`` (the disks and their pairs; passed in,
-    as this module sits below ``_feasibility``), read on the first call for a manipulator only.
+    ``disk_table`` is ``vnlkit._feasibility._disk_table``, the function that gives a manipulator's disks and
+    their pairs (passed in, as this module sits below ``_feasibility``), called on the first call for a
+    manipulator only.
 
     Returns
     -------
@@ -342,7 +343,7 @@ def every_one(manipulator, joint_angles, tensions, status, disk_table):
     >>> import numpy as np, vnlkit
     >>> m = vnlkit.load("paper-1")
     >>> from vnlkit._feasibility import _disk_table
-    >>> out = every_one(m, np.zeros(9), np.array([1.0, 1.0]), 0, _disk_table(m))
+    >>> out = every_one(m, np.zeros(9), np.array([1.0, 1.0]), 0, _disk_table)
     >>> round(float(out[0][1, 2, 3]) * 1e3, 6), bool(out[10]), bool(out[11]), out[-1]  # collides, feasible
     (18.0, False, True, 0)
     """
@@ -350,7 +351,7 @@ def every_one(manipulator, joint_angles, tensions, status, disk_table):
     args = m.__dict__.get("_kernel_cache", _NONE).get("every_one")
     if args is None:
         m.__dict__.setdefault("_kernel_cache", {})["every_one"] = args = [
-            _compiled("_every_one"), (*_constants(m), *disk_table, _SUBSETS), m.n_disks, None]
+            _compiled("_every_one"), (*_constants(m), *disk_table(m), _SUBSETS), m.n_disks, None]
     kernel, consts, nd, entry = args
     n, mt = nd - 1, consts[2].shape[0]
     out = (np.empty((nd, 4, 4)), np.empty((mt, n, 2, 3)), np.empty(mt), np.empty((n, 3)), np.empty((n, 3)),
