@@ -370,6 +370,7 @@ def test_a_displacement_paths_result_fields():
     d = np.zeros((2, 8))
     d[1, 0], d[1, 4] = -1e-3, 2e-4
     res = vnlkit.solve_path(mk, displacements=d, friction=0.1, kernel="numpy")
+    assert res.manipulator is mk
     np.testing.assert_array_equal(res.displacements, d)
     np.testing.assert_array_equal(res.stiffnesses, [5e3] * 8)
     np.testing.assert_array_equal(res.pretensions, [1.0] * 8)
@@ -377,3 +378,26 @@ def test_a_displacement_paths_result_fields():
     np.testing.assert_array_equal(res.slack, res.tensions <= 0)
     assert res.slack[1, 0] and res.status.tolist() == [0, 0] and res.method == "path"
     np.testing.assert_allclose(res.elastic_energy, 0.5 * np.sum(res.tensions ** 2 / 5e3, axis=-1), rtol=1e-12)
+
+
+def test_a_path_flags_exactly_its_steps_past_the_contact_range():
+    # one joint of flat faces (curve radius 50 mm: contact range 0.2003 rad, the geometry's) pushed sideways at
+    # the tip while both tendons are let off: the last step bends past the range and only it is flagged (the
+    # status rule of vnlkit.Status: |phi| beyond the contact range), its angle kept
+    m = vnlkit.Manipulator.from_segments([dict(joints=1, curve_radius=0.05, tendon_sets=[
+        dict(count=2, first_angle=np.pi / 2)])])
+    T = np.array([[1.0, 1.0], [0.6, 0.6], [0.3, 0.3]])
+    for kernel in ("numpy", "auto"):
+        res = vnlkit.solve_path(m, T, friction=0.1, loads=vnlkit.Loads(tip_force=(0.0, 0.4, 0.0)), kernel=kernel)
+        assert res.status.tolist() == [0, 0, vnlkit.Status.OUT_OF_CONTACT_RANGE]
+        assert abs(res.joint_angles[2, 0]) > m.contact_range[0] > abs(res.joint_angles[1, 0])
+
+
+def test_a_paths_dissipation_counts_only_the_spans_a_tendon_crosses():
+    # without friction nothing dissipates, on a layout whose tendons end at different disks (paper-6: the
+    # entries past a tendon's last joint are not spans of it and add nothing)
+    m = vnlkit.load("paper-6")
+    T = np.linspace(1.0, 1.5, 3)[:, None] * np.linspace(0.5, 1.0, m.n_tendons)
+    res = vnlkit.solve_path(m, T, friction=0.0, kernel="numpy")
+    assert not m.crossing.all()
+    np.testing.assert_array_equal(res.dissipation, np.zeros(3))
