@@ -488,3 +488,15 @@ def test_friction_under_loads_past_the_contact_range_is_flagged():
     res = vnlkit.solve_displacements(m, D, loads=loads, friction=0.3, sliding=np.ones((2, 2)))
     assert res.status.tolist() == [Status.OUT_OF_CONTACT_RANGE, Status.OK]
     assert abs(res.joint_angles[0, 0]) > m.contact_range[0] > abs(res.joint_angles[1, 0])
+
+
+def test_displacements_that_are_not_numbers_get_the_named_error():
+    # as for tensions (vnlkit._errors.as_real_array): strings, None and complex numbers are refused by name, with
+    # and without friction, single solves and paths (numpy's "could not convert string to float" before)
+    m = vnlkit.load("paper-1").replace(tendon_stiffnesses=[2e3] * 2, tendon_pretensions=[1.0] * 2)
+    for call, got in ((lambda: vnlkit.solve_displacements(m, [1e-3, "x"]), r"list \[0.001, 'x'\]"),
+                      (lambda: vnlkit.solve_displacements(m, [1e-3, None], friction=0.1), r"list \[0.001, None\]"),
+                      (lambda: vnlkit.solve_path(m, displacements=[[0, 1j]]), "complex numbers"),
+                      (lambda: vnlkit.solve_path(m, displacements=[[0, "x"]], friction=0.1), r"list \[\[0, 'x'\]\]")):
+        with pytest.raises(vnlkit.ShapeError, match=r"^Expected `displacements` to be real numbers, got " + got + "$"):
+            call()

@@ -401,3 +401,157 @@ def test_a_paths_dissipation_counts_only_the_spans_a_tendon_crosses():
     res = vnlkit.solve_path(m, T, friction=0.0, kernel="numpy")
     assert not m.crossing.all()
     np.testing.assert_array_equal(res.dissipation, np.zeros(3))
+
+
+def test_a_step_newton_cannot_take_at_once_is_split_and_lands_on_the_same_state():
+    # paper-1, mu = 0.1: with only 6 Newton iterations per attempt, the third step (tendon 2 from 1 N to 2.5 N)
+    # fails from the last state and from the frictionless restart; split in halves (max_split deep) it is taken,
+    # and a monotone step's end state does not depend on where it was split: the default path's state (which takes
+    # every step at once, 6 and 15 iterations) to round-off; the failed attempts count in `iterations`.  One
+    # split level is not enough: the error names the step and its residual
+    m = vnlkit.load("paper-1")
+    T = np.array([[1.0, 1.0], [3.0, 1.0], [3.0, 2.5]])
+    for kernel in ("numpy", "auto"):
+        ref = vnlkit.solve_path(m, T, friction=0.1, kernel=kernel)
+        split = vnlkit.solve_path(m, T, friction=0.1, kernel=kernel, max_iter=6, max_split=3)
+        np.testing.assert_allclose(split.joint_angles, ref.joint_angles, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(split.slip, ref.slip)
+        assert split.iterations[1] == ref.iterations[1] and split.iterations[2] > 2 * 6 + ref.iterations[2]
+        # the default tol: 1e-12 of the scale sum(T) x max offset (N m)
+        assert split.converged.all() and (split.residual <= 1e-12 * T.sum(-1) * np.max(m.tendon_offsets)).all()
+        with pytest.raises(vnlkit.SolveError, match=r"step 2 did not converge \(residual [0-9.e-]+ N m\)"):
+            vnlkit.solve_path(m, T, friction=0.1, kernel=kernel, max_iter=6, max_split=1)
+        with pytest.raises(vnlkit.SolveError, match=r"step 1 did not converge"):
+            vnlkit.solve_path(m, T, friction=0.1, kernel=kernel, max_iter=3, max_split=0)
+
+
+def test_a_displacement_step_newton_cannot_finish_restarts_from_the_frictionless_shape():
+    # paper-1 on springs (2 N/mm, 1 N pretension), mu = 0.1, tendon 1 pulled in 3 mm, then tendon 2 2.5 mm: with 2
+    # Newton iterations an attempt, each step fails from the last state (2 iterations) and is taken from the
+    # restart, the frictionless displacement equilibrium at that input (2 more): 4 a step, the numpy path's count;
+    # the state is the default path's (4 and 3 iterations, from the last state) to the 2-iteration Newton's
+    # accuracy
+    m = vnlkit.load("paper-1").replace(tendon_stiffnesses=[2e3] * 2, tendon_pretensions=[1.0] * 2)
+    D = np.array([[0.0, 0.0], [3e-3, 0.0], [3e-3, 2.5e-3]])
+    ref = vnlkit.solve_path(m, displacements=D, friction=0.1, kernel="numpy")
+    assert ref.iterations.tolist() == [0, 4, 3]
+    for kernel in ("numpy", "auto"):
+        res = vnlkit.solve_path(m, displacements=D, friction=0.1, kernel=kernel, max_iter=2, max_split=0)
+        np.testing.assert_allclose(res.joint_angles, ref.joint_angles, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(res.tensions, ref.tensions, rtol=1e-8)
+        if kernel == "numpy":
+            assert res.iterations.tolist() == [0, 4, 4]
+
+
+def test_friction_coefficients_are_checked_and_named():
+    # vnlkit.solve(..., friction=): a number or one per tendon, each non-negative and finite (the error names the
+    # first bad entry and its value); 0 everywhere is no friction (the frictionless answer)
+    m = vnlkit.load("paper-1")
+    for bad, msg in ((float("inf"), "friction[0]: must be non-negative and finite, got inf"),
+                     (float("nan"), "friction[0]: must be non-negative and finite, got nan"),
+                     (-0.1, "friction[0]: must be non-negative and finite, got -0.1"),
+                     ([0.1, -0.2], "friction[1]: must be non-negative and finite, got -0.2"),
+                     (np.array([np.inf, -1.0]), "friction[0]: must be non-negative and finite, got inf")):
+        with pytest.raises(vnlkit.SolveError, match=r"^" + msg.replace("[", r"\[").replace("]", r"\]") + "$"):
+            vnlkit.solve(m, [1.0, 1.0], friction=bad)
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `friction` to be a number or have shape \(2,\) "
+                                                r"\(one per tendon\), got \(3,\)$"):
+        vnlkit.solve(m, [1.0, 1.0], friction=[0.1, 0.1, 0.1])
+    assert _friction.friction_coefficients(m, 0.0) is None and _friction.friction_coefficients(m, [0, 0]) is None
+    np.testing.assert_array_equal(_friction.friction_coefficients(m, [0, 1]), [0.0, 1.0])
+    assert _friction.friction_coefficients(m, [0, 1]).dtype == float
+    np.testing.assert_array_equal(_friction.friction_coefficients(m, 0.25), [0.25, 0.25])
+
+
+def test_the_compiled_branch_result_is_the_numpy_one_field_for_field():
+    # vnlkit.solve with friction and no loads: the compiled branch (kernel 'auto') against the numpy Newton on the
+    # same branch ('numpy'), for a (2, 2) batch with one negative-tension row and for single rows: the same numbers
+    # (to 1e-12), status, flags and NaN rows; the kernel solves the branch in closed steps, so its iterations are 0
+    # and its residual 0 (NaN on a flagged row); the result keeps the manipulator, the loads object and, where a
+    # row is flagged, the input tensions
+    m = vnlkit.load("paper-1")
+    T = np.array([[[1.0, 1.0], [2.0, 1.0]], [[-1.0, 1.0], [1.0, 3.0]]])
+    zero = vnlkit.Loads()
+    for sliding in (None, np.array([1.0, -1.0])):
+        fast = vnlkit.solve(m, T, friction=0.1, sliding=sliding, loads=zero)
+        ref = vnlkit.solve(m, T, friction=0.1, sliding=sliding, loads=zero, kernel="numpy")
+        bad = np.array([[False, False], [True, False]])
+        assert isinstance(fast, vnlkit.Equilibrium) and type(fast).__name__ == "Equilibrium"
+        assert fast.method == ref.method == "friction"
+        assert fast.manipulator is m and fast.loads is zero
+        assert fast.status.shape == (2, 2) and fast.status.tolist() == ref.status.tolist()
+        assert fast.status[1, 0] == vnlkit.Status.NEGATIVE_TENSION
+        np.testing.assert_array_equal(fast.converged, ~bad)
+        assert fast.iterations.dtype == np.int64 and fast.iterations.shape == (2, 2) and not fast.iterations.any()
+        np.testing.assert_array_equal(fast.residual, np.where(bad, np.nan, 0.0))
+        np.testing.assert_array_equal(fast.tensions, np.where(bad[..., None], np.nan, T))
+        np.testing.assert_array_equal(fast.input_tensions, T)
+        np.testing.assert_allclose(fast.joint_angles, ref.joint_angles, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(fast.tip_pose, ref.tip_pose, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(fast.contact_forces, ref.contact_forces, rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(fast._extra["friction"], [0.1, 0.1])
+        ok = ~bad
+        np.testing.assert_allclose(fast._extra["span_tensions"][ok], ref._extra["span_tensions"][ok], rtol=1e-12)
+        np.testing.assert_array_equal(fast._extra["sliding"][ok], ref._extra["sliding"][ok])
+        assert fast._extra["sliding"].shape == (2, 2, 2) and fast._extra["stiffness"].shape == (2, 2, 9, 9)
+        np.testing.assert_allclose(fast._extra["stiffness"][ok], ref._extra["stiffness"][ok], rtol=1e-8, atol=1e-12)
+        good = vnlkit.solve(m, T[0], friction=0.1, sliding=sliding)
+        assert good.input_tensions is None and good.loads is None and good.converged.all()
+        np.testing.assert_array_equal(good.tensions, T[0])
+        for row in ([2.0, 1.0], [1.0, 3.0]):
+            one = vnlkit.solve(m, row, friction=0.1, sliding=sliding, loads=zero)
+            one_ref = vnlkit.solve(m, row, friction=0.1, sliding=sliding, loads=zero, kernel="numpy")
+            assert one.method == "friction" and one.manipulator is m and one.loads is zero
+            assert one.converged is True and one.iterations == 0 and one.residual == 0.0
+            assert one.status.shape == () and int(one.status) == 0 and one.input_tensions is None
+            np.testing.assert_array_equal(one.tensions, row)
+            np.testing.assert_allclose(one.joint_angles, one_ref.joint_angles, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(one.tip_pose, one_ref.tip_pose, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(one.contact_forces, one_ref.contact_forces, rtol=0, atol=1e-9)
+            np.testing.assert_array_equal(one._extra["sliding"], one_ref._extra["sliding"])
+            np.testing.assert_array_equal(one._extra["friction"], [0.1, 0.1])
+            np.testing.assert_allclose(one._extra["span_tensions"], one_ref._extra["span_tensions"], rtol=1e-12)
+            np.testing.assert_allclose(one._extra["stiffness"], one_ref._extra["stiffness"], rtol=1e-8, atol=1e-12)
+    for kernel in ("auto", "numpy"):
+        with pytest.raises(vnlkit.TensionError, match=r"^tensions\[0\] is -1 N; tensions must be >= 0$"):
+            vnlkit.solve(m, [-1.0, 1.0], friction=0.1, kernel=kernel)
+        # paper-6 with the four tendons that reach joint 7 (0, 2, 4, 6: vnlkit's crossing table) at 0 N
+        six = vnlkit.load("paper-6")
+        with pytest.raises(vnlkit.TensionError, match=r"^joint 7 is left with no tension: every tendon crossing it "
+                                                      r"\(\[0, 2, 4, 6\]\) has zero tension, so its angle is undefined$"):
+            vnlkit.solve(six, [0.0, 1.0] * 4, friction=0.1, kernel=kernel)
+        for shape_bad, got in (([1.0, 1.0, 1.0], r"\(3,\)"), (1.0, r"\(\)"), ([[1.0]], r"\(1, 1\)")):
+            with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to have shape \(\.\.\., 2\) \(one per "
+                                                        r"tendon of paper-1\), got " + got + "$"):
+                vnlkit.solve(m, shape_bad, friction=0.1, kernel=kernel)
+
+
+def test_the_private_branch_solver_defaults_are_the_public_ones():
+    # _friction.solve_friction's defaults (method 'auto', kernel 'auto', max_iter 60) are vnlkit.solve's: the same
+    # numbers through the compiled branch, and through the numpy Newton with loads (its iteration count within 60)
+    m = vnlkit.load("paper-1")
+    mu = np.full(2, 0.1)
+    a = _friction.solve_friction(m, [2.0, 1.0], mu)
+    b = vnlkit.solve(m, [2.0, 1.0], friction=0.1)
+    assert a.iterations == 0 and a.method == "friction"
+    np.testing.assert_array_equal(a.joint_angles, b.joint_angles)
+    L = vnlkit.Loads(tip_force=(0.0, 0.02, 0.0))
+    c = _friction.solve_friction(m, [2.0, 1.0], mu, loads=L)
+    d = vnlkit.solve(m, [2.0, 1.0], friction=0.1, loads=L, method="auto", kernel="auto", max_iter=60)
+    np.testing.assert_array_equal(c.joint_angles, d.joint_angles)
+    assert c.iterations == d.iterations
+    with pytest.raises(ValueError, match=r"^method='recursion' is frictionless; with friction use method='auto'$"):
+        _friction.solve_friction(m, [2.0, 1.0], mu, method="recursion")
+    assert _friction.solve_friction(m, [2.0, 1.0], mu, loads=L, method="loaded").converged
+
+
+def test_tensions_that_are_not_numbers_get_the_named_error_with_friction():
+    # vnlkit._errors.as_real_array's error, as without friction (the numpy branch and solve_path said numpy's
+    # "could not convert string to float" before)
+    m = vnlkit.load("paper-1")
+    for kernel in ("auto", "numpy"):
+        with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to be real numbers, got list \[1, 'x'\]$"):
+            vnlkit.solve(m, [1, "x"], friction=0.1, kernel=kernel)
+    for mu in (0.0, 0.1):
+        with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to be real numbers, got list \[\[1, 'x'\]\]$"):
+            vnlkit.solve_path(m, [[1, "x"]], friction=mu)

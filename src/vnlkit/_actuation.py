@@ -33,7 +33,7 @@ import numpy as np
 
 from . import _faces, _kernels_friction
 from . import _kinematics as kin
-from ._errors import ShapeError, SolveError, VnlkitError
+from ._errors import ShapeError, SolveError, VnlkitError, as_real_array
 from ._equilibrium import Equilibrium
 from ._statics import contact_loads
 from ._tensions import STATUS_MESSAGES, Status
@@ -577,7 +577,7 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
     m, loads = _setup(manipulator, loads)
     given = given if given is not None else m.loads  # what the result reports (the file's unless given)
     k, T0 = _elastic(m, stiffnesses, pretensions)
-    raw = np.asarray(displacements, dtype=float)
+    raw = as_real_array(displacements, "displacements")
     nt, n = m.n_tendons, m.n_joints
     if raw.ndim == 0 or raw.shape[-1] != nt:
         raise ShapeError(f"Expected `displacements` to have shape (..., {nt}) (one per tendon of "
@@ -754,7 +754,7 @@ def solve_path(manipulator, tensions=None, displacements=None, *, loads=None, fr
                     _elastic={} if displacements is not None else None, **opts)
     m = _io_load(manipulator)
     k, T0 = _elastic(m, stiffnesses, pretensions)
-    raw = np.asarray(displacements, dtype=float)
+    raw = as_real_array(displacements, "displacements")
     if raw.ndim == 2 and raw.shape[-1] == m.n_tendons:
         bad = np.flatnonzero(~np.isfinite(raw).all(axis=-1))
         if bad.size:

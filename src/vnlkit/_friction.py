@@ -269,7 +269,7 @@ def solve_friction(m, tensions, friction, sliding=None, *, loads=None, method="a
     use_loads = None if loads is None or _loads.is_zero(loads) else loads
     if use_loads is None and kernel != "numpy" and tol is None and not options and _kernels_friction.supported(m):
         return _solve_branch_kernel(m, tensions, mu, sliding, loads)
-    raw = np.asarray(tensions, dtype=float)
+    raw = as_real_array(tensions, "tensions")
     T, status = check_tensions(m, raw)
     raise_for_single(m, raw, T, status)
     # the frictionless equilibrium: the starting point, and (sliding=None) the directions of monotone loading
@@ -420,12 +420,10 @@ def _solve_branch_kernel(m, tensions, mu, sliding, loads):
                             _extra=dict(span_tensions=t1, friction=mu, sliding=s[0], stiffness=J[0]),
                             tip_pose=pose[0])
         return res
-    bad = st != 0
+    bad = st != 0  # (a batch from here on)
     any_bad = bool(bad.any())
     T = raw
     if any_bad:
-        if not batch:
-            raise TensionError(describe_row(m, raw, int(st[0])))
         T = raw.copy()
         T[bad.reshape(batch)] = np.nan
     status = st.reshape(batch)
@@ -441,9 +439,8 @@ def _solve_branch_kernel(m, tensions, mu, sliding, loads):
     res = object.__new__(cls)
     # a plain instance dict (fields not set take the dataclass defaults), as the frictionless kernel does
     res.__dict__.update(manipulator=m, tensions=T, joint_angles=phi_out, status=status, method="friction",
-                        loads=loads, converged=~bad.reshape(batch) if batch else not bad[0],
-                        iterations=np.zeros(batch, dtype=np.int64) if batch else 0,
-                        residual=np.where(bad, np.nan, 0.0).reshape(batch) if batch else 0.0,
+                        loads=loads, converged=~bad.reshape(batch), iterations=np.zeros(batch, dtype=np.int64),
+                        residual=np.where(bad, np.nan, 0.0).reshape(batch),
                         _contacts=contacts, _extra=extra, input_tensions=raw if any_bad else None,
                         tip_pose=pose.reshape(batch + (4, 4)))
     return res
@@ -623,7 +620,7 @@ def solve_path(manipulator, tensions=None, displacements=None, *, loads=None, fr
     elastic = displacements is not None
     n, nt = m.n_joints, m.n_tendons
     name = "displacements" if elastic else "tensions"
-    raw = np.asarray(displacements if elastic else tensions, dtype=float)
+    raw = as_real_array(displacements if elastic else tensions, name)
     if raw.ndim != 2 or raw.shape[-1] != nt:
         raise ShapeError(f"Expected `{name}` to have shape (n_steps, {nt}), got {raw.shape}")
     if elastic:
