@@ -555,3 +555,145 @@ def test_tensions_that_are_not_numbers_get_the_named_error_with_friction():
     for mu in (0.0, 0.1):
         with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to be real numbers, got list \[\[1, 'x'\]\]$"):
             vnlkit.solve_path(m, [[1, "x"]], friction=mu)
+
+
+def test_the_numpy_branch_result_fields_flags_and_batch():
+    # vnlkit.solve with friction under loads (the numpy Newton on the branch, docs/model.md section 8): a (2, 2)
+    # batch with a negative-tension row; every good row is its single solve (the same iterations and residual:
+    # rows do not interact), the flagged row is NaN with its inputs kept; the residual (N m) is within the default
+    # stopping rule's stall bound, 1e3 x 1e-13 x sum(T) x max offset; the result keeps the loads object
+    m = vnlkit.load("paper-1")
+    L = vnlkit.Loads(tip_force=(0.0, 0.02, 0.0))
+    T = np.array([[[1.0, 1.0], [2.0, 1.0]], [[-1.0, 1.0], [1.0, 3.0]]])
+    bad = np.array([[False, False], [True, False]])
+    res = vnlkit.solve(m, T, friction=0.1, loads=L)
+    assert res.method == "friction" and res.loads is L and res.manipulator is m
+    assert res.status.tolist() == [[0, 0], [vnlkit.Status.NEGATIVE_TENSION, 0]]
+    np.testing.assert_array_equal(res.converged, ~bad)
+    assert res.iterations.dtype == np.int64 and (res.iterations[~bad] > 0).all() and res.iterations[1, 0] == 0
+    np.testing.assert_array_equal(res.input_tensions, T)
+    np.testing.assert_array_equal(np.isnan(res.tensions).all(-1), bad)
+    np.testing.assert_array_equal(np.isnan(res.residual), bad)
+    off = np.max(m.tendon_offsets)
+    assert (res.residual[~bad] <= 1e3 * 1e-13 * T.sum(-1)[~bad] * off).all()
+    assert np.isnan(res.joint_angles[1, 0]).all() and np.isnan(res.min_eigenvalue[1, 0])
+    for i in zip(*np.nonzero(~bad)):
+        one = vnlkit.solve(m, T[i], friction=0.1, loads=L)
+        assert one.converged is True and type(one.iterations) is int and type(one.residual) is float
+        assert one.iterations == res.iterations[i] and one.residual == res.residual[i] and one.input_tensions is None
+        np.testing.assert_array_equal(one.joint_angles, res.joint_angles[i])
+        np.testing.assert_array_equal(one.tensions, T[i])
+        assert one.min_eigenvalue == res.min_eigenvalue[i] and one.stable == res.stable[i]
+    # the manipulator's own loads when none are given
+    mL = m.replace(loads=L)
+    own = vnlkit.solve(mL, T[0], friction=0.1)
+    assert own.loads is mL.loads
+    np.testing.assert_array_equal(own.joint_angles, res.joint_angles[0])
+    # sliding=None: the directions of monotone loading from the *loaded* frictionless solve (straight without
+    # loads at equal tensions: every length change 0, so +1 everywhere; the tip force bends it)
+    dl = vnlkit.solve(m, [1.0, 1.0], loads=L).tendon_length_changes
+    assert dl[0] * dl[1] < 0
+    np.testing.assert_array_equal(vnlkit.solve(m, [1.0, 1.0], friction=0.1, loads=L)._extra["sliding"],
+                                  np.where(dl <= 0, 1.0, -1.0))
+    # the final balance is under the loads: the span tensions' moment is the load's, joint by joint
+    # (the residual would be the unloaded balance's, 1e-4 N m, otherwise)
+    assert abs(res.residual[0, 1]) < 1e-14
+
+
+def test_the_numpy_branch_stability_is_the_compiled_ones():
+    # without loads, kernel='numpy' runs the numpy Newton (iterations > 0 off the straight row) and its stability
+    # (the symmetric part of the branch Jacobian's smallest eigenvalue, N m / rad) is the compiled branch's
+    m = vnlkit.load("paper-1")
+    T = np.array([[[1.0, 1.0], [2.0, 1.0]], [[-1.0, 1.0], [1.0, 3.0]]])
+    fast = vnlkit.solve(m, T, friction=0.1)
+    ref = vnlkit.solve(m, T, friction=0.1, kernel="numpy")
+    assert ref.iterations.tolist() == [[0, 4], [0, 5]] and not fast.iterations.any()
+    np.testing.assert_allclose(ref.min_eigenvalue, fast.min_eigenvalue, rtol=1e-9, equal_nan=True)
+    np.testing.assert_array_equal(ref.stable, fast.stable)
+    assert ref.min_eigenvalue.shape == (2, 2) and ref.stable.shape == (2, 2) and ref.stable[0, 1]
+    one = vnlkit.solve(m, [2.0, 1.0], friction=0.1, kernel="numpy")
+    assert one.min_eigenvalue.shape == () and one.min_eigenvalue == ref.min_eigenvalue[0, 1]
+    # the kernel names: 'numba' is the compiled one; anything else is refused by name
+    nb = _friction.solve_friction(m, T, np.full(2, 0.1), kernel="numba")
+    np.testing.assert_array_equal(nb.joint_angles, fast.joint_angles)
+    with pytest.raises(ValueError, match=r"^Expected `kernel` to be one of 'auto', 'numba', 'numpy', got 'fast'$"):
+        _friction.solve_friction(m, T, np.full(2, 0.1), kernel="fast")
+    # a plain number for the coefficient (the private entry point checks it as vnlkit.solve does)
+    plain = _friction.solve_friction(m, T, 0.1, kernel="numpy")
+    assert plain._extra["friction"].shape == (2,)
+    np.testing.assert_array_equal(plain._extra["friction"], [0.1, 0.1])
+    np.testing.assert_array_equal(plain.joint_angles, ref.joint_angles)
+
+
+def test_a_branch_newton_that_runs_out_of_iterations_is_flagged():
+    # max_iter=1: the direct step from the frictionless answer and the continuation in mu (4, then 16 sub-steps,
+    # one iteration each) all fail: 1 + 4 + 16 = 21 iterations; a single row raises with the residual and count,
+    # a batch flags the rows NOT_CONVERGED (NaN) and keeps the bad-input row's own flag
+    m = vnlkit.load("paper-1")
+    L = vnlkit.Loads(tip_force=(0.0, 0.02, 0.0))
+    with pytest.raises(vnlkit.SolveError, match=r"^the friction solve did not converge \(residual [1-9][0-9.]*e-0[5-8] "
+                                                r"N m after 21 Newton iterations\)$"):
+        vnlkit.solve(m, [2.0, 1.0], friction=0.1, loads=L, max_iter=1)
+    T = np.array([[1.0, 1.0], [-1.0, 1.0], [1.0, 3.0]])
+    res = vnlkit.solve(m, T, friction=0.1, loads=L, max_iter=1)
+    NC = vnlkit.Status.NOT_CONVERGED
+    assert res.status.tolist() == [NC, vnlkit.Status.NEGATIVE_TENSION, NC]
+    assert not res.converged.any() and res.iterations.tolist() == [21, 0, 21]
+    assert np.isnan(res.joint_angles).all() and np.isnan(res.residual[1])
+    # a given tol (N m) stops Newton there: fewer iterations than the default's, the residual within it
+    T3 = np.array([[1.0, 1.0], [2.0, 1.0], [1.0, 3.0]])  # (3 rows, 2 tendons)
+    loose = vnlkit.solve(m, T3, friction=0.1, loads=L, tol=1e-6)
+    tight = vnlkit.solve(m, T3, friction=0.1, loads=L)
+    assert (loose.residual <= 1e-6).all() and (loose.iterations < tight.iterations).all()
+
+
+def test_a_loaded_branch_past_the_contact_range_is_flagged_row_by_row():
+    # one joint of flat faces (curve radius 50 mm: contact range 0.2003 rad) pushed sideways at the tip with
+    # 0.52 N on both tendons: frictionless it balances inside the range (-0.1926 rad); sliding toward the actuators
+    # at mu = 0.5 the friction answer bends past it (flagged, its angle kept, still converged); at 1 N it does not
+    m = vnlkit.Manipulator.from_segments([dict(joints=1, curve_radius=0.05, tendon_sets=[
+        dict(count=2, first_angle=np.pi / 2)])])
+    L = vnlkit.Loads(tip_force=(0.0, 0.4, 0.0))
+    T = [[0.52, 0.52], [1.0, 1.0]]
+    assert vnlkit.solve(m, T, loads=L).status.tolist() == [0, 0]
+    res = vnlkit.solve(m, T, friction=0.5, loads=L, sliding=[1.0, 1.0])
+    assert res.status.tolist() == [vnlkit.Status.OUT_OF_CONTACT_RANGE, 0] and res.converged.all()
+    assert abs(res.joint_angles[0, 0]) > m.contact_range[0] > abs(res.joint_angles[1, 0])
+
+
+def test_the_branch_newton_takes_the_least_squares_step_on_a_singular_jacobian():
+    # G = (s - 1, 2 (s - 1)), s = x0 + x1: a rank-1 Jacobian, so np.linalg.solve fails and each row takes the
+    # minimum-norm (lstsq) step, equal in x0 and x1, capped at 0.2 a component: 0.2, 0.2, then 0.1 -> (0.5, 0.5)
+    # in 3 iterations, exactly
+    def fun(rows, p):
+        s = p[:, 0] + p[:, 1]
+        G = np.stack([s - 1.0, 2 * (s - 1.0)], axis=-1)
+        return G, np.broadcast_to(np.array([[1.0, 1.0], [2.0, 2.0]]), (len(rows), 2, 2)).copy()
+
+    x, ok, it, res = _friction._newton(fun, np.zeros((2, 2)), 1e-12)
+    np.testing.assert_allclose(x, 0.5, rtol=0, atol=1e-15)
+    assert ok.all() and it.tolist() == [3, 3] and (res <= 1e-15).all()
+
+
+def test_sliding_directions_are_checked_and_broadcast_over_the_batch():
+    # `sliding`: +1 / -1 per tendon, broadcast to the tensions' shape (docs/model.md section 8); the full shape,
+    # one row for all, and a 3-D batch give each row its own branch -- the single solve of that row
+    m = vnlkit.load("paper-1")
+    T = np.array([[[1.0, 1.0], [2.0, 1.0], [1.0, 2.0]], [[1.5, 1.0], [1.0, 1.5], [2.0, 2.0]]])
+    full = np.array([[[1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]], [[1.0, -1.0], [-1.0, -1.0], [1.0, 1.0]]])
+    for kernel in ("auto", "numpy"):
+        for s in (full, np.array([1.0, -1.0])):
+            res = vnlkit.solve(m, T, friction=0.1, sliding=s, kernel=kernel)
+            sb = np.broadcast_to(s, T.shape)
+            np.testing.assert_array_equal(res._extra["sliding"], sb)
+            for i in np.ndindex(2, 3):
+                one = vnlkit.solve(m, T[i], friction=0.1, sliding=sb[i], kernel=kernel)
+                np.testing.assert_allclose(res.joint_angles[i], one.joint_angles, rtol=0, atol=1e-13)
+        T2 = T[0, :2]
+        with pytest.raises(vnlkit.SolveError, match=r"^`sliding` must be \+1 \(toward the actuator\) or -1 \(away\) "
+                                                    r"per tendon, got \[0.0, 1.0\]$"):
+            vnlkit.solve(m, T2, friction=0.1, sliding=[0, 1], kernel=kernel)
+        for s, got in (([1, 1, 1], r"\(3,\)"), ([[1, -1]] * 3, r"\(3, 2\)")):
+            with pytest.raises(vnlkit.ShapeError, match=r"^Expected `sliding` to broadcast to the tensions' shape "
+                                                        r"\(2, 2\), got " + got + "$"):
+                vnlkit.solve(m, T2, friction=0.1, sliding=s, kernel=kernel)
