@@ -500,3 +500,131 @@ def test_displacements_that_are_not_numbers_get_the_named_error():
                       (lambda: vnlkit.solve_path(m, displacements=[[0, "x"]], friction=0.1), r"list \[\[0, 'x'\]\]")):
         with pytest.raises(vnlkit.ShapeError, match=r"^Expected `displacements` to be real numbers, got " + got + "$"):
             call()
+
+
+def _paper2_springs():
+    return vnlkit.load("paper-2").replace(tendon_stiffnesses=[2e3] * 4, tendon_pretensions=[1.0] * 4)
+
+
+# a (2, 2) batch: tendon 0 pulled and the rest paid out (two slack), a non-finite row, a mixed row, and every
+# tendon paid out 1 cm (all slack: every joint undefined)
+_D_BATCH = np.array([[[1e-3, -1e-3, -1e-3, -1e-3], [np.nan, 0, 0, 0]],
+                     [[2e-3, 0, -5e-4, 0], [-1e-2, -1e-2, -1e-2, -1e-2]]])
+
+
+def test_the_numpy_displacement_solve_is_the_compiled_one_field_for_field():
+    # kernel='numpy' (the continuation of docs/model.md section 7) against the compiled batch, field for field, and
+    # each solved row against the tension-controlled equilibrium at its reported actuator tensions (vnlkit.solve:
+    # the same joint angles and contact loads, an independent path)
+    m = _paper2_springs()
+    S = vnlkit.Status
+    fast = vnlkit.solve_displacements(m, _D_BATCH)
+    ref = vnlkit.solve_displacements(m, _D_BATCH, kernel="numpy")
+    good = np.array([[True, False], [True, False]])
+    for res in (fast, ref):
+        assert res.method == "displacement" and res.loads is None and res.manipulator is m
+        assert res.status.tolist() == [[0, S.NONFINITE_DISPLACEMENT], [0, S.SLACK_JOINT]]
+        np.testing.assert_array_equal(res.converged, [[True, False], [True, True]])
+        assert res.iterations.dtype == np.int64 and res.iterations.shape == (2, 2)
+        assert (res.iterations[good] > 0).all() and not res.iterations[~good].any()
+        assert np.isnan(res.residual[0, 1]) and (res.residual[good] <= 1e-15).all() and res.residual[1, 1] == 0
+        np.testing.assert_array_equal(res.displacements, _D_BATCH)
+        np.testing.assert_array_equal(res.stiffnesses, [2e3] * 4)
+        np.testing.assert_array_equal(res.pretensions, [1.0] * 4)
+        np.testing.assert_array_equal(res.slack, [[[False, True, False, True], [False] * 4], [[False] * 4, [True] * 4]])
+        assert np.isnan(res.joint_angles[~good]).all() and np.isfinite(res.joint_angles[good]).all()
+        assert np.isnan(res.tensions[0, 1]).all() and (res.tensions[1, 1] == 0).all()
+        for i in zip(*np.nonzero(good)):
+            tc = vnlkit.solve(m, res.tensions[i])
+            np.testing.assert_allclose(res.joint_angles[i], tc.joint_angles, rtol=0, atol=1e-11)
+            np.testing.assert_allclose(res.contact_forces[i], tc.contact_forces, rtol=0, atol=1e-10)
+            np.testing.assert_allclose(res.contact_moments[i], tc.contact_moments, rtol=0, atol=1e-12)
+        assert res.errors() == [((0, 1), "displacements[0] is nan; displacements must be finite"),
+                                ((1, 1), "joint 1 is slack: every tendon crossing it ([0, 1, 2, 3]) went slack (tendons "
+                                         "[0, 1, 2, 3] carry 0 N), so its angle is undefined (NaN)")]
+    np.testing.assert_allclose(ref.tensions, fast.tensions, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(ref.iterations, fast.iterations)
+    # one float row with the default options: the lean single-row path, the same fields as a batch row
+    one = vnlkit.solve_displacements(m, _D_BATCH[0, 0].copy())
+    assert one.method == "displacement" and one.loads is None and one.manipulator is m
+    assert one.converged is True and one.iterations == ref.iterations[0, 0] and type(one.residual) is float
+    assert one.status.shape == () and int(one.status) == 0 and one.errors() == []
+    np.testing.assert_array_equal(one.slack, [False, True, False, True])
+    np.testing.assert_allclose(one.tensions, ref.tensions[0, 0], rtol=1e-12, atol=1e-15)
+    tc = vnlkit.solve(m, one.tensions)
+    np.testing.assert_allclose(one.joint_angles, tc.joint_angles, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(one.contact_forces, tc.contact_forces, rtol=0, atol=1e-10)
+    with pytest.raises(ValueError, match=r"^Expected `kernel` to be 'auto' or 'numpy', got 'fast'$"):
+        vnlkit.solve_displacements(m, _D_BATCH, kernel="fast")
+    nameless = vnlkit.Manipulator.from_segments([dict(joints=2, tendon_sets=[dict(count=2, stiffness=2e3,
+                                                                                  pretension=1.0)])])
+    for mk, who in ((m, "paper-2"), (nameless, "the manipulator")):
+        with pytest.raises(vnlkit.ShapeError, match=rf"^Expected `displacements` to have shape \(\.\.\., "
+                                                    rf"{mk.n_tendons}\) \(one per tendon of {who}\), got \(3,\)$"):
+            vnlkit.solve_displacements(mk, [0.0] * 3, kernel="numpy")
+
+
+def test_a_loaded_displacement_solve_is_the_loaded_tension_solve_at_its_tensions():
+    # under a tip force (the numpy continuation): each solved row is vnlkit.solve at its actuator tensions under the
+    # same loads (angles and contact loads); the all-slack row is undefined, tensions included (loads above a floppy
+    # joint); the result keeps the loads object, or the manipulator's own loads when none are given
+    m = _paper2_springs()
+    L = vnlkit.Loads(tip_force=(0.0, 0.02, 0.0))
+    res = vnlkit.solve_displacements(m, _D_BATCH, loads=L)
+    assert res.loads is L and res.method == "displacement"
+    assert res.status.tolist() == [[0, vnlkit.Status.NONFINITE_DISPLACEMENT], [0, vnlkit.Status.SLACK_JOINT]]
+    assert np.isnan(res.tensions[1, 1]).all() and np.isnan(res.joint_angles[1, 1]).all()
+    for i in ((0, 0), (1, 0)):
+        tc = vnlkit.solve(m, res.tensions[i], loads=L)
+        np.testing.assert_allclose(res.joint_angles[i], tc.joint_angles, rtol=0, atol=1e-11)
+        np.testing.assert_allclose(res.contact_forces[i], tc.contact_forces, rtol=0, atol=1e-10)
+        one = vnlkit.solve_displacements(m, _D_BATCH[i], loads=L)
+        assert bool(one.converged) and int(one.iterations) == res.iterations[i] and one.residual == res.residual[i]
+        np.testing.assert_array_equal(one.joint_angles, res.joint_angles[i])
+    mL = m.replace(loads=L)
+    own = vnlkit.solve_displacements(mL, _D_BATCH[0, 0])
+    assert own.loads is mL.loads
+    np.testing.assert_array_equal(own.joint_angles, res.joint_angles[0, 0])
+    # one Newton iteration a stage is not enough for the tip-force row: the error gives the residual and the count
+    with pytest.raises(vnlkit.SolveError, match=r"^the displacement solve did not converge \(residual 0\.0175 N m "
+                                                r"after 11 Newton iterations\)$"):
+        vnlkit.solve_displacements(m, _D_BATCH[1, 0], loads=L, max_iter=1)
+    flagged = vnlkit.solve_displacements(m, _D_BATCH, loads=L, max_iter=1)
+    assert flagged.status[1, 0] == vnlkit.Status.NOT_CONVERGED and not flagged.converged[1, 0]
+    assert np.isnan(flagged.joint_angles[1, 0]).all() and np.isnan(flagged.tensions[1, 0]).all()
+
+
+def test_the_tendon_springs_are_checked_by_name_and_index():
+    # every stiffness positive and finite (N/m), every pretension non-negative and finite (N), one per tendon; the
+    # first bad entry is named with its value and unit; a small positive stiffness (0.5 N/m) and zero pretensions
+    # are a valid, if soft, actuator (the tensions 0.5 N/m x the stretch: below a mN here)
+    m = vnlkit.load("paper-2")
+    d = [1e-3, 0.0, 0.0, 0.0]
+    k4 = [2e3] * 4
+    for kw, err, msg in (
+            (dict(stiffnesses=[2e3, 0.0, 2e3, 2e3]), vnlkit.ActuationError,
+             "tendons[1]: stiffness must be positive and finite, got 0.0 N/m"),
+            (dict(stiffnesses=[2e3, 2e3, np.inf, 2e3]), vnlkit.ActuationError,
+             "tendons[2]: stiffness must be positive and finite, got inf N/m"),
+            (dict(stiffnesses=[2e3] * 3), vnlkit.ShapeError,
+             "Expected `stiffnesses` to have shape (4,) (one per tendon), got (3,)"),
+            (dict(stiffnesses=k4, pretensions=[1.0, -1.0, 1.0, 1.0]), vnlkit.ActuationError,
+             "tendons[1]: pretension must be non-negative and finite, got -1.0 N"),
+            (dict(stiffnesses=k4, pretensions=[1.0, 1.0, 1.0, np.inf]), vnlkit.ActuationError,
+             "tendons[3]: pretension must be non-negative and finite, got inf N"),
+            (dict(stiffnesses=k4, pretensions=[1.0] * 3), vnlkit.ShapeError,
+             "Expected `pretensions` to have shape (4,) (one per tendon), got (3,)"),
+            (dict(), vnlkit.ActuationError,
+             "tendons[0] has no stiffness (the manipulator paper-2 gives none): a displacement solve needs every "
+             "tendon's `stiffness_N_per_mm` in the file (or `stiffnesses=` in N/m, --stiffness-N-per-mm)")):
+        for kernel in ("auto", "numpy"):
+            with pytest.raises(err) as info:
+                vnlkit.solve_displacements(m, d, kernel=kernel, **kw)
+            assert str(info.value) == msg
+    nameless = vnlkit.Manipulator.from_segments([dict(joints=2, tendon_sets=[dict(count=2)])])
+    with pytest.raises(vnlkit.ActuationError) as info:
+        vnlkit.solve_displacements(nameless, [0.0, 0.0])
+    assert str(info.value).startswith("tendons[0] has no stiffness (the manipulator gives none): a displacement")
+    soft = vnlkit.solve_displacements(m, d, stiffnesses=[0.5] * 4, pretensions=[0.0] * 4)
+    assert int(soft.status) == 0 and 0 < soft.tensions.max() < 1e-3
+    np.testing.assert_array_equal(soft.stiffnesses, [0.5] * 4)
