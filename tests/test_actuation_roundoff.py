@@ -45,6 +45,7 @@ def test_a_round_off_slack_row_is_undefined_in_every_output(kernel):
     ok = np.array([0.5, -0.5, 0.0, 0.0, 0.2, 0.0, -0.5, 0.0]) * 1e-3
     one = vnlkit.solve_displacements(m, D, kernel=kernel)
     assert one.status.shape == () and int(one.status) == Status.SLACK_JOINT
+    assert one.joint_angles.shape == (8,) and one.tensions.shape == one.slack.shape == (8,)
     assert (one.tensions == 0).all() and one.slack.all() and np.isnan(one.joint_angles).all()
     every = "[0, 1, 2, 3, 4, 5, 6, 7]"
     assert one.errors() == [((), f"joint 1 is slack: every tendon crossing it ({every}) went slack (tendons {every} "
