@@ -14,6 +14,17 @@ import vnlkit
 from vnlkit import _friction
 
 
+def _flat_joint():
+    """One joint of flat faces (curve radius 50 mm: contact range 0.2003 rad), two tendons in the y-z plane."""
+    return vnlkit.Manipulator.from_segments([dict(joints=1, curve_radius=0.05, tendon_sets=[
+        dict(count=2, first_angle=np.pi / 2)])])
+
+
+# a (2, 2) batch of paper-1 tensions: straight, bent, a negative tension (flagged), bent the other way
+_T_BATCH = np.array([[[1.0, 1.0], [2.0, 1.0]], [[-1.0, 1.0], [1.0, 3.0]]])
+_T_BATCH_BAD = np.array([[False, False], [True, False]])
+
+
 def test_branch_span_tensions_are_the_capstan_law_by_hand():
     m = vnlkit.load("paper-2")  # equal circles; tendons 0-3 cross every joint
     rng = np.random.default_rng(4)
@@ -384,8 +395,7 @@ def test_a_path_flags_exactly_its_steps_past_the_contact_range():
     # one joint of flat faces (curve radius 50 mm: contact range 0.2003 rad, the geometry's) pushed sideways at
     # the tip while both tendons are let off: the last step bends past the range and only it is flagged (the
     # status rule of vnlkit.Status: |phi| beyond the contact range), its angle kept
-    m = vnlkit.Manipulator.from_segments([dict(joints=1, curve_radius=0.05, tendon_sets=[
-        dict(count=2, first_angle=np.pi / 2)])])
+    m = _flat_joint()
     T = np.array([[1.0, 1.0], [0.6, 0.6], [0.3, 0.3]])
     for kernel in ("numpy", "auto"):
         res = vnlkit.solve_path(m, T, friction=0.1, loads=vnlkit.Loads(tip_force=(0.0, 0.4, 0.0)), kernel=kernel)
@@ -470,12 +480,12 @@ def test_the_compiled_branch_result_is_the_numpy_one_field_for_field():
     # and its residual 0 (NaN on a flagged row); the result keeps the manipulator, the loads object and, where a
     # row is flagged, the input tensions
     m = vnlkit.load("paper-1")
-    T = np.array([[[1.0, 1.0], [2.0, 1.0]], [[-1.0, 1.0], [1.0, 3.0]]])
+    T = _T_BATCH.copy()
     zero = vnlkit.Loads()
     for sliding in (None, np.array([1.0, -1.0])):
         fast = vnlkit.solve(m, T, friction=0.1, sliding=sliding, loads=zero)
         ref = vnlkit.solve(m, T, friction=0.1, sliding=sliding, loads=zero, kernel="numpy")
-        bad = np.array([[False, False], [True, False]])
+        bad = _T_BATCH_BAD
         assert isinstance(fast, vnlkit.Equilibrium) and type(fast).__name__ == "Equilibrium"
         assert fast.method == ref.method == "friction"
         assert fast.manipulator is m and fast.loads is zero
@@ -564,8 +574,8 @@ def test_the_numpy_branch_result_fields_flags_and_batch():
     # stopping rule's stall bound, 1e3 x 1e-13 x sum(T) x max offset; the result keeps the loads object
     m = vnlkit.load("paper-1")
     L = vnlkit.Loads(tip_force=(0.0, 0.02, 0.0))
-    T = np.array([[[1.0, 1.0], [2.0, 1.0]], [[-1.0, 1.0], [1.0, 3.0]]])
-    bad = np.array([[False, False], [True, False]])
+    T = _T_BATCH.copy()
+    bad = _T_BATCH_BAD
     res = vnlkit.solve(m, T, friction=0.1, loads=L)
     assert res.method == "friction" and res.loads is L and res.manipulator is m
     assert res.status.tolist() == [[0, 0], [vnlkit.Status.NEGATIVE_TENSION, 0]]
@@ -604,7 +614,7 @@ def test_the_numpy_branch_stability_is_the_compiled_ones():
     # without loads, kernel='numpy' runs the numpy Newton (iterations > 0 off the straight row) and its stability
     # (the symmetric part of the branch Jacobian's smallest eigenvalue, N m / rad) is the compiled branch's
     m = vnlkit.load("paper-1")
-    T = np.array([[[1.0, 1.0], [2.0, 1.0]], [[-1.0, 1.0], [1.0, 3.0]]])
+    T = _T_BATCH.copy()
     fast = vnlkit.solve(m, T, friction=0.1)
     ref = vnlkit.solve(m, T, friction=0.1, kernel="numpy")
     assert ref.iterations.tolist() == [[0, 4], [0, 5]] and not fast.iterations.any()
@@ -651,8 +661,7 @@ def test_a_loaded_branch_past_the_contact_range_is_flagged_row_by_row():
     # one joint of flat faces (curve radius 50 mm: contact range 0.2003 rad) pushed sideways at the tip with
     # 0.52 N on both tendons: frictionless it balances inside the range (-0.1926 rad); sliding toward the actuators
     # at mu = 0.5 the friction answer bends past it (flagged, its angle kept, still converged); at 1 N it does not
-    m = vnlkit.Manipulator.from_segments([dict(joints=1, curve_radius=0.05, tendon_sets=[
-        dict(count=2, first_angle=np.pi / 2)])])
+    m = _flat_joint()
     L = vnlkit.Loads(tip_force=(0.0, 0.4, 0.0))
     T = [[0.52, 0.52], [1.0, 1.0]]
     assert vnlkit.solve(m, T, loads=L).status.tolist() == [0, 0]
