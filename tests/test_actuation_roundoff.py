@@ -67,3 +67,36 @@ def test_a_round_off_slack_row_is_undefined_in_every_output(kernel):
         np.testing.assert_allclose(res.joint_angles[1], alone.joint_angles, rtol=0, atol=1e-13)
         np.testing.assert_allclose(res.contact_forces[1], alone.contact_forces, rtol=0, atol=1e-11)
         np.testing.assert_allclose(res.tensions[1], alone.tensions, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("kernel", ["auto", "numpy"])
+def test_a_round_off_valley_above_taut_tendons_keeps_the_joints_they_hold(kernel):
+    # paper-4's proximal tendons (0, 2, 4, 6) end on disk 4, the distal ones (1, 3, 5, 7) at the tip.  Pulling 0 and 4
+    # in while 1, 2, 3, 6 pay out leaves the distal tendons 5 and 7 at the round-off of their tensions (~1e-16 N,
+    # found by solving): the distal joints 5-8 are a flat valley (slack), the proximal joints 1-4 are held by
+    # tendons 0 and 4.  The independent path: the same row with 5 and 7 paid out by 2 mm, exactly slack, where no
+    # round-off rule is needed (docs/model.md section 7, "Slack": the joints below a slack one are defined).
+    m = _m()
+    faint = np.array([1, -1, -1, -1, 0.3, 0.0, -0.3, 0.0]) * 1e-3
+    exact = np.array([1, -1, -1, -1, 0.3, -2.0, -0.3, -2.0]) * 1e-3
+    res = vnlkit.solve_displacements(m, np.stack([faint, exact]), kernel=kernel)
+    assert res.status.tolist() == [Status.SLACK_JOINT, Status.SLACK_JOINT]
+    taut = np.array([1, 0, 0, 0, 1, 0, 0, 0], dtype=bool)
+    assert (res.slack == ~taut).all()
+    assert (res.tensions[:, ~taut] == 0).all() and (res.tensions[:, taut] > 1.7).all()
+    assert np.isnan(res.joint_angles[:, 4:]).all() and np.isfinite(res.joint_angles[:, :4]).all()
+    # (achieved: 2.9e-13 rad and 4.1e-12 N between the faint and the exact row)
+    np.testing.assert_allclose(res.joint_angles[0, :4], res.joint_angles[1, :4], rtol=0, atol=2e-12)
+    np.testing.assert_allclose(res.tensions[0], res.tensions[1], rtol=0, atol=2e-11)
+    # the taut tensions are the constitutive law T0 + k (delta + dl) at the proximal angles (the distal ones do not
+    # enter tendons that end below them)
+    phi = np.concatenate([res.joint_angles[0, :4], np.zeros(4)])
+    np.testing.assert_allclose(res.tensions[0, taut], (0.5 + 2e3 * (faint + vnlkit.tendon_length_changes(m, phi)))[taut],
+                               rtol=1e-12)
+    msg = ("joint 5 is slack: every tendon crossing it ([1, 3, 5, 7]) went slack (tendons [1, 2, 3, 5, 6, 7] carry "
+           "0 N), so its angle is undefined (NaN)")
+    assert res.errors() == [((0,), msg), ((1,), msg)]
+    one = vnlkit.solve_displacements(m, faint, kernel=kernel)
+    assert int(one.status) == Status.SLACK_JOINT and one.errors() == [((), msg)]
+    np.testing.assert_array_equal(one.joint_angles, res.joint_angles[0])
+    np.testing.assert_array_equal(one.tensions, res.tensions[0])

@@ -444,10 +444,15 @@ def test_friction_stability_is_the_displacement_controlled_branch_stiffness():
     K = -np.stack([(M(phi + h * e) - M(phi - h * e)) / (2 * h) for e in np.eye(4)], axis=1)
     lam = np.linalg.eigvalsh(0.5 * (K + K.T))[0]
     assert res.stable and float(res.min_eigenvalue) == pytest.approx(lam, rel=1e-6)
+    # the stiffness itself is that Jacobian (not symmetric: achieved 1.6e-11 N m/rad on entries up to 0.08)
+    np.testing.assert_allclose(res.tendon_stiffness_matrix, K, rtol=0, atol=2e-10)
+    assert np.abs(K - K.T).max() > 1e-3
     # (held at fixed tensions the same shape is softer: min eigenvalue 2.4e-3, not the answer)
     batch = vnlkit.solve_displacements(m, np.stack([d, np.array([np.nan, 0.0, 0.0, 0.0])]), friction=0.1)
     assert batch.min_eigenvalue[0] == res.min_eigenvalue and np.isnan(batch.min_eigenvalue[1])
     assert batch.stable.tolist() == [True, False]
+    np.testing.assert_array_equal(batch.tendon_stiffness_matrix[0], res.tendon_stiffness_matrix)
+    assert batch.tendon_stiffness_matrix.shape == (2, 4, 4) and np.isnan(batch.tendon_stiffness_matrix[1]).all()
 
 
 def test_compiled_batch_results_carry_the_solve_and_its_rows():
@@ -628,3 +633,85 @@ def test_the_tendon_springs_are_checked_by_name_and_index():
     soft = vnlkit.solve_displacements(m, d, stiffnesses=[0.5] * 4, pretensions=[0.0] * 4)
     assert int(soft.status) == 0 and 0 < soft.tensions.max() < 1e-3
     np.testing.assert_array_equal(soft.stiffnesses, [0.5] * 4)
+
+
+def test_rows_the_compiled_kernel_gives_up_on_are_solved_by_the_reference(monkeypatch):
+    # the compiled displacement kernel hands a row it flags NOT_CONVERGED to the numpy reference (kernel='numpy').
+    # Run with 2 Newton iterations instead of 100, the kernel gives up on the two bent rows (they take 4) and finishes
+    # the straight row (0), the small mixed row (2 iterations), the non-finite and the all-slack rows; the mixed
+    # batch must be the reference solve field for field, and a single row it gives up on as well
+    from vnlkit import _kernels_friction
+
+    m = _paper2_springs()
+    D = np.concatenate([_D_BATCH, [[[0.0] * 4, [3e-4, 1e-4, 0.0, -2e-4]]]])  # (3, 2, 4)
+    real = _kernels_friction.displacement_batch
+    seen = []
+
+    def two_iterations(mk, c2, k, tol=1e-13, max_iter=100):
+        out = real(mk, c2, k, tol, 2)
+        seen.append(out[3].tolist())
+        return out
+
+    monkeypatch.setattr(_kernels_friction, "displacement_batch", two_iterations)
+    res = vnlkit.solve_displacements(m, D)
+    assert seen == [[6, 1, 6, 3, 0, 0]]  # the kernel's own codes (6 not converged): rows 0 and 2 handed over
+    ref = vnlkit.solve_displacements(m, D, kernel="numpy")
+    S = vnlkit.Status
+    assert res.status.tolist() == ref.status.tolist() == [[0, S.NONFINITE_DISPLACEMENT], [0, S.SLACK_JOINT], [0, 0]]
+    np.testing.assert_array_equal(res.converged, ref.converged)
+    np.testing.assert_array_equal(res.iterations, ref.iterations)
+    assert res.iterations.tolist() == [[4, 0], [4, 0], [0, 2]]
+    np.testing.assert_array_equal(res.slack, ref.slack)
+    for name in ("joint_angles", "tensions", "tip_pose", "residual"):
+        np.testing.assert_allclose(getattr(res, name), getattr(ref, name), rtol=1e-12, atol=1e-15, err_msg=name)
+    assert (res.residual[res.status == 0] < 1e-13).all()
+    one = vnlkit.solve_displacements(m, _D_BATCH[0, 0].copy())  # the lean path, then the general one, then numpy
+    alone = vnlkit.solve_displacements(m, _D_BATCH[0, 0], kernel="numpy")
+    assert seen[1:] == [[6], [6]] and int(one.status) == 0 and bool(one.converged) and int(one.iterations) == 4
+    np.testing.assert_allclose(one.joint_angles, alone.joint_angles, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(one.tip_pose, alone.tip_pose, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(one.tensions, alone.tensions, rtol=1e-12)
+    assert float(one.residual) == float(alone.residual)
+
+
+def test_friction_falls_back_on_continuation_in_the_coefficient(monkeypatch):
+    # docs/model.md section 7, "With friction": Newton from the frictionless shape, and where that direct step fails,
+    # the coefficients ramped in 4 (then 16) equal sub-steps, each from the last.  Newton is cut to one iteration on
+    # chosen calls (a step that runs out of iterations); the ramped answer must be the direct one (the same branch),
+    # and the iterations reported are every call's
+    from vnlkit import _friction
+
+    m = _paper2_springs()
+    D = np.array([[2e-3, -1e-3, -1e-3, -1e-3], [3e-3, 0.0, -5e-4, 0.0]])
+    direct = vnlkit.solve_displacements(m, D, friction=0.3)
+    assert direct.status.tolist() == [0, 0] and direct.iterations.tolist() == [3, 3]
+    real = _friction._newton
+
+    def run(cut, rows=D):
+        calls = []
+
+        def newton(fun, phi0, tol, max_iter=60, **kw):
+            out = real(fun, phi0, tol, max_iter=1 if len(calls) in cut else max_iter, **kw)
+            calls.append((phi0.shape[0], bool(out[1].all()), out[2].tolist()))
+            return out
+
+        monkeypatch.setattr(_friction, "_newton", newton)
+        return vnlkit.solve_displacements(m, rows, friction=0.3), calls
+
+    for cut, n_calls in (({0}, 1 + 4), ({0, 2}, 1 + 4 + 16)):
+        res, calls = run(cut)
+        assert len(calls) == n_calls and [c[1] for c in calls] == [i not in cut for i in range(n_calls)]
+        assert all(c[0] == 2 for c in calls)  # both rows in every call
+        assert res.status.tolist() == [0, 0] and res.converged.tolist() == [True, True]
+        np.testing.assert_array_equal(res.iterations, np.sum([c[2] for c in calls], axis=0))
+        assert (res.iterations > direct.iterations).all()
+        # (both converged to the solver's tolerance: achieved 1.8e-12 rad, 4e-12 relative)
+        np.testing.assert_allclose(res.joint_angles, direct.joint_angles, rtol=0, atol=1e-11)
+        np.testing.assert_allclose(res.tensions, direct.tensions, rtol=1e-10)
+        np.testing.assert_allclose(res.span_tensions, direct.span_tensions, rtol=1e-10)
+        assert (res.residual < 1e-12).all()
+    res, calls = run(set(range(21)))  # every step runs out: not converged, flagged; one row raises
+    assert len(calls) == 21 and res.status.tolist() == [vnlkit.Status.NOT_CONVERGED] * 2
+    assert not res.converged.any() and np.isnan(res.joint_angles).all() and np.isnan(res.tensions).all()
+    with pytest.raises(vnlkit.SolveError, match=r"^the displacement solve with friction did not converge$"):
+        run(set(range(21)), D[0])

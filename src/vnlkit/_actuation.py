@@ -282,8 +282,9 @@ class DisplacementEquilibrium(Equilibrium):
         N/m and N, the tendons' ``k`` and ``T0`` used.
 
     ``.tensions`` are the solved tensions (N, 0 where slack, NaN in rejected rows);
-    ``.stable`` / ``.min_eigenvalue`` come from the Hessian of the elastic
-    potential (with the ``k a a^T`` terms of the taut tendons).
+    ``.stable`` / ``.min_eigenvalue`` come from :attr:`tendon_stiffness_matrix`, the Hessian of the elastic
+    potential (with the ``k a a^T`` terms of the taut tendons; with friction the symmetric part of the
+    sliding branch's tangent stiffness).
     """
 
     displacements: np.ndarray | None = None
@@ -319,7 +320,11 @@ class DisplacementEquilibrium(Equilibrium):
     @cached_property
     def tendon_stiffness_matrix(self) -> np.ndarray:
         """``(..., n_joints, n_joints)`` N m/rad: the joint stiffness under displacement control (the potential's
-        Hessian, ``sum_j T_j d2l_j + sum_taut k_j dl_j dl_j^T - dQ/dphi``)."""
+        Hessian, ``sum_j T_j d2l_j + sum_taut k_j dl_j dl_j^T - dQ/dphi``; with friction the sliding branch's
+        tangent stiffness ``dG/dphi``, not symmetric, docs/model.md section 7).  NaN in rows that are not OK
+        (with friction) or not finite."""
+        if self._extra is not None and "stiffness" in self._extra:  # with friction: the branch's, from the solve
+            return self._extra["stiffness"]
         m = self.manipulator
         phi = np.asarray(self.joint_angles, float)
         from ._loads import is_zero

@@ -422,7 +422,7 @@ class Viewer:
         finally:
             self._quiet = False
         poses = _mesh.disk_apex_poses(m, phi)
-        H = res.tendon_stiffness_matrix  # the motors held still: the elastic potential's Hessian
+        H = res.tendon_stiffness_matrix  # the joint stiffness with the motors held still
         J = kin.tip_jacobian(m, phi)
         C = J @ np.linalg.solve(H, J.T)
         with self.server.atomic():
