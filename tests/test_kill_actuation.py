@@ -621,7 +621,11 @@ def test_the_tendon_springs_are_checked_by_name_and_index():
              "Expected `pretensions` to have shape (4,) (one per tendon), got (3,)"),
             (dict(), vnlkit.ActuationError,
              "tendons[0] has no stiffness (the manipulator paper-2 gives none): a displacement solve needs every "
-             "tendon's `stiffness_N_per_mm` in the file (or `stiffnesses=` in N/m, --stiffness-N-per-mm)")):
+             "tendon's `stiffness_N_per_mm` in the file (or `stiffnesses=` in N/m, --stiffness-N-per-mm)"),
+            (dict(stiffnesses=[2e3, "stiff", 2e3, 2e3]), vnlkit.ShapeError,
+             "Expected `stiffnesses` to be real numbers, got list [2000.0, 'stiff', 2000.0, 2000.0]"),
+            (dict(stiffnesses=k4, pretensions=[1.0, None, 1.0, 1.0]), vnlkit.ShapeError,
+             "Expected `pretensions` to be real numbers, got list [1.0, None, 1.0, 1.0]")):
         for kernel in ("auto", "numpy"):
             with pytest.raises(err) as info:
                 vnlkit.solve_displacements(m, d, kernel=kernel, **kw)
@@ -715,3 +719,39 @@ def test_friction_falls_back_on_continuation_in_the_coefficient(monkeypatch):
     assert not res.converged.any() and np.isnan(res.joint_angles).all() and np.isnan(res.tensions).all()
     with pytest.raises(vnlkit.SolveError, match=r"^the displacement solve with friction did not converge$"):
         run(set(range(21)), D[0])
+
+
+def test_elastic_tensions_name_inputs_that_are_not_numbers():
+    m = planar()
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `displacements` to be real numbers, got list \[0\.001, 'x'\]$"):
+        vnlkit.elastic_tensions(m, [1e-3, "x"], [0.0, 0.0])
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `joint_angles` to be real numbers, got list \[0\.0, None\]$"):
+        vnlkit.elastic_tensions(m, [1e-3, 0.0], [0.0, None])
+    # integers are numbers: the law at them (T0 + k (delta + dl), 0 where slack), as floats
+    T = vnlkit.elastic_tensions(m, np.array([0, -1]), np.array([0, 0]))
+    assert T.dtype == float and T.tolist() == [1.0, 0.0]
+
+
+def test_a_friction_batch_keeps_its_shape_in_every_field():
+    # a (2, 2) batch with friction: a slack row (its distal joints floppy), a taut one, a non-finite one, and the taut
+    # one again; every per-row field has the batch shape, the counts are integers, and each row is its single solve
+    m, d_slack, d = _slack_and_taut_rows()
+    D = np.stack([np.stack([d_slack, d]), np.stack([np.array([np.nan, 0.0, 0.0, 0.0]), d])])
+    res = vnlkit.solve_displacements(m, D, friction=0.1)
+    S = vnlkit.Status
+    assert res.status.tolist() == [[S.SLACK_JOINT, 0], [S.NONFINITE_DISPLACEMENT, 0]]
+    for name in ("converged", "iterations", "residual", "stable", "min_eigenvalue"):
+        assert np.shape(getattr(res, name)) == (2, 2), name
+    assert res.iterations.dtype == np.int64 and res.converged.dtype == bool
+    assert res.converged.tolist() == [[True, True], [False, True]]
+    assert res._slack_joints.shape == (2, 2, 4) and res._slack_joints[0, 0].tolist() == [False, False, True, True]
+    assert res.span_tensions.shape == (2, 2, 4, 4) and res.sliding.shape == (2, 2, 4)
+    K = res.tendon_stiffness_matrix
+    assert K.shape == (2, 2, 4, 4) and np.isnan(K[0, 0]).all() and np.isnan(K[1, 0]).all()
+    assert [i for i, _ in res.errors()] == [(0, 0), (1, 0)]
+    for i in ((0, 0), (0, 1), (1, 1)):
+        one = vnlkit.solve_displacements(m, D[i], friction=0.1)
+        assert int(one.status) == res.status[i] and one.iterations == res.iterations[i]
+        assert one.residual == res.residual[i] and bool(one.stable) == bool(res.stable[i])
+        np.testing.assert_array_equal(one.joint_angles, res.joint_angles[i])
+        np.testing.assert_array_equal(one.tendon_stiffness_matrix, K[i])

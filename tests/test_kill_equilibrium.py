@@ -139,3 +139,61 @@ def test_repr_says_what_the_result_is():
     assert int(out.status) == Status.OUT_OF_CONTACT_RANGE
     assert repr(out) == (f"Equilibrium(manipulator, decoupled, invalid "
                          f"({STATUS_MESSAGES[Status.OUT_OF_CONTACT_RANGE]}))")
+
+
+@pytest.mark.parametrize("first", [(), ("in_contact_range",), ("in_contact_range", "tip_pose")])
+def test_a_single_row_is_served_by_one_compiled_call_in_any_order(first, monkeypatch):
+    # a single row's outputs and trust checks come from one compiled call (`_every_one`), stored as the cached
+    # properties' values; an output read before by its numpy path (in_contact_range) keeps that value.  Every
+    # output against its free function, and the trust checks against vnlkit._feasibility.collision, computed
+    # before the numpy and compiled trust passes are made to fail: reading them again must not run them
+    from vnlkit import _feasibility
+
+    m = vnlkit.load("paper-6")
+    T = np.random.default_rng(8).uniform(0.2, 3.0, 8)
+    res = vnlkit.solve(m, T)
+    ref = _reference(m, T, res.joint_angles, np.asarray(False))
+    clear, collides = _feasibility.collision(m, res.joint_angles)[:2]
+    in_range = np.abs(res.joint_angles) <= m.contact_range
+    for name in first:
+        getattr(res, name)
+
+    def fail(*a, **k):
+        raise AssertionError("a second pass was run")
+
+    monkeypatch.setattr(_feasibility, "trust_rows", fail)
+    monkeypatch.setattr(_feasibility, "collision", fail)
+    for name in ref:
+        got = getattr(res, name)
+        assert type(got) is np.ndarray and got.shape == ref[name].shape, name
+        of = ref["contact_forces"] if name.startswith("contact") else ref[name]
+        scale = np.nanmax(np.abs(of[np.isfinite(of)]), initial=1.0)
+        np.testing.assert_allclose(got, ref[name], rtol=0, atol=1e-13 * scale, err_msg=name)
+        assert getattr(res, name) is got, name
+    np.testing.assert_array_equal(res.in_contact_range, in_range)
+    assert float(res.clearance) == pytest.approx(float(clear), rel=1e-9) and float(res.clearance) > 0
+    assert bool(res.collides) is bool(collides) is False
+    assert bool(res.feasible) and res.feasible.shape == ()
+    for name in ("clearance", "collides", "feasible"):
+        assert getattr(res, name) is getattr(res, name), name
+
+
+def test_errors_of_single_rows_and_of_a_batch_name_the_bad_rows():
+    # Equilibrium.errors(): [] for a valid single row, [((), message)] for a flagged one, and a batch's flagged rows
+    # by index with the message of their own tensions (the wording is vnlkit._tensions')
+    m = vnlkit.load("paper-1")
+    assert vnlkit.solve(m, [2.0, 1.0]).errors() == []
+    out = vnlkit.solve(beyond_range_manipulator(), [0.0, 3.0])
+    assert out.errors() == [((), STATUS_MESSAGES[Status.OUT_OF_CONTACT_RANGE])]
+    batch = vnlkit.solve(m, [[2.0, 1.0], [-1.0, 1.0], [1.0, np.inf], [0.0, 0.0]])
+    assert batch.errors() == [((1,), "tensions[0] is -1 N; tensions must be >= 0"),
+                              ((2,), "tensions[1] is inf; tensions must be finite"),
+                              ((3,), "joint 1 is left with no tension: every tendon crossing it ([0, 1]) has zero "
+                                     "tension, so its angle is undefined")]
+
+
+def test_every_status_code_has_its_message():
+    # errors() and repr read STATUS_MESSAGES[code] for every flagged row: each status has its own message
+    codes = {v for k, v in vars(Status).items() if k.isupper()}
+    assert set(STATUS_MESSAGES) == codes and len(codes) == 9
+    assert len(set(STATUS_MESSAGES.values())) == len(codes) and all(STATUS_MESSAGES.values())

@@ -60,7 +60,7 @@ def _elastic(m, stiffnesses=None, pretensions=None):
 def _check_elastic(m, stiffnesses, pretensions):
     nt = m.n_tendons
     given = stiffnesses is not None
-    k = np.asarray(stiffnesses, float) if given else m.tendon_stiffnesses
+    k = as_real_array(stiffnesses, "stiffnesses") if given else m.tendon_stiffnesses
     if k is None:
         raise ActuationError(
             f"tendons[0] has no stiffness (the manipulator {m.name or ''} gives none): a displacement solve needs "
@@ -73,7 +73,7 @@ def _check_elastic(m, stiffnesses, pretensions):
                                  f"`stiffness_N_per_mm` in the file (or `stiffnesses=` in N/m, --stiffness-N-per-mm)")
         if not (np.isfinite(v) and v > 0):
             raise ActuationError(f"tendons[{j}]: stiffness must be positive and finite, got {v} N/m")
-    T0 = np.asarray(pretensions, float) if pretensions is not None else m.tendon_pretensions
+    T0 = as_real_array(pretensions, "pretensions") if pretensions is not None else m.tendon_pretensions
     if T0 is None:
         T0 = np.zeros(nt)
     if T0.shape != (nt,):
@@ -114,8 +114,9 @@ def elastic_tensions(manipulator, displacements, joint_angles, *, stiffnesses=No
 
     m = load(manipulator)
     k, T0 = _elastic(m, stiffnesses, pretensions)
-    e = T0 / k + np.asarray(displacements, float) + length_changes(m, np.asarray(joint_angles, float))
-    return np.where(e > 0, k * e, 0.0)
+    e = T0 / k + as_real_array(displacements, "displacements") + length_changes(
+        m, as_real_array(joint_angles, "joint_angles"))
+    return k * np.maximum(e, 0.0)
 
 
 # ---------------------------------------------------------------------------------------------- the model
@@ -164,7 +165,7 @@ class _Model:
 
     def slack_joints(self, taut):
         """``(B, n)`` bool: every tendon crossing the joint is slack."""
-        return (taut.astype(float) @ self.m.crossing.astype(float)) <= 0
+        return ~(taut @ self.m.crossing)  # (bool matmul: any taut tendon crossing)
 
     def min_eig(self, H, taut):
         """Smallest eigenvalue of the symmetric part; without loads a slack joint's empty row is left out."""
@@ -180,13 +181,12 @@ class _Model:
 
 def _newton(model, phi0, c, s, tol, max_iter, max_step):
     """Newton on ``G = 0`` for every row; shifted to descend ``U`` where ``H`` is not positive definite, with an
-    Armijo line search on ``U`` (when the loads have a potential).  Returns ``phi, converged, iterations, residual,
-    stable``."""
+    Armijo line search on ``U`` (when the loads have a potential).  Returns ``phi, converged, iterations,
+    min_eigenvalue`` (of the symmetric part of ``H`` at the last point)."""
     phi = phi0.copy()
     B, n = phi.shape
     iters = np.zeros(B, dtype=np.int64)
     conv = np.zeros(B, dtype=bool)
-    res = np.full(B, np.inf)
     lam = np.full(B, np.nan)
     todo = np.ones(B, dtype=bool)
     eye = np.eye(n)
@@ -195,9 +195,8 @@ def _newton(model, phi0, c, s, tol, max_iter, max_step):
         if rows.size == 0:
             break
         U, G, H, _, taut = model.evaluate(phi[rows], c[rows], s[rows])
-        r = np.max(np.abs(G), axis=-1)
+        r = np.max(np.abs(G), axis=1)
         tol_r = np.maximum(tol, model.floor)
-        res[rows] = r
         lam[rows] = model.min_eig(H, taut)
         done = (r < tol_r) | ~np.isfinite(r)
         conv[rows[done]] = r[done] < tol_r[done]
@@ -209,11 +208,11 @@ def _newton(model, phi0, c, s, tol, max_iter, max_step):
         if rows.size == 0:
             break
         Hs = 0.5 * (H + np.swapaxes(H, -1, -2))
-        size = np.maximum(np.abs(np.diagonal(Hs, axis1=-2, axis2=-1)).mean(axis=-1), 1e-300)
+        size = np.maximum(np.abs(np.diagonal(Hs, axis1=-2, axis2=-1)).mean(axis=1), 1e-300)
         lm = np.linalg.eigvalsh(Hs)[..., 0]
         mu = np.where(lm > 1e-9 * size, 0.0, 1e-3 * size - lm)
         dx = -np.linalg.solve(H + mu[:, None, None] * eye, G[..., None])[..., 0]
-        big = np.max(np.abs(dx), axis=-1, keepdims=True)
+        big = np.max(np.abs(dx), axis=1, keepdims=True)
         dx = dx * np.minimum(1.0, max_step / np.maximum(big, 1e-300))
         t = np.ones(rows.size)
         if model.potential:
@@ -229,19 +228,19 @@ def _newton(model, phi0, c, s, tol, max_iter, max_step):
                 t[pend] /= 2
         phi[rows] += t[:, None] * dx
         iters[rows] += 1
-    return phi, conv, iters, res, lam
+    return phi, conv, iters, lam
 
 
 def _continuation(model, c0, dc, loads_on, *, tol, max_iter, ramp_steps, max_jump, min_step):
     """From straight: the pretension state (``c0``, no load), then ``c0 + lam dc`` and the loads ramped to 1."""
     B, n = c0.shape[0], model.m.n_joints
-    phi, conv0, it0, _, lam0 = _newton(model, np.zeros((B, n)), c0, np.zeros(B), tol, 4 * max_iter, 0.25)
+    phi, conv0, it0, lam0 = _newton(model, np.zeros((B, n)), c0, np.zeros(B), tol, 4 * max_iter, 0.25)
     total = it0.copy()
     failed = ~conv0
     stable = np.where(np.isfinite(lam0), lam0 > 0, True)
     lam = np.zeros(B)
     step = np.full(B, 1.0 / max(1, int(ramp_steps)))
-    need = np.any(dc != 0, axis=-1) | loads_on
+    need = np.any(dc != 0, axis=1) | loads_on
     lam[~need] = 1.0
     while True:
         todo = ~failed & (lam < 1.0)
@@ -249,11 +248,11 @@ def _continuation(model, c0, dc, loads_on, *, tol, max_iter, ramp_steps, max_jum
         if rows.size == 0:
             break
         target = np.minimum(1.0, lam[rows] + step[rows])
-        x, conv, it, _, lm = _newton(model, phi[rows], c0[rows] + target[:, None] * dc[rows],
+        x, conv, it, lm = _newton(model, phi[rows], c0[rows] + target[:, None] * dc[rows],
                                      target if loads_on else np.zeros_like(target),
                                      tol, max_iter, 0.25)
         total[rows] += it
-        jump = np.max(np.abs(x - phi[rows]), axis=-1)
+        jump = np.max(np.abs(x - phi[rows]), axis=1)
         st = lm > 0
         keeps = st | ~stable[rows] | (step[rows] <= min_step)
         ok = conv & (jump <= max_jump) & keeps
@@ -307,7 +306,7 @@ class DisplacementEquilibrium(Equilibrium):
         c = self.pretensions / self.stiffnesses + np.nan_to_num(self.displacements.reshape(-1, m.n_tendons))
         _, _, H, _, taut = model.evaluate(ph, c, np.ones(ph.shape[0]))
         ev = model.min_eig(H, taut)
-        ev = np.where(np.isfinite(phi.reshape(-1, m.n_joints)).all(axis=-1), ev, np.nan).reshape(shape)
+        ev = np.where(np.isfinite(phi.reshape(-1, m.n_joints)).all(axis=1), ev, np.nan).reshape(shape)
         with np.errstate(invalid="ignore"):
             return ev > 0, ev
 
@@ -334,7 +333,7 @@ class DisplacementEquilibrium(Equilibrium):
         ph = phi.reshape(-1, m.n_joints)
         c = self.pretensions / self.stiffnesses + self.displacements.reshape(-1, m.n_tendons)
         H = model.evaluate(np.nan_to_num(ph), np.nan_to_num(c), np.ones(ph.shape[0]))[2]
-        H[~np.isfinite(ph).all(axis=-1)] = np.nan
+        H[~np.isfinite(ph).all(axis=1)] = np.nan
         return H.reshape(phi.shape + (m.n_joints,))
 
     def errors(self) -> list[tuple[tuple, str]]:
@@ -350,7 +349,7 @@ class DisplacementEquilibrium(Equilibrium):
             elif code == Status.SLACK_JOINT and self._slack_joints is not None:
                 msg = _slack_message(m, self._slack_joints[idx], self.slack[idx])
             else:
-                msg = STATUS_MESSAGES.get(code, f"status {code}")
+                msg = STATUS_MESSAGES[code]
             out.append((tuple(int(i) for i in idx), msg))
         return out
 
@@ -443,8 +442,8 @@ def _round_off_slack(res):
     if not faint.any():
         return res
     taut = (T2 > floor)
-    slack_j = (taut.astype(float) @ m.crossing.astype(float)) <= 0
-    hit = (st == Status.OK) & slack_j.any(axis=-1)
+    slack_j = ~(taut @ m.crossing)
+    hit = (st == Status.OK) & slack_j.any(axis=1)
     if not hit.any():
         return res
     rows = np.flatnonzero(hit)
@@ -590,7 +589,7 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
     shape = raw.shape[:-1]
     D = raw.reshape(-1, nt)
     B = D.shape[0]
-    finite = np.isfinite(D).all(axis=-1)
+    finite = np.isfinite(D).all(axis=1)
     if not shape and not finite[0]:
         j = int(np.flatnonzero(~np.isfinite(D[0]))[0])
         raise ActuationError(f"displacements[{j}] is {D[0, j]}; displacements must be finite (m)")
@@ -614,18 +613,18 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
     ok = np.flatnonzero(conv)
     if ok.size:
         _, G, H, _, taut = model.evaluate(phi[ok], c[ok], s1[ok])
-        full = ~model.slack_joints(taut).any(axis=-1) & (model.min_eig(H, taut) > 0)
+        full = ~model.slack_joints(taut).any(axis=1) & (model.min_eig(H, taut) > 0)
         ok, G, H = ok[full], G[full], H[full]
         if ok.size:
             x = phi[ok] - np.linalg.solve(H, G[..., None])[..., 0]
             G1 = model.evaluate(x, c[ok], s1[ok], hessian=False)[1]
-            better = np.max(np.abs(G1), axis=-1) < np.max(np.abs(G), axis=-1)
+            better = np.max(np.abs(G1), axis=1) < np.max(np.abs(G), axis=1)
             phi[ok[better]] = x[better]
     _, G, _, T, taut = model.evaluate(np.nan_to_num(phi), c, s1, hessian=False)
-    residual = np.where(finite, np.max(np.abs(G), axis=-1), np.nan)
+    residual = np.where(finite, np.max(np.abs(G), axis=1), np.nan)
     slack_j = model.slack_joints(taut) & finite[:, None]
     status[finite & ~conv] = Status.NOT_CONVERGED
-    has_slack = finite & conv & slack_j.any(axis=-1)
+    has_slack = finite & conv & slack_j.any(axis=1)
     status[has_slack] = Status.SLACK_JOINT
     if loads is None:
         phi[slack_j] = np.nan  # the joints every crossing tendon leaves slack (a suffix: the others are defined)
@@ -639,7 +638,7 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
     slack = ~taut
     slack[~finite] = False
     with np.errstate(invalid="ignore"):
-        out_of_range = ~(np.abs(phi) <= m.contact_range).all(axis=-1) & (status == Status.OK)
+        out_of_range = ~(np.abs(phi) <= m.contact_range).all(axis=1) & (status == Status.OK)
     status[out_of_range] = Status.OUT_OF_CONTACT_RANGE
     if not shape and int(status[0]) == Status.NOT_CONVERGED:
         raise SolveError(f"the displacement solve did not converge (residual {float(residual[0]):.3g} N m after "
@@ -755,13 +754,12 @@ def solve_path(manipulator, tensions=None, displacements=None, *, loads=None, fr
     opts = dict(loads=loads, friction=friction, stick_compliance=stick_compliance, tol=tol, max_iter=max_iter,
                 max_split=max_split, kernel=kernel)
     if displacements is None or tensions is not None:
-        return path(manipulator, tensions, displacements, stiffnesses=stiffnesses, pretensions=pretensions,
-                    _elastic={} if displacements is not None else None, **opts)
+        return path(manipulator, tensions, displacements, **opts)  # (tensions, or both: refused there)
     m = _io_load(manipulator)
     k, T0 = _elastic(m, stiffnesses, pretensions)
     raw = as_real_array(displacements, "displacements")
-    if raw.ndim == 2 and raw.shape[-1] == m.n_tendons:
-        bad = np.flatnonzero(~np.isfinite(raw).all(axis=-1))
+    if raw.ndim == 2 and raw.shape[1] == m.n_tendons:
+        bad = np.flatnonzero(~np.isfinite(raw).all(axis=1))
         if bad.size:
             j = int(np.flatnonzero(~np.isfinite(raw[bad[0]]))[0])
             raise ActuationError(f"displacements[{bad[0]}, {j}] is {raw[bad[0], j]}; displacements must be "
@@ -800,12 +798,12 @@ def _solve_friction(manipulator, displacements, loads, mu, sliding, *, tol, max_
     k, T0 = base.stiffnesses, base.pretensions
     _, use_loads = _setup(m, loads)
     nt, n = m.n_tendons, m.n_joints
-    raw = np.asarray(base.displacements, float)
+    raw = base.displacements  # (float: as_real_array)
     shape = raw.shape[:-1]
     D = raw.reshape(-1, nt)
     B = D.shape[0]
     st = np.asarray(base.status).reshape(-1).copy()
-    phi0 = np.asarray(base.joint_angles, float).reshape(-1, n)
+    phi0 = base.joint_angles.reshape(B, n)
     if sliding is None:
         dl = np.nan_to_num(length_changes(m, np.nan_to_num(phi0)))
         s = np.where(dl <= 0, 1.0, -1.0)
@@ -824,13 +822,12 @@ def _solve_friction(manipulator, displacements, loads, mu, sliding, *, tol, max_
     def tensions(rows, p):
         g = _faces.span_terms(m, p)[0]
         e = c[rows] + (g - g0).sum(axis=-1)
-        return np.where(e > 0, k * e, 0.0), np.where(e > 0, k, 0.0)
+        return k * np.maximum(e, 0.0), k * (e > 0)
 
     def elastic_part(T, kt, t, p):
         """The Jacobian's ``dT/dphi`` part: each actuator tension follows its path length (``k dl``)."""
         _, g1, _ = _faces.span_terms(m, p)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ratio = np.where(T[..., None] > 0, t / np.where(T[..., None] > 0, T[..., None], 1.0), 0.0)
+        ratio = t / np.where(T[..., None] > 0, T[..., None], 1.0)  # (t is 0 where T is)
         return np.einsum("bjk,bjl->bkl", ratio * g1 * kt[..., None], g1)
 
     def fun_for(frac, rows_all):
@@ -848,7 +845,7 @@ def _solve_friction(manipulator, displacements, loads, mu, sliding, *, tol, max_
             return G, J
         return fun
 
-    scale = np.maximum(np.nansum(np.abs(np.asarray(base.tensions).reshape(-1, nt)), axis=-1), np.sum(T0))
+    scale = np.maximum(np.nansum(np.abs(base.tensions.reshape(B, nt)), axis=1), np.sum(T0))
     tol_r = np.maximum(1e-13 * scale * float(np.max(m.tendon_offsets)), tol)
     conv = np.zeros(B, dtype=bool)
     iters = np.zeros(B, dtype=np.int64)
@@ -867,8 +864,8 @@ def _solve_friction(manipulator, displacements, loads, mu, sliding, *, tol, max_
     T, kt = tensions(np.arange(B), phi)
     taut = T > 0
     # the floppy joints stay floppy: none of their tendons was pulled taut
-    slack_j = ~((taut.astype(float) @ X.astype(float)) > 0)
-    changed = (slack_j != floppy).any(axis=-1)
+    slack_j = ~(taut @ X)
+    changed = (slack_j != floppy).any(axis=1)
     failed = np.isin(np.arange(B), todo) & (~conv | changed)
     st[failed] = Status.NOT_CONVERGED
     if not shape and failed[0]:
@@ -881,11 +878,10 @@ def _solve_friction(manipulator, displacements, loads, mu, sliding, *, tol, max_
         phi[st == Status.SLACK_JOINT] = np.nan
     T = np.where(ok_rows[:, None], T, np.nan)
     t = np.where(ok_rows[:, None, None], t, np.nan)
-    J = np.where(ok_rows[:, None, None] & (st == Status.OK)[:, None, None], J, np.nan)
-    residual = np.where(ok_rows, np.max(np.abs(np.where(floppy, 0.0, G)), axis=-1), np.nan)
+    J = np.where((st == Status.OK)[:, None, None], J, np.nan)
+    residual = np.where(ok_rows, np.max(np.abs(np.where(floppy, 0.0, G)), axis=1), np.nan)
     if use_loads is not None:
-        with np.errstate(invalid="ignore"):
-            out = (st == Status.OK) & ~(np.abs(phi) <= m.contact_range).all(axis=-1)
+        out = (st == Status.OK) & ~(np.abs(phi) <= m.contact_range).all(axis=1)  # (NaN compares False)
         st[out] = Status.OUT_OF_CONTACT_RANGE
     solved = np.isin(np.arange(B), todo) & ~failed  # (rows the frictionless solve did not finish are not)
     phi_o = phi.reshape(shape + (n,))
@@ -898,13 +894,12 @@ def _solve_friction(manipulator, displacements, loads, mu, sliding, *, tol, max_
         iterations=iters.reshape(shape) if shape else int(iters[0]),
         residual=residual.reshape(shape) if shape else float(residual[0]),
         _contacts=lambda: span_contact_loads(m, t_o, phi_o, use_loads), _extra=extra, displacements=raw,
-        slack=(~taut & np.isfinite(D).all(axis=-1)[:, None]).reshape(shape + (nt,)), stiffnesses=k, pretensions=T0,
+        slack=(~taut & np.isfinite(D).all(axis=1)[:, None]).reshape(shape + (nt,)), stiffnesses=k, pretensions=T0,
         _slack_joints=(floppy & ok_rows[:, None]).reshape(shape + (n,)))
     Kn = np.nan_to_num(J)
     ev = np.linalg.eigvalsh(0.5 * (Kn + np.swapaxes(Kn, -1, -2)))[..., 0]
     ev = np.where(st == Status.OK, ev, np.nan)
-    with np.errstate(invalid="ignore"):
-        res.__dict__["_stability"] = ((ev > 0).reshape(shape), ev.reshape(shape))
+    res.__dict__["_stability"] = ((ev > 0).reshape(shape), ev.reshape(shape))  # (NaN compares False)
     del _friction, _loads
     return res
 

@@ -75,7 +75,7 @@ class Equilibrium:
         if shape:
             head = f"batch {shape}, {int(np.count_nonzero(self.status == 0))} of {self.status.size} rows valid"
         else:
-            head = "valid" if self.valid else f"invalid ({STATUS_MESSAGES.get(int(self.status), self.status)})"
+            head = "valid" if self.valid else f"invalid ({STATUS_MESSAGES[int(self.status)]})"
             if self.valid:
                 head += ", joint angles (deg) " + np.array2string(np.degrees(self.joint_angles), precision=3)
         extra = ""
@@ -415,7 +415,7 @@ class Equilibrium:
                 raw = self.tensions if self.input_tensions is None else self.input_tensions
                 msg = describe_row(self.manipulator, raw[idx], code)
             else:
-                msg = STATUS_MESSAGES.get(code, f"status {code}")
+                msg = STATUS_MESSAGES[code]
             out.append((tuple(int(i) for i in idx), msg))
         return out
 
