@@ -755,3 +755,115 @@ def test_a_friction_batch_keeps_its_shape_in_every_field():
         assert one.residual == res.residual[i] and bool(one.stable) == bool(res.stable[i])
         np.testing.assert_array_equal(one.joint_angles, res.joint_angles[i])
         np.testing.assert_array_equal(one.tendon_stiffness_matrix, K[i])
+
+
+# ------------------------------------------------------------------ the numpy Newton and continuation, step by step
+def _record_newton(monkeypatch):
+    """Every call of the numpy Newton (its arguments) with every energy evaluation it makes, in order."""
+    from vnlkit import _actuation
+
+    calls = []
+    real_newton, real_eval = _actuation._newton, _actuation._Model.evaluate
+
+    def newton(model, phi0, c, s, tol, max_iter, max_step):
+        calls.append(dict(model=model, phi0=phi0.copy(), c=c.copy(), s=s.copy(), tol=tol, max_iter=max_iter,
+                          max_step=max_step, evals=[]))
+        out = real_newton(model, phi0, c, s, tol, max_iter, max_step)
+        calls[-1]["out"] = tuple(np.copy(a) for a in out)  # (the caller updates its arrays in place)
+        return out
+
+    def evaluate(self, phi, c, s, hessian=True):
+        out = real_eval(self, phi, c, s, hessian)
+        if calls and "out" not in calls[-1]:
+            calls[-1]["evals"].append(dict(phi=phi.copy(), hessian=hessian, U=out[0].copy(), G=out[1].copy(),
+                                           H=None if out[2] is None else out[2].copy(), floor=self.floor.copy()))
+        return out
+
+    monkeypatch.setattr(_actuation, "_newton", newton)
+    monkeypatch.setattr(_actuation._Model, "evaluate", evaluate)
+    return calls, real_eval
+
+
+def _check_newton_steps(call, real_eval):
+    """docs/model.md section 7, "Solving": from each iterate x (one row here) with gradient G and Hessian H, the step
+    dx solves (H + mu I) dx = -G, mu = 0 where the smallest eigenvalue lm of H's symmetric part exceeds 1e-9 of
+    its mean |diagonal| d, else 1e-3 d - lm; dx is scaled so that no joint moves more than 0.25 rad; with a
+    potential, t = 1, 1/2, 1/4, ... (at most 30 halvings) until U(x + t dx) <= U + 1e-4 t G.dx + 1e-13 |U|; the
+    next iterate is x + t dx.  Returns how often the shift, the cap and a halving acted."""
+    model, c, s = call["model"], call["c"], call["s"]
+    its = [e for e in call["evals"] if e["hessian"]]
+    seen = dict(shift=0, cap=0, halved=0)
+    assert len(its) == int(call["out"][2][0]) + 1  # the iterates evaluated, the last one included
+    for a, b in zip(its, its[1:]):
+        G, H, U = a["G"], a["H"], a["U"]
+        assert np.abs(G).max() >= max(call["tol"], float(a["floor"][0]))  # it went on: not converged yet
+        Hs = 0.5 * (H + np.swapaxes(H, -1, -2))
+        d = np.abs(np.diagonal(Hs, axis1=-2, axis2=-1)).mean(axis=-1)
+        lm = np.linalg.eigvalsh(Hs)[..., 0]
+        mu = np.where(lm > 1e-9 * d, 0.0, 1e-3 * d - lm)
+        dx = -np.linalg.solve(H + mu[:, None, None] * np.eye(H.shape[-1]), G[..., None])[..., 0]
+        big = np.abs(dx).max(axis=-1, keepdims=True)
+        seen["shift"] += int(mu[0] > 0)
+        seen["cap"] += int(big[0, 0] > call["max_step"])
+        dx = dx * np.minimum(1.0, call["max_step"] / big)
+        t = 1.0
+        if model.potential:
+            for _ in range(30):
+                Ut = real_eval(model, a["phi"] + t * dx, c, s, hessian=False)[0]
+                if Ut[0] <= U[0] + 1e-4 * t * float(G[0] @ dx[0]) + 1e-13 * abs(U[0]):
+                    break
+                t /= 2
+        seen["halved"] += int(t < 1)
+        np.testing.assert_allclose(b["phi"], a["phi"] + t * dx, rtol=1e-13, atol=1e-15)
+    last = its[-1]
+    conv = np.abs(last["G"]).max() < max(call["tol"], float(last["floor"][0]))
+    assert bool(call["out"][1][0]) == conv
+    return seen
+
+
+@pytest.mark.parametrize("case", ["buckling column", "world-fixed moment", "no loads"])
+def test_the_numpy_newton_and_continuation_take_the_documented_steps(case, monkeypatch):
+    # every Newton step of the numpy path and every stage of its continuation against docs/model.md section 7
+    # ("Solving"): the pretension state first (no loads, 4 x max_iter iterations, steps capped at 0.25 rad), then
+    # lam from 1 / ramp_steps: a stage is accepted when Newton converges, no joint moves more than max_jump and it
+    # does not land on an unstable equilibrium from a stable one (unless the step is down to min_step); an accepted
+    # stage doubles the step (up to 1), a refused one halves it
+    m, d = planar(2, T0=0.5), np.zeros(2)
+    loads = {"buckling column": vnlkit.Loads(tip_force=(0.0, 0.005, -1.5)),
+             "world-fixed moment": vnlkit.Loads(tip_moment=(0.02, 0.0, 0.0)), "no loads": None}[case]
+    if loads is None:  # (unequal pretensions: the pretension state is bent, its stage takes steps)
+        m, d = planar(3), np.array([1.5e-3, -2e-3])
+        m = m.replace(tendon_pretensions=[1.5, 0.2])
+    calls, real_eval = _record_newton(monkeypatch)
+    ramp_steps = 1 if case == "buckling column" else 2  # (the default; the option)
+    res = vnlkit.solve_displacements(m, d, loads=loads, kernel="numpy", ramp_steps=ramp_steps)
+    assert int(res.status) == Status.OK and res.converged
+    seen = dict(shift=0, cap=0, halved=0)
+    for call in calls:
+        for key, v in _check_newton_steps(call, real_eval).items():
+            seen[key] += v
+        assert call["max_step"] == 0.25 and call["phi0"].shape[0] == 1
+    assert res.iterations == sum(int(c["out"][2][0]) for c in calls)
+    # the stages
+    first, ramp = calls[0], calls[1:]
+    assert first["max_iter"] == 160 and not first["phi0"].any() and not first["s"].any()
+    np.testing.assert_allclose(first["c"], [m.tendon_pretensions / m.tendon_stiffnesses])
+    assert all(c["max_iter"] == 40 for c in ramp)
+    lam, step, stable, phi = 0.0, 1.0 / ramp_steps, bool(first["out"][3][0] > 0), first["out"][0]
+    refused = 0
+    for c in ramp:
+        target = min(1.0, lam + step)
+        np.testing.assert_array_equal(c["phi0"], phi)
+        np.testing.assert_allclose(c["c"], [m.tendon_pretensions / m.tendon_stiffnesses + target * d], rtol=1e-15)
+        assert float(c["s"][0]) == (target if loads is not None else 0.0)
+        x, cv, _, lm = c["out"]
+        ok = bool(cv[0]) and np.abs(x - phi).max() <= 0.35 and (lm[0] > 0 or not stable or step <= 1 / 1024)
+        if ok:
+            lam, step, stable, phi = target, min(2 * step, 1.0), bool(lm[0] > 0), x
+        else:
+            step, refused = step / 2, refused + 1
+    assert lam == 1.0
+    if case == "buckling column":
+        assert seen["shift"] and seen["cap"] and seen["halved"] and refused
+    if case == "world-fixed moment":
+        assert not calls[0]["model"].potential
