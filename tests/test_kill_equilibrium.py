@@ -197,3 +197,79 @@ def test_every_status_code_has_its_message():
     codes = {v for k, v in vars(Status).items() if k.isupper()}
     assert set(STATUS_MESSAGES) == codes and len(codes) == 9
     assert len(set(STATUS_MESSAGES.values())) == len(codes) and all(STATUS_MESSAGES.values())
+
+
+@pytest.mark.parametrize("order", [("clearance", "collides", "feasible"), ("feasible", "collides", "clearance"),
+                                   ("disk_poses", "collides", "feasible", "clearance")])
+def test_a_batch_runs_the_compiled_trust_pass_once(order, monkeypatch):
+    # a batch's trust checks come from one compiled pass over the compiled outputs' rows
+    # (`_feasibility.trust_rows`), never from the numpy `collision`: the values against that numpy path computed
+    # first, the flagged rows False / NaN
+    from vnlkit import _feasibility
+
+    m = vnlkit.load("paper-6")
+    T = np.random.default_rng(9).uniform(0.2, 3.0, (2, 3, 8))
+    T[1, 1, 0] = np.nan
+    res = vnlkit.solve(m, T)
+    bad = res.status != 0
+    good = np.where(bad[..., None], np.nan, res.joint_angles)
+    clear, collides = _feasibility.collision(m, good)[:2]
+    real, runs, real_collision = _feasibility.trust_rows, [], _collision_ref(_feasibility.collision)
+
+    def once(*a, **k):
+        runs.append(1)
+        return real(*a, **k)
+
+    def fail(*a, **k):
+        raise AssertionError("the numpy collision check was run")
+
+    monkeypatch.setattr(_feasibility, "trust_rows", once)
+    monkeypatch.setattr(_feasibility, "collision", fail)
+    for name in order:
+        getattr(res, name)
+    assert runs == [1]
+    np.testing.assert_allclose(res.clearance[~bad], clear[~bad], rtol=1e-9)
+    assert np.isnan(res.clearance[bad]).all() and (res.clearance[~bad] > 0).all()
+    np.testing.assert_array_equal(res.collides, collides)
+    np.testing.assert_array_equal(res.feasible, ~bad)
+    # solver-given contacts (a loaded batch): the numpy collision check serves, the compiled trust pass does not
+    monkeypatch.setattr(_feasibility, "collision", real_collision)
+    loaded = vnlkit.solve(m, np.nan_to_num(T, nan=1.0), loads=Loads(tip_force=(0.01, 0.0, 0.0)))
+    runs.clear()
+    assert loaded.clearance.shape == (2, 3) and runs == [] and real_collision.calls == 1
+
+
+def _collision_ref(collision):
+    def counted(*a, **k):
+        counted.calls += 1
+        return collision(*a, **k)
+
+    counted.calls = 0
+    return counted
+
+
+def test_the_flagged_row_rule_holds_for_a_read_only_array_and_leaves_the_callers_arrays():
+    # docs/conventions.md: a flagged row holds NaN in every float output; the solver's read-only angle array
+    # (a view of a kernel's buffer, say) is copied, not written, and the caller's tensions are never written
+    from vnlkit._equilibrium import Equilibrium
+
+    m = vnlkit.load("paper-1")
+    phi = np.full((2, m.n_joints), 0.1)
+    phi.flags.writeable = False
+    T = np.array([[2.0, 1.0], [-1.0, 1.0]])
+    f, M = np.ones((2, m.n_joints, 3)), np.ones((2, m.n_joints, 3))
+    res = Equilibrium(m, T, phi, np.array([0, Status.NEGATIVE_TENSION], dtype=np.int8), method="closed_form",
+                      _contacts=(f, M))
+    res.__dict__["tip_pose"] = np.ones((2, 4, 4))
+    res._flag_rows()
+    assert (phi == 0.1).all() and not phi.flags.writeable and T[1, 0] == -1.0 and (f == 1).all()
+    assert res.joint_angles is not phi and res.joint_angles.dtype == float
+    assert np.isnan(res.joint_angles[1]).all() and (res.joint_angles[0] == 0.1).all()
+    assert np.isnan(res.tensions[1]).all() and res.tensions[0].tolist() == [2.0, 1.0]
+    assert np.isnan(res.tip_pose[1]).all() and (res.tip_pose[0] == 1).all()
+    assert np.isnan(res.contact_forces[1]).all() and (res.contact_forces[0] == 1).all()
+    assert np.isnan(res.contact_moments[1]).all() and (res.contact_moments[0] == 1).all()
+    writable = np.full((2, m.n_joints), 0.1)
+    res = Equilibrium(m, T, writable, np.array([0, Status.NEGATIVE_TENSION], dtype=np.int8), method="closed_form")
+    res._flag_rows()
+    assert res.joint_angles is writable and np.isnan(writable[1]).all()  # in place (a lazy closure shares it)
