@@ -273,3 +273,35 @@ def test_the_flagged_row_rule_holds_for_a_read_only_array_and_leaves_the_callers
     res = Equilibrium(m, T, writable, np.array([0, Status.NEGATIVE_TENSION], dtype=np.int8), method="closed_form")
     res._flag_rows()
     assert res.joint_angles is writable and np.isnan(writable[1]).all()  # in place (a lazy closure shares it)
+
+
+def test_a_batch_runs_the_compiled_outputs_pass_once(monkeypatch):
+    # the first output read fills every output in one compiled pass (`_kernels_outputs.outputs_batch`); the
+    # contact outputs of a closed-form batch come from it too (not from the numpy contact loads), and a result
+    # whose solver gave its contacts (the recursion) still takes its geometry from that pass
+    from vnlkit import _equilibrium, _kernels_outputs
+
+    m = vnlkit.load("paper-6")
+    T = np.random.default_rng(10).uniform(0.2, 3.0, (4, 8))
+    closed, rec = vnlkit.solve(m, T), vnlkit.solve(m, T, method="recursion")
+    ref = _reference(m, T, closed.joint_angles, closed.status != 0)
+    real, runs = _kernels_outputs.outputs_batch, []
+
+    def counted(*a, **k):
+        runs.append(1)
+        return real(*a, **k)
+
+    def fail(*a, **k):
+        raise AssertionError("the numpy contact loads were computed")
+
+    monkeypatch.setattr(_kernels_outputs, "outputs_batch", counted)
+    monkeypatch.setattr(_equilibrium, "contact_loads", fail)
+    for name in ("contact_forces", "disk_poses", "contact_moments", "hole_positions", "contact_normal_forces",
+                 "tendon_lengths", "required_contact_friction", "contact_tangential_forces"):
+        scale = np.nanmax(np.abs(ref["contact_forces" if name.startswith("contact") else name]), initial=1.0)
+        np.testing.assert_allclose(getattr(closed, name), ref[name], rtol=0, atol=1e-13 * scale, err_msg=name)
+    assert runs == [1]
+    for name in ("disk_poses", "hole_positions", "tendon_lengths"):
+        np.testing.assert_allclose(getattr(rec, name), ref[name], rtol=0, atol=1e-13, err_msg=name)
+    assert runs == [1, 1]
+    assert rec.contact_forces is rec._contacts[0] or np.shares_memory(rec.contact_forces, rec._contacts[0])
