@@ -173,9 +173,12 @@ def test_a_single_row_is_served_by_one_compiled_call_in_any_order(first, monkeyp
     np.testing.assert_array_equal(res.in_contact_range, in_range)
     assert float(res.clearance) == pytest.approx(float(clear), rel=1e-9) and float(res.clearance) > 0
     assert bool(res.collides) is bool(collides) is False
-    assert bool(res.feasible) and res.feasible.shape == ()
+    assert bool(res.feasible)
     for name in ("clearance", "collides", "feasible"):
-        assert getattr(res, name) is getattr(res, name), name
+        got = getattr(res, name)
+        assert np.shape(got) == () and np.asarray(got).dtype == (float if name == "clearance" else bool), name
+        assert getattr(res, name) is got, name
+    assert res._collision[2].shape == (m.n_disks,) and not res._collision[2].any()  # the colliding disks
 
 
 def test_errors_of_single_rows_and_of_a_batch_name_the_bad_rows():

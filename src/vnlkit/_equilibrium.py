@@ -148,13 +148,10 @@ class Equilibrium:
         else:  # (read before by the numpy path: those values stay)
             for key, value in done.items():
                 d.setdefault(key, value)
-        if not res[-1]:
+        if not res[-1]:  # (clearance, collides and feasible read these)
             clear, collides, feasible, disks = res[9:13]
             d["_collision_"] = (clear, collides, disks)
             d["_feasible"] = feasible
-            d.setdefault("clearance", clear)
-            d.setdefault("collides", collides)
-            d.setdefault("feasible", feasible)
         return done
 
     @cached_property
@@ -283,10 +280,8 @@ class Equilibrium:
             return trust
         from ._feasibility import collision
 
-        phi = self.joint_angles
-        if self.status.any():  # (flagged rows hold NaN already; made sure)
-            phi = np.where(self.valid[..., None], phi, np.nan)
-        return collision(self.manipulator, phi, poses=self.disk_poses)
+        # (flagged rows hold NaN angles and poses already: _flag_rows, _nan_flagged)
+        return collision(self.manipulator, self.joint_angles, poses=self.disk_poses)
 
     def _trust(self):
         """``(clearance, collides, colliding disks)`` by the compiled trust pass
@@ -306,10 +301,7 @@ class Equilibrium:
         clear, collides, disks, feasible = _feasibility.trust_rows(
             self.manipulator, self.joint_angles, done["disk_poses"], self.status, done["in_contact_range"],
             done["contact_normal_forces"])
-        d["_feasible"] = feasible
-        for key, value in (("clearance", clear), ("collides", collides), ("feasible", feasible)):
-            if key not in d:  # (the cached properties' values: later reads are look-ups)
-                d[key] = value
+        d["_feasible"] = feasible  # (for `feasible`; the caller stores the rest as `_collision_`)
         return clear, collides, disks
 
     @cached_property
@@ -388,7 +380,7 @@ class Equilibrium:
         if phi.flags.writeable:
             phi[bad] = np.nan  # in place: a lazy output's closure (the loaded contacts) shares the array
         else:
-            phi = np.array(phi, dtype=float)
+            phi = phi.copy()
             phi[bad] = np.nan
             object.__setattr__(self, "joint_angles", phi)
         T = np.array(self.tensions, dtype=float)  # a copy: it may be the caller's array
