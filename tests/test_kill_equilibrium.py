@@ -308,3 +308,18 @@ def test_a_batch_runs_the_compiled_outputs_pass_once(monkeypatch):
         np.testing.assert_allclose(getattr(rec, name), ref[name], rtol=0, atol=1e-13, err_msg=name)
     assert runs == [1, 1]
     assert rec.contact_forces is rec._contacts[0] or np.shares_memory(rec.contact_forces, rec._contacts[0])
+
+
+def test_a_path_result_carries_its_slip_and_work():
+    # vnlkit.solve_path: the hole states and the cumulative works (docs/model.md section 8): step 0 is straight and
+    # still (no slide, no work), pulling a tendon in slides its holes and dissipates (>= 0, never decreasing), and
+    # the actuators' work exceeds the dissipation by the stored work of the tendons, which is >= 0 here
+    m = vnlkit.load("paper-1")
+    T = np.stack([np.linspace(1.0, 2.0, 4), np.ones(4)], axis=-1)
+    res = vnlkit.solve_path(m, T, friction=0.1)
+    assert res.slip.shape == (4, 2, m.n_joints, 2) and res.slip.dtype == np.int8
+    assert not res.slip[0].any() and res.slip[1:, 0].any()
+    assert res.actuator_work.shape == res.dissipation.shape == (4,)
+    assert res.actuator_work[0] == 0 and res.dissipation[0] == 0
+    assert (np.diff(res.dissipation) >= 0).all() and res.dissipation[-1] > 0
+    assert (res.actuator_work[1:] > res.dissipation[1:]).all()
