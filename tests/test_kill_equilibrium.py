@@ -323,3 +323,32 @@ def test_a_path_result_carries_its_slip_and_work():
     assert res.actuator_work[0] == 0 and res.dissipation[0] == 0
     assert (np.diff(res.dissipation) >= 0).all() and res.dissipation[-1] > 0
     assert (res.actuator_work[1:] > res.dissipation[1:]).all()
+
+
+def test_a_batch_too_large_for_every_output_keeps_the_one_asked_for(monkeypatch):
+    # `OUTPUT_BUDGET` (bytes) bounds what the compiled outputs pass keeps: over it, the large outputs (disk poses,
+    # hole positions) but the one asked for are skipped, and asking for a skipped one later runs the pass again for
+    # it, keeping what the first pass gave.  A budget of 1 kB makes 3 rows of paper-6 "large"
+    from vnlkit import _kernels_outputs
+
+    m = vnlkit.load("paper-6")
+    T = np.random.default_rng(11).uniform(0.2, 3.0, (3, 8))
+    res = vnlkit.solve(m, T)
+    ref = _reference(m, T, res.joint_angles, res.status != 0)
+    monkeypatch.setattr(_kernels_outputs, "OUTPUT_BUDGET", 1024)
+    real, skips = _kernels_outputs.outputs_batch, []
+
+    def counted(*a, skip=(), **k):
+        skips.append(tuple(skip))
+        return real(*a, skip=skip, **k)
+
+    monkeypatch.setattr(_kernels_outputs, "outputs_batch", counted)
+    for name in ("disk_poses", "contact_forces", "tendon_lengths", "hole_positions", "contact_normal_forces"):
+        scale = np.nanmax(np.abs(ref["contact_forces" if name.startswith("contact") else name]), initial=1.0)
+        np.testing.assert_allclose(getattr(res, name), ref[name], rtol=0, atol=1e-13 * scale, err_msg=name)
+    assert skips == [("hole_positions",), ("disk_poses",)]
+    assert set(res._kernel_outputs) == set(_kernels_outputs.NAMES)  # the second pass keeps the first's disk poses
+    np.testing.assert_array_equal(res._kernel_outputs["disk_poses"], res.disk_poses)
+    # a single row is never "large"
+    one = vnlkit.solve(m, T[0])
+    np.testing.assert_allclose(one.hole_positions, ref["hole_positions"][0], rtol=0, atol=1e-13)
