@@ -148,10 +148,9 @@ class Equilibrium:
         else:  # (read before by the numpy path: those values stay)
             for key, value in done.items():
                 d.setdefault(key, value)
-        if not res[-1]:  # (clearance, collides and feasible read these)
-            clear, collides, feasible, disks = res[9:13]
+        if not res[-1]:  # (clearance and collides read it)
+            clear, collides, _, disks = res[9:13]
             d["_collision_"] = (clear, collides, disks)
-            d["_feasible"] = feasible
         return done
 
     @cached_property
@@ -280,28 +279,19 @@ class Equilibrium:
             return trust
         from ._feasibility import collision
 
-        # (flagged rows hold NaN angles and poses already: _flag_rows, _nan_flagged)
-        return collision(self.manipulator, self.joint_angles, poses=self.disk_poses)
+        # (flagged rows hold NaN angles already: _flag_rows)
+        return collision(self.manipulator, self.joint_angles)
 
     def _trust(self):
         """``(clearance, collides, colliding disks)`` by the compiled trust pass
-        (:func:`vnlkit._feasibility.trust_rows`) over the compiled outputs' rows, the feasibility flag stored
-        for :attr:`feasible`; None where it does not serve (the outputs pass does not, or did not keep the disk
-        poses, or the contacts are the solver's)."""
-        d = self.__dict__
-        done = d.get("_kernel_outputs")
-        if done is None:
-            if self._contacts is not None or self._compiled("disk_poses") is None:
-                return None
-            done = d["_kernel_outputs"]
-        elif self._contacts is not None:
+        (:func:`vnlkit._feasibility.trust_rows`) over the compiled outputs' rows; None where it does not serve
+        (the outputs pass does not, or the contacts are the solver's, not the tendons' alone)."""
+        if self._contacts is not None or self._compiled("disk_poses") is None:
             return None
-        if "disk_poses" not in done:
-            return None
-        clear, collides, disks, feasible = _feasibility.trust_rows(
+        done = self.__dict__["_kernel_outputs"]  # (with the disk poses: `_compiled` made sure)
+        clear, collides, disks, _ = _feasibility.trust_rows(
             self.manipulator, self.joint_angles, done["disk_poses"], self.status, done["in_contact_range"],
             done["contact_normal_forces"])
-        d["_feasible"] = feasible  # (for `feasible`; the caller stores the rest as `_collision_`)
         return clear, collides, disks
 
     @cached_property
@@ -353,12 +343,6 @@ class Equilibrium:
     @cached_property
     def feasible(self) -> np.ndarray:
         """``(...)`` bool: valid, every joint in its contact range, no self-collision, no contact separating."""
-        done = self.__dict__.get("_feasible")
-        if done is None:
-            self._collision  # (the compiled trust pass stores it, where it serves)
-            done = self.__dict__.get("_feasible")
-        if done is not None:
-            return done
         return (self.valid & self.in_contact_range.all(axis=-1) & ~self.collides
                 & ~self.contact_separates.any(axis=-1))
 
@@ -383,16 +367,16 @@ class Equilibrium:
             phi = phi.copy()
             phi[bad] = np.nan
             object.__setattr__(self, "joint_angles", phi)
-        T = np.array(self.tensions, dtype=float)  # a copy: it may be the caller's array
+        T = np.array(self.tensions)  # a copy: it may be the caller's array (float: as_real_array)
         T[bad] = np.nan
         object.__setattr__(self, "tensions", T)
         for key in ("tip_pose",):
             if key in self.__dict__:
-                arr = np.array(self.__dict__[key], dtype=float)
+                arr = np.array(self.__dict__[key])
                 arr[bad] = np.nan
                 self.__dict__[key] = arr
         if isinstance(self._contacts, tuple):
-            f, M = (np.array(a, dtype=float) for a in self._contacts)
+            f, M = (np.array(a) for a in self._contacts)
             f[bad] = np.nan
             M[bad] = np.nan
             object.__setattr__(self, "_contacts", (f, M))
