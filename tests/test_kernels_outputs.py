@@ -259,7 +259,7 @@ def test_a_single_rows_outputs_and_trust_checks_come_from_one_call_and_equal_the
                 continue
             one = vnlkit.solve(m, row)
             one.tendon_lengths  # any output: all of them, and the trust checks where no pair overlaps
-            stored = {"clearance", "collides", "feasible"} <= one.__dict__.keys()
+            stored = "_collision_" in one.__dict__  # (clearance, collides, colliding disks; feasible reads them)
             assert stored == (name == "paper-6" or b == 1), (name, b)
             for key in K.NAMES + ("clearance", "collides", "feasible"):
                 np.testing.assert_array_equal(getattr(one, key), getattr(batch, key)[b], err_msg=f"{name} {b} {key}")

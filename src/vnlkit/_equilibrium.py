@@ -279,8 +279,8 @@ class Equilibrium:
             return trust
         from ._feasibility import collision
 
-        # (flagged rows hold NaN angles already: _flag_rows)
-        return collision(self.manipulator, self.joint_angles)
+        # (flagged rows hold NaN angles and poses already: _flag_rows, _nan_flagged)
+        return collision(self.manipulator, self.joint_angles, poses=self.disk_poses)
 
     def _trust(self):
         """``(clearance, collides, colliding disks)`` by the compiled trust pass
