@@ -49,6 +49,23 @@ def _reference(m, T, phi, bad, contacts=None):
     return out
 
 
+def _counted(fn):
+    """``fn`` that records each call's keyword arguments in ``.calls``."""
+    def counted(*a, **k):
+        counted.calls.append(k)
+        return fn(*a, **k)
+
+    counted.calls = []
+    return counted
+
+
+def _forbidden(what):
+    def fail(*a, **k):
+        raise AssertionError(f"{what} was run")
+
+    return fail
+
+
 @pytest.mark.parametrize("order", ORDERS)
 @pytest.mark.parametrize("faces", [False, True])
 def test_every_output_equals_its_free_function_in_any_order(order, faces):
@@ -157,12 +174,8 @@ def test_a_single_row_is_served_by_one_compiled_call_in_any_order(first, monkeyp
     in_range = np.abs(res.joint_angles) <= m.contact_range
     for name in first:
         getattr(res, name)
-
-    def fail(*a, **k):
-        raise AssertionError("a second pass was run")
-
-    monkeypatch.setattr(_feasibility, "trust_rows", fail)
-    monkeypatch.setattr(_feasibility, "collision", fail)
+    monkeypatch.setattr(_feasibility, "trust_rows", _forbidden("the batch trust pass"))
+    monkeypatch.setattr(_feasibility, "collision", _forbidden("the numpy collision check"))
     for name in ref:
         got = getattr(res, name)
         assert type(got) is np.ndarray and got.shape == ref[name].shape, name
@@ -217,20 +230,12 @@ def test_a_batch_runs_the_compiled_trust_pass_once(order, monkeypatch):
     bad = res.status != 0
     good = np.where(bad[..., None], np.nan, res.joint_angles)
     clear, collides = _feasibility.collision(m, good)[:2]
-    real, runs, real_collision = _feasibility.trust_rows, [], _collision_ref(_feasibility.collision)
-
-    def once(*a, **k):
-        runs.append(1)
-        return real(*a, **k)
-
-    def fail(*a, **k):
-        raise AssertionError("the numpy collision check was run")
-
+    once, real_collision = _counted(_feasibility.trust_rows), _counted(_feasibility.collision)
     monkeypatch.setattr(_feasibility, "trust_rows", once)
-    monkeypatch.setattr(_feasibility, "collision", fail)
+    monkeypatch.setattr(_feasibility, "collision", _forbidden("the numpy collision check"))
     for name in order:
         getattr(res, name)
-    assert runs == [1]
+    assert len(once.calls) == 1
     np.testing.assert_allclose(res.clearance[~bad], clear[~bad], rtol=1e-9)
     assert np.isnan(res.clearance[bad]).all() and (res.clearance[~bad] > 0).all()
     np.testing.assert_array_equal(res.collides, collides)
@@ -238,17 +243,7 @@ def test_a_batch_runs_the_compiled_trust_pass_once(order, monkeypatch):
     # solver-given contacts (a loaded batch): the numpy collision check serves, the compiled trust pass does not
     monkeypatch.setattr(_feasibility, "collision", real_collision)
     loaded = vnlkit.solve(m, np.nan_to_num(T, nan=1.0), loads=Loads(tip_force=(0.01, 0.0, 0.0)))
-    runs.clear()
-    assert loaded.clearance.shape == (2, 3) and runs == [] and real_collision.calls == 1
-
-
-def _collision_ref(collision):
-    def counted(*a, **k):
-        counted.calls += 1
-        return collision(*a, **k)
-
-    counted.calls = 0
-    return counted
+    assert loaded.clearance.shape == (2, 3) and len(once.calls) == 1 and len(real_collision.calls) == 1
 
 
 def test_the_flagged_row_rule_holds_for_a_read_only_array_and_leaves_the_callers_arrays():
@@ -288,25 +283,17 @@ def test_a_batch_runs_the_compiled_outputs_pass_once(monkeypatch):
     T = np.random.default_rng(10).uniform(0.2, 3.0, (4, 8))
     closed, rec = vnlkit.solve(m, T), vnlkit.solve(m, T, method="recursion")
     ref = _reference(m, T, closed.joint_angles, closed.status != 0)
-    real, runs = _kernels_outputs.outputs_batch, []
-
-    def counted(*a, **k):
-        runs.append(1)
-        return real(*a, **k)
-
-    def fail(*a, **k):
-        raise AssertionError("the numpy contact loads were computed")
-
+    counted = _counted(_kernels_outputs.outputs_batch)
     monkeypatch.setattr(_kernels_outputs, "outputs_batch", counted)
-    monkeypatch.setattr(_equilibrium, "contact_loads", fail)
+    monkeypatch.setattr(_equilibrium, "contact_loads", _forbidden("the numpy contact loads"))
     for name in ("contact_forces", "disk_poses", "contact_moments", "hole_positions", "contact_normal_forces",
                  "tendon_lengths", "required_contact_friction", "contact_tangential_forces"):
         scale = np.nanmax(np.abs(ref["contact_forces" if name.startswith("contact") else name]), initial=1.0)
         np.testing.assert_allclose(getattr(closed, name), ref[name], rtol=0, atol=1e-13 * scale, err_msg=name)
-    assert runs == [1]
+    assert len(counted.calls) == 1
     for name in ("disk_poses", "hole_positions", "tendon_lengths"):
         np.testing.assert_allclose(getattr(rec, name), ref[name], rtol=0, atol=1e-13, err_msg=name)
-    assert runs == [1, 1]
+    assert len(counted.calls) == 2
     assert rec.contact_forces is rec._contacts[0] or np.shares_memory(rec.contact_forces, rec._contacts[0])
 
 
@@ -336,17 +323,12 @@ def test_a_batch_too_large_for_every_output_keeps_the_one_asked_for(monkeypatch)
     res = vnlkit.solve(m, T)
     ref = _reference(m, T, res.joint_angles, res.status != 0)
     monkeypatch.setattr(_kernels_outputs, "OUTPUT_BUDGET", 1024)
-    real, skips = _kernels_outputs.outputs_batch, []
-
-    def counted(*a, skip=(), **k):
-        skips.append(tuple(skip))
-        return real(*a, skip=skip, **k)
-
+    counted = _counted(_kernels_outputs.outputs_batch)
     monkeypatch.setattr(_kernels_outputs, "outputs_batch", counted)
     for name in ("disk_poses", "contact_forces", "tendon_lengths", "hole_positions", "contact_normal_forces"):
         scale = np.nanmax(np.abs(ref["contact_forces" if name.startswith("contact") else name]), initial=1.0)
         np.testing.assert_allclose(getattr(res, name), ref[name], rtol=0, atol=1e-13 * scale, err_msg=name)
-    assert skips == [("hole_positions",), ("disk_poses",)]
+    assert [tuple(k["skip"]) for k in counted.calls] == [("hole_positions",), ("disk_poses",)]
     assert set(res._kernel_outputs) == set(_kernels_outputs.NAMES)  # the second pass keeps the first's disk poses
     np.testing.assert_array_equal(res._kernel_outputs["disk_poses"], res.disk_poses)
     # a single row is never "large"
