@@ -137,8 +137,9 @@ class Equilibrium:
 
     def _every_one(self):
         """A single row's outputs and trust checks from one compiled call (:func:`vnlkit._kernels_outputs.every_one`),
-        stored at once as the cached properties' values (the trust checks where no pair overlaps: else
-        :meth:`_trust` gives them, with the numpy EPA's depth)."""
+        stored at once as the cached properties' values (the trust checks, where no pair overlaps, as
+        ``_collision_``, which ``clearance`` and ``collides`` read: else :meth:`_trust` gives them, with the numpy
+        EPA's depth)."""
         res = _kernels_outputs.every_one(self.manipulator, self.joint_angles, self.tensions, self.status,
                                          _feasibility._disk_table)
         d = self.__dict__
