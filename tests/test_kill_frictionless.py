@@ -177,3 +177,198 @@ def test_text_for_tensions_is_named_on_every_path():
         for kw in ({}, {"kernel": "numpy"}, {"method": "recursion"}):
             with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to be real numbers, got str 'abc'$"):
                 solve_frictionless(m, "abc", **kw)
+
+
+# --- which solver serves a call: each path is watched through the function it must (or must not) call ---
+
+def _watch(monkeypatch, owner, name, forbid=False):
+    """Replace ``owner.name`` by a wrapper that records each call's keyword arguments (or fails, ``forbid``)."""
+    real, calls = getattr(owner, name), []
+
+    def wrapper(*args, **kwargs):
+        assert not forbid, f"{name} must not serve this call"
+        calls.append(kwargs)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(owner, name, wrapper)
+    return calls
+
+
+def test_load_free_equal_circles_take_the_compiled_pass_unless_numpy_is_asked(monkeypatch):
+    from vnlkit import _batch_numpy, _kernels
+    m = vnlkit.load("paper-4")
+    T = np.random.default_rng(3).uniform(0.2, 3.0, (5, 8))
+    ref = solve_frictionless(m, T, method="recursion").joint_angles
+    with monkeypatch.context() as mp:
+        compiled = _watch(mp, _kernels, "closed_form_batch")
+        _watch(mp, _batch_numpy, "closed_form_batch", forbid=True)
+        for method in ("auto", "closed_form"):
+            np.testing.assert_allclose(solve_frictionless(m, T, method=method).joint_angles, ref, rtol=0, atol=1e-12)
+        assert len(compiled) == 2
+    with monkeypatch.context() as mp:
+        numpy_pass = _watch(mp, _batch_numpy, "closed_form_batch")
+        _watch(mp, _kernels, "closed_form_batch", forbid=True)
+        res = solve_frictionless(m, T, kernel="numpy")
+        assert len(numpy_pass) == 1 and res.method == "closed_form"
+        np.testing.assert_allclose(res.joint_angles, ref, rtol=0, atol=1e-12)
+
+
+def test_the_tip_pose_of_the_one_pass_paths_is_the_kernels_not_recomputed(monkeypatch):
+    """The closed-form and general-face kernels return the tip pose with the angles ("in one pass"): reading it does
+    not run the kinematics again, and it is the kinematics' pose."""
+    from vnlkit import _kinematics
+    cases = [(vnlkit.load("paper-4"), np.random.default_rng(4).uniform(0.2, 3.0, (3, 8))),
+             (_faces_manipulator(), np.array([[2.0, 0.7, 0.4], [0.3, 0.2, 1.9]]))]
+    for m, T in cases:
+        for kw in ({}, {"kernel": "numpy"}) if m.equal_circles else ({},):
+            res = solve_frictionless(m, T, **kw)
+            with monkeypatch.context() as mp:
+                _watch(mp, _kinematics, "tip_pose", forbid=True)
+                pose = res.tip_pose
+            np.testing.assert_allclose(pose, vnlkit.tip_pose(m, res.joint_angles), rtol=0, atol=1e-12)
+
+
+def test_general_faces_take_the_compiled_kernel_unless_numpy_is_asked(monkeypatch):
+    from vnlkit import _kernels_faces
+    m = _faces_manipulator()
+    T = np.array([[2.0, 0.7, 0.4], [0.3, 0.2, 1.9], [1.0, 1.0, 1.0]])
+    ref = solve_frictionless(m, T, method="recursion").joint_angles
+    zero = Loads()
+    with monkeypatch.context() as mp:
+        calls = _watch(mp, _kernels_faces, "faces_batch")
+        for method in ("auto", "closed_form"):
+            res = solve_frictionless(m, T, method=method, loads=zero)
+            assert res.method == "decoupled" and res.loads is zero  # the given (zero) loads are kept
+            assert res.input_tensions is None  # a good batch keeps no copy of its input
+            np.testing.assert_allclose(res.joint_angles, ref, rtol=0, atol=1e-10)
+        assert len(calls) == 2
+    with monkeypatch.context() as mp:
+        _watch(mp, _kernels_faces, "faces_batch", forbid=True)
+        res = solve_frictionless(m, T, kernel="numpy", loads=zero)
+        assert res.method == "decoupled" and res.loads is zero and res.input_tensions is None
+        np.testing.assert_allclose(res.joint_angles, ref, rtol=0, atol=1e-10)
+
+
+def test_loaded_solves_take_the_compiled_continuation_with_every_option(monkeypatch):
+    import vnlkit._frictionless as fl
+    m = vnlkit.load("paper-1")
+    T = np.array([[1.0, 1.5], [2.0, 0.5]])
+    load = Loads(tip_force=(0.0, 0.01, 0.0))
+    every = dict(tol=1e-11, max_iter=40, ramp_steps=2, max_jump=0.3, min_step=1 / 512, max_snaps=4)
+    with monkeypatch.context() as mp:
+        calls = _watch(mp, fl, "solve_loaded_compiled")
+        for method, opts in (("auto", {}), ("loaded", {}), ("auto", every), ("loaded", {"max_iter": 25})):
+            res = solve_frictionless(m, T, loads=load, method=method, **opts)
+            with mp.context() as numpy_only:
+                numpy_only.setattr(fl, "solve_loaded_compiled", lambda *a, **k: pytest.fail("numpy asked"))
+                ref = solve_frictionless(m, T, loads=load, kernel="numpy", **opts)  # the numpy Newton
+            assert res.method == "loaded" and res.converged.all()
+            np.testing.assert_allclose(res.joint_angles, ref.joint_angles, rtol=0, atol=1e-10)
+        assert calls == [{}, {}, every, {"max_iter": 25}]  # the options reach the compiled solver
+
+
+def test_without_numba_auto_falls_back_to_numpy_and_numba_is_refused(monkeypatch):
+    from vnlkit import _kernels
+    m = vnlkit.load("paper-1")
+    ref = solve_frictionless(m, [1.0, 1.5]).joint_angles
+    monkeypatch.setattr(_kernels, "AVAILABLE", False)
+    np.testing.assert_allclose(solve_frictionless(m, [1.0, 1.5]).joint_angles, ref, rtol=0, atol=1e-12)
+    with pytest.raises(ImportError) as err:
+        solve_frictionless(m, [1.0, 1.5], kernel="numba")
+    assert str(err.value) == "kernel='numba' needs numba: pip install 'vnlkit[fast]'"
+
+
+def test_a_manipulator_by_name_or_file_is_loaded(tmp_path):
+    T = np.array([1.0, 1.5])
+    ref = solve_frictionless(vnlkit.load("paper-1"), T)
+    path = tmp_path / "one.toml"
+    vnlkit.save(vnlkit.load("paper-1"), path)
+    for source in ("paper-1", path, str(path)):
+        res = solve_frictionless(source, T)
+        assert type(res.manipulator) is vnlkit.Manipulator and res.manipulator.n_joints == 9
+        np.testing.assert_array_equal(res.joint_angles, ref.joint_angles)
+
+
+def test_the_load_free_methods_refuse_loads_by_name():
+    load = Loads(tip_force=(0.0, 0.01, 0.0))
+    for m in (vnlkit.load("paper-1"), _faces_manipulator()):
+        T = np.ones(m.n_tendons)
+        for method in ("closed_form", "recursion"):
+            for kw in ({}, {"kernel": "numpy"}):
+                with pytest.raises(ValueError, match=rf"^method='{method}' is load-free \(the paper's model\)"):
+                    solve_frictionless(m, T, method=method, loads=load, **kw)
+
+
+def test_method_loaded_is_the_loaded_solver_with_or_without_loads(monkeypatch):
+    import vnlkit._frictionless as fl
+    m = vnlkit.load("paper-1")
+    T = np.array([[1.0, 1.5], [2.0, 0.5]])
+    free = solve_frictionless(m, T, method="recursion")
+    for kw in ({}, {"kernel": "numpy"}):
+        res = solve_frictionless(m, T, method="loaded", **kw)  # no loads: the loaded solver's answer is the paper's
+        assert res.method == "loaded" and res.converged.all()
+        np.testing.assert_allclose(res.joint_angles, free.joint_angles, rtol=0, atol=1e-12)
+    load = Loads(tip_force=(0.0, 0.01, 0.0))
+    opts = {"max_iter": 25, "ramp_steps": 2}
+    ref = solve_frictionless(m, T, loads=load, **opts)
+    with monkeypatch.context() as mp:
+        calls = _watch(mp, fl, "solve_loaded")
+        from vnlkit import _kernels_loaded
+        _watch(mp, _kernels_loaded, "continuation", forbid=True)  # kernel='numpy' reaches no compiled code
+        res = solve_frictionless(m, T, loads=load, method="loaded", kernel="numpy", **opts)
+        assert res.method == "loaded"
+        np.testing.assert_allclose(res.joint_angles, ref.joint_angles, rtol=0, atol=1e-10)
+    assert calls == [dict(kernel="numpy", continued=None, **opts)]
+
+
+def test_a_continuation_the_kernel_hands_back_is_not_run_again(monkeypatch):
+    """A fold of the stable branch: the compiled continuation stops there and hands its rows to the numpy path with
+    the continuation it ran, which finishes the snap-through from it (tests/test_kernels_loaded.py's case)."""
+    import vnlkit._frictionless as fl
+    from vnlkit import _kernels_loaded
+    from test_kernels_loaded import FOLD, _case
+    m, T, loads = _case(FOLD)
+    T = np.stack([T, T])
+    ref = solve_frictionless(m, T, loads=loads, kernel="numpy")
+    with monkeypatch.context() as mp:
+        runs = _watch(mp, _kernels_loaded, "continuation")
+        handed = _watch(mp, fl, "solve_loaded")
+        res = solve_frictionless(m, T, loads=loads)
+    assert len(runs) == 1 and len(handed) == 1 and handed[0]["continued"] is not None
+    assert res.status.tolist() == [0, 0] and res.iterations.tolist() == ref.iterations.tolist()
+    np.testing.assert_allclose(res.joint_angles, ref.joint_angles, rtol=0, atol=1e-12)
+
+
+def test_a_loaded_row_beyond_the_contact_range_is_flagged_on_both_kernels():
+    m = vnlkit.load("paper-1")
+    T = np.array([[0.2, 0.2], [5.0, 6.0]])
+    load = Loads(tip_force=(0.0, 2.0, 0.0))  # 2 N sideways on 0.2 N tendons: past the 113-deg range (5 N: 57 deg)
+    ok = solve_frictionless(m, T[1], loads=load, kernel="numpy")
+    assert int(ok.status) == 0 and np.abs(ok.joint_angles).max() < m.contact_range[0]
+    for kw in ({}, {"kernel": "numpy"}):
+        res = solve_frictionless(m, T, loads=load, **kw)
+        assert res.status.tolist() == [Status.OUT_OF_CONTACT_RANGE, 0]
+        assert np.isnan(res.joint_angles[0]).all() and not res.valid[0]
+        np.testing.assert_array_equal(res.input_tensions, T)
+        np.testing.assert_allclose(res.joint_angles[1], ok.joint_angles, rtol=0, atol=1e-10)
+
+
+def test_the_recursions_keep_their_own_contacts_and_the_given_loads(monkeypatch):
+    """The recursions solve each joint's contact force and moment with its angle: the result keeps them (no second
+    computation from the angles) and the loads given (zero)."""
+    from vnlkit import _equilibrium, _kernels_outputs
+    from vnlkit._statics import general_recursion, recursion
+    zero = Loads()
+    for m, T, solver in ((vnlkit.load("paper-6"), np.random.default_rng(6).uniform(0.2, 3.0, (2, 3, 8)), recursion),
+                         (_faces_manipulator(), np.array([[2.0, 0.7, 0.4], [0.3, 0.2, 1.9]]), general_recursion)):
+        for rows in (T, T.reshape(-1, m.n_tendons)[0]):  # a batch and a single row
+            _, f, M, _ = solver(m, rows)
+            res = solve_frictionless(m, rows, method="recursion", loads=zero)
+            assert res.method == "recursion" and res.loads is zero and (res.status == 0).all()
+            with monkeypatch.context() as mp:
+                for owner, name in ((_equilibrium, "contact_loads"), (_kernels_outputs, "outputs_batch"),
+                                    (_kernels_outputs, "every_one")):
+                    _watch(mp, owner, name, forbid=True)
+                forces, moments = res.contact_forces, res.contact_moments
+            np.testing.assert_array_equal(forces, f)
+            np.testing.assert_array_equal(moments, M)

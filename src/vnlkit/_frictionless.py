@@ -18,7 +18,7 @@ from ._equilibrium import Equilibrium
 from ._errors import TensionError, as_real_array
 from ._geometry import Manipulator
 from ._loaded import solve_loaded, solve_loaded_compiled
-from ._loads import is_zero
+from ._loads import Loads, is_zero
 from ._statics import decoupled_angles, general_recursion, recursion
 from ._tensions import Status, check_tensions, describe_row, raise_for_single
 
@@ -62,6 +62,8 @@ def solve_frictionless(manipulator, tensions, *, loads=None, method: str = "auto
         raise ValueError(f"method={method!r} is load-free (the paper's model); with loads use 'auto' or 'loaded', "
                          f"or pass loads=vnlkit.Loads() to solve without them")
     if method == "loaded" or (method == "auto" and not no_load):
+        # (method='loaded' without loads: the Newton solve of the load-free balance, with no load at all)
+        loads = Loads() if loads is None else loads
         result = solve_loaded(m, T, status, loads, kernel=kernel, continued=continued, **options)
     elif options:
         raise TypeError(f"options {sorted(options)} apply only to loaded solves")

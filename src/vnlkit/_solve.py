@@ -28,7 +28,9 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
     method : {"auto", "closed_form", "recursion", "loaded"}
         Without loads ``"auto"`` is the closed form; ``"recursion"`` runs the
         paper's tip-to-base recursion instead (same angles to 1e-12 rad).
-        With non-zero loads the coupled Newton solver is used.
+        With non-zero loads the coupled Newton solver is used; ``"loaded"``
+        asks for it in any case (without loads it solves the load-free
+        balance by Newton: the closed form's angles to 1e-12 rad).
     kernel : {"auto", "numba", "numpy"}
         The compiled kernels (optional extra ``fast``; ``"auto"`` uses them
         when numba is installed) or the numpy paths, for the closed form and
