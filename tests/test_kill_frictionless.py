@@ -241,7 +241,7 @@ def test_general_faces_take_the_compiled_kernel_unless_numpy_is_asked(monkeypatc
             assert res.method == "decoupled" and res.loads is zero  # the given (zero) loads are kept
             assert res.input_tensions is None  # a good batch keeps no copy of its input
             np.testing.assert_allclose(res.joint_angles, ref, rtol=0, atol=1e-10)
-        assert len(calls) == 2
+        assert calls == [{}, {}]  # the one pass with the tip pose (the angles alone: ``want_pose=False``)
     with monkeypatch.context() as mp:
         _watch(mp, _kernels_faces, "faces_batch", forbid=True)
         res = solve_frictionless(m, T, kernel="numpy", loads=zero)
