@@ -1752,3 +1752,204 @@ def test_validate_displacements_with_every_tension_undefined(capsys, monkeypatch
                          "--json")
     d = json.loads(out)
     assert code == 1 and err == "" and d["max_tension_deviation_N"] is None and d["pass"] is False
+
+
+# ------------------------------------------------------- the seventh pass: inverse, hysteresis, flags by name
+def _fx(v, digits):
+    """The CLI's fixed-point text (no "-0.000")."""
+    s = f"{v:.{digits}f}"
+    return f"{0.0:.{digits}f}" if float(s) == 0 else s
+
+
+def _nameless(tmp_path):
+    path = tmp_path / "nameless.toml"
+    path.write_text("[[segments]]\njoints = 3\n[[segments.tendon_sets]]\ncount = 4\n")
+    return str(path)
+
+
+def test_inverse_rpy_is_the_xyz_euler_rotation_on_both_paths(capsys):
+    """An orientation the planar arm cannot take: the nearest solution (in the exit-2 message) depends on the
+    rotation, so the message is that of R = Rz(30) Ry(20) Rx(10) (extrinsic x-y-z), not of no target."""
+    from scipy.spatial.transform import Rotation
+
+    p = _p1_target()
+    R = Rotation.from_euler("xyz", [10, 20, 30], degrees=True).as_matrix()
+    sol = vnlkit.tensions_for_tip("paper-1", p, R, min_tension=0.1)
+    assert not sol.reachable
+    err = bad(capsys, "inverse", "paper-1", "--tip-mm", _csv(p * 1e3), "--rpy-deg", "10,20,30")
+    assert err.endswith("with tensions (N) [" + ", ".join(f"{t:.6g}" for t in sol.tensions) + "]"), err
+    k = [2e3, 2e3]
+    sol = vnlkit.displacements_for_tip("paper-1", p, R, min_tension=0.1, stiffnesses=k)
+    err = bad(capsys, "inverse", "paper-1", "--tip-mm", _csv(p * 1e3), "--rpy-deg", "10,20,30", "--displacements",
+              "--stiffness-N-per-mm", "2,2")
+    assert err.endswith("nearest reachable tip position (mm): [" + ", ".join(
+        f"{v:.4f}" for v in sol.tip_pose[:3, 3] * 1e3) + f"] (error {sol.position_error * 1e3:.4g} mm)"), err
+
+
+def test_inverse_passes_the_loads_to_every_solver(capsys):
+    loads = vnlkit.Loads(tip_force=(0.0, 0.01, 0.0))
+    held = vnlkit.solve("paper-1", [1.0, 0.5], loads=loads)  # a shape and a tip the loaded arm can hold
+    phi = held.joint_angles
+    force = ("--tip-force", "0,0.01,0")
+    angles = "--angles-deg=" + _csv(np.degrees(phi))
+    T = vnlkit.tensions_for_angles("paper-1", phi, min_tension=0.1, loads=loads)
+    d = json.loads(ok(capsys, "inverse", "paper-1", angles, *force, "--json"))
+    np.testing.assert_allclose(d["tensions_N"], T, rtol=1e-12)
+    np.testing.assert_allclose(d["joint_angles_deg"], np.degrees(vnlkit.solve("paper-1", T, loads=loads).joint_angles),
+                               atol=1e-9)
+    assert d["max_angle_error_rad"] < 1e-9  # the forward solve has the loads too
+    p = held.tip_pose[:3, 3]
+    sol = vnlkit.tensions_for_tip("paper-1", p, min_tension=0.1, loads=loads)
+    d = json.loads(ok(capsys, "inverse", "paper-1", "--tip-mm", _csv(p * 1e3), *force, "--json"))
+    np.testing.assert_allclose(d["tensions_N"], sol.tensions, rtol=1e-9)
+    k = [2e3, 2e3]
+    for target, api in (([angles], lambda: vnlkit.displacements_for_angles("paper-1", phi, min_tension=0.1,
+                                                                           loads=loads, stiffnesses=k)),
+                        (["--tip-mm", _csv(p * 1e3)], lambda: vnlkit.displacements_for_tip(
+                            "paper-1", p, min_tension=0.1, loads=loads, stiffnesses=k))):
+        sol = api()
+        d = json.loads(ok(capsys, "inverse", "paper-1", *target, *force, "--displacements", "--stiffness-N-per-mm",
+                          "2,2", "--json"))
+        np.testing.assert_allclose(d["displacements_mm"], sol.displacements * 1e3, rtol=1e-9, atol=1e-12)
+        assert d["forward_max_angle_error_rad"] < 1e-9  # solve_displacements with the same loads and tendons
+
+
+def test_inverse_text_names_the_file_and_prints_the_tip_to_4_decimals(capsys, tmp_path):
+    src = str(_elastic_file(tmp_path))  # name "e", a path that is not the name
+    m = vnlkit.load(src)
+    phi = np.radians([-5.0, 5.0, -5.0, 5.0])
+    angles = "--angles-deg=" + _csv(np.degrees(phi))
+    T = vnlkit.tensions_for_angles(m, phi, min_tension=0.1)
+    lines = ok(capsys, "inverse", src, angles).splitlines()
+    assert lines[0] == "e: tensions (N) " + ", ".join(f"{t:.6g}" for t in T)
+    tip = vnlkit.solve(m, T).tip_pose[:3, 3] * 1e3
+    assert lines[2] == "tip position (mm): " + ", ".join(_fx(v, 4) for v in tip)
+    sol = vnlkit.displacements_for_angles(m, phi, min_tension=0.1)  # the file's k and pretensions
+    lines = ok(capsys, "inverse", src, angles, "--displacements").splitlines()
+    assert lines[0] == "e: displacements (mm) " + ", ".join(f"{v:.6g}" for v in sol.displacements * 1e3) + \
+        " (+ = pulled in)"
+    assert lines[3] == "tip position (mm): " + ", ".join(_fx(v, 4) for v in sol.tip_pose[:3, 3] * 1e3)
+    # the command line's pretensions reach the inverse and its forward check: 0 N is allowed
+    sol = vnlkit.displacements_for_angles(m, phi, min_tension=0.1, pretensions=np.zeros(4))
+    d = json.loads(ok(capsys, "inverse", src, angles, "--displacements", "--pretension-N", "0,0,0,0", "--json"))
+    np.testing.assert_allclose(d["displacements_mm"], sol.displacements * 1e3, rtol=1e-9, atol=1e-12)
+    assert d["pretensions_N"] == [0, 0, 0, 0] and d["forward_max_angle_error_rad"] < 1e-9
+
+
+def test_numbers_are_checked_and_named_flag_by_flag(capsys, tmp_path):
+    src = str(_elastic_file(tmp_path))
+    a4 = "--angles-deg=1,1,1,1"
+    for extra in ([], ["--displacements"]):
+        assert bad(capsys, "inverse", src, "--angles-deg", "1,2", *extra) == \
+            "--angles-deg: expected 4 numbers, got 2 ('1,2')"
+        assert bad(capsys, "inverse", src, "--tip-mm", "1,2", *extra) == "--tip-mm: expected 3 numbers, got 2 ('1,2')"
+        assert bad(capsys, "inverse", src, "--tip-mm", "1,2,30", "--rpy-deg", "1", *extra) == \
+            "--rpy-deg: expected 3 numbers, got 1 ('1')"
+    assert bad(capsys, "inverse", src, a4, "--stiffness", "stiff") == \
+        "--stiffness: expected comma-separated numbers, got 'stiff'"
+    assert bad(capsys, "inverse", src, a4, "--displacements", "--pretension-N", "x") == \
+        "--pretension-N: expected comma-separated numbers, got 'x'"
+    assert bad(capsys, "inverse", src, a4, "--displacements", "--pretension-N", "1,2") == \
+        "--pretension-N: e has 4 tendons, got 2 pretensions ('1,2')"
+    assert bad(capsys, "solve", src, "--tensions", "1,1,1,1", "--friction", "mu") == \
+        "--friction: expected comma-separated numbers, got 'mu'"
+    nameless = _nameless(tmp_path)
+    assert bad(capsys, "solve", nameless, "--tensions", "1,2") == \
+        "--tensions: the manipulator has 4 tendons, got 2 tensions ('1,2')"
+    assert bad(capsys, "solve", nameless, "--displacements-mm", "1,1,1,1", "--stiffness-N-per-mm", "1,2") == \
+        "--stiffness-N-per-mm: the manipulator has 4 tendons, got 2 stiffnesses ('1,2')"
+    for flag in ("--tensions", "--friction"):
+        assert bad(capsys, "hysteresis", "paper-1", "--tendon", "0", "--range", "1,2", flag, "abc") == \
+            f"{flag}: expected comma-separated numbers, got 'abc'"
+    assert bad(capsys, "hysteresis", nameless, "--tendon", "4", "--range", "1,2") == \
+        "--tendon: the manipulator has tendons 0..3, got 4"
+
+
+def test_soft_tendons_and_a_hysteresis_from_zero_are_accepted(capsys, tmp_path, monkeypatch):
+    """The bounds are what the messages say: a stiffness just above 0 (0.5 N/m), a range from 0 N to below 1 N,
+    2000 steps a branch (the cycle itself replaced by a recording stand-in: 2000 friction solves take minutes)."""
+    src = str(_elastic_file(tmp_path))
+    d = json.loads(ok(capsys, "solve", src, "--displacements-mm", "0.1,0,0,0", "--stiffness-N-per-mm",
+                      "0.0005,0.0005,0.0005,0.0005", "--json"))
+    assert d["tendon_stiffnesses_N_per_mm"] == pytest.approx([0.0005] * 4, rel=1e-12)
+    import vnlkit._hysteresis
+
+    seen = []
+
+    def stand_in(m, tendon, tension_range, **kw):
+        seen.append((tendon, tension_range, kw["steps"], kw["tensions"].tolist()))
+        raise vnlkit.SolveError("recorded")
+
+    monkeypatch.setattr(vnlkit._hysteresis, "hysteresis_cycle", stand_in)
+    for rng, steps in (("0,0.5", "3"), ("1,2", "2000")):
+        assert bad(capsys, "hysteresis", "paper-1", "--tendon", "1", "--range", rng, "--steps", steps) == "recorded"
+    assert seen == [(1, (0.0, 0.5), 3, [0.0, 0.0]), (1, (1.0, 2.0), 2000, [1.0, 1.0])]
+    assert bad(capsys, "hysteresis", "paper-1", "--tendon", "1", "--range", "1,2", "--steps", "2001") == \
+        "--steps: at most 2000 tensions per branch, got 2001"
+
+
+def test_hysteresis_table_of_a_named_file_with_every_other_tension(capsys, tmp_path):
+    src = str(_elastic_file(tmp_path))
+    m = vnlkit.load(src)
+    c = vnlkit.hysteresis_cycle(m, 2, (1.0, 2.0), tensions=[0.5, 0.7, 1.0, 0.9], friction=0.2, steps=2)
+    lines = ok(capsys, "hysteresis", src, "--tendon", "2", "--range", "1,2", "--tensions", "0.5,0.7,0.9",
+               "--friction", "0.2", "--steps", "2").splitlines()
+    assert lines[0] == "e: tendon 2 cycled 1 -> 2 -> 1 N in 2 steps per branch (T0 0.5, T1 0.7, T3 0.9 N); " \
+                       "friction 0.2"
+    assert lines[1].split() == ["step", "branch", "T2", "(N)", "tip", "x", "(mm)", "tip", "y", "(mm)", "tip", "z",
+                                "(mm)", "from", "frictionless", "(mm)", "dissipated", "(mJ)"]
+    tip, tip0 = c.path.tip_pose[:, :3, 3] * 1e3, c.frictionless.tip_pose[:, :3, 3] * 1e3
+    for s in range(3):
+        row = lines[3 + s].split()
+        assert row[3:6] == [_fx(v, 3) for v in tip[s]]
+    end = np.degrees(np.abs(c.path.joint_angles[-1] - c.path.joint_angles[0])).max()
+    assert (lines[-1].startswith("note: the cycle ends ")) == (end > 1e-6)
+
+
+def test_solve_text_below_one_newton_and_the_tip_to_4_decimals(capsys):
+    """Normal forces of 0.5 N are contact, not lift-off (only a negative normal force is); the tip line prints
+    each coordinate to 4 decimals."""
+    res = vnlkit.solve("paper-1", [0.3, 0.2])
+    lines = ok(capsys, "solve", "paper-1", "--tensions", "0.3,0.2").splitlines()
+    rows = [ln.split() for ln in lines[4:13]]
+    assert [r[6:] for r in rows] == [["0.5000", f"{mu:.4f}"] for mu in res.required_contact_friction]
+    x, y, z = res.tip_pose[:3, 3] * 1e3
+    assert lines[13] == f"tip position (mm): x {_fx(x, 4)}  y {_fx(y, 4)}  z {_fx(z, 4)}"
+
+
+def test_solve_json_orientation_method_and_separation_are_the_api(capsys):
+    from scipy.spatial.transform import Rotation
+
+    res = vnlkit.solve("paper-4", [1.0, 0.5, 0.2, 0.3, 0.6, 0.1, 0.4, 0.2], method="recursion")
+    d = json.loads(ok(capsys, "solve", "paper-4", "--tensions", "1,0.5,0.2,0.3,0.6,0.1,0.4,0.2", "--method",
+                      "recursion", "--json"))
+    assert d["method"] == "recursion"
+    R = res.tip_pose[:3, :3]  # a 3-D tip orientation: roll, pitch and yaw all non-zero
+    np.testing.assert_allclose(d["tip_rpy_deg"], Rotation.from_matrix(R).as_euler("xyz", degrees=True), atol=1e-9)
+    assert np.abs(d["tip_rpy_deg"]).min() > 0.1
+    # a tip pulled along the axis harder than the tendons press: every contact would separate
+    pulled = vnlkit.solve("paper-1", [1.0, 1.0], loads=vnlkit.Loads(tip_force=(0.0, 0.0, 3.0)))
+    d = json.loads(ok(capsys, "solve", "paper-1", "--tensions", "1,1", "--tip-force", "0,0,3", "--json"))
+    assert d["contact_separates"] == pulled.contact_separates.tolist() == [True] * 9
+
+
+def test_the_table_right_aligns_every_column(capsys):
+    lines = ok(capsys, "solve", "paper-1", "--tensions", "0.3,0.2").splitlines()
+    header, rule, first = lines[2], lines[3], lines[4]
+    widths = [len(w) for w in rule.split("  ")]
+    assert first == "  ".join(c.rjust(w) for c, w in zip(first.split(), widths)).rstrip()
+    assert first.startswith("    1") and header.startswith("joint")
+
+
+def test_hysteresis_figure_suffixes(capsys, tmp_path, monkeypatch):
+    pytest.importorskip("matplotlib")
+    import vnlkit.viz
+
+    drawn = []
+    monkeypatch.setattr(vnlkit.viz, "save_hysteresis", lambda c, path: drawn.append(str(path)))
+    for suffix in (".png", ".svg", ".pdf", ".SVG"):
+        out = tmp_path / f"loop{suffix}"
+        ok(capsys, "hysteresis", "paper-1", "--tendon", "0", "--range", "1,2", "--steps", "2", "-o", str(out))
+    assert [p[-4:] for p in drawn] == [".png", ".svg", ".pdf", ".SVG"]
+    assert bad(capsys, "hysteresis", "paper-1", "--tendon", "0", "--range", "1,2", "-o", str(tmp_path / "a.jpg")) == \
+        f"-o: the figure's suffix must be .png, .svg or .pdf, got {str(tmp_path / 'a.jpg')!r}"

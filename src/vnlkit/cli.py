@@ -66,11 +66,7 @@ def _loads_from_args(m, args):
 
 
 def _tensions(m, text: str, flag: str = "--tensions") -> np.ndarray:
-    vals = _floats(text, flag)
-    if len(vals) != m.n_tendons:
-        raise _UsageError(f"{flag}: {m.name or 'the manipulator'} has {m.n_tendons} tendons, got {len(vals)} "
-                          f"tensions ({text!r})")
-    return np.array(vals)
+    return _per_tendon(m, text, flag, "tensions")
 
 
 def _rpy_deg(R):
@@ -219,22 +215,21 @@ def _table(headers, rows, aligns=None) -> str:
     return "\n".join(lines)
 
 
-def _print_result(m, T, res, out=None):
-    out = sys.stdout if out is None else out
-    print(f"{m.name or 'manipulator'}: {m.n_disks} disks, {m.n_joints} joints, {m.n_tendons} tendons", file=out)
-    print("tensions (N): " + ", ".join(f"{t:g}" for t in T), file=out)
+def _print_result(m, T, res):
+    print(f"{m.name or 'manipulator'}: {m.n_disks} disks, {m.n_joints} joints, {m.n_tendons} tendons")
+    print("tensions (N): " + ", ".join(f"{t:g}" for t in T))
     if res.method == "loaded":
         L = res.loads
         print(f"loads: gravity {list(L.gravity)} m/s^2, tip force {list(L.tip_force)} N, tip moment "
               f"{list(L.tip_moment)} N m; Newton: {int(res.iterations)} iterations, residual "
-              f"{float(res.residual):.2e} N m", file=out)
+              f"{float(res.residual):.2e} N m")
     if res.friction is not None:
         print("friction: " + ", ".join(f"{x:g}" for x in res.friction) + "; sliding (+1 toward the actuator): "
-              + ", ".join(f"{int(x):+d}" for x in res.sliding), file=out)
+              + ", ".join(f"{int(x):+d}" for x in res.sliding))
         for j in range(m.n_tendons):
             e = int(m.tendon_end_disks[j])
             print(f"  tendon {j}: span tensions (N) joint 1 .. {e}: "
-                  + " ".join(f"{t:.4g}" for t in res.span_tensions[j, :e]), file=out)
+                  + " ".join(f"{t:.4g}" for t in res.span_tensions[j, :e]))
     rows = []
     normal, mu = res.contact_normal_forces, res.required_contact_friction
     for k in range(m.n_joints):
@@ -243,35 +238,31 @@ def _print_result(m, T, res, out=None):
                      f"{np.linalg.norm(res.contact_forces[k]):.4f}", f"{np.linalg.norm(res.contact_moments[k]) * 1e3:.4f}",
                      _f(normal[k], 4), "lift-off" if normal[k] < 0 else ("-" if not np.isfinite(mu[k]) else f"{mu[k]:.4f}")])
     print(_table(["joint", "theta (deg)", "angle (deg)", "range +/- (deg)", "|contact force| (N)",
-                  "|contact moment| (N mm)", "normal force (N)", "friction needed"], rows), file=out)
+                  "|contact moment| (N mm)", "normal force (N)", "friction needed"], rows))
     if not bool(res.valid):  # a flagged row holds NaN: say why instead of printing a pose
-        print("warning: " + "; ".join(msg for _, msg in res.errors()), file=out)
+        print("warning: " + "; ".join(msg for _, msg in res.errors()))
         return
     p = res.tip_pose[:3, 3] * 1e3
     R = res.tip_pose[:3, :3]
     bend = math.degrees(math.acos(max(-1.0, min(1.0, R[2, 2]))))
-    print(f"tip position (mm): x {_f(p[0], 4)}  y {_f(p[1], 4)}  z {_f(p[2], 4)}", file=out)
+    print(f"tip position (mm): x {_f(p[0], 4)}  y {_f(p[1], 4)}  z {_f(p[2], 4)}")
     rpy = _rpy_deg(R)
     print(f"tip orientation: roll {rpy[0]:.4f}  pitch {rpy[1]:.4f}  yaw {rpy[2]:.4f} deg "
-          f"(R = Rz(yaw) Ry(pitch) Rx(roll)); tip axis {bend:.4f} deg from world z", file=out)
+          f"(R = Rz(yaw) Ry(pitch) Rx(roll)); tip axis {bend:.4f} deg from world z")
     for row in R:
-        print("  [" + "  ".join(f"{v: .6f}" for v in row) + "]", file=out)
-    if res.valid:
-        print(f"clearance between non-adjacent disks (mm): {res.clearance * 1e3:.4f}", file=out)
-    if not res.valid:
-        print("warning: " + "; ".join(msg for _, msg in res.errors()), file=out)
+        print("  [" + "  ".join(f"{v: .6f}" for v in row) + "]")
+    print(f"clearance between non-adjacent disks (mm): {res.clearance * 1e3:.4f}")
     if bool(res.collides):
         from ._feasibility import colliding_disks
 
         print(f"warning: self-collision: disks {', '.join(map(str, colliding_disks(res)))} overlap a non-adjacent "
-              f"disk (clearance {res.clearance * 1e3:.4f} mm)", file=out)
+              f"disk (clearance {res.clearance * 1e3:.4f} mm)")
     if res.contact_separates.any():
         ks = ", ".join(str(k + 1) for k in np.flatnonzero(res.contact_separates))
         print(f"warning: contact separation at joint(s) {ks}: the contact force would pull the disks apart "
-              f"(negative normal force)", file=out)
+              f"(negative normal force)")
     if not bool(res.stable):
-        print(f"warning: unstable equilibrium (smallest stiffness eigenvalue {float(res.min_eigenvalue):.3g} N m/rad)",
-              file=out)
+        print(f"warning: unstable equilibrium (smallest stiffness eigenvalue {float(res.min_eigenvalue):.3g} N m/rad)")
 
 
 def cmd_solve(args):
