@@ -24,3 +24,36 @@ def test_mutation_script_rejects_an_unknown_module():
     res = subprocess.run([sys.executable, str(ROOT / "scripts" / "mutation"), "no_such_module"], capture_output=True,
                          text=True)
     assert res.returncode != 0 and "no module 'no_such_module'" in res.stderr
+
+
+def test_mutation_script_stops_a_worker_that_eats_memory(monkeypatch):
+    """A mutant that loops appending grows by gigabytes a minute: the run stops its worker past the limit (here
+    lowered to 50 MB for a worker of 120 MB) and leaves the others of its group alone."""
+    import importlib.machinery
+    import importlib.util
+    import os
+    import time
+
+    import pytest
+
+    if not pathlib.Path("/proc").is_dir():
+        pytest.skip("stop_hogs reads /proc (Linux)")
+    loader = importlib.machinery.SourceFileLoader("vnlkit_mutation_script", str(ROOT / "scripts" / "mutation"))
+    spec = importlib.util.spec_from_loader(loader.name, loader)
+    script = importlib.util.module_from_spec(spec)
+    loader.exec_module(script)
+    code = "import time; x = bytearray({size}); [x.__setitem__(i, 1) for i in range(0, len(x), 4096)]; time.sleep(60)"
+    hog = subprocess.Popen([sys.executable, "-c", code.format(size=120_000_000)], start_new_session=True)
+    small = subprocess.Popen([sys.executable, "-c", code.format(size=1000)], start_new_session=True)
+    try:
+        time.sleep(1.5)  # both allocated
+        monkeypatch.setattr(script, "MEMORY_LIMIT_KB", 50_000)
+        script.stop_hogs(hog.pid)
+        script.stop_hogs(small.pid)
+        assert hog.wait(timeout=10) == -9
+        assert small.poll() is None  # under the limit: left running
+    finally:
+        for p in (hog, small):
+            if p.poll() is None:
+                os.killpg(p.pid, 9)
+                p.wait()
