@@ -1065,6 +1065,7 @@ def _reproduced(name):
 def test_reproduce_json_is_the_api(capsys):
     d = json.loads(ok(capsys, "reproduce", "--json"))
     assert d["failures"] == 0 and [x["name"] for x in d["manipulators"]] == list(PAPER_LENGTHS)
+    assert sorted(d) == ["failures", "manipulators", "schema", "schema_version", "vnlkit_version"]
     for rec in d["manipulators"]:
         m, cases, res, agree, straight, dev = _reproduced(rec["name"])
         assert rec["straight_length_mm"] == pytest.approx(straight, rel=1e-15)
@@ -1097,8 +1098,7 @@ def test_reproduce_table_is_the_api(capsys):
         for i, (c, phi, pose) in enumerate(zip(cases, res.joint_angles, res.tip_pose)):
             row = lines[q + 4 + i].split()
             assert row[:2] == [str(c.case), ",".join(f"{t:g}" for t in c.tensions)]
-            np.testing.assert_allclose([float(v) for v in row[2:-1]],
-                                       np.r_[np.degrees(phi), pose[:3, 3] * 1e3], atol=0.005 + 1e-9)  # 2 decimals
+            assert row[2:-1] == [_fx(v, 2) for v in np.r_[np.degrees(phi), pose[:3, 3] * 1e3]]  # 2 decimals
             assert "-0.00" not in row and row[-1] == f"{c.adams_angle_error_deg}/{c.adams_tip_error_mm}"
         q += 4 + len(cases)
         assert lines[q] == f"closed form vs recursion: max |difference| {agree:.1e} rad"

@@ -433,7 +433,7 @@ def cmd_reproduce(args):
     from ._paper import TABLE_II, paper_cases
     from ._solve import solve
 
-    report = {"manipulators": [], "checks": []}
+    report = {"manipulators": []}
     failures = 0
     lengths = {"paper-1": 120.0, "paper-2": 120.0, "paper-3": 120.0, "paper-4": 108.0, "paper-5": 108.0,
                "paper-6": 120.0}
