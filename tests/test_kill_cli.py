@@ -1872,6 +1872,13 @@ def test_soft_tendons_and_a_hysteresis_from_zero_are_accepted(capsys, tmp_path, 
     d = json.loads(ok(capsys, "solve", src, "--displacements-mm", "0.1,0,0,0", "--stiffness-N-per-mm",
                       "0.0005,0.0005,0.0005,0.0005", "--json"))
     assert d["tendon_stiffnesses_N_per_mm"] == pytest.approx([0.0005] * 4, rel=1e-12)
+    # solve checks its elastic flags as inverse, sweep and validate do (one helper), naming the flag
+    assert bad(capsys, "solve", src, "--displacements-mm", "0.1,0,0,0", "--stiffness-N-per-mm", "1,0,1,1") == \
+        "--stiffness-N-per-mm: every stiffness must be positive, got '1,0,1,1'"
+    assert bad(capsys, "solve", src, "--displacements-mm", "0.1,0,0,0", "--pretension-N", "1,-1,1,1") == \
+        "--pretension-N: every pretension must be >= 0, got '1,-1,1,1'"
+    d = json.loads(ok(capsys, "solve", src, "--displacements-mm", "0.1,0,0,0", "--pretension-N", "0,0,0,0", "--json"))
+    assert d["pretensions_N"] == [0, 0, 0, 0]
     import vnlkit._hysteresis
 
     seen = []
@@ -1883,7 +1890,10 @@ def test_soft_tendons_and_a_hysteresis_from_zero_are_accepted(capsys, tmp_path, 
     monkeypatch.setattr(vnlkit._hysteresis, "hysteresis_cycle", stand_in)
     for rng, steps in (("0,0.5", "3"), ("1,2", "2000")):
         assert bad(capsys, "hysteresis", "paper-1", "--tendon", "1", "--range", rng, "--steps", steps) == "recorded"
-    assert seen == [(1, (0.0, 0.5), 3, [0.0, 0.0]), (1, (1.0, 2.0), 2000, [1.0, 1.0])]
+    # one value for the other tendons of a 4-tendon file: each of them; tendon 1's place holds LO
+    assert bad(capsys, "hysteresis", src, "--tendon", "1", "--range", "1,2", "--tensions", "0.5") == "recorded"
+    assert seen == [(1, (0.0, 0.5), 3, [0.0, 0.0]), (1, (1.0, 2.0), 2000, [1.0, 1.0]),
+                    (1, (1.0, 2.0), 21, [0.5, 1.0, 0.5, 0.5])]
     assert bad(capsys, "hysteresis", "paper-1", "--tendon", "1", "--range", "1,2", "--steps", "2001") == \
         "--steps: at most 2000 tensions per branch, got 2001"
 

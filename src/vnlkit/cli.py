@@ -308,17 +308,8 @@ def _solve_displacements(m, args):
     """``solve --displacements-mm``: elastic tendons driven by actuator displacements (docs/model.md, section 7)."""
     from ._actuation import solve_displacements
 
-    def per_tendon(text, flag, what):
-        vals = _floats(text, flag)
-        if len(vals) != m.n_tendons:
-            raise _UsageError(f"{flag}: {m.name or 'the manipulator'} has {m.n_tendons} tendons, got {len(vals)} "
-                              f"{what} ({text!r})")
-        return np.array(vals)
-
-    D = per_tendon(args.displacements_mm, "--displacements-mm", "displacements") * 1e-3
-    k = None if args.stiffness_N_per_mm is None else per_tendon(
-        args.stiffness_N_per_mm, "--stiffness-N-per-mm", "stiffnesses") * 1e3
-    T0 = None if args.pretension_N is None else per_tendon(args.pretension_N, "--pretension-N", "pretensions")
+    D = _per_tendon(m, args.displacements_mm, "--displacements-mm", "displacements") * 1e-3
+    k, T0 = _elastic_args(m, args)
     loads = _loads_from_args(m, args)
     friction, sliding = _friction_args(m, args)
     res = solve_displacements(m, D, loads=loads, stiffnesses=k, pretensions=T0, friction=friction, sliding=sliding)
