@@ -1138,6 +1138,11 @@ def test_reproduce_counts_every_failed_check(capsys, monkeypatch):
     assert "Table II row 2 (last case): max deviation " in out and " deg FAIL (printed to 0.01 deg)" in out
     code, out, _ = run(capsys, "reproduce", "--json")
     assert code == 1 and json.loads(out)["failures"] == 1
+    # a deviation of exactly the printed 0.005 deg passes (the bound is 0.005 + 1e-9 for the round-off)
+    last = np.degrees(vnlkit.solve("paper-2", vnlkit.paper_cases("paper-2")[-1].tensions).joint_angles)
+    table["paper-2"] = tuple(last + 0.005)
+    code, out, _ = run(capsys, "reproduce")
+    assert code == 0 and "Table II row 2 (last case): max deviation 0.0050 deg PASS" in out
 
 
 def test_reproduce_plots(capsys, monkeypatch, tmp_path):
