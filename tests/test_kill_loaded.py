@@ -141,3 +141,23 @@ def test_descent_limits():
     x4, conv4, _, _, _ = _loaded._descend(m, T, far, MOMENT, np.zeros(2), 1e-12)
     assert conv4.all()
     np.testing.assert_allclose(x4[0], vnlkit.solve(m, T[0]).joint_angles, rtol=0, atol=1e-9)
+
+
+def test_kernel_numpy_runs_no_compiled_code_anywhere_in_the_loaded_solver(monkeypatch):
+    """``kernel="numpy"`` is the reference path: the continuation, Newton, the snap-through descent and the
+    no-equilibrium diagnosis all stay in numpy (each compiled entry point is replaced by one that fails), and
+    the answers are those of the compiled path (checked elsewhere to 1e-12)."""
+    from vnlkit import _kernels, _kernels_loaded
+
+    from test_loads_robust import FOLD, _case
+
+    cases = [_case(FOLD), (vnlkit.load("paper-1"), np.array([1.0, 1.0]), MOMENT),
+             (vnlkit.load("paper-6"), _batch(vnlkit.load("paper-6"), rows=3)[0], LOADS)]
+    ref = [vnlkit.solve(m, np.stack([T, T]), loads=loads) for m, T, loads in cases]  # compiled
+    for owner, name in ((_kernels, "closed_form_batch"), (_kernels_loaded, "loaded_terms"),
+                        (_kernels_loaded, "continuation")):
+        monkeypatch.setattr(owner, name, lambda *a, _n=name, **k: pytest.fail(f"{_n} ran on the numpy path"))
+    for (m, T, loads), r in zip(cases, ref):
+        res = vnlkit.solve(m, np.stack([T, T]), loads=loads, kernel="numpy")
+        assert res.status.tolist() == r.status.tolist()
+        np.testing.assert_allclose(res.joint_angles, r.joint_angles, rtol=0, atol=1e-10, equal_nan=True)
