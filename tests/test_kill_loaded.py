@@ -161,3 +161,32 @@ def test_kernel_numpy_runs_no_compiled_code_anywhere_in_the_loaded_solver(monkey
         res = vnlkit.solve(m, np.stack([T, T]), loads=loads, kernel="numpy")
         assert res.status.tolist() == r.status.tolist()
         np.testing.assert_allclose(res.joint_angles, r.joint_angles, rtol=0, atol=1e-10, equal_nan=True)
+
+
+def test_the_compiled_result_is_the_equilibrium_the_general_path_builds(monkeypatch):
+    """``solve_loaded_compiled``: its guard hands shapes it cannot take to the general path (None, None), names
+    text input, and builds the result field for field as the general path does (status int8, converged bool,
+    reason ``""`` -- a str for one row, an object array for a batch -- and the tip pose from the kernel's pass)."""
+    from vnlkit import _kinematics
+
+    m = vnlkit.load("paper-6")
+    T = _batch(m, rows=3)
+    assert _loaded.solve_loaded_compiled(m, T[:, :5], LOADS) == (None, None)  # 5 tensions for 8 tendons
+    assert _loaded.solve_loaded_compiled(m, np.float64(1.0), LOADS) == (None, None)
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `tensions` to be real numbers, got str 'abc'$"):
+        _loaded.solve_loaded_compiled(m, "abc", LOADS)
+    for rows in (T, T[0]):
+        res, continued = _loaded.solve_loaded_compiled(m, rows, LOADS)
+        ref = vnlkit.solve(m, rows, loads=LOADS, kernel="numpy")
+        assert res is not None and continued is not None
+        assert res.status.dtype == np.int8 and res.status.shape == rows.shape[:-1] and not res.status.any()
+        assert res.converged.dtype == bool and res.converged.all()
+        if rows.ndim == 1:
+            assert type(res.reason) is str and res.reason == ""
+        else:
+            assert res.reason.dtype == object and res.reason.tolist() == ["", "", ""]
+        with monkeypatch.context() as mp:
+            mp.setattr(_kinematics, "tip_pose", lambda *a, **k: pytest.fail("tip pose recomputed"))
+            pose = res.tip_pose
+        np.testing.assert_allclose(pose, ref.tip_pose, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(res.joint_angles, ref.joint_angles, rtol=0, atol=1e-10)
