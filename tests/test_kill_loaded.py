@@ -190,3 +190,19 @@ def test_the_compiled_result_is_the_equilibrium_the_general_path_builds(monkeypa
             pose = res.tip_pose
         np.testing.assert_allclose(pose, ref.tip_pose, rtol=0, atol=1e-12)
         np.testing.assert_allclose(res.joint_angles, ref.joint_angles, rtol=0, atol=1e-10)
+
+
+def test_an_unreachable_tolerance_gives_the_plain_reason_on_both_kernels():
+    """max|G| < 1e-30 N m is below round-off: every row ends NOT_CONVERGED next to the (stable) equilibrium, whose
+    reason is the plain "stopped at" sentence with its residual, and no over-capacity clause (0.01 N is far inside
+    what 1 N tendons hold)."""
+    m = vnlkit.load("paper-1")
+    load = Loads(tip_force=(0.0, 0.01, 0.0))
+    head = ("no stable equilibrium found: the continuation held the stable branch to 0.0% of the load; a trust-region "
+            "descent of the potential at the full load, from there and from the load-free state, stopped at max|G| = ")
+    for kernel in ("auto", "numpy"):
+        res = vnlkit.solve(m, [[1.0, 1.0]], loads=load, tol=1e-30, kernel=kernel)
+        assert res.status.tolist() == [Status.NOT_CONVERGED]
+        reason = res.reason[0]
+        assert reason.startswith(head) and reason.endswith(" N m"), reason
+        assert 0 < float(reason[len(head):-len(" N m")]) < 1e-12  # the round-off floor of the balance
