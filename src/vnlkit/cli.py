@@ -286,17 +286,21 @@ def cmd_solve(args):
     return 0
 
 
+def _friction_flag(m, text):
+    """``--friction``: one coefficient (a float) or one per tendon (an array), each >= 0."""
+    mu = _floats(text, "--friction")
+    if len(mu) not in (1, m.n_tendons):
+        raise _UsageError(f"--friction: give one coefficient or {m.n_tendons} (one per tendon), got {len(mu)} "
+                          f"({text!r})")
+    if any(v < 0 for v in mu):
+        raise _UsageError(f"--friction: coefficients must be >= 0, got {text!r}")
+    return mu[0] if len(mu) == 1 else np.array(mu)
+
+
 def _friction_args(m, args):
     """``(friction, sliding)`` from ``--friction`` and ``--sliding`` (None where not given), checked."""
-    friction = sliding = None
-    if args.friction is not None:
-        friction = _floats(args.friction, "--friction")
-        if len(friction) not in (1, m.n_tendons):
-            raise _UsageError(f"--friction: give one coefficient or {m.n_tendons} (one per tendon), got "
-                              f"{len(friction)} ({args.friction!r})")
-        if any(v < 0 for v in friction):
-            raise _UsageError(f"--friction: coefficients must be >= 0, got {args.friction!r}")
-        friction = friction[0] if len(friction) == 1 else np.array(friction)
+    friction = None if args.friction is None else _friction_flag(m, args.friction)
+    sliding = None
     if args.sliding is not None:
         sliding = _floats(args.sliding, "--sliding", m.n_tendons)
         if any(v not in (1.0, -1.0) for v in sliding):
@@ -1402,15 +1406,7 @@ def _hysteresis_args(m, args):
             raise _UsageError(f"--tensions: tensions must be >= 0 N, got {args.tensions!r}")
         rest = np.full(nt - 1, vals[0]) if len(vals) == 1 else np.array(vals)
         others = np.insert(rest, J, lo)
-    friction = None
-    if args.friction is not None:
-        mu = _floats(args.friction, "--friction")
-        if len(mu) not in (1, nt):
-            raise _UsageError(f"--friction: give one coefficient or {nt} (one per tendon), got {len(mu)} "
-                              f"({args.friction!r})")
-        if any(v < 0 for v in mu):
-            raise _UsageError(f"--friction: coefficients must be >= 0, got {args.friction!r}")
-        friction = mu[0] if len(mu) == 1 else np.array(mu)
+    friction = None if args.friction is None else _friction_flag(m, args.friction)
     return J, lo, hi, others, friction, steps
 
 
