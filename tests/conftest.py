@@ -185,6 +185,24 @@ def elastic_manipulators_and_displacements(draw, batch=None, max_joints=8, max_t
     return m, d
 
 
+def counted(fn):
+    """``fn`` that records each call's keyword arguments in ``.calls`` (to watch which code serves a call)."""
+    def counted_fn(*a, **k):
+        counted_fn.calls.append(k)
+        return fn(*a, **k)
+
+    counted_fn.calls = []
+    return counted_fn
+
+
+def forbidden(what):
+    """A stand-in that fails the test when called: ``what`` must not run on the path under test."""
+    def fail(*a, **k):
+        raise AssertionError(f"{what} was run")
+
+    return fail
+
+
 def pytest_configure(config):
     """Every skip prints its reason in the summary (as ``-rs``), however pytest was started; scripts/test
     also fails a CI run (CI=true) that skipped anything."""

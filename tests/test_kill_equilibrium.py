@@ -21,6 +21,7 @@ from vnlkit._loads import loaded_contacts, stability
 from vnlkit._statics import contact_loads
 from vnlkit._tensions import STATUS_MESSAGES
 
+from conftest import counted, forbidden
 from test_kill_frictionless import beyond_range_manipulator
 
 ORDERS = [("disk_poses", "hole_positions", "tendon_lengths", "contact_forces", "contact_moments"),
@@ -47,23 +48,6 @@ def _reference(m, T, phi, bad, contacts=None):
     for v in out.values():  # the rule: NaN in every float output of a flagged row (the base disk's pose too)
         v[bad] = np.nan
     return out
-
-
-def _counted(fn):
-    """``fn`` that records each call's keyword arguments in ``.calls``."""
-    def counted(*a, **k):
-        counted.calls.append(k)
-        return fn(*a, **k)
-
-    counted.calls = []
-    return counted
-
-
-def _forbidden(what):
-    def fail(*a, **k):
-        raise AssertionError(f"{what} was run")
-
-    return fail
 
 
 @pytest.mark.parametrize("order", ORDERS)
@@ -174,8 +158,8 @@ def test_a_single_row_is_served_by_one_compiled_call_in_any_order(first, monkeyp
     in_range = np.abs(res.joint_angles) <= m.contact_range
     for name in first:
         getattr(res, name)
-    monkeypatch.setattr(_feasibility, "trust_rows", _forbidden("the batch trust pass"))
-    monkeypatch.setattr(_feasibility, "collision", _forbidden("the numpy collision check"))
+    monkeypatch.setattr(_feasibility, "trust_rows", forbidden("the batch trust pass"))
+    monkeypatch.setattr(_feasibility, "collision", forbidden("the numpy collision check"))
     for name in ref:
         got = getattr(res, name)
         assert type(got) is np.ndarray and got.shape == ref[name].shape, name
@@ -230,9 +214,9 @@ def test_a_batch_runs_the_compiled_trust_pass_once(order, monkeypatch):
     bad = res.status != 0
     good = np.where(bad[..., None], np.nan, res.joint_angles)
     clear, collides = _feasibility.collision(m, good)[:2]
-    once, real_collision = _counted(_feasibility.trust_rows), _counted(_feasibility.collision)
+    once, real_collision = counted(_feasibility.trust_rows), counted(_feasibility.collision)
     monkeypatch.setattr(_feasibility, "trust_rows", once)
-    monkeypatch.setattr(_feasibility, "collision", _forbidden("the numpy collision check"))
+    monkeypatch.setattr(_feasibility, "collision", forbidden("the numpy collision check"))
     for name in order:
         getattr(res, name)
     assert len(once.calls) == 1
@@ -283,17 +267,17 @@ def test_a_batch_runs_the_compiled_outputs_pass_once(monkeypatch):
     T = np.random.default_rng(10).uniform(0.2, 3.0, (4, 8))
     closed, rec = vnlkit.solve(m, T), vnlkit.solve(m, T, method="recursion")
     ref = _reference(m, T, closed.joint_angles, closed.status != 0)
-    counted = _counted(_kernels_outputs.outputs_batch)
-    monkeypatch.setattr(_kernels_outputs, "outputs_batch", counted)
-    monkeypatch.setattr(_equilibrium, "contact_loads", _forbidden("the numpy contact loads"))
+    batch_pass = counted(_kernels_outputs.outputs_batch)
+    monkeypatch.setattr(_kernels_outputs, "outputs_batch", batch_pass)
+    monkeypatch.setattr(_equilibrium, "contact_loads", forbidden("the numpy contact loads"))
     for name in ("contact_forces", "disk_poses", "contact_moments", "hole_positions", "contact_normal_forces",
                  "tendon_lengths", "required_contact_friction", "contact_tangential_forces"):
         scale = np.nanmax(np.abs(ref["contact_forces" if name.startswith("contact") else name]), initial=1.0)
         np.testing.assert_allclose(getattr(closed, name), ref[name], rtol=0, atol=1e-13 * scale, err_msg=name)
-    assert len(counted.calls) == 1
+    assert len(batch_pass.calls) == 1
     for name in ("disk_poses", "hole_positions", "tendon_lengths"):
         np.testing.assert_allclose(getattr(rec, name), ref[name], rtol=0, atol=1e-13, err_msg=name)
-    assert len(counted.calls) == 2
+    assert len(batch_pass.calls) == 2
     assert rec.contact_forces is rec._contacts[0] or np.shares_memory(rec.contact_forces, rec._contacts[0])
 
 
@@ -323,12 +307,12 @@ def test_a_batch_too_large_for_every_output_keeps_the_one_asked_for(monkeypatch)
     res = vnlkit.solve(m, T)
     ref = _reference(m, T, res.joint_angles, res.status != 0)
     monkeypatch.setattr(_kernels_outputs, "OUTPUT_BUDGET", 1024)
-    counted = _counted(_kernels_outputs.outputs_batch)
-    monkeypatch.setattr(_kernels_outputs, "outputs_batch", counted)
+    batch_pass = counted(_kernels_outputs.outputs_batch)
+    monkeypatch.setattr(_kernels_outputs, "outputs_batch", batch_pass)
     for name in ("disk_poses", "contact_forces", "tendon_lengths", "hole_positions", "contact_normal_forces"):
         scale = np.nanmax(np.abs(ref["contact_forces" if name.startswith("contact") else name]), initial=1.0)
         np.testing.assert_allclose(getattr(res, name), ref[name], rtol=0, atol=1e-13 * scale, err_msg=name)
-    assert [tuple(k["skip"]) for k in counted.calls] == [("hole_positions",), ("disk_poses",)]
+    assert [tuple(k["skip"]) for k in batch_pass.calls] == [("hole_positions",), ("disk_poses",)]
     assert set(res._kernel_outputs) == set(_kernels_outputs.NAMES)  # the second pass keeps the first's disk poses
     np.testing.assert_array_equal(res._kernel_outputs["disk_poses"], res.disk_poses)
     # a single row is never "large"

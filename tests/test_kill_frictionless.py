@@ -17,7 +17,7 @@ import vnlkit
 from vnlkit import Circle, Ellipse, Loads, Status
 from vnlkit._frictionless import solve_frictionless
 
-from conftest import random_manipulator
+from conftest import counted, forbidden, random_manipulator
 
 
 def _bad_batch(m):
@@ -183,15 +183,9 @@ def test_text_for_tensions_is_named_on_every_path():
 
 def _watch(monkeypatch, owner, name, forbid=False):
     """Replace ``owner.name`` by a wrapper that records each call's keyword arguments (or fails, ``forbid``)."""
-    real, calls = getattr(owner, name), []
-
-    def wrapper(*args, **kwargs):
-        assert not forbid, f"{name} must not serve this call"
-        calls.append(kwargs)
-        return real(*args, **kwargs)
-
+    wrapper = forbidden(name) if forbid else counted(getattr(owner, name))
     monkeypatch.setattr(owner, name, wrapper)
-    return calls
+    return getattr(wrapper, "calls", None)
 
 
 def test_load_free_equal_circles_take_the_compiled_pass_unless_numpy_is_asked(monkeypatch):
@@ -260,7 +254,7 @@ def test_loaded_solves_take_the_compiled_continuation_with_every_option(monkeypa
         for method, opts in (("auto", {}), ("loaded", {}), ("auto", every), ("loaded", {"max_iter": 25})):
             res = solve_frictionless(m, T, loads=load, method=method, **opts)
             with mp.context() as numpy_only:
-                numpy_only.setattr(fl, "solve_loaded_compiled", lambda *a, **k: pytest.fail("numpy asked"))
+                numpy_only.setattr(fl, "solve_loaded_compiled", forbidden("the compiled continuation (numpy asked)"))
                 ref = solve_frictionless(m, T, loads=load, kernel="numpy", **opts)  # the numpy Newton
             assert res.method == "loaded" and res.converged.all()
             np.testing.assert_allclose(res.joint_angles, ref.joint_angles, rtol=0, atol=1e-10)

@@ -17,6 +17,7 @@ from vnlkit import Loads, Status
 from vnlkit import _loaded
 from vnlkit._loads import loaded_contacts, stability
 
+from conftest import forbidden
 from test_loads import fd_gradient, potential
 
 LOADS = Loads(gravity=(0.0, 0.0, -9.81), tip_force=(0.02, 0.01, -0.01))
@@ -156,7 +157,7 @@ def test_kernel_numpy_runs_no_compiled_code_anywhere_in_the_loaded_solver(monkey
     ref = [vnlkit.solve(m, np.stack([T, T]), loads=loads) for m, T, loads in cases]  # compiled
     for owner, name in ((_kernels, "closed_form_batch"), (_kernels_loaded, "loaded_terms"),
                         (_kernels_loaded, "continuation")):
-        monkeypatch.setattr(owner, name, lambda *a, _n=name, **k: pytest.fail(f"{_n} ran on the numpy path"))
+        monkeypatch.setattr(owner, name, forbidden(f"{name} on the numpy path"))
     for (m, T, loads), r in zip(cases, ref):
         res = vnlkit.solve(m, np.stack([T, T]), loads=loads, kernel="numpy")
         assert res.status.tolist() == r.status.tolist()
@@ -186,7 +187,7 @@ def test_the_compiled_result_is_the_equilibrium_the_general_path_builds(monkeypa
         else:
             assert res.reason.dtype == object and res.reason.tolist() == ["", "", ""]
         with monkeypatch.context() as mp:
-            mp.setattr(_kinematics, "tip_pose", lambda *a, **k: pytest.fail("tip pose recomputed"))
+            mp.setattr(_kinematics, "tip_pose", forbidden("the tip pose's recomputation"))
             pose = res.tip_pose
         np.testing.assert_allclose(pose, ref.tip_pose, rtol=0, atol=1e-12)
         np.testing.assert_allclose(res.joint_angles, ref.joint_angles, rtol=0, atol=1e-10)
