@@ -207,3 +207,365 @@ def test_an_unreachable_tolerance_gives_the_plain_reason_on_both_kernels():
         reason = res.reason[0]
         assert reason.startswith(head) and reason.endswith(" N m"), reason
         assert 0 < float(reason[len(head):-len(" N m")]) < 1e-12  # the round-off floor of the balance
+
+
+# --- the descent, step by step -------------------------------------------------------------------------------
+# docs/model.md ("The descent, exactly") states every constant of _loaded._descend; this is that algorithm
+# written again for one row with scalars, and _descend (vectorised over rows) must evaluate G at the same
+# points in the same order, row by row, and stop at the same iteration with the same flags.  (The sums are
+# taken in _descend's order, so that round-off cannot split the two where it decides, at a minimum.)
+
+def _reference_descend(m, T, phi0, loads, scale, tol, *, max_iter=150, stall=40, max_step=0.5, bound=2 * np.pi,
+                       kernel="auto"):
+    from vnlkit._loads import _residual
+    visited = []
+
+    def at(x):
+        visited.append(x.copy())
+        G, K = _residual(m, T[None], x[None], loads, np.array([scale]), kernel=kernel)
+        return G[0], K[0]
+
+    phi = np.array(phi0, float)
+    G, K = at(phi)
+    tendon = (np.abs(T) @ m.crossing) * max(m.disk_radii)  # the tendons' moment scale per joint
+    s = tendon + np.abs(G) + np.abs(np.diag(K))
+    mu, best, since, iters, dead, left = 0.0, np.inf, 0, 0, False, False
+    for it in range(max_iter + 1):
+        res = np.abs(G).max()
+        Ks = (K + K.T) / 2
+        D = np.abs(np.diag(Ks)) + 1e-6 * tendon
+        d = 1 / np.sqrt(np.maximum(D, 1e-300))
+        w, V = np.linalg.eigh(d[:, None] * Ks * d[None, :])
+        conv = res < tol and w[0] > 0 and np.linalg.eigvalsh(Ks)[0] > 0
+        since = 0 if res < best else since + 1
+        best = min(best, res)
+        dead = dead or since > stall
+        if conv or dead or not np.isfinite(res) or it == max_iter:
+            break
+        mue = max(mu, 0.0 if w[0] > 1e-9 else 1e-3 - w[0])
+        p = -np.linalg.solve(K + mue * np.diag(D), G)
+        if res < tol and w[0] <= 0:  # a saddle: a tenth of a radian down the most negative curvature
+            v = V[:, 0] * d
+            v = v / np.abs(v).max()
+            p = 0.1 * (-1.0 if np.sum(G * v) > 0 else 1.0) * v
+        p = p * min(1.0, max_step / max(np.abs(p).max(), 1e-300))
+        pred = -(np.sum(G * p) + 0.5 * np.einsum("ra,rab,rb->r", p[None], Ks[None], p[None])[0])
+        Gm, _ = at(phi + p / 2)
+        G1, K1 = at(phi + p)
+        ared = -np.sum((G + 4 * Gm + G1) * p) / 6  # Simpson's rule for the work of G along the step
+        res1 = np.abs(G1).max()
+        ratio = ared / pred if pred > 0 else -np.inf
+        tiny = abs(pred) <= 1e-13 * np.sum(np.abs(p) * s)
+        inside = np.abs(phi + p).max() <= bound
+        accept = np.isfinite(res1) and inside and np.isfinite(ared) and (ratio > 0.1 or (tiny and res1 < res))
+        if not inside:
+            left = dead = True
+        mu = (mue / 4 if ratio > 0.75 else mue) if accept else max(4 * mue, 1e-6)
+        mu = 0.0 if mu < 1e-12 else mu
+        if accept:
+            phi, G, K = phi + p, G1, K1
+        elif np.abs(p).max() < 1e-15:
+            dead = True
+        iters += 1
+    return phi, conv, iters, res, left, visited
+
+
+def _traced_descend(monkeypatch, m, T, phi0, loads, scale, tol, **kw):
+    """_descend on the rows of T, with every point it evaluates G at, per row (rows told apart by T)."""
+    from vnlkit import _loads as loads_module
+    visited = [[] for _ in T]
+
+    def residual(manipulator, Ts, phi, ld, sc, **k):
+        for t, x in zip(Ts, phi):
+            visited[next(i for i in range(len(T)) if np.array_equal(T[i], t))].append(x.copy())
+        return loads_module._residual(manipulator, Ts, phi, ld, sc, **k)
+
+    monkeypatch.setattr(_loaded, "_residual", residual)
+    out = _loaded._descend(m, T, phi0, loads, scale, tol, **kw)
+    monkeypatch.undo()
+    return out, visited
+
+
+def _fold():
+    from test_loads_robust import FOLD, SLACK, _case
+    return _case(FOLD), _case(SLACK)
+
+
+def _state_short_of_the_fold():
+    m, T, loads = _fold()[0]
+    lam = 0.7630779296875  # (bisected: the stable branch ends between 0.76308 and 0.76367)
+    short = Loads(tip_force=tuple(lam * np.array(loads.tip_force)))
+    return _loaded.solve_loaded(m, T[None], np.zeros(1, int), short, kernel="numpy", max_snaps=0).joint_angles
+
+
+DESCENTS = {
+    # the fold's full load from straight, from the load-free state and at 80 % of the load: long descents
+    # with rejected steps, growing and shrinking mu
+    "fold": lambda: (lambda c: (c[0][0], np.array([c[0][1], 1.02 * c[0][1], 0.97 * c[0][1]]),
+                                np.zeros((3, c[0][0].n_joints)), c[0][2], np.array([1.0, 1.0, 0.8]), {}))(_fold()),
+    # from the stable state 6e-4 of the load short of the fold, where the scaled K_s's smallest eigenvalue is
+    # 4e-4 (below the 1e-3 floor of the shift), at 5e-6 more load
+    "fold-edge": lambda: (lambda c: (c[0][0], c[0][1][None], _state_short_of_the_fold(), c[0][2], np.array([0.7630829296875]),
+                                     {}))(_fold()),
+    # joints held by nanonewtons next to joints held by newtons (the 1e-6 * tendon regularisation matters)
+    "slack": lambda: (lambda c: (c[1][0], np.array([c[1][1], 1.5 * c[1][1]]), np.zeros((2, c[1][0].n_joints)),
+                                 c[1][2], np.array([1.0, 0.5]), {}))(_fold()),
+    # paper-1 straight under a 50 N push: G = 0 with K indefinite, so the saddle step; 1e-14 rad to either side
+    # of it (max|G| < tol, G not 0: the step's sign makes it descend); and rows off the saddle
+    "saddle": lambda: (vnlkit.load("paper-1"), np.array([[1.0, 1.0], [1.2, 1.2], [0.9, 0.9], [1.5, 0.7], [0.8, 1.2]]),
+                       np.vstack([np.zeros(9), np.full(9, 1e-14), np.full(9, -1e-14), np.zeros(9), np.full(9, 0.02)]),
+                       Loads(tip_force=(0.0, 0.0, -50.0)), np.array([1.0, 1.0, 1.0, 1.0, 0.6]), {}),
+    # a 0.05 N push: one negative eigenvalue only
+    "saddle-one": lambda: (vnlkit.load("paper-1"), np.array([[1.0, 1.0], [1.1, 1.1]]), np.zeros((2, 9)),
+                           Loads(tip_force=(0.0, 0.0, -0.05)), np.ones(2), {}),
+    # a world-fixed moment on paper-6, whose joints turn about different axes (K not symmetric)
+    "moment-spatial": lambda: (vnlkit.load("paper-6"), np.vstack([np.ones(8), np.linspace(0.5, 2.0, 8)]),
+                               np.zeros((2, 9)), Loads(tip_moment=(0.005, 0.01, 0.0)), np.ones(2), {}),
+    # steps of at most 1e-3 rad: the default limit of 150 iterations stops the rows
+    "max-iter": lambda: (lambda c: (c[0][0], c[0][1][None], np.zeros((1, c[0][0].n_joints)), c[0][2], np.ones(1),
+                                    {"max_step": 1e-3, "stall": 1000}))(_fold()),
+    # a world-fixed moment (K not symmetric) that the tendons can hold, from straight and from bent states
+    "moment": lambda: (vnlkit.load("paper-1"), np.array([[1.0, 1.0], [2.0, 0.5], [0.4, 2.2]]),
+                       np.vstack([np.zeros(9), np.full(9, 0.3), np.full(9, -0.2)]),
+                       Loads(tip_moment=(0.004, -0.002, 0.001), gravity=(0.0, 0.0, -9.81)),
+                       np.array([1.0, 0.7, 1.0]), {}),
+    # an unreachable tolerance: round-off decides (the `tiny` rule: steps kept for a lower max|G| alone), until
+    # a step below 1e-15 rad is rejected or max|G| has not reached a new low in `stall` iterations
+    "roundoff": lambda: (vnlkit.load("paper-1"), np.array([[1.0, 1.0], [2.0, 3.0], [1.142, 1.443], [0.689, 2.861],
+                                                           [1.784, 0.374]]),
+                         np.zeros((5, 9)), Loads(tip_force=(0.0, 0.05, 0.0)), np.ones(5), {"tol": 1e-30}),
+    "roundoff-gravity": lambda: (vnlkit.load("paper-1"), np.array([[1.61, 2.948], [1.761, 1.048], [1.955, 2.777]]),
+                                 np.zeros((3, 9)), Loads(tip_force=(0.01, 0.03, -0.02), gravity=(0, 0, -9.81)),
+                                 np.ones(3), {"tol": 1e-30}),
+    # leaving a saddle with short steps: max|G| grows from 0, so the stall limit stops the rows
+    "stall": lambda: (vnlkit.load("paper-1"), np.array([[1.0, 1.0], [1.2, 0.9]]), np.zeros((2, 9)),
+                      Loads(tip_force=(0.0, 0.0, -50.0)), np.ones(2), {"stall": 3, "max_step": 0.05}),
+    # an impossible moment: the rows run to the bound and stop there, flagged
+    # (and a row whose 400 N tendons hold it)
+    "bound": lambda: (vnlkit.load("paper-1"), np.array([[1.0, 1.0], [0.5, 2.0], [400.0, 400.0]]), np.zeros((3, 9)),
+                      Loads(tip_moment=(1.0, 0.0, 0.0)), np.ones(3), {"bound": 1.5}),
+    # and the same with a short stall and iteration limit
+    "limits": lambda: (vnlkit.load("paper-1"), np.array([[1.0, 1.0], [0.5, 2.0]]), np.zeros((2, 9)),
+                       Loads(tip_moment=(0.004, -0.002, 0.001)), np.ones(2), {"max_iter": 7, "max_step": 0.05}),
+}
+
+
+@pytest.mark.parametrize("case", sorted(DESCENTS))
+def test_descent_visits_the_points_the_documented_algorithm_visits(case, monkeypatch):
+    m, T, phi0, loads, scale, kw = DESCENTS[case]()
+    tol = kw.pop("tol", 1e-12)
+    (x, conv, its, res, left), visited = _traced_descend(monkeypatch, m, T, phi0, loads, scale, tol, **kw)
+    assert x.shape == phi0.shape and its.dtype == np.int64
+    for i in range(T.shape[0]):
+        rx, rconv, rits, rres, rleft, rvisited = _reference_descend(m, T[i], phi0[i], loads, scale[i], tol, **kw)
+        assert (bool(conv[i]), int(its[i]), bool(left[i])) == (rconv, rits, rleft), (case, i)
+        assert len(visited[i]) == len(rvisited) == 1 + 2 * rits, (case, i)
+        np.testing.assert_allclose(np.array(visited[i]), np.array(rvisited), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(x[i], rx, rtol=0, atol=1e-12)
+        assert res[i] == pytest.approx(rres, rel=1e-9, abs=1e-13)  # (at a minimum, round-off of G: ~1e-15 N m)
+
+
+# --- the snap-through and the last resort, call by call ------------------------------------------------------
+
+def _record(monkeypatch):
+    """Every Newton run, descent and compiled continuation solve_loaded makes: (kind, load scales of the rows
+    it works on, start angles, iterations per row, converged per row)."""
+    from vnlkit import _kernels_loaded
+    calls = []
+    newton, descend, continuation = _loaded._newton, _loaded._descend, _kernels_loaded.continuation
+
+    def n(m, T, phi0, loads, scale, active, *a, **k):
+        out = newton(m, T, phi0, loads, scale, active, *a, **k)
+        calls.append(("newton", scale[active], phi0[active], out[2][active], out[1][active]))
+        return out
+
+    def d(m, T, phi0, loads, scale, tol, **k):
+        out = descend(m, T, phi0, loads, scale, tol, **k)
+        calls.append(("descend", np.asarray(scale), phi0, out[2], out[1], out))
+        return out
+
+    def c(m, T, phi0, *a, **k):
+        out = continuation(m, T, phi0, *a, **k)
+        calls.append(("compiled", out[1], phi0, out[4], out[5] == 0, out[6]))  # (+ its residuals)
+        return out
+
+    monkeypatch.setattr(_loaded, "_newton", n)
+    monkeypatch.setattr(_loaded, "_descend", d)
+    monkeypatch.setattr(_kernels_loaded, "continuation", c)
+    return calls
+
+
+def _fold_case():
+    from test_loads_robust import FOLD, _case
+    return _case(FOLD)
+
+
+@pytest.mark.parametrize("kernel", ["auto", "numpy"])
+@pytest.mark.parametrize("max_snaps", [8, 0])
+def test_the_iteration_count_is_every_newton_and_descent_iteration(kernel, max_snaps, monkeypatch):
+    m, T, loads = _fold_case()
+    calls = _record(monkeypatch)
+    res = _loaded.solve_loaded(m, T[None], np.zeros(1, int), loads, kernel=kernel, max_snaps=max_snaps)
+    assert res.converged.tolist() == [True] and res.iterations.dtype == np.int64
+    assert int(res.iterations[0]) == sum(int(np.sum(c[3])) for c in calls)
+    kinds = [c[0] for c in calls]
+    assert ("compiled" in kinds) == (kernel == "auto") and ("newton" in kinds) == (kernel == "numpy" or max_snaps > 0)
+
+
+@pytest.mark.parametrize("kernel", ["auto", "numpy"])
+def test_a_fold_snaps_through_at_the_failed_load_step_and_the_continuation_resumes(kernel, monkeypatch):
+    """docs/model.md ("Loads"): at the fold the descent runs at the load step that failed, from the last stable
+    state; the continuation resumes from the state it finds with a load step of 4 ``min_step``; no last resort."""
+    m, T, loads = _fold_case()
+    calls = _record(monkeypatch)
+    res = _loaded.solve_loaded(m, T[None], np.zeros(1, int), loads, kernel=kernel)
+    snaps = [i for i, c in enumerate(calls) if c[0] == "descend"]
+    assert len(snaps) == 1 and bool(calls[snaps[0]][4][0]), "one snap, which finds a stable state"
+    i = snaps[0]
+    lam = float(calls[i][1][0])
+    assert 0.76 < lam < 0.77  # the fold (tests/test_loads_robust.py)
+    if kernel == "numpy":
+        assert lam == float(calls[i - 1][1][0])  # the step that failed (Newton jumped off the branch from there)
+        # from the last stable state: the start of the failed Newton run
+        np.testing.assert_array_equal(calls[i][2], calls[i - 1][2])
+    rest = calls[i + 1:]
+    assert rest and all(c[0] == "newton" for c in rest) and all(c[4].all() for c in rest)
+    assert float(rest[0][1][0]) == pytest.approx(lam + 4 / 1024, abs=1e-15)
+    assert float(rest[-1][1][0]) == 1.0 and bool(res.converged[0]) and int(res.status[0]) == 0
+
+
+@pytest.mark.parametrize("kernel", ["auto", "numpy"])
+def test_without_snaps_the_last_resort_descends_at_the_full_load_from_both_states(kernel, monkeypatch):
+    m, T, loads = _fold_case()
+    calls = _record(monkeypatch)
+    res = _loaded.solve_loaded(m, T[None], np.zeros(1, int), loads, kernel=kernel, max_snaps=0)
+    desc = [c for c in calls if c[0] == "descend"]
+    assert len(desc) == 2 and [float(c[1][0]) for c in desc] == [1.0, 1.0]
+    np.testing.assert_allclose(desc[1][2][0], vnlkit.solve(m, T).joint_angles, rtol=0, atol=1e-14)  # load-free
+    assert not np.allclose(desc[0][2][0], desc[1][2][0])  # the first from the last continuation state
+    assert all(bool(c[4][0]) for c in desc)  # both find a stable state: the first one's is the answer
+    first = _loaded._descend(m, T[None], desc[0][2], loads, np.ones(1), 1e-12)[0][0]
+    assert bool(res.converged[0]) and int(res.status[0]) == 0 and bool(res.stable[0])
+    np.testing.assert_allclose(res.joint_angles[0], first, rtol=0, atol=1e-13)
+    np.testing.assert_array_less(res.residual, 1e-12)
+
+
+def test_the_general_path_takes_the_compiled_continuation_once_and_keeps_its_residuals(monkeypatch):
+    """A batch with a flagged row goes the general path; its good rows still get the compiled continuation (run
+    once), whose residuals are the result's: no numpy Newton, no residual evaluated again."""
+    m = vnlkit.load("paper-6")
+    T = _batch(m, 3, 4)
+    T[1, 0] = -1.0
+    calls = _record(monkeypatch)
+    monkeypatch.setattr(_loaded, "_residual", forbidden("a numpy residual"))
+    res = vnlkit.solve(m, T, loads=LOADS)
+    assert [c[0] for c in calls] == ["compiled"] and calls[0][2].shape == (2, m.n_joints)
+    assert res.status.tolist() == [0, Status.NEGATIVE_TENSION, 0]
+    np.testing.assert_array_equal(res.residual[[0, 2]], calls[0][5])
+    # a fold: the compiled pass stops there and hands its continuation over, which is not run again
+    mf, Tf, loads = _fold_case()
+    monkeypatch.undo()
+    calls = _record(monkeypatch)
+    res = vnlkit.solve(mf, Tf, loads=loads)
+    assert [c[0] for c in calls][:2] == ["compiled", "descend"] and [c[0] for c in calls].count("compiled") == 1
+    assert bool(res.converged)
+
+
+def test_the_reason_keeps_its_shape_on_the_general_path():
+    m = vnlkit.load("paper-1")
+    one = vnlkit.solve(m, [1.0, 2.0], loads=LOADS, kernel="numpy")
+    assert type(one.reason) is str and one.reason == ""
+    T = np.array([[[1.0, 2.0], [-1.0, 1.0]], [[0.5, 0.5], [2.0, 1.0]]])
+    for kernel in ("auto", "numpy"):
+        res = vnlkit.solve(m, T, loads=LOADS, kernel=kernel)
+        assert res.reason.shape == (2, 2) and res.reason.tolist() == [["", ""], ["", ""]]
+        assert res.status.shape == (2, 2) and res.status[0, 1] == Status.NEGATIVE_TENSION
+
+
+def test_the_compiled_pass_fills_in_the_tip_pose(monkeypatch):
+    """solve_loaded_compiled's result carries the kernel's tip pose (not computed again when read)."""
+    m = vnlkit.load("paper-6")
+    T = _batch(m, 3, 5)
+    ref = vnlkit.solve(m, T, loads=LOADS, kernel="numpy").tip_pose
+    out, _ = _loaded.solve_loaded_compiled(m, T, LOADS)
+    assert "tip_pose" in vars(out)
+    np.testing.assert_allclose(out.tip_pose, ref, rtol=0, atol=1e-13)
+
+
+def test_the_reason_names_an_unstable_equilibrium_next_to_the_state_and_the_overloaded_joint():
+    """_no_equilibrium_reasons on states chosen for each clause: straight paper-1 under a 50 N push is an
+    equilibrium (G = 0) that is not stable; paper-6's distal joints are crossed by half its tendons, so a tip
+    moment overloads joint 8 (the largest excess) while joint 1 holds."""
+    from vnlkit._loads import tendon_capacity, generalized_forces
+    head = ("no stable equilibrium found: the continuation held the stable branch to {lam} of the load; a "
+            "trust-region descent of the potential at the full load, from there and from the load-free state, ")
+    p1 = vnlkit.load("paper-1")
+    push = Loads(tip_force=(0.0, 0.0, -50.0))
+    T = np.array([[1.0, 1.0], [0.0, 0.0]])  # (no tendon tension and no load moment: nothing is exceeded)
+    got = _loaded._no_equilibrium_reasons(p1, T, push, np.array([0.5, 0.25]), np.zeros((2, 9)),
+                                          np.array([2e-3, 3e-4]), np.zeros(2, bool), 1e-12)
+    for i, (lam, res) in enumerate([("50.0%", "0.002"), ("25.0%", "0.0003")]):
+        _, ev = stability(p1, T[i], np.zeros(9), push)
+        assert ev < 0
+        assert got[i] == head.format(lam=lam) + (
+            f"stopped at max|G| = {res} N m, next to an equilibrium that is not stable (smallest eigenvalue of "
+            f"K's symmetric part {float(ev):.3g} N m/rad)")
+    # next to a stable equilibrium (smallest eigenvalue 4.9e-3 N m/rad, below 1): the plain sentence
+    near = Loads(tip_force=(0.0, 0.01, 0.0))
+    x = vnlkit.solve(p1, [1.0, 1.0], loads=near).joint_angles
+    assert 0 < float(stability(p1, np.array([1.0, 1.0]), x, near)[1]) < 1
+    got = _loaded._no_equilibrium_reasons(p1, T[:1], near, np.array([1.0]), x[None] + 1e-4, np.array([5e-5]),
+                                          np.zeros(1, bool), 1e-12)
+    assert got == [head.format(lam="100.0%") + "stopped at max|G| = 5e-05 N m"]
+    m = vnlkit.load("paper-6")
+    T6 = np.ones((1, m.n_tendons))
+    L = Loads(tip_moment=(0.0, 0.2, 0.0))
+    phi = np.zeros((1, m.n_joints))
+    Q = generalized_forces(m, L, phi[0], jacobian=False)[0]
+    cap = tendon_capacity(m, T6[0])
+    over = np.abs(Q) - cap
+    assert int(np.argmax(over)) == 7 and over[0] < 0  # the premise
+    got = _loaded._no_equilibrium_reasons(m, T6, L, np.array([0.3]), phi, np.array([1e-3]), np.zeros(1, bool), 1e-12)
+    assert got == [head.format(lam="30.0%") + (
+        f"stopped at max|G| = 0.001 N m; the load exceeds what the tendons can hold: at the last state tried its "
+        f"moment about joint 8 is {abs(Q[7]):.3g} N m, the tendons crossing it make at most {cap[7]:.3g} N m at "
+        f"any angle")]
+
+
+
+# three folds on the way to the full load (benchmarks/loaded_robustness.py's draw 3694 of seed 8): 5 joints,
+# two tendons at 1.6 N and 2.7 N, gravity, a tip moment and a point force at the nanonewton scale
+MULTI = dict(
+    m=dict(disk_lengths=[0.010206468028486203, 0.007329384276153504, 0.0085242543035885, 0.014703952268676324,
+                         0.010942221264173883, 0.00343824881288941],
+           disk_radii=[0.0010825818457333904, 0.0031726271376676884, 0.006484334879322298, 0.0018109552913355075,
+                       0.0036615051003920885, 0.004814856147387567],
+           joint_orientations=[0.7253143360037511, -0.538038553396667, -0.6378770928877091, 1.3707414151088333,
+                               -0.30065264770730193],
+           curve_radii=[0.039361988015323056, 0.0024338493420058217, 0.014238680458068585, 0.0036239074459878022,
+                        0.01776745188989346],
+           tendon_angles=[-1.3791211433050805, -2.245208137282788, 1.2880197686924184, 2.7747311397058914,
+                          1.7313282864997053, -0.3645807391257314, 2.470547276340043],
+           tendon_offsets=[0.0005816830443033316, 0.0003226894576512079, 0.000555183950520574, 0.0010267667982730563,
+                           0.0007479702517477354, 0.00091482228146275, 0.00040122057277824414],
+           tendon_end_disks=[5, 5, 2, 3, 4, 3, 4]),
+    T=[4.4692937720056185e-09, 0.0, 1.630154500655678, 2.6846277091521573, 0.0, 0.0, 0.0],
+    loads=Loads(gravity=(7.245472698839152e-10, 3.273669782311606e-09, 7.034828777005226e-09),
+                tip_moment=(2.3046826083321008e-12, 1.660081525827888e-12, -5.604945803978944e-12),
+                point_forces=[vnlkit.PointForce(disk=5, force=(6.220885880509765e-11, -4.5124187816035706e-11,
+                                                               1.1407867535900564e-10),
+                                                point=(0.0001408361251252786, 0.00426941310548276,
+                                                       -0.0013463843344431574))]),
+)
+
+
+@pytest.mark.parametrize("max_snaps, snapped", [(8, 3), (3, 3), (2, 2), (1, 1)])
+def test_at_most_max_snaps_snap_throughs_then_the_last_resort(max_snaps, snapped, monkeypatch):
+    m = vnlkit.Manipulator(**MULTI["m"])
+    T, loads = np.array(MULTI["T"]), MULTI["loads"]
+    calls = _record(monkeypatch)
+    res = _loaded.solve_loaded(m, T[None], np.zeros(1, int), loads, max_snaps=max_snaps)
+    scales = [float(c[1][0]) for c in calls if c[0] == "descend"]
+    assert all(s < 1 for s in scales[:snapped]) and scales[snapped:] == ([] if snapped == 3 else [1.0, 1.0])
+    assert bool(res.converged[0]) and float(res.residual[0]) < 1e-12
+    assert int(res.iterations[0]) == sum(int(np.sum(c[3])) for c in calls)

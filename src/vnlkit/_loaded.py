@@ -96,7 +96,7 @@ def _descend(manipulator, T, phi0, loads, scale, tol, *, max_iter=150, stall=40,
         D = np.abs(np.diagonal(Ks, 0, -2, -1)) + 1e-6 * tendon
         d = 1.0 / np.sqrt(np.maximum(D, 1e-300))
         w, vec = np.linalg.eigh(d[:, :, None] * Ks * d[:, None, :])
-        conv = (res < tol) & (w[:, 0] > 0) & (np.linalg.eigvalsh(Ks)[:, 0] > 0)
+        conv = (res < tol) & (w[:, 0] > 0)  # (the scaled Ks is congruent to Ks: the same signs of eigenvalues)
         since = np.where(res < best, 0, since + 1)
         best = np.minimum(best, res)
         dead |= since > stall
@@ -110,8 +110,8 @@ def _descend(manipulator, T, phi0, loads, scale, tol, *, max_iter=150, stall=40,
         A_ = KI.copy()
         A_[:, np.arange(n), np.arange(n)] += mue[:, None] * DI
         p = -np.linalg.solve(A_, GI[..., None])[..., 0]
-        # at a saddle (G = 0, not stable) go down the most negative curvature
-        saddle = (res[I] < tol) & (wI[:, 0] <= 0)
+        # at a saddle (G = 0, not stable: a live row with max|G| < tol) go down the most negative curvature
+        saddle = res[I] < tol
         if saddle.any():
             v = vec[I][:, :, 0] * d[I]
             v /= np.max(np.abs(v), axis=-1, keepdims=True)
