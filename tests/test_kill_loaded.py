@@ -331,9 +331,10 @@ DESCENTS = {
                        np.array([1.0, 0.7, 1.0]), {}),
     # an unreachable tolerance: round-off decides (the `tiny` rule: steps kept for a lower max|G| alone), until
     # a step below 1e-15 rad is rejected or max|G| has not reached a new low in `stall` iterations
+    # (the last row, at 0.01 N, bends far: still descending while the others are at round-off)
     "roundoff": lambda: (vnlkit.load("paper-1"), np.array([[1.0, 1.0], [2.0, 3.0], [1.142, 1.443], [0.689, 2.861],
-                                                           [1.784, 0.374]]),
-                         np.zeros((5, 9)), Loads(tip_force=(0.0, 0.05, 0.0)), np.ones(5), {"tol": 1e-30}),
+                                                           [1.784, 0.374], [0.01, 0.01]]),
+                         np.zeros((6, 9)), Loads(tip_force=(0.0, 0.05, 0.0)), np.ones(6), {"tol": 1e-30}),
     "roundoff-gravity": lambda: (vnlkit.load("paper-1"), np.array([[1.61, 2.948], [1.761, 1.048], [1.955, 2.777]]),
                                  np.zeros((3, 9)), Loads(tip_force=(0.01, 0.03, -0.02), gravity=(0, 0, -9.81)),
                                  np.ones(3), {"tol": 1e-30}),
