@@ -511,6 +511,23 @@ def test_the_reason_names_an_unstable_equilibrium_next_to_the_state_and_the_over
         assert got[i] == head.format(lam=lam) + (
             f"stopped at max|G| = {res} N m, next to an equilibrium that is not stable (smallest eigenvalue of "
             f"K's symmetric part {float(ev):.3g} N m/rad)")
+    # an unstable equilibrium of paper-6 under a push and a world-fixed moment, whose K is not symmetric: the
+    # eigenvalue named is that of K's symmetric part (scipy's root finder gives the state)
+    import scipy.optimize
+    from vnlkit._loads import _residual
+    m6 = vnlkit.load("paper-6")
+    T1 = np.ones((1, m6.n_tendons))
+    twist = Loads(tip_force=(0.0, 0.0, -2.0), tip_moment=(0.02, 0.01, 0.0))
+    x = scipy.optimize.root(lambda y: _residual(m6, T1, y[None], twist, np.ones(1))[0][0], np.zeros(9), tol=1e-14).x
+    G, K = _residual(m6, T1, x[None], twist, np.ones(1))
+    assert np.abs(G).max() < 1e-15 and np.abs(K[0] - K[0].T).max() > 0.01 * np.abs(K).max()  # the premise
+    ev = float(np.linalg.eigvalsh(0.5 * (K[0] + K[0].T))[0])
+    assert ev < 0 and f"{ev:.3g}" != f"{np.linalg.eigvalsh(K[0])[0]:.3g}"
+    got = _loaded._no_equilibrium_reasons(m6, T1, twist, np.array([0.5]), x[None], np.array([2e-3]),
+                                          np.zeros(1, bool), 1e-12)
+    assert got == [head.format(lam="50.0%") + (
+        f"stopped at max|G| = 0.002 N m, next to an equilibrium that is not stable (smallest eigenvalue of "
+        f"K's symmetric part {ev:.3g} N m/rad)")]
     # next to a stable equilibrium (smallest eigenvalue 4.9e-3 N m/rad, below 1): the plain sentence
     near = Loads(tip_force=(0.0, 0.01, 0.0))
     x = vnlkit.solve(p1, [1.0, 1.0], loads=near).joint_angles
