@@ -587,3 +587,76 @@ def test_at_most_max_snaps_snap_throughs_then_the_last_resort(max_snaps, snapped
     assert all(s < 1 for s in scales[:snapped]) and scales[snapped:] == ([] if snapped == 3 else [1.0, 1.0])
     assert bool(res.converged[0]) and float(res.residual[0]) < 1e-12
     assert int(res.iterations[0]) == sum(int(np.sum(c[3])) for c in calls)
+
+
+# --- the bookkeeping around the descents, with stand-in descents ---------------------------------------------
+# (_descend replaced by a stand-in that returns chosen outcomes, so that each branch of solve_loaded's
+# bookkeeping is reached on purpose; the real descents are checked above)
+
+def _stand_in(outcomes, calls):
+    """A _descend that returns ``outcomes(call_index, phi0, scale)`` = (phi, conv, res, left) for each row."""
+    def descend(m, T, phi0, loads, scale, tol, **k):
+        i = len(calls)
+        calls.append((np.asarray(scale).copy(), phi0.copy()))
+        phi, conv, res, left = outcomes(i, phi0, np.asarray(scale))
+        rows = phi0.shape[0]
+        return (np.broadcast_to(phi, phi0.shape).copy(), np.full(rows, conv), np.full(rows, 3, np.int64),
+                np.full(rows, res), np.full(rows, left))
+    return descend
+
+
+@pytest.mark.parametrize("better", [0, 1])
+def test_the_reason_is_built_from_the_better_of_the_two_last_descents(better, monkeypatch):
+    """Where both last-resort descents fail, the reason's state is the one with the lower residual, its residual
+    the lower one, and it says "ran past" when either descent left the bound."""
+    m = vnlkit.load("paper-1")
+    states = [np.full(9, 0.1), np.full(9, -0.2)]
+    res = [2e-3, 2e-3]
+    res[better] = 1e-3
+    left = [better == 0, better == 1]  # (the better one left the bound, the other did not)
+
+    def outcomes(i, phi0, scale):
+        if (scale < 1).all():
+            return phi0, False, 1.0, False  # the snap-through fails
+        k = sum(bool((c[0] == 1).all()) for c in calls[:-1])  # the first or the second last-resort descent
+        return states[k], False, res[k], left[k]
+
+    calls = []
+    monkeypatch.setattr(_loaded, "_descend", _stand_in(outcomes, calls))
+    seen = []
+    reasons = _loaded._no_equilibrium_reasons
+    monkeypatch.setattr(_loaded, "_no_equilibrium_reasons",
+                        lambda *a, **k: seen.append(a) or reasons(*a, **k))
+    out = _loaded.solve_loaded(m, np.array([[1.0, 1.0]]), np.zeros(1, int), MOMENT, kernel="numpy")
+    assert [float(c[0][0]) for c in calls][-2:] == [1.0, 1.0] and out.status.tolist() == [Status.NOT_CONVERGED]
+    _, _, _, _, phi, r, lft, _, _ = seen[0]
+    np.testing.assert_array_equal(phi[0], states[better])
+    assert float(r[0]) == 1e-3 and bool(lft[0])
+    assert "ran past |phi| = 360 deg" in out.reason[0]
+
+
+def test_a_row_snaps_at_most_max_snaps_times_by_default(monkeypatch):
+    """The fold of tests/test_loads_robust.py with a stand-in snap that reports success but leaves the state at
+    the fold: the continuation is stuck again after each one, and after the default ``max_snaps`` (8) snaps
+    the last resort runs (twice, at the full load)."""
+    m, T, loads = _fold_case()
+    calls = []
+    monkeypatch.setattr(_loaded, "_descend", _stand_in(lambda i, phi0, scale: (phi0[0], True, 0.0, False), calls))
+    _loaded.solve_loaded(m, T[None], np.zeros(1, int), loads, kernel="numpy")
+    scales = [float(c[0][0]) for c in calls]
+    assert len(scales) == 10 and all(s < 1 for s in scales[:8]) and scales[8:] == [1.0, 1.0]
+    assert scales[:8] == sorted(scales[:8])  # each at the load step that failed after the one before
+
+
+def test_the_snap_after_the_compiled_continuation_runs_at_the_failed_step_never_past_the_full_load(monkeypatch):
+    """A row the compiled continuation ends at a fold (state 1) snaps at ``lam + 2 step`` (the step that failed,
+    halved since), capped at the full load: here lam = 0.999 and step = 0.01."""
+    m = vnlkit.load("paper-1")
+    calls = []
+    monkeypatch.setattr(_loaded, "_descend", _stand_in(lambda i, phi0, scale: (phi0[0], True, 0.0, False), calls))
+    phi = np.full((1, 9), 0.01)
+    continued = (phi, np.array([0.999]), np.array([0.01]), np.array([True]), np.array([5]), np.array([1]),
+                 np.array([np.nan]), np.tile(np.eye(4), (1, 1, 1)))
+    _loaded.solve_loaded(m, np.array([[1.0, 1.0]]), np.zeros(1, int), LOADS, continued=continued)
+    assert float(calls[0][0][0]) == 1.0
+    np.testing.assert_array_equal(calls[0][1], phi)
