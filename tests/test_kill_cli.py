@@ -1602,6 +1602,7 @@ def test_main_reads_sys_argv_and_survives_a_closed_pipe(capsys, monkeypatch):
     monkeypatch.setattr(sys, "stdout", sys.stdout)  # restored after the test
     assert cli.main(["show", "paper-1"]) == 0
     assert sys.stdout.name == __import__("os").devnull
+    print("the interpreter's last flush goes here", file=sys.stdout)  # (writable: no error at exit)
     sys.stdout.close()
 
 
@@ -1968,3 +1969,34 @@ def test_hysteresis_figure_suffixes(capsys, tmp_path, monkeypatch):
     assert [p[-4:] for p in drawn] == [".png", ".svg", ".pdf", ".SVG"]
     assert bad(capsys, "hysteresis", "paper-1", "--tendon", "0", "--range", "1,2", "-o", str(tmp_path / "a.jpg")) == \
         f"-o: the figure's suffix must be .png, .svg or .pdf, got {str(tmp_path / 'a.jpg')!r}"
+
+
+# ---------------------------------------------------------------------------------------------- messages, the rest
+def test_hysteresis_of_a_one_tendon_file_and_a_cycle_ending_under_a_degree_away(capsys, tmp_path):
+    one = tmp_path / "one.toml"
+    one.write_text("[[segments]]\njoints = 2\n[[segments.tendon_sets]]\ncount = 1\n")
+    lines = ok(capsys, "hysteresis", str(one), "--tendon", "0", "--range", "1,2", "--steps", "2").splitlines()
+    assert lines[0] == f"{one}: tendon 0 cycled 1 -> 2 -> 1 N in 2 steps per branch; friction 0"  # no other tendons
+    c = vnlkit.hysteresis_cycle(vnlkit.load("paper-1"), 0, (1.0, 2.0), tensions=[1.0, 0.5], friction=0.001, steps=3)
+    end = np.degrees(np.abs(c.path.joint_angles[-1] - c.path.joint_angles[0])).max()
+    assert 1e-6 < end < 1  # the premise: friction holds it, by half a degree
+    last = ok(capsys, "hysteresis", "paper-1", "--tendon", "0", "--range", "1,2", "--tensions", "0.5", "--friction",
+              "0.001", "--steps", "3").splitlines()[-1]
+    assert last == (f"note: the cycle ends {end:.3g} deg (largest joint) away from where it started: friction holds "
+                    f"the shape (docs/model.md, section 8)")
+
+
+def test_sweep_counts_two_partition_files_on_one_machine(capsys, monkeypatch, tmp_path):
+    out = str(tmp_path / "d")
+    _fake_sweep(monkeypatch, files=["a", "b"])
+    assert ok(capsys, "sweep", "paper-1", "--random", "5", "--tension-range", "1,2", "-o", out) == \
+        f"wrote 5 rows (0 flagged invalid) in 1 chunks to {out} (2 partition files)\n"
+
+
+def test_validate_names_every_case_that_did_not_settle(capsys, monkeypatch):
+    _fake_validate(monkeypatch, settled=False, residual=0.5)
+    code, out, _ = run(capsys, "validate", "--method", "simulate", "--sim-time", "0.5")
+    last = out.splitlines()[-1]
+    cases = [f"{n} case {c.case}" for n in vnlkit.builtin_names() for c in vnlkit.paper_cases(n)]
+    assert code == 1 and last.startswith("FAIL: MuJoCo did not settle (") and last.endswith(
+        f" in {len(cases)} case(s): " + ", ".join(cases))
