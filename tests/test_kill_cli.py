@@ -2000,3 +2000,14 @@ def test_validate_names_every_case_that_did_not_settle(capsys, monkeypatch):
     cases = [f"{n} case {c.case}" for n in vnlkit.builtin_names() for c in vnlkit.paper_cases(n)]
     assert code == 1 and last.startswith("FAIL: MuJoCo did not settle (") and last.endswith(
         f" in {len(cases)} case(s): " + ", ".join(cases))
+
+
+def test_solve_displacements_flagged_with_every_tendon_taut_says_slack_none(capsys, tmp_path):
+    """30 mm on every tendon (about 60 N each) and a 2 N m tip moment bend joints 1 and 3 past their contact range
+    with no tendon slack: the row is flagged, and its slack list is "none"."""
+    e = _elastic_file(tmp_path)
+    ref = vnlkit.solve_displacements(e, [30e-3] * 4, loads=vnlkit.Loads(tip_moment=(2.0, 0.0, 0.0)))
+    assert not ref.valid and not ref.slack.any() and int(ref.status) == vnlkit.Status.OUT_OF_CONTACT_RANGE
+    lines = ok(capsys, "solve", str(e), "--displacements-mm", "30,30,30,30", "--tip-moment", "2,0,0").splitlines()
+    assert lines[2] == "tensions (N): " + ", ".join(f"{t:g}" for t in ref.tensions) + "; slack: none"
+    assert lines[4] == "warning: a joint angle is beyond its contact-range bound"

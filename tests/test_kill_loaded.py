@@ -315,6 +315,12 @@ DESCENTS = {
     "saddle": lambda: (vnlkit.load("paper-1"), np.array([[1.0, 1.0], [1.2, 1.2], [0.9, 0.9], [1.5, 0.7], [0.8, 1.2]]),
                        np.vstack([np.zeros(9), np.full(9, 1e-14), np.full(9, -1e-14), np.zeros(9), np.full(9, 0.02)]),
                        Loads(tip_force=(0.0, 0.0, -50.0)), np.array([1.0, 1.0, 1.0, 1.0, 0.6]), {}),
+    # 1e-14 rad off the saddle where the signs of G.v and of sum(G / v) differ (found by a random search)
+    "saddle-sign": lambda: (vnlkit.load("paper-1"), np.array([[1.0, 1.0]]), np.array([[
+                              6.31129089144547e-15, -2.9421922615303466e-16, 4.1262735520499435e-15,
+                              -2.9228291261987143e-15, -6.349973825890231e-15, -9.067313510678132e-16,
+                              -4.996130276595701e-17, -7.058554945166199e-15, 4.26595455110165e-15]]),
+                            Loads(tip_force=(0.0, 0.0, -50.0)), np.ones(1), {}),
     # a 0.05 N push: one negative eigenvalue only
     "saddle-one": lambda: (vnlkit.load("paper-1"), np.array([[1.0, 1.0], [1.1, 1.1]]), np.zeros((2, 9)),
                            Loads(tip_force=(0.0, 0.0, -0.05)), np.ones(2), {}),
@@ -660,3 +666,21 @@ def test_the_snap_after_the_compiled_continuation_runs_at_the_failed_step_never_
     _loaded.solve_loaded(m, np.array([[1.0, 1.0]]), np.zeros(1, int), LOADS, continued=continued)
     assert float(calls[0][0][0]) == 1.0
     np.testing.assert_array_equal(calls[0][1], phi)
+
+
+def test_newton_rows_are_independent_where_the_shift_acts():
+    """_newton on a batch is _newton on each row alone: each row's shift comes from its own K (docs/model.md,
+    "Loads": ``mu`` just above ``-lambda_min`` of K's symmetric part, relative to the row's mean |diagonal|). Rows of
+    paper-1 under a 50 N push, started off straight where K_s is indefinite, with tensions 20 times apart."""
+    p1 = vnlkit.load("paper-1")
+    push = Loads(tip_force=(0.0, 0.0, -50.0))
+    T = np.array([[1.0, 1.0], [20.0, 20.0], [3.0, 1.0]])
+    phi0 = np.vstack([np.full(9, 0.01), np.full(9, 0.01), np.full(9, -0.02)])
+    assert (np.linalg.eigvalsh(_loaded._residual(p1, T, phi0, push, np.ones(3))[1])[:, 0] < 0).all()  # the premise
+    x, conv, its, res, st = _loaded._newton(p1, T, phi0, push, np.ones(3), np.ones(3, bool), 1e-12, 30, 0.25)
+    assert conv.all() and st.all() and (its > 10).all()
+    for i in range(3):
+        xi, ci, ii, ri, si = _loaded._newton(p1, T[i:i + 1], phi0[i:i + 1], push, np.ones(1), np.ones(1, bool),
+                                             1e-12, 30, 0.25)
+        np.testing.assert_allclose(x[i], xi[0], rtol=0, atol=1e-15)
+        assert (bool(ci[0]), int(ii[0]), bool(si[0])) == (True, int(its[i]), True)
