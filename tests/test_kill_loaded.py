@@ -344,6 +344,14 @@ DESCENTS = {
     "roundoff-gravity": lambda: (vnlkit.load("paper-1"), np.array([[1.61, 2.948], [1.761, 1.048], [1.955, 2.777]]),
                                  np.zeros((3, 9)), Loads(tip_force=(0.01, 0.03, -0.02), gravity=(0, 0, -9.81)),
                                  np.ones(3), {"tol": 1e-30}),
+    # from a far, bent start under heavy gravity (|G| at the start is part of the round-off scale s; a random draw)
+    "roundoff-far": lambda: (vnlkit.load("paper-1"), np.array([[0.2262061128826501, 0.7726321585640922]]),
+                             np.array([[0.3783904732361445, -1.0691356706599346, -0.17060717614590937,
+                                        0.858854365871196, 1.1840933810584362, 0.777684462373589,
+                                        -1.3937753877552188, -0.4217637706986699, -1.0108295027354133]]),
+                             Loads(gravity=(-17.248470171631805, 21.106352799927343, 47.381179562796646),
+                                   tip_force=(0.2106053221391488, -0.3730759987953547, 0.14856575481871925)),
+                             np.ones(1), {"tol": 1e-30}),
     # leaving a saddle with short steps: max|G| grows from 0, so the stall limit stops the rows
     "stall": lambda: (vnlkit.load("paper-1"), np.array([[1.0, 1.0], [1.2, 0.9]]), np.zeros((2, 9)),
                       Loads(tip_force=(0.0, 0.0, -50.0)), np.ones(2), {"stall": 3, "max_step": 0.05}),
@@ -684,3 +692,100 @@ def test_newton_rows_are_independent_where_the_shift_acts():
                                              1e-12, 30, 0.25)
         np.testing.assert_allclose(x[i], xi[0], rtol=0, atol=1e-15)
         assert (bool(ci[0]), int(ii[0]), bool(si[0])) == (True, int(its[i]), True)
+
+
+def test_the_round_off_rule_decides_a_step_its_ratio_rejects(monkeypatch):
+    """The `tiny` rule of the descent on a stand-in G chosen so that the first step's ratio is negative while it
+    lowers max|G|: ``G_0(phi) = g (1 - 7.5 t + 7 t^2)`` with ``t = phi_0 / p``, ``p = -g`` the step (``K = I``), so
+    ``G`` is ``g``, ``-g`` and ``g/2`` at the step's start, middle and end; ``pred = g^2/2``. The rule's threshold
+    ``1e-13 sum_k |p_k| s_k`` is set by each row's tensions (``s`` is the tendon scale plus ``|G|`` and ``|K_kk|``):
+    above ``pred`` (the step is kept: round-off) for 1e12 N, below it (rejected) for 1e10 N, and, at g = 1e-13 with
+    1e-6 N tendons, ``s`` is ``|K_00|`` (kept). The vectorised _descend and the reference must agree point by point."""
+    from vnlkit import _loads as loads_module
+    m = vnlkit.load("paper-1")
+    T = np.array([[1e12, 1e12], [1e10, 1e10], [1e-6, 1e-6]])
+    visited = [[] for _ in T]
+
+    def standin(manipulator, Ts, phi, loads, scale, jacobian=True, kernel="auto"):
+        g = np.where(Ts[:, 0] < 1, 1e-13, 1e-3)
+        t = phi[:, 0] / -g
+        G = np.zeros(phi.shape)
+        G[:, 0] = g * (1 - 7.5 * t + 7 * t ** 2)
+        return G, np.broadcast_to(np.eye(phi.shape[1]), phi.shape + phi.shape[1:]).copy()
+
+    def traced(manipulator, Ts, phi, loads, scale, **k):
+        for t, x in zip(Ts, phi):
+            visited[next(i for i in range(len(T)) if np.array_equal(T[i], t))].append(x.copy())
+        return standin(manipulator, Ts, phi, loads, scale, **k)
+
+    monkeypatch.setattr(loads_module, "_residual", standin)
+    monkeypatch.setattr(_loaded, "_residual", traced)
+    phi0 = np.zeros((3, 9))
+    x, conv, its, res, left = _loaded._descend(m, T, phi0, None, np.ones(3), 1e-30, max_iter=2)
+    kept = []
+    for i in range(3):
+        rx, rconv, rits, rres, rleft, rvisited = _reference_descend(m, T[i], phi0[i], None, 1.0, 1e-30, max_iter=2)
+        assert (bool(conv[i]), int(its[i]), bool(left[i])) == (rconv, rits, rleft)
+        np.testing.assert_allclose(np.array(visited[i]), np.array(rvisited), rtol=0, atol=0)
+        start2 = 2 * rvisited[3] - rvisited[4]  # (a step's middle is x + p/2, its end x + p)
+        kept.append(bool(np.allclose(start2, rvisited[2], rtol=0, atol=1e-3 * abs(rvisited[2][0]))))
+    assert kept == [True, False, True]
+
+
+@pytest.mark.parametrize("start, verdict", [(7.6, "plain"), (7.4, "not stable"), (10.0, "plain")])
+def test_the_diagnosis_runs_30_newton_steps_of_at_most_a_quarter_radian(start, verdict, monkeypatch):
+    """_no_equilibrium_reasons' diagnosis (plain Newton from the state: at most 30 steps of at most 0.25 rad) on a
+    stand-in G whose equilibrium at phi = 0 is not stable (K = -I; the shifted step is then exactly -phi, capped):
+    from 7.4 rad it arrives within 30 steps and names the unstable equilibrium, from 7.6 (31 steps) and 10 rad it
+    does not (and gives the plain sentence)."""
+    def standin(manipulator, Ts, phi, loads, scale, jacobian=True, kernel="auto"):
+        return 1e-3 * phi, np.broadcast_to(-np.eye(phi.shape[1]), phi.shape + phi.shape[1:]).copy()
+
+    monkeypatch.setattr(_loaded, "_residual", standin)
+    m = vnlkit.load("paper-1")
+    phi = np.zeros((1, 9))
+    phi[0, 0] = start
+    got = _loaded._no_equilibrium_reasons(m, np.ones((1, 2)), Loads(), np.array([0.5]), phi, np.array([1e-3]),
+                                          np.zeros(1, bool), 1e-12)[0]
+    assert got.endswith("stopped at max|G| = 0.001 N m" if verdict == "plain" else (
+        "stopped at max|G| = 0.001 N m, next to an equilibrium that is not stable (smallest eigenvalue of K's "
+        "symmetric part -1 N m/rad)"))
+
+
+def test_after_a_snap_an_unstable_newton_result_is_refused_until_the_step_is_min_step(monkeypatch):
+    """solve_loaded on a stand-in G: below half the load a stable equilibrium at phi = 0 (``G = phi``, ``K = I``);
+    from half the load on only an unstable one, 1 rad away on every joint (``G = 1e-3 (phi - 1)``, ``K = -I``). The
+    continuation stops short of half the load (the jump is over ``max_jump``) and snaps (a stand-in descent that
+    'lands' on the unstable state, reporting success). From there the continuation keeps to the stable branch
+    again: the unstable Newton result is refused at 4 and 2 ``min_step`` and taken at ``min_step`` (docs/model.md)."""
+    def standin(manipulator, Ts, phi, loads, scale, jacobian=True, kernel="auto"):
+        high = np.asarray(scale)[..., None] >= 0.5
+        G = np.where(high, 1e-3 * (phi - 1.0), phi)
+        eye = np.eye(phi.shape[-1])
+        return G, np.where(high[..., None], -eye, eye) * np.ones(phi.shape[:-1] + (1, 1))
+
+    monkeypatch.setattr(_loaded, "_residual", standin)
+    monkeypatch.setattr(_loaded, "_descend", _stand_in(lambda i, phi0, scale: (np.ones(9), True, 0.0, False), []))
+    calls = _record(monkeypatch)
+    _loaded.solve_loaded(vnlkit.load("paper-1"), np.array([[1.0, 1.0]]), np.zeros(1, int), Loads(), kernel="numpy")
+    i = next(k for k, c in enumerate(calls) if c[0] == "descend")
+    lam = float(calls[i][1][0])
+    assert 0.5 <= lam < 0.5 + 2 / 1024
+    after = [float(c[1][0]) for c in calls[i + 1:i + 4]]
+    np.testing.assert_allclose(after, [lam + 4 / 1024, lam + 2 / 1024, lam + 1 / 1024], rtol=0, atol=1e-15)
+
+
+def test_newton_takes_the_plain_step_where_k_is_positive_definite_however_nearly_singular(monkeypatch):
+    """_newton shifts K only where its symmetric part's smallest eigenvalue is below 1e-9 of its mean |diagonal|
+    (docs/model.md, "Loads"): on a stand-in linear G = K (phi - 0.1) with K = diag(1e-9, 0.01, ..., 0.01) (smallest
+    eigenvalue 1.1e-7 of the mean), the plain Newton step reaches the equilibrium in one step."""
+    k = np.r_[1e-9, np.full(8, 0.01)]
+
+    def standin(manipulator, Ts, phi, loads, scale, jacobian=True, kernel="auto"):
+        return (phi - 0.1) * k, np.diag(k) * np.ones(phi.shape[:-1] + (1, 1))
+
+    monkeypatch.setattr(_loaded, "_residual", standin)
+    x, conv, its, res, st = _loaded._newton(vnlkit.load("paper-1"), np.ones((1, 2)), np.zeros((1, 9)), Loads(),
+                                            np.ones(1), np.ones(1, bool), 1e-12, 30, 0.25)
+    assert bool(conv[0]) and bool(st[0]) and int(its[0]) == 1
+    np.testing.assert_allclose(x[0], 0.1, rtol=0, atol=1e-15)
