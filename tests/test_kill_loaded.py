@@ -94,11 +94,11 @@ def test_a_single_row_carries_scalars_and_an_empty_reason():
 
 
 MOMENT = Loads(tip_moment=(1.0, 0.0, 0.0))  # 1 N m about paper-1's rolling axis: 100x what its tendons hold
-REASON = ("no stable equilibrium found: the continuation held the stable branch to {lam} of the load; a "
-          "trust-region descent of the potential at the full load, from there and from the load-free state, ran "
-          "past |phi| = 360 deg (the loads do more work than the tendons can store); the load exceeds what the "
-          "tendons can hold: at the last state tried its moment about joint 1 is 1 N m, the tendons crossing it "
-          "make at most {cap} N m at any angle")
+REASON_HEAD = ("no stable equilibrium found: the continuation held the stable branch to {lam} of the load; a "
+               "trust-region descent of the potential at the full load, from there and from the load-free state, ")
+REASON = REASON_HEAD + ("ran past |phi| = 360 deg (the loads do more work than the tendons can store); the load exceeds "
+                        "what the tendons can hold: at the last state tried its moment about joint 1 is 1 N m, the "
+                        "tendons crossing it make at most {cap} N m at any angle")
 
 
 def test_an_impossible_load_gives_the_whole_reason_on_both_kernels():
@@ -199,8 +199,7 @@ def test_an_unreachable_tolerance_gives_the_plain_reason_on_both_kernels():
     what 1 N tendons hold)."""
     m = vnlkit.load("paper-1")
     load = Loads(tip_force=(0.0, 0.01, 0.0))
-    head = ("no stable equilibrium found: the continuation held the stable branch to 0.0% of the load; a trust-region "
-            "descent of the potential at the full load, from there and from the load-free state, stopped at max|G| = ")
+    head = REASON_HEAD.format(lam="0.0%") + "stopped at max|G| = "
     for kernel in ("auto", "numpy"):
         res = vnlkit.solve(m, [[1.0, 1.0]], loads=load, tol=1e-30, kernel=kernel)
         assert res.status.tolist() == [Status.NOT_CONVERGED]
@@ -271,7 +270,8 @@ def _reference_descend(m, T, phi0, loads, scale, tol, *, max_iter=150, stall=40,
 
 
 def _traced_descend(monkeypatch, m, T, phi0, loads, scale, tol, **kw):
-    """_descend on the rows of T, with every point it evaluates G at, per row (rows told apart by T)."""
+    """_descend on the rows of T, with every point it evaluates G at, per row (rows told apart by T); G is
+    ``vnlkit._loads._residual``, whatever it is when called (the reference reads the same)."""
     from vnlkit import _loads as loads_module
     visited = [[] for _ in T]
 
@@ -280,36 +280,52 @@ def _traced_descend(monkeypatch, m, T, phi0, loads, scale, tol, **kw):
             visited[next(i for i in range(len(T)) if np.array_equal(T[i], t))].append(x.copy())
         return loads_module._residual(manipulator, Ts, phi, ld, sc, **k)
 
-    monkeypatch.setattr(_loaded, "_residual", residual)
-    out = _loaded._descend(m, T, phi0, loads, scale, tol, **kw)
-    monkeypatch.undo()
+    with monkeypatch.context() as mp:
+        mp.setattr(_loaded, "_residual", residual)
+        out = _loaded._descend(m, T, phi0, loads, scale, tol, **kw)
     return out, visited
 
 
-def _fold():
-    from test_loads_robust import FOLD, SLACK, _case
-    return _case(FOLD), _case(SLACK)
+def _fold_case():
+    from test_loads_robust import FOLD, _case
+    return _case(FOLD)
 
 
-def _state_short_of_the_fold():
-    m, T, loads = _fold()[0]
+def _fold_rows():
+    # the fold's full load from straight, from the load-free state and at 80 % of the load: long descents
+    # with rejected steps, growing and shrinking mu
+    m, T, loads = _fold_case()
+    return m, np.array([T, 1.02 * T, 0.97 * T]), np.zeros((3, m.n_joints)), loads, np.array([1.0, 1.0, 0.8]), {}
+
+
+def _fold_edge():
+    # from the stable state 6e-4 of the load short of the fold, where the scaled K_s's smallest eigenvalue is
+    # 4e-4 (below the 1e-3 floor of the shift), at 5e-6 more load
+    m, T, loads = _fold_case()
     lam = 0.7630779296875  # (bisected: the stable branch ends between 0.76308 and 0.76367)
     short = Loads(tip_force=tuple(lam * np.array(loads.tip_force)))
-    return _loaded.solve_loaded(m, T[None], np.zeros(1, int), short, kernel="numpy", max_snaps=0).joint_angles
+    phi = _loaded.solve_loaded(m, T[None], np.zeros(1, int), short, kernel="numpy", max_snaps=0).joint_angles
+    return m, T[None], phi, loads, np.array([0.7630829296875]), {}
+
+
+def _fold_max_iter():
+    # steps of at most 1e-3 rad: the default limit of 150 iterations stops the rows
+    m, T, loads = _fold_case()
+    return m, T[None], np.zeros((1, m.n_joints)), loads, np.ones(1), {"max_step": 1e-3, "stall": 1000}
+
+
+def _slack_rows():
+    # joints held by nanonewtons next to joints held by newtons (the 1e-6 * tendon regularisation matters)
+    from test_loads_robust import SLACK, _case
+    m, T, loads = _case(SLACK)
+    return m, np.array([T, 1.5 * T]), np.zeros((2, m.n_joints)), loads, np.array([1.0, 0.5]), {}
 
 
 DESCENTS = {
-    # the fold's full load from straight, from the load-free state and at 80 % of the load: long descents
-    # with rejected steps, growing and shrinking mu
-    "fold": lambda: (lambda c: (c[0][0], np.array([c[0][1], 1.02 * c[0][1], 0.97 * c[0][1]]),
-                                np.zeros((3, c[0][0].n_joints)), c[0][2], np.array([1.0, 1.0, 0.8]), {}))(_fold()),
-    # from the stable state 6e-4 of the load short of the fold, where the scaled K_s's smallest eigenvalue is
-    # 4e-4 (below the 1e-3 floor of the shift), at 5e-6 more load
-    "fold-edge": lambda: (lambda c: (c[0][0], c[0][1][None], _state_short_of_the_fold(), c[0][2], np.array([0.7630829296875]),
-                                     {}))(_fold()),
-    # joints held by nanonewtons next to joints held by newtons (the 1e-6 * tendon regularisation matters)
-    "slack": lambda: (lambda c: (c[1][0], np.array([c[1][1], 1.5 * c[1][1]]), np.zeros((2, c[1][0].n_joints)),
-                                 c[1][2], np.array([1.0, 0.5]), {}))(_fold()),
+    "fold": _fold_rows,
+    "fold-edge": _fold_edge,
+    "slack": _slack_rows,
+    "max-iter": _fold_max_iter,
     # paper-1 straight under a 50 N push: G = 0 with K indefinite, so the saddle step; 1e-14 rad to either side
     # of it (max|G| < tol, G not 0: the step's sign makes it descend); and rows off the saddle
     "saddle": lambda: (vnlkit.load("paper-1"), np.array([[1.0, 1.0], [1.2, 1.2], [0.9, 0.9], [1.5, 0.7], [0.8, 1.2]]),
@@ -327,9 +343,6 @@ DESCENTS = {
     # a world-fixed moment on paper-6, whose joints turn about different axes (K not symmetric)
     "moment-spatial": lambda: (vnlkit.load("paper-6"), np.vstack([np.ones(8), np.linspace(0.5, 2.0, 8)]),
                                np.zeros((2, 9)), Loads(tip_moment=(0.005, 0.01, 0.0)), np.ones(2), {}),
-    # steps of at most 1e-3 rad: the default limit of 150 iterations stops the rows
-    "max-iter": lambda: (lambda c: (c[0][0], c[0][1][None], np.zeros((1, c[0][0].n_joints)), c[0][2], np.ones(1),
-                                    {"max_step": 1e-3, "stall": 1000}))(_fold()),
     # a world-fixed moment (K not symmetric) that the tendons can hold, from straight and from bent states
     "moment": lambda: (vnlkit.load("paper-1"), np.array([[1.0, 1.0], [2.0, 0.5], [0.4, 2.2]]),
                        np.vstack([np.zeros(9), np.full(9, 0.3), np.full(9, -0.2)]),
@@ -408,11 +421,6 @@ def _record(monkeypatch):
     monkeypatch.setattr(_loaded, "_descend", d)
     monkeypatch.setattr(_kernels_loaded, "continuation", c)
     return calls
-
-
-def _fold_case():
-    from test_loads_robust import FOLD, _case
-    return _case(FOLD)
 
 
 @pytest.mark.parametrize("kernel", ["auto", "numpy"])
@@ -512,8 +520,7 @@ def test_the_reason_names_an_unstable_equilibrium_next_to_the_state_and_the_over
     equilibrium (G = 0) that is not stable; paper-6's distal joints are crossed by half its tendons, so a tip
     moment overloads joint 8 (the largest excess) while joint 1 holds."""
     from vnlkit._loads import tendon_capacity, generalized_forces
-    head = ("no stable equilibrium found: the continuation held the stable branch to {lam} of the load; a "
-            "trust-region descent of the potential at the full load, from there and from the load-free state, ")
+    head = REASON_HEAD
     p1 = vnlkit.load("paper-1")
     push = Loads(tip_force=(0.0, 0.0, -50.0))
     T = np.array([[1.0, 1.0], [0.0, 0.0]])  # (no tendon tension and no load moment: nothing is exceeded)
@@ -704,7 +711,6 @@ def test_the_round_off_rule_decides_a_step_its_ratio_rejects(monkeypatch):
     from vnlkit import _loads as loads_module
     m = vnlkit.load("paper-1")
     T = np.array([[1e12, 1e12], [1e10, 1e10], [1e-6, 1e-6]])
-    visited = [[] for _ in T]
 
     def standin(manipulator, Ts, phi, loads, scale, jacobian=True, kernel="auto"):
         g = np.where(Ts[:, 0] < 1, 1e-13, 1e-3)
@@ -713,15 +719,9 @@ def test_the_round_off_rule_decides_a_step_its_ratio_rejects(monkeypatch):
         G[:, 0] = g * (1 - 7.5 * t + 7 * t ** 2)
         return G, np.broadcast_to(np.eye(phi.shape[1]), phi.shape + phi.shape[1:]).copy()
 
-    def traced(manipulator, Ts, phi, loads, scale, **k):
-        for t, x in zip(Ts, phi):
-            visited[next(i for i in range(len(T)) if np.array_equal(T[i], t))].append(x.copy())
-        return standin(manipulator, Ts, phi, loads, scale, **k)
-
     monkeypatch.setattr(loads_module, "_residual", standin)
-    monkeypatch.setattr(_loaded, "_residual", traced)
     phi0 = np.zeros((3, 9))
-    x, conv, its, res, left = _loaded._descend(m, T, phi0, None, np.ones(3), 1e-30, max_iter=2)
+    (x, conv, its, res, left), visited = _traced_descend(monkeypatch, m, T, phi0, None, np.ones(3), 1e-30, max_iter=2)
     kept = []
     for i in range(3):
         rx, rconv, rits, rres, rleft, rvisited = _reference_descend(m, T[i], phi0[i], None, 1.0, 1e-30, max_iter=2)
