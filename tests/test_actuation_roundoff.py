@@ -100,3 +100,29 @@ def test_a_round_off_valley_above_taut_tendons_keeps_the_joints_they_hold(kernel
     assert int(one.status) == Status.SLACK_JOINT and one.errors() == [((), msg)]
     np.testing.assert_array_equal(one.joint_angles, res.joint_angles[0])
     np.testing.assert_array_equal(one.tensions, res.tensions[0])
+
+
+@pytest.mark.parametrize("kernel", ["auto", "numpy"])
+def test_a_round_off_valley_under_a_load_leaves_every_joint_undefined(kernel):
+    # the valley above, with a 0.05 N side force on disk 1 (below the slack joints 5-8, so they feel no moment from
+    # it and the solve still ends at status 0 with tendons 5 and 7 at ~1e-16 N). Under a load the numpy path's rule
+    # is that a floppy joint leaves every joint undefined (docs/model.md section 7, "Slack"). The independent path:
+    # the same load with 5 and 7 paid out 2 mm, exactly slack, which the solve flags itself.
+    m = _m()
+    faint = np.array([1, -1, -1, -1, 0.3, 0.0, -0.3, 0.0]) * 1e-3
+    exact = np.array([1, -1, -1, -1, 0.3, -2.0, -0.3, -2.0]) * 1e-3
+    load = vnlkit.Loads(point_forces=[vnlkit.PointForce(disk=1, force=[0.05, 0.0, 0.0])])
+    res = vnlkit.solve_displacements(m, np.stack([faint, exact]), loads=load, kernel=kernel)
+    assert res.status.tolist() == [Status.SLACK_JOINT, Status.SLACK_JOINT]
+    taut = np.array([1, 0, 0, 0, 1, 0, 0, 0], dtype=bool)
+    assert (res.slack == ~taut).all()
+    assert np.isnan(res.joint_angles).all() and np.isnan(res.tensions).all()
+    assert np.isnan(res.contact_forces).all() and np.isnan(res.contact_moments).all()
+    assert np.isnan(res.tip_pose[..., :3, :]).all() and np.isnan(res.disk_poses[..., 1:, :3, 3]).all()
+    msg = ("joint 5 is slack: every tendon crossing it ([1, 3, 5, 7]) went slack (tendons [1, 2, 3, 5, 6, 7] carry "
+           "0 N), so its angle is undefined (NaN)")
+    assert res.errors() == [((0,), msg), ((1,), msg)]
+    assert res.loads is load and res.converged.all()
+    one = vnlkit.solve_displacements(m, faint, loads=load, kernel=kernel)
+    assert int(one.status) == Status.SLACK_JOINT and one.errors() == [((), msg)]
+    assert np.isnan(one.joint_angles).all() and np.isnan(one.tensions).all() and np.isnan(one.contact_forces).all()

@@ -867,3 +867,42 @@ def test_the_numpy_newton_and_continuation_take_the_documented_steps(case, monke
         assert seen["shift"] and seen["cap"] and seen["halved"] and refused
     if case == "world-fixed moment":
         assert not calls[0]["model"].potential
+
+
+def test_tip_displacements_refuse_tensions_that_hold_no_joint_with_the_given_bound(monkeypatch):
+    # displacements_for_tip turns the tip search's tensions into displacements only if every joint is held
+    # (vnlkit.tensions_for_angles' rule, docs/model.md section 7): a search with min_tension=0 may end with every
+    # tendon crossing a joint at 0 N. A stand-in search returns such tensions (tendons 1 and 3, the only ones
+    # crossing joints 3 and 4, at 0 N); the error names the joints and the bound as given.
+    import vnlkit._inverse as inv
+
+    m = two_segments()
+    pose = np.eye(4)
+    calls = []
+
+    def search(m_, position, orientation, min_tension, loads, **options):
+        calls.append((min_tension, options))
+        return inv.TipSolution(np.array([1.0, 0.0, 1.0, 0.0]), np.zeros(m.n_joints), pose, 0.0, 0.0, True, 1)
+
+    monkeypatch.setattr(inv, "tensions_for_tip", search)
+    with pytest.raises(vnlkit.InverseError) as err:
+        vnlkit.displacements_for_tip(m, [0.0, 0.0, 0.05], min_tension=0.0, starts=3)
+    assert str(err.value).startswith("with min_tension=0 N every tendon crossing joint(s) [3, 4] carries 0 N")
+    np.testing.assert_array_equal(err.value.tensions, [1.0, 0.0, 1.0, 0.0])
+    assert calls == [(0.0, {"starts": 3})]
+
+
+def test_solve_path_passes_its_documented_defaults_to_the_path_solver(monkeypatch):
+    # vnlkit.solve_path's max_iter = 60 Newton iterations an attempt and max_split = 8 splits of a step (its
+    # docstring), for tensions and for displacements: a stand-in Newton fails every attempt after step 0, so step 1
+    # is attempted 9 times from the last state and from the restart (the frictionless tension or displacement
+    # equilibrium) before it raises
+    from test_kill_friction import newton_failing_after_the_first_call
+
+    m = vnlkit.load("paper-1").replace(tendon_stiffnesses=[2e3] * 2, tendon_pretensions=[1.0] * 2)
+    for inputs in (dict(tensions=[[1.0, 1.0], [2.0, 1.0]]), dict(displacements=[[0.0, 0.0], [1e-3, 0.0]])):
+        with monkeypatch.context() as mp:
+            seen = newton_failing_after_the_first_call(mp)
+            with pytest.raises(vnlkit.SolveError, match=r"^solve_path: step 1 did not converge"):
+                vnlkit.solve_path(m, **inputs, friction=0.1, kernel="numpy")
+        assert seen == [60] * (1 + 2 * 9), inputs

@@ -192,6 +192,23 @@ def test_errors_of_single_rows_and_of_a_batch_name_the_bad_rows():
                                      "tension, so its angle is undefined")]
 
 
+def test_a_result_built_without_input_tensions_describes_its_rows_from_its_tensions():
+    # input_tensions defaults to None (a result built by hand, or by code that keeps the given tensions in
+    # `tensions`): errors() then describes a tension-flagged row from `tensions` (docs of Equilibrium.errors)
+    m = vnlkit.load("paper-1")
+    T = np.array([[2.0, 1.0], [-1.5, 1.0], [0.0, 0.0]])
+    phi = np.vstack([vnlkit.solve(m, T[0]).joint_angles, np.full((2, m.n_joints), np.nan)])
+    status = np.array([Status.OK, Status.NEGATIVE_TENSION, Status.SLACK_JOINT], dtype=np.int8)
+    eq = vnlkit.Equilibrium(m, T, phi, status)
+    assert eq.input_tensions is None
+    assert eq.errors() == [((1,), "tensions[0] is -1.5 N; tensions must be >= 0"),
+                           ((2,), "joint 1 is left with no tension: every tendon crossing it ([0, 1]) has zero "
+                                  "tension, so its angle is undefined")]
+    single = vnlkit.Equilibrium(m, np.array([1.0, -2.0]), np.full(m.n_joints, np.nan),
+                                np.int8(Status.NEGATIVE_TENSION))
+    assert single.errors() == [((), "tensions[1] is -2 N; tensions must be >= 0")]
+
+
 def test_every_status_code_has_its_message():
     # errors() and repr read STATUS_MESSAGES[code] for every flagged row: each status has its own message
     codes = {v for k, v in vars(Status).items() if k.isupper()}

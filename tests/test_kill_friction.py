@@ -706,3 +706,31 @@ def test_sliding_directions_are_checked_and_broadcast_over_the_batch():
             with pytest.raises(vnlkit.ShapeError, match=r"^Expected `sliding` to broadcast to the tensions' shape "
                                                         r"\(2, 2\), got " + got + "$"):
                 vnlkit.solve(m, T2, friction=0.1, sliding=s, kernel=kernel)
+
+
+def newton_failing_after_the_first_call(monkeypatch):
+    """A stand-in for the path's numpy Newton: the first call (step 0) is the real one, every later one fails.
+
+    Returns the list of the ``max_iter`` each call was given."""
+    real = _friction._newton
+    seen = []
+
+    def newton(fun, z0, tol, max_iter):
+        seen.append(max_iter)
+        z, c, it, rr = real(fun, z0, tol, max_iter=max_iter)
+        return (z, c, it, rr) if len(seen) == 1 else (z, np.zeros_like(c), it, rr)
+
+    monkeypatch.setattr(_friction, "_newton", newton)
+    return seen
+
+
+def test_the_path_solver_splits_a_step_max_split_times_by_default(monkeypatch):
+    # the path solver's documented defaults (vnlkit.solve_path's docstring): each attempt at a step gets 60 Newton
+    # iterations, and a step is split at most 8 times. With every attempt after step 0 failing (a stand-in Newton),
+    # step 1 fails 9 times, each time from the last state and from the frictionless restart (18 attempts), and
+    # raises. Step 0 (equal tensions) is the straight start, taken by the first attempt.
+    seen = newton_failing_after_the_first_call(monkeypatch)
+    T = np.array([[1.0, 1.0], [2.0, 1.0]])
+    with pytest.raises(vnlkit.SolveError, match=r"^solve_path: step 1 did not converge"):
+        _friction.solve_path("paper-1", T, friction=0.1, kernel="numpy")
+    assert seen == [60] * (1 + 2 * 9)

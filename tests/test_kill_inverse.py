@@ -274,10 +274,12 @@ def test_a_failing_start_is_skipped(p1, monkeypatch):
             raise vnlkit.SolveError("no equilibrium")
         return real(*a, **k)
 
-    monkeypatch.setattr(statics, "solve", first_fails)
     target = vnlkit.solve(p1, [1.5, 0.5]).tip_pose[:3, 3]
-    sol = vnlkit.tensions_for_tip(p1, target)  # the first start fails at once; the later ones reach the target
-    assert sol.reachable
+    monkeypatch.setattr(statics, "solve", first_fails)
+    # scipy's search (the compiled one runs its own forward model, not vnlkit.solve): the first start's solve
+    # fails at once; a later start reaches the target
+    sol = vnlkit.tensions_for_tip(p1, target, kernel="numpy")
+    assert sol.reachable and calls["n"] > 2
 
 
 def _least_norm_by_enumeration(A, rhs, lo):
@@ -402,6 +404,8 @@ def test_tip_argument_messages(p1):
     with pytest.raises(vnlkit.ShapeError,
                        match=r"^Expected `initial` to be 2 finite tensions \(N\), got \[1.0, nan\]$"):
         vnlkit.tensions_for_tip(p1, target[:3, 3], initial=[1.0, np.nan])
+    with pytest.raises(vnlkit.ShapeError, match=r"^Expected `initial` to be real numbers, got list \['a', 1.0\]$"):
+        vnlkit.tensions_for_tip(p1, target[:3, 3], initial=["a", 1.0])
     R = Rotation.from_rotvec([0.3, 0.2, 0.1]).as_matrix()
     assert np.linalg.det(R) < 1.0
     vnlkit.tensions_for_tip(p1, target[:3, 3], orientation=R, starts=1, orientation_tol=10.0, position_tol=1.0)
@@ -592,3 +596,246 @@ def test_reachable_tip_targets_are_met_to_the_inner_solves_tolerance():
         tp = vnlkit.solve(m, T0).tip_pose
         sol = vnlkit.tensions_for_tip(m, tp[:3, 3], orientation=tp[:3, :3] if oriented else None)
         assert sol.reachable and sol.position_error <= 1e-11, (name, T0, sol.position_error)
+
+
+def _one_tendon():
+    """Three joints bent by a single tendon (at +y): a tip moment about -x bends it the other way."""
+    return vnlkit.Manipulator.from_segments([dict(joints=3, tendon_sets=[dict(count=1, first_angle=np.pi / 2)])])
+
+
+def test_a_start_whose_own_shape_is_flagged_is_skipped(monkeypatch):
+    # a one-tendon manipulator under a tip moment of -2 mN m about x: at 0.55 N the tendon cannot keep the joints
+    # inside their contact range (the forward solve flags the row: NaN), at 2 N it holds them. A warm start at
+    # 0.55 N is skipped (scipy's least_squares refuses a start whose residual is NaN), and the next start, equal
+    # tensions of 1 N, reaches the shape made by 2 N: the one tension that makes it (one tendon: no smaller set)
+    from scipy import optimize
+
+    m = _one_tendon()
+    load = vnlkit.Loads(tip_moment=[-0.002, 0.0, 0.0])
+    assert int(vnlkit.solve(m, [0.55], loads=load).status) == vnlkit.Status.OUT_OF_CONTACT_RANGE
+    target = vnlkit.solve(m, [2.0], loads=load).tip_pose[:3, 3]
+    real, starts = optimize.least_squares, []
+
+    def spy(fun, x0, **kw):
+        starts.append(np.array(x0))
+        return real(fun, x0, **kw)
+
+    monkeypatch.setattr(optimize, "least_squares", spy)
+    sol = vnlkit.tensions_for_tip(m, target, loads=load, initial=[0.55])
+    assert sol.reachable and sol.position_error < 1e-9
+    np.testing.assert_allclose(sol.tensions, [2.0], rtol=1e-9)
+    assert [s.tolist() for s in starts] == [[1.0]]
+
+
+def test_the_tip_searchs_jacobian_is_the_derivative_of_its_residual_under_loads(monkeypatch):
+    # scipy's search is given the analytic Jacobian: the tip's rows of J_tip dphi/dT with dphi/dT = -K^-1 A^T (K
+    # the loaded stiffness matrix: gravity and a tip force change it by 5e-3 N m/rad here). Taken from the call it
+    # is handed and checked against central differences (h = 1e-6 N) of the residual it is handed, at tensions
+    # whose tip orientation is the target's (where the rotation vector's derivative is the angular velocity's
+    # exactly; away from it the search's small-angle Jacobian is a first-order approximation). Achieved: 3.6e-11
+    # on entries up to 0.13 m/N.
+    from scipy import optimize
+
+    m = vnlkit.load("paper-6").replace(disk_masses=[0.002] * 10)
+    load = vnlkit.Loads(gravity=(0.0, -9.81, 0.0), tip_force=[0.01, 0.0, -0.02])
+    T = np.array([1.0, 0.3, 0.8, 0.2, 0.5, 0.9, 0.4, 0.6]) * 1.3
+    pose = vnlkit.solve(m, T, loads=load).tip_pose
+    handed = []
+
+    def spy(fun, x0, jac=None, **kw):
+        handed.append((fun, jac))
+        raise vnlkit.SolveError("stop")  # the search itself is not needed: every start is then skipped
+
+    monkeypatch.setattr(optimize, "least_squares", spy)
+    with pytest.raises(vnlkit.SolveError, match="no start converged"):
+        vnlkit.tensions_for_tip(m, pose[:3, 3] + [0.001, 0.0, 0.0], orientation=pose[:3, :3], loads=load, starts=1)
+    fun, jac = handed[0]
+    np.testing.assert_allclose(fun(T), [-0.001, 0, 0, 0, 0, 0], rtol=0, atol=1e-15)
+    h = 1e-6
+    fd = np.stack([(fun(T + h * e) - fun(T - h * e)) / (2 * h) for e in np.eye(m.n_tendons)], axis=1)
+    np.testing.assert_allclose(jac(T), fd, rtol=0, atol=1e-9)
+
+
+def test_scipys_search_settings_stop_rule_and_best_fit_are_the_documented_ones(p1, monkeypatch):
+    # tensions_for_tip's Notes: least_squares(trf, x_scale="jac", xtol = ftol = gtol = 1e-15, max_nfev = 200) from
+    # each start; the fit of least cost is kept (the first of equal ones); the search stops at the first fit whose
+    # residual norm sqrt(2 cost) is below 0.1 position_tol. A stand-in least_squares hands back chosen fits.
+    from types import SimpleNamespace
+
+    from scipy import optimize
+
+    tol = 1e-7
+    fits, seen = [], []
+
+    def stand_in(fun, x0, **kw):
+        seen.append(kw)
+        return fits[len(seen) - 1]
+
+    monkeypatch.setattr(optimize, "least_squares", stand_in)
+
+    def fit(x, norm):  # a fit at tensions x whose residual norm is `norm` x tol
+        return SimpleNamespace(x=np.array(x), cost=0.5 * (norm * tol) ** 2)
+
+    target = vnlkit.solve(p1, [1.5, 0.5]).tip_pose[:3, 3]
+    fits[:] = [fit([1.0, 2.0], 0.5), fit([1.0, 3.0], 0.099), fit([1.0, 4.0], 0.0)]
+    sol = vnlkit.tensions_for_tip(p1, target, position_tol=tol, starts=3, kernel="numpy")
+    assert len(seen) == 2  # 0.5 tol goes on, 0.099 tol stops
+    np.testing.assert_allclose(sol.tensions, [0.1, 0.3], rtol=1e-15)  # the kept fit, scaled to min_tension
+    for kw in seen:
+        assert {k: kw[k] for k in ("method", "x_scale", "xtol", "ftol", "gtol", "max_nfev")} == dict(
+            method="trf", x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
+    seen.clear()
+    fits[:] = [fit([1.0, 2.0], 0.3), fit([1.0, 5.0], 0.3), fit([1.0, 4.0], 0.11)]
+    sol = vnlkit.tensions_for_tip(p1, target, position_tol=tol, starts=3, kernel="numpy")
+    assert len(seen) == 3  # none below 0.1 tol: every start runs; the first of the two equal best fits is kept
+    np.testing.assert_allclose(sol.tensions, [0.1, 0.4], rtol=1e-15)
+    seen.clear()
+    fits[:] = [fit([1.0, 2.0], 0.3), fit([1.0, 5.0], 0.3), fit([1.0, 4.0], 0.5)]
+    sol = vnlkit.tensions_for_tip(p1, target, position_tol=tol, starts=3, kernel="numpy")
+    np.testing.assert_allclose(sol.tensions, [0.1, 0.2], rtol=1e-15)
+
+
+def test_the_compiled_searchs_damping_and_stop_rule_are_the_documented_ones(p1, monkeypatch):
+    # tensions_for_tip's Notes: each compiled Levenberg-Marquardt run starts with damping 1e-3 (1e-6 from
+    # `initial`) and runs to 1e-3 g; the search stops at the first start whose residual is at most
+    # g = 0.1 min(position_tol, L orientation_tol) (0.1 position_tol without an orientation), L the straight length.
+    # A stand-in kernel records its arguments and hands back the real kernel's answer with a chosen residual.
+    import vnlkit._kernels as kernels
+
+    real = kernels.tip_inverse
+    seen, residuals = [], []
+
+    def stand_in(m, x0, lo, hi, p, R, length, rescale, stop, lam0=1e-3):
+        out = real(m, x0, lo, hi, p, R, length, rescale, stop, lam0=lam0)
+        seen.append(dict(stop=stop, lam0=lam0, length=length))
+        return (out[0], residuals[len(seen) - 1]) + tuple(out[2:])
+
+    monkeypatch.setattr(kernels, "tip_inverse", stand_in)
+    pose = vnlkit.solve(p1, [1.5, 0.5]).tip_pose
+    L = p1.straight_length
+    for R, ptol, otol in ((None, 1e-7, 1e-9), (pose[:3, :3], 1e-4, 1e-6), (pose[:3, :3], 1e-9, 1.0)):
+        g = 0.1 * (ptol if R is None else min(ptol, L * otol))
+        seen.clear()
+        residuals[:] = [1.01 * g, g, 0.0]
+        vnlkit.tensions_for_tip(p1, pose[:3, 3], orientation=R, position_tol=ptol, orientation_tol=otol, starts=3)
+        assert len(seen) == 2  # 1.01 g goes on, g stops
+        assert all(s["stop"] == pytest.approx(1e-3 * g, rel=1e-15) and s["lam0"] == 1e-3 and s["length"] == L
+                   for s in seen)
+    seen.clear()
+    residuals[:] = [0.0]
+    vnlkit.tensions_for_tip(p1, pose[:3, 3], initial=[1.5, 0.5])
+    assert len(seen) == 1 and seen[0]["lam0"] == 1e-6
+    # none within g: every start runs and the first of equal residuals is kept (the real kernel's answers differ
+    # from start to start: the shape fixes the tensions' ratios, not their size)
+    answers = []
+
+    def keeps(m, x0, *a, **k):
+        out = stand_in(m, x0, *a, **k)
+        answers.append(out[0].copy())
+        return out
+
+    monkeypatch.setattr(kernels, "tip_inverse", keeps)
+    seen.clear()
+    residuals[:] = [1.0, 1.0, 1.0]
+    sol = vnlkit.tensions_for_tip(p1, pose[:3, 3], starts=3)
+    assert len(seen) == 3
+    np.testing.assert_array_equal(sol.tensions, answers[0])
+
+
+def _paper6_least_norm_cases():
+    """paper-6 at a shape it reaches, without loads (the least-norm tensions hold two tendons at the bound) and
+    under gravity (8 tendons, 10 joints: the only tensions that hold it, every one free): (m, phi, loads, A, rhs)."""
+    cases = []
+    for loaded in (False, True):
+        m = vnlkit.load("paper-6")
+        loads = vnlkit.Loads(gravity=(0.0, -9.81, 0.0)) if loaded else None
+        m = m.replace(disk_masses=[0.002] * 10) if loaded else m
+        T0 = np.array([1.0, 0.3, 0.8, 0.2, 0.5, 0.9, 0.4, 0.6])
+        phi = vnlkit.solve(m, T0, loads=loads if loaded else vnlkit.Loads()).joint_angles
+        rhs = generalized_forces(m, loads, phi, jacobian=False)[0] if loaded else np.zeros(m.n_joints)
+        cases.append((m, phi, loads, moment_arms(m, phi)[0].T, rhs))
+    return cases
+
+
+@pytest.mark.parametrize("case", [0, 1], ids=["two at the bound", "every one free"])
+def test_each_half_of_the_least_norm_solve_finds_the_tensions_alone(case, monkeypatch):
+    # tensions_for_angles' least-norm solve has two halves (its docstring's Notes): SLSQP on
+    # min |T|^2 / 2 subject to A T = Q and T >= min_tension finds the active bounds, then the free tensions are the
+    # exact least-norm solution with the bounds fixed. Each half alone must give the enumeration's answer: SLSQP's
+    # own result (recorded) to 1e-12 N (achieved ~2e-14), and the second half from a stand-in SLSQP whose answer
+    # is 1e-7 N off on the free tensions (the right active set, 0.15 of the way into the bound's band of 1e-9 x
+    # max(1 N, the largest tension)) to
+    # 1e-12 N (achieved 1.5e-13 N on tensions of 3 N: the enumeration's own round-off).
+    from types import SimpleNamespace
+
+    from scipy import optimize
+
+    m, phi, loads, A, rhs = _paper6_least_norm_cases()[case]
+    for lo in ((0.1, 1.0) if case == 0 else (0.05, 0.1)):  # (the held tensions of case 1 are 0.2 N to 1 N)
+        ref = _least_norm_by_enumeration(A, rhs, lo)
+        free = ref > lo + 1e-9
+        assert free.sum() == (6 if case == 0 else 8)
+        real, got = optimize.minimize, []
+
+        def recorder(fun, x0, **kw):
+            x = np.linspace(0.5, 1.5, m.n_tendons)
+            assert fun(x) == 0.5 * x @ x and np.array_equal(kw["jac"](x), x) and kw["method"].lower() == "slsqp"
+            (con,) = kw["constraints"]
+            assert con["type"].lower() == "eq" and kw["options"] == {"ftol": 1e-15, "maxiter": 500}
+            np.testing.assert_allclose(con["jac"](x) @ x - con["fun"](x), con["jac"](x) @ np.zeros_like(x)
+                                       - con["fun"](np.zeros_like(x)), rtol=0, atol=1e-15)  # fun is affine, jac its slope
+            assert [b for b in kw["bounds"]] == [(lo, None)] * m.n_tendons
+            got.append(real(fun, x0, **kw))
+            return got[-1]
+
+        with monkeypatch.context() as mp:
+            mp.setattr(optimize, "minimize", recorder)
+            T = vnlkit.tensions_for_angles(m, phi, min_tension=lo, loads=loads)
+        assert len(got) == 1 and got[0].success
+        np.testing.assert_allclose(np.maximum(got[0].x, lo), ref, rtol=0, atol=1e-12 * max(1.0, lo))
+        np.testing.assert_allclose(T, ref, rtol=0, atol=1e-12 * max(1.0, lo))
+
+        band = 1e-9 * max(1.0, ref.max())  # the active band: relative to the largest tension (3.2 N at lo = 1 N)
+        off = np.where(free, ref + 1e-7 * np.linspace(1.0, -1.0, m.n_tendons), lo + 0.15 * band)
+        with monkeypatch.context() as mp:
+            mp.setattr(optimize, "minimize", lambda *a, **k: SimpleNamespace(x=off.copy(), success=True))
+            T = vnlkit.tensions_for_angles(m, phi, min_tension=lo, loads=loads)
+        np.testing.assert_allclose(T, ref, rtol=0, atol=1e-12 * max(1.0, lo))
+
+
+def test_tensions_all_at_the_bound_are_exactly_the_bound(p1, monkeypatch):
+    # paper-1 straight, no loads: the least-norm tensions are min_tension on both tendons. From an SLSQP answer
+    # anywhere inside the bound's band (a stand-in 4e-10 N above it) the second half returns the bound exactly.
+    from types import SimpleNamespace
+
+    from scipy import optimize
+
+    assert vnlkit.tensions_for_angles(p1, np.zeros(p1.n_joints), min_tension=0.5).tolist() == [0.5, 0.5]
+    monkeypatch.setattr(optimize, "minimize", lambda *a, **k: SimpleNamespace(x=np.array([0.5 + 4e-10] * 2)))
+    assert vnlkit.tensions_for_angles(p1, np.zeros(p1.n_joints), min_tension=0.5).tolist() == [0.5, 0.5]
+
+
+def test_a_load_no_tension_can_oppose_gets_the_documented_nearest_state():
+    # one tendon (at +y) and a tip moment about -x that bends the joints the way the tendon pulls: holding them
+    # straight needs a negative tension. The bounded fit of the balance is then T = 0 (scipy's trf returns
+    # 1e-10 .. 1e-14 N, inside the bound: snapped to it); with min_tension = 0 no tension reduces the misfit, and
+    # the nearest state is the one at 1 N (the fallback); with min_tension = 0.1 N it is at the bound, where the
+    # 2 mN m moment has no equilibrium: the error still is the InverseError, with NaN angles and the tensions.
+    m = _one_tendon()
+    for moment in (-0.002, -0.0002):
+        load = vnlkit.Loads(tip_moment=[moment, 0.0, 0.0])
+        with pytest.raises(vnlkit.InverseError) as err:
+            vnlkit.tensions_for_angles(m, np.zeros(3), min_tension=0.0, loads=load)
+        near = vnlkit.solve(m, [1.0], loads=load).joint_angles
+        assert err.value.tensions.tolist() == [1.0]
+        np.testing.assert_array_equal(err.value.nearest_angles, near)
+        assert str(err.value) == (
+            f"the tendon layout cannot hold these angles with every tension >= 0 N (smallest residual of the balance "
+            f"{abs(moment):.3g}); nearest reachable joint angles (deg): {np.round(np.degrees(near), 4).tolist()}")
+    load = vnlkit.Loads(tip_moment=[-0.002, 0.0, 0.0])
+    with pytest.raises(vnlkit.SolveError):
+        vnlkit.solve(m, [0.1], loads=load)
+    with pytest.raises(vnlkit.InverseError) as err:
+        vnlkit.tensions_for_angles(m, np.zeros(3), min_tension=0.1, loads=load)
+    assert err.value.tensions.tolist() == [0.1] and np.isnan(err.value.nearest_angles).all()
+    assert str(err.value).endswith("); and no equilibrium under these loads at the nearest tensions ([0.1] N)")

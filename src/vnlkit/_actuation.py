@@ -697,6 +697,14 @@ def solve_path(manipulator, tensions=None, displacements=None, *, loads=None, fr
         m, > 0.
     stiffnesses, pretensions : array_like, shape (n_tendons,), optional
         N/m and N, with ``displacements``, instead of the manipulator's.
+    tol : float, optional
+        N m: the joint-moment residual at which a step is done (default: ``1e-12`` times the sum of the
+        actuator tensions times the largest tendon offset).
+    max_iter : int
+        Newton iterations of each attempt at a step (from the last state, then from the frictionless shape).
+    max_split : int
+        How many times one step may be split (each failed attempt splits it) before it raises
+        :class:`SolveError`.
     kernel : {"auto", "numpy"}
         Without loads on equal circles ``"auto"`` solves each step with the compiled kernel (Newton on the
         angles, every capstan's ratio from its return mapping), falling back to the numpy reference (semismooth

@@ -109,6 +109,13 @@ def tensions_for_angles(manipulator, joint_angles, min_tension: float = 0.1, sti
         Also when the answer leaves every tendon crossing a joint at 0 N
         (``min_tension=0`` without loads gives ``T = 0``, which holds nothing).
 
+    Notes
+    -----
+    The least-norm solve has two halves: SLSQP (``ftol=1e-15``, at most 500 iterations, the exact gradient and
+    constraint Jacobian) on the balance reduced to its row space finds the active bounds (a tension within
+    ``1e-9 max(1, max T)`` N of ``min_tension``); the other tensions are then the exact minimum-norm solution of
+    the balance with those fixed at the bound, kept if none falls below it by more than 1e-12 N (else SLSQP's).
+
     Examples
     --------
     >>> import vnlkit
@@ -151,14 +158,19 @@ def tensions_for_angles(manipulator, joint_angles, min_tension: float = 0.1, sti
             best = optimize.lsq_linear(A_s, rhs_s, bounds=(lo, np.inf), lsmr_tol="auto")
             resid = float(np.abs(A_s @ best.x - rhs_s).max() * scale)
         Tn = np.maximum(fit.x, lo)
-        if not np.any(Tn > 0):
+        Tn = np.where(Tn <= lo + 1e-9 * max(1.0, Tn.max()), lo, Tn)  # at the bound exactly (trf stays inside it)
+        if not np.any(Tn > 0):  # every tension makes the misfit worse (a load the tendons push the wrong way)
             Tn = lo + 1.0
-        near = solve(m, Tn, loads=loads if loads is not None else Loads()).joint_angles
+        try:
+            near = solve(m, Tn, loads=loads if loads is not None else Loads()).joint_angles
+            where = f"nearest reachable joint angles (deg): {np.round(np.degrees(near), 4).tolist()}"
+        except SolveError:  # the loads exceed what the nearest tensions hold
+            near = np.full(m.n_joints, np.nan)
+            where = f"and no equilibrium under these loads at the nearest tensions ({np.round(Tn, 6).tolist()} N)"
         what = "angles" if stiffness is None else "angles and stiffness"
         raise InverseError(
             f"the tendon layout cannot hold these {what} with every tension >= {min_tension:g} N "
-            f"(smallest residual of the balance {resid:.3g}); nearest reachable joint angles (deg): "
-            f"{np.round(np.degrees(near), 4).tolist()}", nearest_angles=near, tensions=Tn)
+            f"(smallest residual of the balance {resid:.3g}); {where}", nearest_angles=near, tensions=Tn)
     require_held_joints(m, T, min_tension)
     return T
 
@@ -212,7 +224,7 @@ def _least_norm_on(A, b, lo):
                             options={"ftol": 1e-15, "maxiter": 500})
     x = np.maximum(res.x, lo)
     active = x <= lo + 1e-9 * max(1.0, np.abs(x).max())
-    if rank and (~active).any():
+    if rank:  # (every tension active: y is exactly the bounds, where SLSQP's answer is within the band of them)
         y = np.where(active, lo, 0.0)
         y[~active] = np.linalg.lstsq(A[:, ~active], b - A @ y, rcond=None)[0]
         if np.all(y >= lo - 1e-12):
@@ -274,7 +286,8 @@ def tensions_for_tip(manipulator, position, orientation=None, min_tension: float
         N, bounds on every tension.
     loads : Loads, optional
     starts : int
-        Starting points tried (uniform tensions first, then random ones) until one reaches the target.
+        Starting points tried (uniform tensions first, then random ones) until one is well within the
+        tolerances (Notes).
     position_tol, orientation_tol : float
         m and rad: what counts as reached.
     initial : TipSolution or array_like, shape (n_tendons,), optional
@@ -287,6 +300,17 @@ def tensions_for_tip(manipulator, position, orientation=None, min_tension: float
     Returns
     -------
     TipSolution
+
+    Notes
+    -----
+    The search, exactly. A start whose own forward solve is flagged (NaN, e.g. past the contact range under a
+    load) is skipped, as is one whose solve raises. scipy's path runs ``least_squares(method="trf",
+    x_scale="jac", xtol=ftol=gtol=1e-15, max_nfev=200)`` from each start on the residual ``(p - p_target,
+    L rotvec(R R_target^T))`` (L the straight length), keeps the fit of least cost (the first of equal ones) and
+    stops at the first whose residual norm is below ``0.1 position_tol``. The compiled path starts each
+    Levenberg-Marquardt run with damping ``1e-3`` (``1e-6`` from ``initial``), runs it to ``1e-3 g`` and stops at
+    the first start whose residual is at most ``g = 0.1 min(position_tol, L orientation_tol)`` (``0.1
+    position_tol`` without an orientation). ``reachable`` is then judged by the tolerances themselves.
 
     Examples
     --------
@@ -433,6 +457,8 @@ def _tip_scipy(m, p_target, R_target, lo, hi, loads, points, position_tol, orien
     best = None
     for x0, _ in points:
         try:
+            if not np.all(np.isfinite(fun(x0))):  # the start's own forward solve is flagged (NaN): skip it
+                continue
             fit = optimize.least_squares(fun, x0, jac=jac, bounds=(lo, hi), method="trf", x_scale="jac",
                                          xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
         except (np.linalg.LinAlgError, SolveError):
