@@ -697,6 +697,7 @@ def test_friction_falls_back_on_continuation_in_the_coefficient(monkeypatch):
         def newton(fun, phi0, tol, max_iter=60, **kw):
             out = real(fun, phi0, tol, max_iter=1 if len(calls) in cut else max_iter, **kw)
             calls.append((phi0.shape[0], bool(out[1].all()), out[2].tolist()))
+            assert max_iter == 4 * 40  # each (sub-)step: 4 x max_iter iterations (40, the default)
             return out
 
         monkeypatch.setattr(_friction, "_newton", newton)
@@ -865,8 +866,8 @@ def test_the_numpy_newton_and_continuation_take_the_documented_steps(case, monke
     assert lam == 1.0
     if case == "buckling column":
         assert seen["shift"] and seen["cap"] and seen["halved"] and refused
-    if case == "world-fixed moment":
-        assert not calls[0]["model"].potential
+    # the line search runs where the loads have a potential: no loads or forces, not a world-fixed moment
+    assert all(c["model"].potential is (case != "world-fixed moment") for c in calls)
 
 
 def test_tip_displacements_refuse_tensions_that_hold_no_joint_with_the_given_bound(monkeypatch):
@@ -906,3 +907,265 @@ def test_solve_path_passes_its_documented_defaults_to_the_path_solver(monkeypatc
             with pytest.raises(vnlkit.SolveError, match=r"^solve_path: step 1 did not converge"):
                 vnlkit.solve_path(m, **inputs, friction=0.1, kernel="numpy")
         assert seen == [60] * (1 + 2 * 9), inputs
+
+
+def test_rows_handed_to_the_reference_keep_the_given_stiffnesses_and_pretensions(monkeypatch):
+    # as above, with stiffnesses= and pretensions= that are not the manipulator's: the rows the kernel gives up on
+    # are solved by the reference with the same springs (the reference solve of the whole batch with them)
+    from vnlkit import _kernels_friction
+
+    m = _paper2_springs()
+    k = np.array([3e3, 1.5e3, 2.5e3, 1e3])
+    T0 = np.array([0.7, 1.2, 0.4, 0.9])
+    assert not (np.allclose(k, m.tendon_stiffnesses) or np.allclose(T0, m.tendon_pretensions))
+    real = _kernels_friction.displacement_batch
+    seen = []
+
+    def two_iterations(mk, c2, kk, tol=1e-13, max_iter=100):
+        out = real(mk, c2, kk, tol, 2)
+        seen.append(out[3].tolist())
+        return out
+
+    monkeypatch.setattr(_kernels_friction, "displacement_batch", two_iterations)
+    D = _D_BATCH[~np.isnan(_D_BATCH).any(axis=-1)]
+    res = vnlkit.solve_displacements(m, D, stiffnesses=k, pretensions=T0)
+    assert 6 in seen[0]  # some rows handed over
+    ref = vnlkit.solve_displacements(m, D, kernel="numpy", stiffnesses=k, pretensions=T0)
+    assert res.status.tolist() == ref.status.tolist()
+    for name in ("joint_angles", "tensions"):
+        np.testing.assert_allclose(getattr(res, name), getattr(ref, name), rtol=1e-12, atol=1e-15, err_msg=name)
+    np.testing.assert_array_equal(res.stiffnesses, k)
+    np.testing.assert_array_equal(res.pretensions, T0)
+
+
+def test_the_continuations_documented_options_reach_it_with_and_without_friction(monkeypatch):
+    # solve_displacements' numpy path runs the continuation with its options: the documented defaults (40 Newton
+    # iterations a step, 1 ramp step, 0.35 rad largest jump, 1/1024 smallest step, tol 1e-13) or the ones given;
+    # with friction the frictionless start is solved with the same options (the docstring)
+    from vnlkit import _actuation
+
+    real = _actuation._continuation
+    seen = []
+
+    def recorder(model, c0, dc, loads_on, **kw):
+        seen.append(kw)
+        return real(model, c0, dc, loads_on, **kw)
+
+    monkeypatch.setattr(_actuation, "_continuation", recorder)
+    m = _paper2_springs()
+    D = np.array([1e-3, -1e-3, -1e-3, -1e-3])
+    vnlkit.solve_displacements(m, D, kernel="numpy")
+    assert seen == [dict(tol=1e-13, max_iter=40, ramp_steps=1, max_jump=0.35, min_step=1.0 / 1024)]
+    given = dict(tol=1e-12, max_iter=30, ramp_steps=3, max_jump=0.2, min_step=1.0 / 512)
+    for friction in (None, 0.05):
+        seen.clear()
+        vnlkit.solve_displacements(m, D, kernel="numpy", friction=friction, **given)
+        assert seen == [given], friction
+
+
+class _Scripted:
+    """A stand-in energy for the numpy Newton: ``U, G, H`` of one row given by ``point(x) -> (U, G, H)`` (any
+    numbers: they need not be consistent), no round-off floor, the symmetric part's smallest eigenvalue."""
+
+    def __init__(self, point, potential=True):
+        self.point, self.potential = point, potential
+
+    def evaluate(self, phi, c, s, hessian=True):
+        out = [self.point(x) for x in phi]
+        U = np.array([o[0] for o in out], dtype=float)
+        G = np.array([o[1] for o in out], dtype=float)
+        H = np.array([o[2] for o in out], dtype=float) if hessian else None
+        self.floor = np.zeros(len(phi))
+        return U, G, H, None, None
+
+    def min_eig(self, H, taut):
+        return np.linalg.eigvalsh(0.5 * (H + np.swapaxes(H, -1, -2)))[..., 0]
+
+
+def _scripted_newton(point, x0, potential=True, tol=1e-12, max_iter=5, max_step=10.0):
+    from vnlkit._actuation import _newton
+
+    x0 = np.atleast_1d(np.asarray(x0, float))[None]
+    phi, conv, it, lam = _newton(_Scripted(point, potential), x0, np.zeros((1, 1)), np.zeros(1), tol, max_iter,
+                                 max_step)
+    return phi[0], bool(conv[0]), int(it[0])
+
+
+@pytest.mark.parametrize("name", ["increase", "halved", "large U", "30 halvings", "at the threshold", "tiny slope"])
+def test_the_numpy_newtons_line_search_is_the_documented_armijo_rule(name):
+    # docs/model.md section 7 ("Solving"): t = 1, 1/2, 1/4, ... (at most 30 halvings) until
+    # U(x + t dx) <= U + 1e-4 t G.dx + 1e-13 |U| (+ 1e-300, for U = 0), then x + t dx. One joint, G = g, H = 1 at the
+    # start (dx = -g, slope -g^2) and G = 0 wherever the search lands; U at the trial points is scripted so that
+    # each case sits between this rule and a near miss of it.
+    g, U0, trials = {
+        "increase": (1.0, 0.0, {-1.0: 0.5e-4, -0.5: -1.0}),  # U rises 0.5e-4 < 1e-4 |slope| at t = 1: refused
+        "halved": (1.0, 0.0, {-1.0: 1.0, -0.5: -1e-4, -0.25: -1.0}),  # t = 1/2 needs 0.5e-4 of decrease, not 2e-4
+        "large U": (1e-6, 1e6, {-1e-6: 1e6 + 5e-8, -0.5e-6: 0.0}),  # 1e-13 |U| = 1e-7 of slack: accepted
+        "30 halvings": (1.0, 0.0, {}),  # every trial refused: the step after 30 halvings, t = 2^-30
+        "at the threshold": (1.0, 0.0, {-1.0: -1e-4, -0.5: -1.0}),  # exactly U + 1e-4 t G.dx: accepted
+        "tiny slope": (1e-160, 0.0, {-1e-160: 0.0, -0.5e-160: -1.0}),  # slope -1e-320, U = 0: the 1e-300 accepts
+    }[name]
+    want = {"increase": -0.5, "halved": -0.5, "large U": -1e-6, "30 halvings": -(2.0 ** -30),
+            "at the threshold": -1.0, "tiny slope": -1e-160}[name]
+
+    def point(x):
+        x = float(x[0])
+        if x == 0.0:
+            return U0, [g], [[1.0]]
+        return trials.get(x, 1.0), [0.0], [[1.0]]  # (1.0: above U0 + anything the rule allows, refused)
+
+    x, conv, it = _scripted_newton(point, 0.0, tol=1e-200)
+    assert float(x[0]) == want and conv and it == 1
+
+
+def test_the_numpy_newtons_shift_reads_the_symmetric_part_and_its_relative_threshold():
+    # docs/model.md section 7: (H + mu I) dx = -G with mu = 0 where the smallest eigenvalue lm of H's symmetric
+    # part exceeds 1e-9 of its mean |diagonal| d, else mu = 1e-3 d - lm; no line search without a potential.
+    # (a) H = [[1, 0], [-4, 1]] (not symmetric): symmetric part [[1, -2], [-2, 1]], lm = -1, d = 1, mu = 1.001
+    H = np.array([[1.0, 0.0], [-4.0, 1.0]])
+    G = np.array([1.0, 1.0])
+    mu = 1e-3 * 1.0 + 1.0
+    want = -np.linalg.solve(H + mu * np.eye(2), G)
+    x, _, _ = _scripted_newton(lambda x: (0.0, G if not x.any() else [0.0, 0.0], H), [0.0, 0.0], potential=False)
+    np.testing.assert_allclose(x, want, rtol=1e-15)
+    # (b) H = diag(2e6, 1e-6): positive definite, but lm = 1e-6 < 1e-9 d (d = 1e6): shifted by 1e-3 d - lm
+    H = np.diag([2e6, 1e-6])
+    G = np.array([0.0, 1e-4])
+    mu = 1e-3 * np.abs(np.diag(H)).mean() - 1e-6
+    want = -np.linalg.solve(H + mu * np.eye(2), G)
+    x, _, _ = _scripted_newton(lambda x: (0.0 if not x.any() else -1.0, G if not x.any() else [0.0, 0.0], H),
+                               [0.0, 0.0])
+    np.testing.assert_allclose(x, want, rtol=1e-15)
+
+
+def _reference_stages(lam0, stage, ramp_steps, max_jump, min_step):
+    """docs/model.md section 7 ("Solving"), the continuation's rules for one row, written again with scalars:
+    the start is stable where the pretension state's smallest eigenvalue lam0 is > 0 (or not finite); a stage to
+    ``target = min(1, lam + step)`` is accepted when Newton converges, no joint moves more than ``max_jump`` and it
+    does not go from a stable state to an unstable one (unless ``step <= min_step``); accepted: the step doubles (at
+    most 1), refused: it halves, and the row fails below ``min_step``.  ``stage(target) -> (x, conv, lm)``."""
+    stable = bool(lam0 > 0) if np.isfinite(lam0) else True
+    lam, step, phi, targets = 0.0, 1.0 / ramp_steps, 0.0, []
+    while lam < 1.0:
+        target = min(1.0, lam + step)
+        targets.append(target)
+        x, conv, lm = stage(target)
+        if conv and abs(x - phi) <= max_jump and (lm > 0 or not stable or step <= min_step):
+            lam, stable, phi, step = target, lm > 0, x, min(2 * step, 1.0)
+        else:
+            step /= 2
+            if step < min_step:
+                return targets, False
+    return targets, True
+
+
+@pytest.mark.parametrize("lam0, stages, ramp_steps", [
+    (0.5, {1.0: (0.1, True, -1.0)}, 1),  # a stable start refuses an unstable stage until it is small enough
+    (-0.5, {1.0: (0.1, True, -1.0)}, 1),  # an unstable start accepts it
+    (0.0, {1.0: (0.1, True, -1.0)}, 1),  # lam0 = 0 is not stable
+    (np.nan, {1.0: (0.1, True, -1.0)}, 1),  # nor undefined: taken as stable
+    (0.5, {1.0: (0.1, True, 0.0)}, 1),  # lm = 0 is not stable
+    (0.5, {1.0: (0.35, True, 1.0)}, 1),  # a jump of exactly max_jump is accepted
+    (0.5, {1.0: (0.36, True, 1.0), 0.5: (0.2, True, 1.0)}, 1),  # a larger one is not
+    (0.5, {1.0: (0.1, True, -1.0), 0.5: (0.05, True, 1.0)}, 2),  # stable, then unstable from a stable state
+    (0.5, {}, 4),  # every stage accepted: the step doubles from 1/4
+    (0.5, {1.0: (0.1, False, 1.0)}, 1),  # Newton never converges at the end: the row fails below min_step
+])
+def test_the_continuations_stages_follow_the_documented_rules(lam0, stages, ramp_steps, monkeypatch):
+    # a stand-in Newton hands back, for each stage's target, a chosen state (the joint's angle, converged, the
+    # smallest eigenvalue; by default 0.1 x target, converged and stable); the targets the continuation asks for and
+    # its verdict are the reference's
+    from types import SimpleNamespace
+
+    from vnlkit import _actuation
+
+    calls = []
+
+    def stage(target):
+        return stages.get(target, (0.1 * target, True, 1.0))
+
+    def newton(model, phi0, c, s, tol, max_iter, max_step):
+        calls.append(dict(c=float(c[0, 0]), s=float(s[0]), max_iter=max_iter, max_step=max_step,
+                          phi0=float(phi0[0, 0])))
+        if len(calls) == 1:  # the pretension state: straight, its eigenvalue lam0
+            return np.zeros((1, 1)), np.array([True]), np.array([3]), np.array([lam0])
+        x, conv, lm = stage(float(c[0, 0]))
+        return np.array([[x]]), np.array([conv]), np.array([2]), np.array([lm])
+
+    monkeypatch.setattr(_actuation, "_newton", newton)
+    model = SimpleNamespace(m=SimpleNamespace(n_joints=1))
+    min_step = 1.0 / 64
+    phi, ok, total = _actuation._continuation(model, np.zeros((1, 1)), np.ones((1, 1)), True, tol=1e-13,
+                                              max_iter=40, ramp_steps=ramp_steps, max_jump=0.35, min_step=min_step)
+    targets, want_ok = _reference_stages(lam0, stage, ramp_steps, 0.35, min_step)
+    assert [c["c"] for c in calls[1:]] == targets and [c["s"] for c in calls[1:]] == targets
+    assert bool(ok[0]) == want_ok and int(total[0]) == 3 + 2 * len(targets)
+    assert calls[0]["max_iter"] == 160 and all(c["max_iter"] == 40 for c in calls[1:])
+    assert all(c["max_step"] == 0.25 for c in calls)
+    if want_ok:
+        assert float(phi[0, 0]) == stage(1.0)[0]
+
+
+def test_the_numpy_newtons_round_off_floor_is_the_documented_sum():
+    # docs/model.md section 7 ("Solving"): the floor 8 eps sum_jk (k_j (|c_j| + sum_i (g_ji + g0_ji)) + T_j) |g'_jk|
+    # over the taut tendons, by hand from the span terms, on rows with a slack tendon (tendon 1 paid out)
+    from vnlkit import _faces
+    from vnlkit._actuation import _Model
+
+    m = _paper2_springs()
+    k = m.tendon_stiffnesses
+    phi = np.array([np.linspace(0.05, -0.1, m.n_joints), np.linspace(0.3, 0.02, m.n_joints)])
+    c = m.tendon_pretensions / k + np.array([[1e-3, -5e-3, 0.0, 2e-4], [2e-3, -5e-3, 1e-3, 3e-3]])
+    model = _Model(m, k, None)
+    _, _, _, T, taut = model.evaluate(phi, c, np.zeros(2))
+    g, g1, _ = _faces.span_terms(m, phi)
+    g0 = _faces.span_terms(m, np.zeros((1, m.n_joints)))[0]
+    e = c + (g - g0).sum(axis=-1)
+    assert (e[:, 1] < 0).all() and (e[:, [0, 2, 3]] > 0).all() and (taut == (e > 0)).all()
+    ulp = 8 * np.finfo(float).eps * np.where(e > 0, k * (np.abs(c) + (g + g0).sum(axis=-1)) + k * np.maximum(e, 0), 0)
+    want = (ulp[:, :, None] * np.abs(g1)).sum(axis=(1, 2))
+    np.testing.assert_allclose(model.floor, want, rtol=1e-14)
+
+
+def test_stability_under_a_world_fixed_moment_reads_the_symmetric_part_of_the_stiffness():
+    # a world-fixed tip moment makes the tangent stiffness dG/dphi non-symmetric (2.3e-3 of 0.064 N m/rad here):
+    # .min_eigenvalue is the smallest eigenvalue of its symmetric part (the DisplacementEquilibrium docstring),
+    # checked against central differences (h = 1e-6 rad) of the joint balance G (achieved 6.5e-13 N m/rad)
+    from vnlkit._actuation import _Model
+
+    m = _paper2_springs()
+    load = vnlkit.Loads(tip_moment=(0.004, 0.003, 0.002))
+    D = np.array([1e-3, -1e-3, 5e-4, -5e-4])
+    res = vnlkit.solve_displacements(m, D, loads=load)
+    assert int(res.status) == Status.OK
+    model = _Model(m, m.tendon_stiffnesses, load)
+    phi, c, s = res.joint_angles[None], (m.tendon_pretensions / m.tendon_stiffnesses + D)[None], np.ones(1)
+    h, E = 1e-6, np.eye(m.n_joints)
+    J = np.stack([(model.evaluate(phi + h * E[i], c, s)[1] - model.evaluate(phi - h * E[i], c, s)[1])[0] / (2 * h)
+                  for i in range(m.n_joints)], axis=1)
+    assert np.abs(J - J.T).max() > 1e-3
+    want = np.linalg.eigvalsh(0.5 * (J + J.T))[0]
+    assert float(res.min_eigenvalue) == pytest.approx(want, rel=0, abs=1e-10) and bool(res.stable)
+
+
+def test_the_friction_newtons_tolerance_has_a_round_off_floor(monkeypatch):
+    # with friction a row is converged at max|G| < max(tol, 1e-13 S d), S the larger of the frictionless start's
+    # tension sum and the pretensions' sum, d the largest tendon offset (N m): with tol = 0 the floor alone stops
+    # Newton, and the rows converge
+    from vnlkit import _friction
+
+    m = _paper2_springs()
+    D = np.array([[2e-3, -1e-3, -1e-3, -1e-3], [3e-3, 0.0, -5e-4, 0.0]])
+    start = vnlkit.solve_displacements(m, D)
+    S = np.maximum(start.tensions.sum(axis=1), m.tendon_pretensions.sum())
+    want = 1e-13 * S * np.max(m.tendon_offsets)
+    real, seen = _friction._newton, []
+
+    def newton(fun, phi0, tol, max_iter=60, **kw):
+        seen.append(np.array(tol))
+        return real(fun, phi0, tol, max_iter=max_iter, **kw)
+
+    monkeypatch.setattr(_friction, "_newton", newton)
+    res = vnlkit.solve_displacements(m, D, friction=0.3, tol=0.0)
+    assert res.status.tolist() == [0, 0] and res.converged.all() and (res.residual < want).all()
+    np.testing.assert_allclose(seen[0], want, rtol=1e-12)

@@ -506,8 +506,9 @@ def solve_displacements(manipulator, displacements, loads=None, *, stiffnesses=N
         N m: converged rows have ``max |dU/dphi| < tol`` (or below the round-off floor of the tensions, for very
         stiff tendons).
     max_iter, ramp_steps, max_jump, min_step :
-        Newton iterations per continuation step, initial steps of the ramp,
-        largest accepted change of a joint angle per step (rad), smallest step.
+        Newton iterations per continuation step (40), initial steps of the ramp (1),
+        largest accepted change of a joint angle per step (0.35 rad), smallest step (1/1024);
+        with friction they also serve the frictionless start.
     kernel : {"auto", "numpy"}
         Without loads on equal circles ``"auto"`` runs the compiled kernel (the
         potential is convex there: Newton from straight, no continuation);
