@@ -734,3 +734,49 @@ def test_the_path_solver_splits_a_step_max_split_times_by_default(monkeypatch):
     with pytest.raises(vnlkit.SolveError, match=r"^solve_path: step 1 did not converge"):
         _friction.solve_path("paper-1", T, friction=0.1, kernel="numpy")
     assert seen == [60] * (1 + 2 * 9)
+
+
+def test_a_displacement_path_that_leaves_a_joint_slack_names_the_step_joint_and_tendons():
+    # paper-4 on springs (2 N/mm, 0.5 N): tendons 5 and 7 paid out 2 mm and 1, 2, 3, 6 paid out too, so that at
+    # step 1 every tendon crossing the distal joints 5-8 (1, 3, 5, 7) is slack; the proximal joints stay held by
+    # tendons 0 and 4 (docs/model.md section 7, "Slack"). The path cannot go on: the error names the first such joint
+    m = vnlkit.load("paper-4")
+    m = m.replace(tendon_stiffnesses=np.full(8, 2e3), tendon_pretensions=np.full(8, 0.5))
+    exact = np.array([1, -1, -1, -1, 0.3, -2.0, -0.3, -2.0]) * 1e-3
+    for kernel in ("auto", "numpy"):
+        with pytest.raises(vnlkit.SolveError) as err:
+            vnlkit.solve_path(m, displacements=np.stack([np.zeros(8), exact / 2, exact]), friction=0.1,
+                              kernel=kernel)
+        assert str(err.value) == ("solve_path: at step 1 joint 5 is slack: every tendon crossing it ([1, 3, 5, 7]) "
+                                  "carries 0 N, so its angle is undefined")
+
+
+def path_restart_starts(monkeypatch, m, loads, **inputs):
+    """A loaded numpy path whose first attempt at step 1 fails (a stand-in Newton): each attempt's start angles
+    (step 0; step 1 from the last state; step 1 from the restart) and the result."""
+    real, starts = _friction._newton, []
+
+    def newton(fun, z0, tol, max_iter):
+        starts.append(z0[0, :m.n_joints].copy())
+        z, c, it, rr = real(fun, z0, tol, max_iter=max_iter)
+        return (z, np.zeros_like(c), it, rr) if len(starts) == 2 else (z, c, it, rr)
+
+    with monkeypatch.context() as mp:
+        mp.setattr(_friction, "_newton", newton)
+        res = vnlkit.solve_path(m, **inputs, friction=0.1, loads=loads, kernel="numpy")
+    assert len(starts) == 3 and res.status.tolist() == [0, 0]
+    np.testing.assert_array_equal(starts[1], res.joint_angles[0])  # the last state first
+    return starts, res
+
+
+def test_a_loaded_tension_path_restarts_from_the_loaded_frictionless_shape(monkeypatch):
+    # the path's second attempt at a step starts from the frictionless equilibrium at the step's input, under the
+    # path's loads (solve_path's docstring: "the last state, then a fresh start from the frictionless shape").
+    # A stand-in Newton fails the first attempt at step 1; the restart's start is vnlkit.solve's loaded answer.
+    m = vnlkit.load("paper-1").replace(disk_masses=[0.003] * 10)
+    load = vnlkit.Loads(gravity=(0.0, -9.81, 0.0))
+    T = np.array([[1.0, 1.0], [2.0, 1.0]])
+    starts, _ = path_restart_starts(monkeypatch, m, load, tensions=T)
+    want = vnlkit.solve(m, T[1], loads=load).joint_angles
+    np.testing.assert_allclose(starts[2], want, rtol=0, atol=1e-12)
+    assert np.abs(want - vnlkit.solve(m, T[1], loads=vnlkit.Loads()).joint_angles).max() > 1e-3

@@ -819,7 +819,7 @@ def test_a_load_no_tension_can_oppose_gets_the_documented_nearest_state():
     # one tendon (at +y) and a tip moment about -x that bends the joints the way the tendon pulls: holding them
     # straight needs a negative tension. The bounded fit of the balance is then T = 0 (scipy's trf returns
     # 1e-10 .. 1e-14 N, inside the bound: snapped to it); with min_tension = 0 no tension reduces the misfit, and
-    # the nearest state is the one at 1 N (the fallback); with min_tension = 0.1 N it is at the bound, where the
+    # the nearest state is the one at 1 N (the fallback); with min_tension = 0.123 N it is at the bound, where the
     # 2 mN m moment has no equilibrium: the error still is the InverseError, with NaN angles and the tensions.
     m = _one_tendon()
     for moment in (-0.002, -0.0002):
@@ -834,8 +834,8 @@ def test_a_load_no_tension_can_oppose_gets_the_documented_nearest_state():
             f"{abs(moment):.3g}); nearest reachable joint angles (deg): {np.round(np.degrees(near), 4).tolist()}")
     load = vnlkit.Loads(tip_moment=[-0.002, 0.0, 0.0])
     with pytest.raises(vnlkit.SolveError):
-        vnlkit.solve(m, [0.1], loads=load)
+        vnlkit.solve(m, [0.1234567], loads=load)
     with pytest.raises(vnlkit.InverseError) as err:
-        vnlkit.tensions_for_angles(m, np.zeros(3), min_tension=0.1, loads=load)
-    assert err.value.tensions.tolist() == [0.1] and np.isnan(err.value.nearest_angles).all()
-    assert str(err.value).endswith("); and no equilibrium under these loads at the nearest tensions ([0.1] N)")
+        vnlkit.tensions_for_angles(m, np.zeros(3), min_tension=0.1234567, loads=load)
+    assert err.value.tensions.tolist() == [0.1234567] and np.isnan(err.value.nearest_angles).all()
+    assert str(err.value).endswith("); and no equilibrium under these loads at the nearest tensions ([0.123457] N)")
