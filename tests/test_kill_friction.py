@@ -780,3 +780,68 @@ def test_a_loaded_tension_path_restarts_from_the_loaded_frictionless_shape(monke
     want = vnlkit.solve(m, T[1], loads=load).joint_angles
     np.testing.assert_allclose(starts[2], want, rtol=0, atol=1e-12)
     assert np.abs(want - vnlkit.solve(m, T[1], loads=vnlkit.Loads()).joint_angles).max() > 1e-3
+
+
+@pytest.mark.parametrize("cut, n_calls", [((), 1), ((0,), 1 + 4), ((0, 2), 1 + 4 + 16), ((0, 4), 1 + 4 + 16)])
+def test_the_friction_solves_continuation_takes_its_documented_sub_steps(cut, n_calls, monkeypatch):
+    # vnlkit.solve's docstring (friction): Newton with max_iter (60) iterations from the frictionless answer to
+    # tol = 1e-13 sum(T) max(offset) N m; where that fails, mu ramped in 4, then 16 equal sub-steps, each from the
+    # last, a pass counting only if every sub-step converges. A stand-in cuts chosen Newton calls to one iteration
+    # (they fail); tensions summing to 0.5 N (under 1 N: the tolerance is not floored there)
+    m = vnlkit.load("paper-1")
+    L = vnlkit.Loads(tip_force=(0.0, 0.002, 0.0))
+    T = np.array([0.3, 0.2])
+    direct = vnlkit.solve(m, T, friction=0.1, loads=L, kernel="numpy")
+    real, calls = _friction._newton, []
+
+    def newton(fun, phi0, tol, max_iter):
+        calls.append(dict(tol=np.array(tol), max_iter=max_iter, phi0=phi0.copy()))
+        return real(fun, phi0, tol, max_iter=1 if len(calls) - 1 in cut else max_iter)
+
+    monkeypatch.setattr(_friction, "_newton", newton)
+    res = vnlkit.solve(m, T, friction=0.1, loads=L, kernel="numpy")
+    assert len(calls) == n_calls and int(res.status) == 0
+    assert all(c["max_iter"] == 60 for c in calls)
+    assert all(c["tol"].tolist() == [1e-13 * 0.5 * float(np.max(m.tendon_offsets))] for c in calls)
+    base = vnlkit.solve(m, T, loads=L, kernel="numpy").joint_angles
+    for first in [i for i in (0, 1, 5) if i < n_calls]:  # every pass starts from the frictionless answer
+        np.testing.assert_array_equal(calls[first]["phi0"][0], base)
+    np.testing.assert_allclose(res.joint_angles, direct.joint_angles, rtol=0, atol=1e-12)
+
+
+def _scripted_branch_newton(G_at, tol, max_iter, x0=0.0):
+    """_friction._newton on one unknown with J = 1 and G scripted by ``G_at`` (a dict; 100 elsewhere)."""
+    def fun(rows, phi):
+        G = np.array([[G_at.get(float(p[0]), 100.0)] for p in phi])
+        return G, np.ones((len(phi), 1, 1))
+
+    phi, conv, it, res = _friction._newton(fun, np.array([[x0]]), np.array([tol]), max_iter=max_iter, max_step=10.0)
+    return float(phi[0, 0]), bool(conv[0]), int(it[0]), float(res[0])
+
+
+@pytest.mark.parametrize("case", ["13th trial", "raise 10.5x early", "raise 4x at max_iter // 2",
+                                  "raise 4x at 1 of 3", "equal residual late", "raise 5x then stuck",
+                                  "equal residual early", "only a quarter", "never", "stall", "at stall x tol",
+                                  "at tol"])
+def test_the_branch_newtons_line_search_is_its_documented_rule(case):
+    # _friction._newton's docstring: trials lam = 1, 1/4, 1/16, ... (12) until max|G| falls, or for the full step
+    # in the first max_iter // 2 iterations stays below 10x; no accepted trial: stuck; the least residual visited
+    # is returned, converged at <= tol, or <= 1000 tol when stuck or out of iterations. From x = 0 with G = 1 and
+    # J = 1 (dx = -1), G scripted at the trial points: (G_at, tol, max_iter) -> (x, converged, iterations)
+    q = 0.25
+    G_at, tol, max_iter, want = {
+        "13th trial": ({0.0: 1.0, -q ** 12: 0.5}, 1e-6, 5, (0.0, False, 1)),
+        "raise 10.5x early": ({0.0: 1.0, -1.0: 10.5, -q: 0.5}, 1e-6, 4, (-q, False, 2)),
+        "raise 4x at max_iter // 2": ({0.0: 1.0, -1.0: 0.5, -1.5: 2.0, -1.125: 0.1}, 1e-6, 2, (-1.125, False, 2)),
+        "raise 4x at 1 of 3": ({0.0: 1.0, -1.0: 0.5, -1.5: 2.0, -1.125: 0.1}, 1e-6, 3, (-1.125, False, 3)),
+        "equal residual late": ({0.0: 1.0, -1.0: 0.5, -1.5: 0.5, -2.0: 0.01}, 1e-6, 3, (-1.0, False, 2)),
+        "raise 5x then stuck": ({0.0: 1.0, -1.0: 5.0}, 1e-6, 4, (0.0, False, 2)),
+        "equal residual early": ({0.0: 1.0, -1.0: 1.0}, 1e-6, 4, (0.0, False, 2)),
+        "only a quarter": ({0.0: 1.0, -q: 0.5}, 1e-6, 4, (-q, False, 2)),
+        "never": ({0.0: 1.0}, 1e-6, 6, (0.0, False, 1)),
+        "stall": ({0.0: 1.0}, 1.0 / 1000.5, 6, (0.0, False, 1)),
+        "at stall x tol": ({0.0: 1.0}, 1e-3, 6, (0.0, True, 1)),
+        "at tol": ({0.0: 1e-3}, 1e-3, 6, (0.0, True, 0)),
+    }[case]
+    x, conv, it, res = _scripted_branch_newton(G_at, tol, max_iter)
+    assert (x, conv, it) == want and res == G_at[x]

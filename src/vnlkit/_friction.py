@@ -208,6 +208,13 @@ def _newton(fun, phi0, tol, max_iter=60, max_step=0.2, stall=1e3):
     ``G`` may have kinks (the turns' ``|.|``, the capstans' clipping): a row whose line search finds no
     decrease stops there, converged if its residual is within ``stall x tol`` (a root on a kink, where
     round-off leaves Newton hopping across it).  Returns ``phi, converged, iterations, residual``.
+
+    Each iteration: ``dx`` solves ``J dx = -G`` (least squares where ``J`` is singular), scaled so that no
+    component moves more than ``max_step``; trials ``x + lam dx`` with ``lam = 1, 1/4, 1/16, ...`` (12 of
+    them) until ``max |G|`` falls -- or, for the full step in the first ``max_iter // 2`` iterations, stays
+    below 10 times its value (crossing a kink); a row with no accepted trial is stuck.  The state of least
+    residual visited is returned, converged if that residual is ``<= tol``, or ``<= stall x tol`` for a stuck
+    row or one out of iterations.
     """
     phi = phi0.copy()
     B = phi.shape[0]

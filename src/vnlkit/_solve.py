@@ -47,7 +47,12 @@ def solve(manipulator, tensions, *, loads=None, method: str = "auto", kernel: st
         length change (monotone loading from straight).  ``.span_tensions``
         gives the tensions along every tendon (docs/model.md, section 8).
     **options
-        Options of the loaded solver (``tol``, ``max_iter``, ``ramp_steps``).
+        Options of the loaded solver (``tol``, ``max_iter``, ``ramp_steps``).  With
+        friction: ``tol`` N m (default ``1e-13`` times the tensions' sum times the
+        largest tendon offset) and ``max_iter`` (60) Newton iterations for the
+        direct step from the frictionless answer and for each sub-step of the
+        continuation in ``mu`` (4, then 16 equal sub-steps, each from the last,
+        where the direct step fails).
 
     Returns
     -------
