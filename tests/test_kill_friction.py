@@ -845,3 +845,79 @@ def test_the_branch_newtons_line_search_is_its_documented_rule(case):
     }[case]
     x, conv, it, res = _scripted_branch_newton(G_at, tol, max_iter)
     assert (x, conv, it) == want and res == G_at[x]
+
+
+def _failing_path_attempts(monkeypatch):
+    """Stand-ins for the compiled path step and the numpy Newton that record every attempt (compiled?, start
+    angles, tolerance) and fail all but the first one (step 0)."""
+    from vnlkit import _kernels_friction
+
+    real_step, real_newton, seen = _kernels_friction.path_step, _friction._newton, []
+
+    def path_step(m, x0, *a, **k):
+        seen.append(dict(compiled=True, start=np.array(x0), tol=a[5]))
+        out = real_step(m, x0, *a, **k)
+        return out if len(seen) == 1 else (out[0], False) + tuple(out[2:])
+
+    def newton(fun, z0, tol, max_iter):
+        seen.append(dict(compiled=False, start=z0[0].copy(), tol=float(np.asarray(tol)[0])))
+        z, c, it, rr = real_newton(fun, z0, tol, max_iter=max_iter)
+        return (z, c, it, rr) if len(seen) == 1 else (z, np.zeros_like(c), it, rr)
+
+    monkeypatch.setattr(_kernels_friction, "path_step", path_step)
+    monkeypatch.setattr(_friction, "_newton", newton)
+    return seen
+
+
+def test_a_path_step_tries_the_compiled_and_the_numpy_solver_from_both_starts_in_order(monkeypatch):
+    # solve_path (vnlkit.solve_path's docstring and the loop's comment): each attempt at a step goes from the last
+    # state, then from the frictionless shape at the step's input; compiled first (no loads, equal circles), then
+    # the numpy reference; every failure splits the step, at most max_split = 8 times. A given tol (N m) reaches
+    # each solver as tol / scale, scale = the actuator tensions' sum x the largest tendon offset.
+    m = vnlkit.load("paper-1")
+    T = np.array([[1.5, 1.0], [2.0, 1.0]])
+    last = vnlkit.solve_path(m, T[:1], friction=0.1, tol=1e-9).joint_angles[0]
+    fresh = vnlkit.solve(m, T[1]).joint_angles
+    seen = _failing_path_attempts(monkeypatch)
+    with pytest.raises(vnlkit.SolveError, match=r"^solve_path: step 1 did not converge"):
+        vnlkit.solve_path(m, T, friction=0.1, tol=1e-9)
+    assert [s["compiled"] for s in seen] == [True] + [True, True, False, False] * 9
+    n = m.n_joints
+    for s, want in zip(seen[1:5], (last, fresh, last, fresh)):
+        np.testing.assert_allclose(s["start"][:n], want, rtol=0, atol=1e-12)
+        assert s["tol"] == pytest.approx(1e-9 / (3.0 * float(np.max(m.tendon_offsets))), rel=1e-15)
+    assert np.abs(last - fresh).max() > 1e-3
+
+
+def test_a_displacement_paths_tolerance_scale_and_slack_check_of_accepted_states_only(monkeypatch):
+    # a failed attempt's state is not the step's answer: the slack check reads only accepted ones. paper-4 paid
+    # out to a state whose distal joints are slack (the test above): with every attempt failing, the path splits
+    # until it gives up ("did not converge"), not "joint 5 is slack"
+    m = vnlkit.load("paper-4")
+    m = m.replace(tendon_stiffnesses=np.full(8, 2e3), tendon_pretensions=np.full(8, 0.5))
+    exact = np.array([1, -1, -1, -1, 0.3, -2.0, -0.3, -2.0]) * 1e-3
+    # the scale of an elastic step: max(the actuator tensions' sum at the start state, the pretensions' sum) x the
+    # largest offset; step 0 (no displacement) is straight, so the first attempt at step 1 starts there. Tendon 0
+    # pulled 1 mm (3.6 N in all: below the pretensions' 4 N) or 3 mm (7.6 N: above)
+    for pull in (0.0, 2e-3):
+        target = exact + np.eye(8)[0] * pull
+        with monkeypatch.context() as mp:
+            seen = _failing_path_attempts(mp)
+            with pytest.raises(vnlkit.SolveError, match=r"^solve_path: step 1 did not converge"):
+                vnlkit.solve_path(m, displacements=np.stack([np.zeros(8), target]), friction=0.1, kernel="numpy",
+                                  tol=1e-9)
+        np.testing.assert_array_equal(seen[1]["start"][:m.n_joints], np.zeros(m.n_joints))
+        T_act = vnlkit.elastic_tensions(m, target, np.zeros(m.n_joints)).sum()
+        assert (T_act > 4.0) == (pull > 0)
+        scale = max(T_act, m.tendon_pretensions.sum()) * float(np.max(m.tendon_offsets))
+        assert seen[1]["tol"] == pytest.approx(1e-9 / scale, rel=1e-14)
+    # tensions of a few tenths of a newton: no floor of 1 N (the scale's floor is 1e-12 N, for all-slack inputs)
+    light = m.replace(tendon_pretensions=np.full(8, 0.05))
+    target = np.array([1e-4, 0.0, 5e-5, 0.0, 0.0, 0.0, 0.0, 0.0])
+    seen = _failing_path_attempts(monkeypatch)
+    with pytest.raises(vnlkit.SolveError, match=r"^solve_path: step 1 did not converge"):
+        vnlkit.solve_path(light, displacements=np.stack([np.zeros(8), target]), friction=0.1, kernel="numpy",
+                          tol=1e-9)
+    T_act = vnlkit.elastic_tensions(light, target, np.zeros(m.n_joints)).sum()
+    assert T_act < 1.0
+    assert seen[1]["tol"] == pytest.approx(1e-9 / (T_act * float(np.max(m.tendon_offsets))), rel=1e-14)
