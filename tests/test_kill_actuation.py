@@ -1172,15 +1172,7 @@ def test_the_friction_newtons_tolerance_has_a_round_off_floor(monkeypatch):
 
 
 def test_a_loaded_displacement_path_restarts_from_the_loaded_frictionless_shape(monkeypatch):
-    # as test_kill_friction's tension path, on springs: the restart is the frictionless displacement equilibrium
-    # under the path's loads
-    from test_kill_friction import path_restart_starts
+    # vnlkit.solve_path's restart on springs (this module's closure): as test_kill_friction's check
+    from test_kill_friction import check_loaded_path_restart
 
-    m = vnlkit.load("paper-1").replace(disk_masses=[0.003] * 10, tendon_stiffnesses=[2e3] * 2,
-                                       tendon_pretensions=[1.0] * 2)
-    load = vnlkit.Loads(gravity=(0.0, -9.81, 0.0))
-    D = np.array([[0.0, 0.0], [1e-3, 0.0]])
-    starts, _ = path_restart_starts(monkeypatch, m, load, displacements=D)
-    want = vnlkit.solve_displacements(m, D[1], loads=load).joint_angles
-    np.testing.assert_allclose(starts[2], want, rtol=0, atol=1e-12)
-    assert np.abs(want - vnlkit.solve_displacements(m, D[1]).joint_angles).max() > 1e-3
+    check_loaded_path_restart(monkeypatch, "displacements")

@@ -769,17 +769,32 @@ def path_restart_starts(monkeypatch, m, loads, **inputs):
     return starts, res
 
 
-def test_a_loaded_tension_path_restarts_from_the_loaded_frictionless_shape(monkeypatch):
+def check_loaded_path_restart(monkeypatch, kind):
+    """The restart's start of a loaded path (tensions, or displacements on springs) is the frictionless
+    equilibrium at the step's input under the path's loads: vnlkit.solve's, or vnlkit.solve_displacements'."""
+    m = vnlkit.load("paper-1").replace(disk_masses=[0.003] * 10, tendon_stiffnesses=[2e3] * 2,
+                                       tendon_pretensions=[1.0] * 2)
+    load = vnlkit.Loads(gravity=(0.0, -9.81, 0.0))
+    if kind == "tensions":
+        T = np.array([[1.0, 1.0], [2.0, 1.0]])
+        starts, _ = path_restart_starts(monkeypatch, m, load, tensions=T)
+        want = vnlkit.solve(m, T[1], loads=load).joint_angles
+        unloaded = vnlkit.solve(m, T[1], loads=vnlkit.Loads()).joint_angles
+    else:
+        D = np.array([[0.0, 0.0], [1e-3, 0.0]])
+        starts, _ = path_restart_starts(monkeypatch, m, load, displacements=D)
+        want = vnlkit.solve_displacements(m, D[1], loads=load).joint_angles
+        unloaded = vnlkit.solve_displacements(m, D[1]).joint_angles
+    np.testing.assert_allclose(starts[2], want, rtol=0, atol=1e-12)
+    assert np.abs(want - unloaded).max() > 1e-3
+
+
+@pytest.mark.parametrize("kind", ["tensions", "displacements"])
+def test_a_loaded_path_restarts_from_the_loaded_frictionless_shape(kind, monkeypatch):
     # the path's second attempt at a step starts from the frictionless equilibrium at the step's input, under the
     # path's loads (solve_path's docstring: "the last state, then a fresh start from the frictionless shape").
-    # A stand-in Newton fails the first attempt at step 1; the restart's start is vnlkit.solve's loaded answer.
-    m = vnlkit.load("paper-1").replace(disk_masses=[0.003] * 10)
-    load = vnlkit.Loads(gravity=(0.0, -9.81, 0.0))
-    T = np.array([[1.0, 1.0], [2.0, 1.0]])
-    starts, _ = path_restart_starts(monkeypatch, m, load, tensions=T)
-    want = vnlkit.solve(m, T[1], loads=load).joint_angles
-    np.testing.assert_allclose(starts[2], want, rtol=0, atol=1e-12)
-    assert np.abs(want - vnlkit.solve(m, T[1], loads=vnlkit.Loads()).joint_angles).max() > 1e-3
+    # A stand-in Newton fails the first attempt at step 1
+    check_loaded_path_restart(monkeypatch, kind)
 
 
 @pytest.mark.parametrize("cut, n_calls", [((), 1), ((0,), 1 + 4), ((0, 2), 1 + 4 + 16), ((0, 4), 1 + 4 + 16)])
@@ -921,3 +936,54 @@ def test_a_displacement_paths_tolerance_scale_and_slack_check_of_accepted_states
     T_act = vnlkit.elastic_tensions(light, target, np.zeros(m.n_joints)).sum()
     assert T_act < 1.0
     assert seen[1]["tol"] == pytest.approx(1e-9 / (T_act * float(np.max(m.tendon_offsets))), rel=1e-14)
+    # no pretension and nothing pulled: every tension is 0 (the scale's 1e-12 N floor keeps tol / scale finite);
+    # the straight step 0 is solved and found slack
+    monkeypatch.undo()
+    loose = m.replace(tendon_pretensions=np.zeros(8))
+    with pytest.raises(vnlkit.SolveError, match=r"^solve_path: at step 0 joint 1 is slack"):
+        vnlkit.solve_path(loose, displacements=np.zeros((2, 8)), friction=0.1, kernel="numpy", tol=1e-9)
+
+
+def test_the_friction_solves_frictionless_start_takes_the_kernel_loads_and_options_given(monkeypatch):
+    # vnlkit.solve with friction starts from the frictionless equilibrium solved as asked: the same kernel, the
+    # loaded solver's options (ramp_steps here), the loads given -- none when a zero Loads() overrides the file's
+    from vnlkit._loads import is_zero
+
+    real, seen = _friction.solve_frictionless, []
+
+    def recorder(m, T, **kw):
+        seen.append(kw)
+        return real(m, T, **kw)
+
+    monkeypatch.setattr(_friction, "solve_frictionless", recorder)
+    m = vnlkit.load("paper-1").replace(disk_masses=[0.003] * 10)
+    load = vnlkit.Loads(gravity=(0.0, -9.81, 0.0))
+    vnlkit.solve(m, [2.0, 1.0], friction=0.1, loads=load, kernel="numpy", ramp_steps=3)
+    assert seen[0]["kernel"] == "numpy" and seen[0]["ramp_steps"] == 3 and seen[0]["loads"] is load
+    seen.clear()
+    vnlkit.solve(m.replace(loads=load), [2.0, 1.0], friction=0.1, loads=vnlkit.Loads(), kernel="numpy")
+    assert is_zero(seen[0]["loads"]) and seen[0]["kernel"] == "numpy"
+
+
+def test_an_elastic_path_steps_jacobian_is_the_derivative_with_a_slack_tendon():
+    # the path step's system on springs (docs/model.md section 8, "Displacement paths"): actuator tensions
+    # max(0, k (c + dl(phi))), so a slack tendon adds nothing to the Jacobian; against central differences where no
+    # capstan is at a switch and no tendon at the verge of slack (tendon 1 paid out 5 mm: slack)
+    m = vnlkit.load("paper-2")
+    k = np.array([2e3, 1.5e3, 2.5e3, 1e3])
+    mu = np.array([0.1, 0.2, 0.15, 0.05])
+    step = _friction._PathStep(m, mu, None, 1e-6, k)
+    rng = np.random.default_rng(3)
+    phi = rng.uniform(-0.3, 0.3, m.n_joints)
+    ell_p = rng.uniform(-0.01, 0.01, (4, m.n_joints)) * m.crossing
+    g, _, _ = vnlkit.span_terms(m, phi + 1e-4)
+    D_p = _friction._distal(m, g)
+    z = np.concatenate([phi, (ell_p + rng.uniform(-1e-3, 1e-3, ell_p.shape) * m.crossing).ravel()])
+    c = 1.0 / k + np.array([1e-3, -5e-3, 2e-3, 4e-3])
+    T_act = step.actuator(c, vnlkit.span_terms(m, phi)[0])[0]
+    assert T_act[1] == 0 and (T_act[[0, 2, 3]] > 0.5).all(), T_act
+    R, J = step.system(z, c, ell_p, D_p, 1.0)
+    h = 1e-8
+    fd = np.stack([(step.system(z + h * e, c, ell_p, D_p, 1.0)[0] - step.system(z - h * e, c, ell_p, D_p, 1.0)[0])
+                   / (2 * h) for e in np.eye(z.size)], axis=-1)
+    np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-7)
