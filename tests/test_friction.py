@@ -555,19 +555,29 @@ def test_path_system_jacobian_is_the_derivative_away_from_kinks():
     """The semismooth Newton system of a path step: its Jacobian against central differences where no capstan
     is at a switch."""
     m = vnlkit.load("paper-2")
-    mu = np.array([0.1, 0.2, 0.15, 0.05])
-    step = _friction._PathStep(m, mu, None, 1e-6)
-    rng = np.random.default_rng(3)
+    step = _friction._PathStep(m, np.array([0.1, 0.2, 0.15, 0.05]), None, 1e-6)
+    phi, z, ell_p, D_p = path_step_point(m)
+    assert_path_system_jacobian(step, z, np.array([2.0, 1.0, 1.5, 1.0]), ell_p, D_p)
+
+
+def path_step_point(m, seed=3):
+    """A path step's unknowns away from every capstan switch: ``phi``, ``z = (phi, log ratios)`` and the
+    previous step's log ratios and distal lengths."""
+    rng = np.random.default_rng(seed)
     phi = rng.uniform(-0.3, 0.3, m.n_joints)
-    ell_p = rng.uniform(-0.01, 0.01, (4, m.n_joints)) * m.crossing
+    ell_p = rng.uniform(-0.01, 0.01, (m.n_tendons, m.n_joints)) * m.crossing
     g, _, _ = vnlkit.span_terms(m, phi + 1e-4)
     D_p = _friction._distal(m, g)
     z = np.concatenate([phi, (ell_p + rng.uniform(-1e-3, 1e-3, ell_p.shape) * m.crossing).ravel()])
-    T = np.array([2.0, 1.0, 1.5, 1.0])
-    R, J = step.system(z, T, ell_p, D_p, 1.0)
+    return phi, z, ell_p, D_p
+
+
+def assert_path_system_jacobian(step, z, inputs, ell_p, D_p):
+    """The path step's Jacobian against central differences (h = 1e-8) of its residual."""
+    R, J = step.system(z, inputs, ell_p, D_p, 1.0)
     h = 1e-8
-    fd = np.stack([(step.system(z + h * e, T, ell_p, D_p, 1.0)[0] - step.system(z - h * e, T, ell_p, D_p, 1.0)[0])
-                   / (2 * h) for e in np.eye(z.size)], axis=-1)
+    fd = np.stack([(step.system(z + h * e, inputs, ell_p, D_p, 1.0)[0]
+                    - step.system(z - h * e, inputs, ell_p, D_p, 1.0)[0]) / (2 * h) for e in np.eye(z.size)], axis=-1)
     np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-7)
 
 

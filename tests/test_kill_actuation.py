@@ -639,15 +639,11 @@ def test_the_tendon_springs_are_checked_by_name_and_index():
     np.testing.assert_array_equal(soft.stiffnesses, [0.5] * 4)
 
 
-def test_rows_the_compiled_kernel_gives_up_on_are_solved_by_the_reference(monkeypatch):
-    # the compiled displacement kernel hands a row it flags NOT_CONVERGED to the numpy reference (kernel='numpy').
-    # Run with 2 Newton iterations instead of 100, the kernel gives up on the two bent rows (they take 4) and finishes
-    # the straight row (0), the small mixed row (2 iterations), the non-finite and the all-slack rows; the mixed
-    # batch must be the reference solve field for field, and a single row it gives up on as well
+def _kernel_with_two_iterations(monkeypatch):
+    """The compiled displacement kernel cut to 2 Newton iterations (it gives up on rows that need more): the list of
+    the status codes of each call."""
     from vnlkit import _kernels_friction
 
-    m = _paper2_springs()
-    D = np.concatenate([_D_BATCH, [[[0.0] * 4, [3e-4, 1e-4, 0.0, -2e-4]]]])  # (3, 2, 4)
     real = _kernels_friction.displacement_batch
     seen = []
 
@@ -657,6 +653,17 @@ def test_rows_the_compiled_kernel_gives_up_on_are_solved_by_the_reference(monkey
         return out
 
     monkeypatch.setattr(_kernels_friction, "displacement_batch", two_iterations)
+    return seen
+
+
+def test_rows_the_compiled_kernel_gives_up_on_are_solved_by_the_reference(monkeypatch):
+    # the compiled displacement kernel hands a row it flags NOT_CONVERGED to the numpy reference (kernel='numpy').
+    # Run with 2 Newton iterations instead of 100, the kernel gives up on the two bent rows (they take 4) and finishes
+    # the straight row (0), the small mixed row (2 iterations), the non-finite and the all-slack rows; the mixed
+    # batch must be the reference solve field for field, and a single row it gives up on as well
+    m = _paper2_springs()
+    D = np.concatenate([_D_BATCH, [[[0.0] * 4, [3e-4, 1e-4, 0.0, -2e-4]]]])  # (3, 2, 4)
+    seen = _kernel_with_two_iterations(monkeypatch)
     res = vnlkit.solve_displacements(m, D)
     assert seen == [[6, 1, 6, 3, 0, 0]]  # the kernel's own codes (6 not converged): rows 0 and 2 handed over
     ref = vnlkit.solve_displacements(m, D, kernel="numpy")
@@ -912,21 +919,11 @@ def test_solve_path_passes_its_documented_defaults_to_the_path_solver(monkeypatc
 def test_rows_handed_to_the_reference_keep_the_given_stiffnesses_and_pretensions(monkeypatch):
     # as above, with stiffnesses= and pretensions= that are not the manipulator's: the rows the kernel gives up on
     # are solved by the reference with the same springs (the reference solve of the whole batch with them)
-    from vnlkit import _kernels_friction
-
     m = _paper2_springs()
     k = np.array([3e3, 1.5e3, 2.5e3, 1e3])
     T0 = np.array([0.7, 1.2, 0.4, 0.9])
     assert not (np.allclose(k, m.tendon_stiffnesses) or np.allclose(T0, m.tendon_pretensions))
-    real = _kernels_friction.displacement_batch
-    seen = []
-
-    def two_iterations(mk, c2, kk, tol=1e-13, max_iter=100):
-        out = real(mk, c2, kk, tol, 2)
-        seen.append(out[3].tolist())
-        return out
-
-    monkeypatch.setattr(_kernels_friction, "displacement_batch", two_iterations)
+    seen = _kernel_with_two_iterations(monkeypatch)
     D = _D_BATCH[~np.isnan(_D_BATCH).any(axis=-1)]
     res = vnlkit.solve_displacements(m, D, stiffnesses=k, pretensions=T0)
     assert 6 in seen[0]  # some rows handed over

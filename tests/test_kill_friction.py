@@ -969,21 +969,13 @@ def test_an_elastic_path_steps_jacobian_is_the_derivative_with_a_slack_tendon():
     # the path step's system on springs (docs/model.md section 8, "Displacement paths"): actuator tensions
     # max(0, k (c + dl(phi))), so a slack tendon adds nothing to the Jacobian; against central differences where no
     # capstan is at a switch and no tendon at the verge of slack (tendon 1 paid out 5 mm: slack)
+    from test_friction import assert_path_system_jacobian, path_step_point
+
     m = vnlkit.load("paper-2")
     k = np.array([2e3, 1.5e3, 2.5e3, 1e3])
-    mu = np.array([0.1, 0.2, 0.15, 0.05])
-    step = _friction._PathStep(m, mu, None, 1e-6, k)
-    rng = np.random.default_rng(3)
-    phi = rng.uniform(-0.3, 0.3, m.n_joints)
-    ell_p = rng.uniform(-0.01, 0.01, (4, m.n_joints)) * m.crossing
-    g, _, _ = vnlkit.span_terms(m, phi + 1e-4)
-    D_p = _friction._distal(m, g)
-    z = np.concatenate([phi, (ell_p + rng.uniform(-1e-3, 1e-3, ell_p.shape) * m.crossing).ravel()])
+    step = _friction._PathStep(m, np.array([0.1, 0.2, 0.15, 0.05]), None, 1e-6, k)
+    phi, z, ell_p, D_p = path_step_point(m)
     c = 1.0 / k + np.array([1e-3, -5e-3, 2e-3, 4e-3])
     T_act = step.actuator(c, vnlkit.span_terms(m, phi)[0])[0]
     assert T_act[1] == 0 and (T_act[[0, 2, 3]] > 0.5).all(), T_act
-    R, J = step.system(z, c, ell_p, D_p, 1.0)
-    h = 1e-8
-    fd = np.stack([(step.system(z + h * e, c, ell_p, D_p, 1.0)[0] - step.system(z - h * e, c, ell_p, D_p, 1.0)[0])
-                   / (2 * h) for e in np.eye(z.size)], axis=-1)
-    np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-7)
+    assert_path_system_jacobian(step, z, c, ell_p, D_p)
