@@ -979,3 +979,24 @@ def test_an_elastic_path_steps_jacobian_is_the_derivative_with_a_slack_tendon():
     T_act = step.actuator(c, vnlkit.span_terms(m, phi)[0])[0]
     assert T_act[1] == 0 and (T_act[[0, 2, 3]] > 0.5).all(), T_act
     assert_path_system_jacobian(step, z, c, ell_p, D_p)
+
+
+def test_a_displacement_path_needs_one_taut_tendon_a_joint_and_names_the_first_slack_ones_tendons():
+    # a joint is slack when no taut tendon crosses it (docs/model.md section 7): one taut tendon is enough. paper-1
+    # on springs under gravity along -y, tendon 1 paid out 20 mm: slack (0 N), tendon 0 alone holds every joint
+    # against gravity; the path goes on (status 0). Then a manipulator whose first segment has one joint (tendons
+    # 0, 2 end on disk 1; 1, 3 cross all three joints), every tendon paid out 5 mm: joint 1 is named with the
+    # tendons crossing it, not those of the next slack joint
+    m = vnlkit.load("paper-1").replace(disk_masses=[0.003] * 10, tendon_stiffnesses=[2e3] * 2,
+                                       tendon_pretensions=[1.0] * 2)
+    res = vnlkit.solve_path(m, displacements=[[0.0, 0.0], [1e-3, -2e-2]], friction=0.1,
+                            loads=vnlkit.Loads(gravity=(0.0, -9.81, 0.0)))
+    assert res.status.tolist() == [0, 0] and res.tensions[1, 1] == 0.0 and res.tensions[1, 0] > 0.5
+    short = vnlkit.Manipulator.from_segments([
+        dict(joints=1, tendon_sets=[dict(count=2, first_angle=np.pi / 2, stiffness=2e3, pretension=1.0)]),
+        dict(joints=2, tendon_sets=[dict(count=2, first_angle=np.pi / 2 + 0.3, stiffness=2e3, pretension=1.0)])])
+    assert short.crossing[:, 0].all() and short.crossing[:, 1].tolist() == [False, True, False, True]
+    with pytest.raises(vnlkit.SolveError) as err:
+        vnlkit.solve_path(short, displacements=np.stack([np.zeros(4), np.full(4, -5e-3)]), friction=0.1)
+    assert str(err.value) == ("solve_path: at step 1 joint 1 is slack: every tendon crossing it ([0, 1, 2, 3]) "
+                              "carries 0 N, so its angle is undefined")
