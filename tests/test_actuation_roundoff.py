@@ -126,3 +126,17 @@ def test_a_round_off_valley_under_a_load_leaves_every_joint_undefined(kernel):
     one = vnlkit.solve_displacements(m, faint, loads=load, kernel=kernel)
     assert int(one.status) == Status.SLACK_JOINT and one.errors() == [((), msg)]
     assert np.isnan(one.joint_angles).all() and np.isnan(one.tensions).all() and np.isnan(one.contact_forces).all()
+
+
+@pytest.mark.parametrize("kernel", ["auto", "numpy"])
+def test_one_tendon_pulls_itself_slack_and_a_round_off_remainder_is_slack_too(kernel):
+    # a single tendon (2 N/mm, 0.5 N pretension) and no load: it bends the joints until it has shortened by
+    # T0 / k = 0.25 mm, where it is slack -- a flat valley, every joint undefined. The numpy Newton ends there with
+    # ~3e-15 N of round-off (a one-element tension array), the compiled kernel at 0 N: both are SLACK_JOINT
+    m = vnlkit.Manipulator.from_segments([dict(joints=3, tendon_sets=[
+        dict(count=1, first_angle=np.pi / 2, stiffness=2e3, pretension=0.5)])])
+    res = vnlkit.solve_displacements(m, [0.0], kernel=kernel)
+    assert int(res.status) == Status.SLACK_JOINT and res.tensions.tolist() == [0.0] and res.slack.tolist() == [True]
+    assert np.isnan(res.joint_angles).all()
+    assert res.errors() == [((), "joint 1 is slack: every tendon crossing it ([0]) went slack (tendons [0] carry 0 N), "
+                                 "so its angle is undefined (NaN)")]
