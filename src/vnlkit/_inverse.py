@@ -158,7 +158,7 @@ def tensions_for_angles(manipulator, joint_angles, min_tension: float = 0.1, sti
             best = optimize.lsq_linear(A_s, rhs_s, bounds=(lo, np.inf), lsmr_tol="auto")
             resid = float(np.abs(A_s @ best.x - rhs_s).max() * scale)
         Tn = np.maximum(fit.x, lo)
-        Tn = np.where(Tn <= lo + 1e-9 * max(1.0, Tn.max()), lo, Tn)  # at the bound exactly (trf stays inside it)
+        Tn = np.where(_at_bound(Tn, lo), lo, Tn)  # exactly (trf stays inside the bound)
         if not np.any(Tn > 0):  # every tension makes the misfit worse (a load the tendons push the wrong way)
             Tn = lo + 1.0
         try:
@@ -212,6 +212,11 @@ def _least_norm(A, b, lo, tol):
     return None
 
 
+def _at_bound(x, lo):
+    """Which of the tensions ``x >= lo`` lie at their bound: within ``1e-9 max(1, max x)`` N of it."""
+    return x <= lo + 1e-9 * max(1.0, float(x.max()))
+
+
 def _least_norm_on(A, b, lo):
     """The least-norm ``x >= lo`` with ``A x = b`` for independent rows ``A`` (SLSQP, then the exact free part)."""
     from scipy import optimize
@@ -223,7 +228,7 @@ def _least_norm_on(A, b, lo):
                             constraints=[{"type": "eq", "fun": lambda x: A @ x - b, "jac": lambda x: A}],
                             options={"ftol": 1e-15, "maxiter": 500})
     x = np.maximum(res.x, lo)
-    active = x <= lo + 1e-9 * max(1.0, np.abs(x).max())
+    active = _at_bound(x, lo)
     if rank:  # (every tension active: y is exactly the bounds, where SLSQP's answer is within the band of them)
         y = np.where(active, lo, 0.0)
         y[~active] = np.linalg.lstsq(A[:, ~active], b - A @ y, rcond=None)[0]
