@@ -905,15 +905,15 @@ def test_solve_path_passes_its_documented_defaults_to_the_path_solver(monkeypatc
     # docstring), for tensions and for displacements: a stand-in Newton fails every attempt after step 0, so step 1
     # is attempted 9 times from the last state and from the restart (the frictionless tension or displacement
     # equilibrium) before it raises
-    from test_kill_friction import newton_failing_after_the_first_call
+    from test_kill_friction import record_path_attempts
 
     m = vnlkit.load("paper-1").replace(tendon_stiffnesses=[2e3] * 2, tendon_pretensions=[1.0] * 2)
     for inputs in (dict(tensions=[[1.0, 1.0], [2.0, 1.0]]), dict(displacements=[[0.0, 0.0], [1e-3, 0.0]])):
         with monkeypatch.context() as mp:
-            seen = newton_failing_after_the_first_call(mp)
+            seen = record_path_attempts(mp)
             with pytest.raises(vnlkit.SolveError, match=r"^solve_path: step 1 did not converge"):
                 vnlkit.solve_path(m, **inputs, friction=0.1, kernel="numpy")
-        assert seen == [60] * (1 + 2 * 9), inputs
+        assert [a["max_iter"] for a in seen] == [60] * (1 + 2 * 9), inputs
 
 
 def test_rows_handed_to_the_reference_keep_the_given_stiffnesses_and_pretensions(monkeypatch):

@@ -708,18 +708,25 @@ def test_sliding_directions_are_checked_and_broadcast_over_the_batch():
                 vnlkit.solve(m, T2, friction=0.1, sliding=s, kernel=kernel)
 
 
-def newton_failing_after_the_first_call(monkeypatch):
-    """A stand-in for the path's numpy Newton: the first call (step 0) is the real one, every later one fails.
+def record_path_attempts(monkeypatch, fails=lambda i: i > 0):
+    """Stand-ins for the path's compiled step and numpy Newton: each runs the real one and records the attempt
+    (``compiled``, its ``start``, ``tol`` and ``max_iter``); attempt i (counted from 0 over both) is reported as
+    failed where ``fails(i)`` -- by default every one after the first (step 0). Returns the records."""
+    from vnlkit import _kernels_friction
 
-    Returns the list of the ``max_iter`` each call was given."""
-    real = _friction._newton
-    seen = []
+    real_step, real_newton, seen = _kernels_friction.path_step, _friction._newton, []
+
+    def path_step(m, x0, *a, **k):
+        seen.append(dict(compiled=True, start=np.array(x0), tol=a[5], max_iter=a[6]))
+        out = real_step(m, x0, *a, **k)
+        return (out[0], False) + tuple(out[2:]) if fails(len(seen) - 1) else out
 
     def newton(fun, z0, tol, max_iter):
-        seen.append(max_iter)
-        z, c, it, rr = real(fun, z0, tol, max_iter=max_iter)
-        return (z, c, it, rr) if len(seen) == 1 else (z, np.zeros_like(c), it, rr)
+        seen.append(dict(compiled=False, start=z0[0].copy(), tol=float(np.asarray(tol)[0]), max_iter=max_iter))
+        z, c, it, rr = real_newton(fun, z0, tol, max_iter=max_iter)
+        return (z, np.zeros_like(c), it, rr) if fails(len(seen) - 1) else (z, c, it, rr)
 
+    monkeypatch.setattr(_kernels_friction, "path_step", path_step)
     monkeypatch.setattr(_friction, "_newton", newton)
     return seen
 
@@ -729,11 +736,11 @@ def test_the_path_solver_splits_a_step_max_split_times_by_default(monkeypatch):
     # iterations, and a step is split at most 8 times. With every attempt after step 0 failing (a stand-in Newton),
     # step 1 fails 9 times, each time from the last state and from the frictionless restart (18 attempts), and
     # raises. Step 0 (equal tensions) is the straight start, taken by the first attempt.
-    seen = newton_failing_after_the_first_call(monkeypatch)
+    seen = record_path_attempts(monkeypatch)
     T = np.array([[1.0, 1.0], [2.0, 1.0]])
     with pytest.raises(vnlkit.SolveError, match=r"^solve_path: step 1 did not converge"):
         _friction.solve_path("paper-1", T, friction=0.1, kernel="numpy")
-    assert seen == [60] * (1 + 2 * 9)
+    assert [a["max_iter"] for a in seen] == [60] * (1 + 2 * 9)
 
 
 def test_a_displacement_path_that_leaves_a_joint_slack_names_the_step_joint_and_tendons():
@@ -754,16 +761,10 @@ def test_a_displacement_path_that_leaves_a_joint_slack_names_the_step_joint_and_
 def path_restart_starts(monkeypatch, m, loads, **inputs):
     """A loaded numpy path whose first attempt at step 1 fails (a stand-in Newton): each attempt's start angles
     (step 0; step 1 from the last state; step 1 from the restart) and the result."""
-    real, starts = _friction._newton, []
-
-    def newton(fun, z0, tol, max_iter):
-        starts.append(z0[0, :m.n_joints].copy())
-        z, c, it, rr = real(fun, z0, tol, max_iter=max_iter)
-        return (z, np.zeros_like(c), it, rr) if len(starts) == 2 else (z, c, it, rr)
-
     with monkeypatch.context() as mp:
-        mp.setattr(_friction, "_newton", newton)
+        seen = record_path_attempts(mp, fails=lambda i: i == 1)
         res = vnlkit.solve_path(m, **inputs, friction=0.1, loads=loads, kernel="numpy")
+    starts = [a["start"][:m.n_joints] for a in seen]
     assert len(starts) == 3 and res.status.tolist() == [0, 0]
     np.testing.assert_array_equal(starts[1], res.joint_angles[0])  # the last state first
     return starts, res
@@ -862,28 +863,6 @@ def test_the_branch_newtons_line_search_is_its_documented_rule(case):
     assert (x, conv, it) == want and res == G_at[x]
 
 
-def _failing_path_attempts(monkeypatch):
-    """Stand-ins for the compiled path step and the numpy Newton that record every attempt (compiled?, start
-    angles, tolerance) and fail all but the first one (step 0)."""
-    from vnlkit import _kernels_friction
-
-    real_step, real_newton, seen = _kernels_friction.path_step, _friction._newton, []
-
-    def path_step(m, x0, *a, **k):
-        seen.append(dict(compiled=True, start=np.array(x0), tol=a[5]))
-        out = real_step(m, x0, *a, **k)
-        return out if len(seen) == 1 else (out[0], False) + tuple(out[2:])
-
-    def newton(fun, z0, tol, max_iter):
-        seen.append(dict(compiled=False, start=z0[0].copy(), tol=float(np.asarray(tol)[0])))
-        z, c, it, rr = real_newton(fun, z0, tol, max_iter=max_iter)
-        return (z, c, it, rr) if len(seen) == 1 else (z, np.zeros_like(c), it, rr)
-
-    monkeypatch.setattr(_kernels_friction, "path_step", path_step)
-    monkeypatch.setattr(_friction, "_newton", newton)
-    return seen
-
-
 def test_a_path_step_tries_the_compiled_and_the_numpy_solver_from_both_starts_in_order(monkeypatch):
     # solve_path (vnlkit.solve_path's docstring and the loop's comment): each attempt at a step goes from the last
     # state, then from the frictionless shape at the step's input; compiled first (no loads, equal circles), then
@@ -893,7 +872,7 @@ def test_a_path_step_tries_the_compiled_and_the_numpy_solver_from_both_starts_in
     T = np.array([[1.5, 1.0], [2.0, 1.0]])
     last = vnlkit.solve_path(m, T[:1], friction=0.1, tol=1e-9).joint_angles[0]
     fresh = vnlkit.solve(m, T[1]).joint_angles
-    seen = _failing_path_attempts(monkeypatch)
+    seen = record_path_attempts(monkeypatch)
     with pytest.raises(vnlkit.SolveError, match=r"^solve_path: step 1 did not converge"):
         vnlkit.solve_path(m, T, friction=0.1, tol=1e-9)
     assert [s["compiled"] for s in seen] == [True] + [True, True, False, False] * 9
@@ -917,7 +896,7 @@ def test_a_displacement_paths_tolerance_scale_and_slack_check_of_accepted_states
     for pull in (0.0, 2e-3):
         target = exact + np.eye(8)[0] * pull
         with monkeypatch.context() as mp:
-            seen = _failing_path_attempts(mp)
+            seen = record_path_attempts(mp)
             with pytest.raises(vnlkit.SolveError, match=r"^solve_path: step 1 did not converge"):
                 vnlkit.solve_path(m, displacements=np.stack([np.zeros(8), target]), friction=0.1, kernel="numpy",
                                   tol=1e-9)
@@ -929,7 +908,7 @@ def test_a_displacement_paths_tolerance_scale_and_slack_check_of_accepted_states
     # tensions of a few tenths of a newton: no floor of 1 N (the scale's floor is 1e-12 N, for all-slack inputs)
     light = m.replace(tendon_pretensions=np.full(8, 0.05))
     target = np.array([1e-4, 0.0, 5e-5, 0.0, 0.0, 0.0, 0.0, 0.0])
-    seen = _failing_path_attempts(monkeypatch)
+    seen = record_path_attempts(monkeypatch)
     with pytest.raises(vnlkit.SolveError, match=r"^solve_path: step 1 did not converge"):
         vnlkit.solve_path(light, displacements=np.stack([np.zeros(8), target]), friction=0.1, kernel="numpy",
                           tol=1e-9)
