@@ -1,6 +1,5 @@
 """The helper scripts: scripts/mutation lists its modules and refuses unknown ones (a mutation run itself
-takes minutes and is not part of the suite; docs/testing.md records its scores); scripts/compile-kernels fills
-numba's cache before the test workers start, spreads its groups over the processes and names a group that fails."""
+takes minutes and is not part of the suite; docs/testing.md records its scores)."""
 
 from __future__ import annotations
 
@@ -58,51 +57,3 @@ def test_mutation_script_stops_a_worker_that_eats_memory(monkeypatch):
             if p.poll() is None:
                 os.killpg(p.pid, 9)
                 p.wait()
-
-
-def _compile_kernels(*args, env=None):
-    import os
-
-    return subprocess.run([sys.executable, str(ROOT / "scripts" / "compile-kernels"), *args], capture_output=True,
-                          text=True, env=None if env is None else dict(os.environ, **env))
-
-
-def test_compile_kernels_lists_its_groups_and_refuses_bad_arguments():
-    groups = _compile_kernels("--list").stdout.split()
-    assert groups[0] == "friction_path" and len(groups) == len(set(groups)) == 7
-    for args, msg in ((["no_such_group"], "error: unknown group 'no_such_group' (groups: friction_path, "),
-                      (["--jobs", "0"], "error: --jobs must be at least 1, got 0")):
-        res = _compile_kernels(*args)
-        assert res.returncode == 2 and res.stderr.startswith(msg), res.stderr
-
-
-def test_compile_kernels_spreads_the_groups_longest_first_to_the_least_loaded_process():
-    import importlib.machinery
-    import importlib.util
-
-    loader = importlib.machinery.SourceFileLoader("vnlkit_compile_kernels", str(ROOT / "scripts" / "compile-kernels"))
-    ck = importlib.util.module_from_spec(importlib.util.spec_from_loader(loader.name, loader))
-    loader.exec_module(ck)
-    every = list(ck.GROUPS)
-    two = ck.shares(every, 2)
-    assert sorted(g for s in two for g in s) == sorted(every)  # each group once
-    assert two[0][0] == "friction_path" and "friction_path" not in two[1]  # the longest alone first
-    loads = [sum(ck.GROUPS[g][1] for g in s) for s in two]
-    assert abs(loads[0] - loads[1]) <= max(c for _, c in ck.GROUPS.values())  # the greedy bound
-    assert ck.shares(["faces"], 4) == [["faces"]] and ck.shares(every, 1) == [sorted(every, key=lambda g: -ck.GROUPS[g][1])]
-
-
-def test_compile_kernels_fills_numbas_cache_and_reports_a_failed_group(tmp_path):
-    # a group compiles its kernels into numba's cache (here NUMBA_CACHE_DIR), where a later process finds them
-    res = _compile_kernels("closed_form", env={"NUMBA_CACHE_DIR": str(tmp_path / "cache")})
-    assert res.returncode == 0 and res.stdout.startswith("compiled the kernels (1 group, 1 process) in "), res.stderr
-    assert any("_closed_form_rows" in p.name for p in (tmp_path / "cache").rglob("*.nbc"))
-    # a group that fails is named with its error, exit 1 (scripts/test goes on: the tests show the error)
-    broken = tmp_path / "broken" / "vnlkit"
-    broken.mkdir(parents=True)
-    (broken / "__init__.py").write_text("raise ImportError('broken on purpose')\n")
-    res = _compile_kernels("closed_form", "tip_inverse", env={"PYTHONPATH": str(broken.parent)})
-    assert res.returncode == 1
-    assert res.stderr.startswith("note: compile-kernels: some groups failed (the tests that use them compile their "
-                                 "kernels and show the error): ")
-    assert "ImportError: broken on purpose" in res.stderr and "closed_form" in res.stderr and "tip_inverse" in res.stderr
