@@ -105,3 +105,20 @@ def test_displacements_for_tip_follows_with_a_warm_start():
     assert first.reachable and step.reachable
     np.testing.assert_allclose(vnlkit.solve(m, step.tensions, kernel="numpy").tip_pose[:3, 3], target + [5e-4, 0, 0],
                                rtol=0, atol=1e-9)
+
+
+def test_the_compiled_search_holds_tensions_at_the_upper_bound_and_still_reaches():
+    # paper-6, max_tension 1 N: 12 tip positions made by the forward solve at tensions in [0.1, 3] N, one of them 3 N
+    # (numpy's default_rng(5)), so the bounded Levenberg-Marquardt search (vnlkit._kernels._tip_lm) presses tensions
+    # against the upper bound on its way; the redundant tendons (8 for a 3-D position) reach every one within the
+    # bounds. A tension at its upper bound stays held only while the step would raise it (`_tip_step`): held the other
+    # way round, 3 of these 12 are missed by 0.01-0.04 m. Achieved position errors <= 8e-12 m, checked to 1e-10 m
+    m = vnlkit.load("paper-6")
+    rng = np.random.default_rng(5)
+    for i in range(12):
+        T = rng.uniform(0.1, 3.0, m.n_tendons)
+        T[rng.integers(m.n_tendons)] = 3.0
+        target = vnlkit.solve(m, T).tip_pose[:3, 3]
+        sol = vnlkit.tensions_for_tip(m, target, max_tension=1.0, starts=4)
+        assert sol.reachable and sol.position_error <= 1e-10, (i, sol.position_error)
+        assert (sol.tensions >= 0.0).all() and (sol.tensions <= 1.0).all(), (i, sol.tensions)
