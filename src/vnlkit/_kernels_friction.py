@@ -462,18 +462,15 @@ def displacement_batch(m, c2, k, tol=1e-13, max_iter=100):
 
 
 # ------------------------------------------------------------------------------------------ path step
-def _path_terms(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, Y, H, X, tcur, ell, state, D, Tact, G, Jm,
-                jac):  # pragma: no cover - compiled
+def _path_terms(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, Y, H, X, tcur, ell, state, D, Tact,
+                G):  # pragma: no cover - compiled
     """The balance of one path step at angles ``x`` (docs/model.md, section 8): return mapping of every capstan,
-    span tensions ``tcur``, ``G`` and (``jac``) its Jacobian ``Jm``.  Elastic tendons (``elastic``): the actuator
-    tension ``max(0, k (c + dl(phi)))``; else ``Tin``."""
+    span tensions ``tcur`` and ``G``, at the angles the step's solve found (its Jacobian is :func:`_mcp_eval`'s).
+    Elastic tendons (``elastic``): the actuator tension ``max(0, k (c + dl(phi)))``; else ``Tin``."""
     mt, n = Y.shape
     eta_inv = 1.0 / eta
     for kk in range(n):
         G[kk] = 0.0
-        if jac:
-            for l in range(n):
-                Jm[kk, l] = 0.0
     for j in range(mt):
         # spans, lengths beyond every disk, actuator tension
         ext = cel[j] if elastic else 0.0
@@ -488,15 +485,9 @@ def _path_terms(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, Y, H, X, tcur, e
                 acc += g0 + dg
                 ext += dg
             D[j, kk] = acc
-        if elastic:
-            Tj = kel[j] * ext if ext > 0.0 else 0.0
-            taut = ext > 0.0
-        else:
-            Tj = Tin[j]
-            taut = False
+        Tj = (kel[j] * ext if ext > 0.0 else 0.0) if elastic else Tin[j]
         Tact[j] = Tj
         logt = 0.0
-        # d log t_jk / d phi_l, accumulated over the capstans i <= k (row of this tendon)
         for kk in range(n):
             if X[j, kk] == 0.0:
                 ell[j, kk] = 0.0
@@ -519,42 +510,6 @@ def _path_terms(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, Y, H, X, tcur, e
             if X[j, kk] != 0.0:
                 s += tcur[j, kk] * (Y[j, kk] * ch + H[j, kk] * sh)
         G[kk] = s
-    if jac:
-        dL = np.zeros(n)
-        g1 = np.empty(n)
-        for j in range(mt):
-            for kk in range(n):
-                g1[kk] = 0.0
-                if X[j, kk] != 0.0:
-                    ch, sh = math.cos(0.5 * x[kk]), math.sin(0.5 * x[kk])
-                    g1[kk] = Y[j, kk] * ch + H[j, kk] * sh
-            for l in range(n):
-                dL[l] = 0.0
-            for kk in range(n):
-                if X[j, kk] == 0.0:
-                    break
-                # capstan of disk kk: d ell / d phi_l
-                st = state[j, kk]
-                b = 0.5 * abs(x[kk]) + (0.5 * abs(x[kk - 1]) if kk > 0 else 0.0)
-                if st == 0 and b > 0.0 and mu[j] > 0.0:  # stuck: (1/eta) dD_jk/dphi_l = g'_jl / eta, l >= kk
-                    for l in range(kk, n):
-                        dL[l] += g1[l] * eta_inv
-                elif st != 0:
-                    sgn = -mu[j] if st == 1 else mu[j]
-                    dt = 0.0 if x[kk] == 0.0 else (0.5 if x[kk] > 0.0 else -0.5)
-                    dL[kk] += sgn * dt
-                    if kk > 0:
-                        db = 0.0 if x[kk - 1] == 0.0 else (0.5 if x[kk - 1] > 0.0 else -0.5)
-                        dL[kk - 1] += sgn * db
-                tg = tcur[j, kk] * g1[kk]
-                for l in range(n):
-                    Jm[kk, l] += tg * dL[l]
-                ch, sh = math.cos(0.5 * x[kk]), math.sin(0.5 * x[kk])
-                Jm[kk, kk] += tcur[j, kk] * 0.5 * (H[j, kk] * ch - Y[j, kk] * sh)
-                if elastic and Tact[j] > 0.0:  # d T_j / d phi_l = k_j g'_jl
-                    f = tcur[j, kk] / Tact[j] * g1[kk] * kel[j]
-                    for l in range(n):
-                        Jm[kk, l] += f * g1[l]
 
 
 def _mcp_eval(x, ellz, Tin, elastic, kel, cel, mu, eta, cc, scale, ell_p, D_p, Y, H, X, R, t, ratio, g1, D, Ta,
@@ -775,8 +730,7 @@ def _path_solve(x, Tin, elastic, kel, cel, mu, eta, cc, scale, ell_p, D_p, tol, 
                                     Y, H, X, True)
         it += it2
     G = np.empty(n)
-    Jm = np.empty((n, n))
-    _path_terms(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, Y, H, X, tcur, ell, state, D, Tact, G, Jm, False)
+    _path_terms(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, Y, H, X, tcur, ell, state, D, Tact, G)
     res = 0.0
     for kk in range(n):
         res = max(res, abs(G[kk]))
