@@ -469,8 +469,6 @@ def _path_terms(x, Tin, elastic, kel, cel, mu, eta, ell_p, D_p, Y, H, X, tcur, e
     Elastic tendons (``elastic``): the actuator tension ``max(0, k (c + dl(phi)))``; else ``Tin``."""
     mt, n = Y.shape
     eta_inv = 1.0 / eta
-    for kk in range(n):
-        G[kk] = 0.0
     for j in range(mt):
         # spans, lengths beyond every disk, actuator tension
         ext = cel[j] if elastic else 0.0
