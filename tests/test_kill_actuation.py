@@ -1166,10 +1166,3 @@ def test_the_friction_newtons_tolerance_has_a_round_off_floor(monkeypatch):
     res = vnlkit.solve_displacements(m, D, friction=0.3, tol=0.0)
     assert res.status.tolist() == [0, 0] and res.converged.all() and (res.residual < want).all()
     np.testing.assert_allclose(seen[0], want, rtol=1e-12)
-
-
-def test_a_loaded_displacement_path_restarts_from_the_loaded_frictionless_shape(monkeypatch):
-    # vnlkit.solve_path's restart on springs (this module's closure): as test_kill_friction's check
-    from test_kill_friction import check_loaded_path_restart
-
-    check_loaded_path_restart(monkeypatch, "displacements")

@@ -770,9 +770,12 @@ def path_restart_starts(monkeypatch, m, loads, **inputs):
     return starts, res
 
 
-def check_loaded_path_restart(monkeypatch, kind):
-    """The restart's start of a loaded path (tensions, or displacements on springs) is the frictionless
-    equilibrium at the step's input under the path's loads: vnlkit.solve's, or vnlkit.solve_displacements'."""
+@pytest.mark.parametrize("kind", ["tensions", "displacements"])
+def test_a_loaded_path_restarts_from_the_loaded_frictionless_shape(kind, monkeypatch):
+    # the path's second attempt at a step starts from the frictionless equilibrium at the step's input, under the
+    # path's loads (solve_path's docstring: "the last state, then a fresh start from the frictionless shape"),
+    # for vnlkit.solve_path's tensions and springs (scripts/mutation runs this for _actuation too). A stand-in Newton
+    # fails the first attempt at step 1; vnlkit.solve's or vnlkit.solve_displacements' equilibrium
     m = vnlkit.load("paper-1").replace(disk_masses=[0.003] * 10, tendon_stiffnesses=[2e3] * 2,
                                        tendon_pretensions=[1.0] * 2)
     load = vnlkit.Loads(gravity=(0.0, -9.81, 0.0))
@@ -788,14 +791,6 @@ def check_loaded_path_restart(monkeypatch, kind):
         unloaded = vnlkit.solve_displacements(m, D[1]).joint_angles
     np.testing.assert_allclose(starts[2], want, rtol=0, atol=1e-12)
     assert np.abs(want - unloaded).max() > 1e-3
-
-
-@pytest.mark.parametrize("kind", ["tensions", "displacements"])
-def test_a_loaded_path_restarts_from_the_loaded_frictionless_shape(kind, monkeypatch):
-    # the path's second attempt at a step starts from the frictionless equilibrium at the step's input, under the
-    # path's loads (solve_path's docstring: "the last state, then a fresh start from the frictionless shape").
-    # A stand-in Newton fails the first attempt at step 1
-    check_loaded_path_restart(monkeypatch, kind)
 
 
 @pytest.mark.parametrize("cut, n_calls", [((), 1), ((0,), 1 + 4), ((0, 2), 1 + 4 + 16), ((0, 4), 1 + 4 + 16)])
